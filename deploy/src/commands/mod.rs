@@ -1,0 +1,5 @@
+//! One module per CLI command.
+
+pub mod assign;
+pub mod clock;
+pub mod plan;
