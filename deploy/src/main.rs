@@ -1,7 +1,9 @@
 //! `flotilla`: the CLI and every actor kind in one binary, so deploying to a boat is copying one file.
 
+mod actors;
 mod bench;
 mod commands;
+mod control;
 
 use std::process::ExitCode;
 
@@ -16,6 +18,21 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run a host's supervision tree from its launch manifest (foreground; Ctrl-C stops it).
+    Up(commands::up::Args),
+    /// The running tree: each actor's state, pid, restarts, uptime and last exit.
+    Status(commands::tree::StatusArgs),
+    /// An actor's captured log.
+    Logs(commands::tree::LogsArgs),
+    /// SIGKILL an actor (fault injection); its supervisor reacts as to any crash.
+    Kill(commands::tree::ActorArgs),
+    /// Stop an actor gracefully and start it again.
+    Restart(commands::tree::ActorArgs),
+    /// Stop the running tree.
+    Down(commands::tree::DownArgs),
+    /// Run one actor process (supervisors start these).
+    #[command(subcommand)]
+    Actor(actors::Kind),
     /// The assembly plan of a blueprint (precedence DAG, levels, best seed).
     Plan(commands::plan::Args),
     /// Solve an assignment problem on an n x n cost matrix (little-endian f64, row-major).
@@ -29,8 +46,18 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Die quietly when a reader such as `head` closes the pipe, as command-line tools do.
+    // SAFETY: restoring a signal's default disposition has no preconditions.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Up(args) => commands::up::run(args),
+        Command::Status(args) => commands::tree::status(args),
+        Command::Logs(args) => commands::tree::logs(args),
+        Command::Kill(args) => commands::tree::kill(args),
+        Command::Restart(args) => commands::tree::restart(args),
+        Command::Down(args) => commands::tree::down(args),
+        Command::Actor(kind) => return actors::run_kind(kind),
         Command::Plan(args) => commands::plan::run(args),
         Command::Assign(args) => commands::assign::run(args),
         Command::Clock(command) => commands::clock::run(command),

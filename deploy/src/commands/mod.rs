@@ -3,3 +3,5 @@
 pub mod assign;
 pub mod clock;
 pub mod plan;
+pub mod tree;
+pub mod up;

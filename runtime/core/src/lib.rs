@@ -1,1 +1,18 @@
-//! Actor runtime.
+//! The Flotilla actor runtime.
+//!
+//! Every actor is its own OS process: [`run`] builds the actor's ports, then blocks in an
+//! iceoryx2 WaitSet until a subscribed topic wakes it, a timer fires or SIGTERM asks it to stop.
+//! The loop beats a heartbeat to the supervisor on every turn, so a hung actor is noticed, and
+//! forwards the actor's `tracing` output to the host's telemetry topic.
+
+pub mod actor;
+pub mod environment;
+pub mod event_loop;
+pub mod heartbeat;
+pub mod launch;
+pub mod manifest;
+pub mod telemetry;
+
+pub use actor::{Actor, ActorError, Context, Flow, Setup, TimerId, Wake};
+pub use environment::ActorEnvironment;
+pub use event_loop::{run, RunError, Stopped};

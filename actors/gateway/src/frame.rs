@@ -1,0 +1,69 @@
+//! What crosses the wire: a topic's postcard bytes wrapped with their origin.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Frame {
+    /// Wire format version; a frame of another version is dropped as malformed.
+    pub version: u8,
+    pub origin_host: String,
+    pub seq: u64,
+    /// The local topic's message bytes, forwarded without decoding.
+    pub payload: Vec<u8>,
+}
+
+pub const FRAME_VERSION: u8 = 1;
+
+#[derive(Debug, thiserror::Error)]
+pub enum FrameError {
+    #[error("frame does not decode: {0}")]
+    Decode(#[from] postcard::Error),
+    #[error("frame version {0} is not {FRAME_VERSION}")]
+    Version(u8),
+}
+
+impl Frame {
+    pub fn encode(&self) -> Result<Vec<u8>, postcard::Error> {
+        postcard::to_stdvec(self)
+    }
+
+    pub fn decode(bytes: &[u8]) -> Result<Self, FrameError> {
+        let frame: Frame = postcard::from_bytes(bytes)?;
+        if frame.version != FRAME_VERSION {
+            return Err(FrameError::Version(frame.version));
+        }
+        Ok(frame)
+    }
+}
+
+/// The zenoh key a local topic travels under.
+pub fn wire_key(topic: &str) -> String {
+    format!("flotilla/topic/{}", topic.trim_start_matches('/'))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_round_trips() {
+        let frame = Frame { version: FRAME_VERSION, origin_host: "boat-7".into(), seq: 9, payload: vec![1, 2, 3] };
+        assert_eq!(Frame::decode(&frame.encode().unwrap()).unwrap(), frame);
+    }
+
+    #[test]
+    fn garbage_and_truncated_frames_are_errors_not_panics() {
+        let frame = Frame { version: FRAME_VERSION, origin_host: "h".into(), seq: 1, payload: vec![7; 40] };
+        let bytes = frame.encode().unwrap();
+        for cut in 0..bytes.len() {
+            assert!(Frame::decode(&bytes[..cut]).is_err(), "truncated at {cut}");
+        }
+        assert!(Frame::decode(&[0xff; 16]).is_err());
+    }
+
+    #[test]
+    fn frame_of_another_version_is_rejected() {
+        let frame = Frame { version: 9, origin_host: "h".into(), seq: 1, payload: vec![] };
+        assert!(matches!(Frame::decode(&frame.encode().unwrap()), Err(FrameError::Version(9))));
+    }
+}

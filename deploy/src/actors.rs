@@ -1,0 +1,64 @@
+//! `flotilla actor <kind> ...`: every actor kind the binary carries. Supervisors start these;
+//! a user can also run one by hand.
+
+use std::process::ExitCode;
+
+use clap::Subcommand;
+use flotilla_demo::faults;
+use flotilla_demo::listener::{Listener, ListenerArgs};
+use flotilla_demo::ticker::{Ticker, TickerArgs};
+use flotilla_gateway::{Gateway, GatewayArgs};
+use flotilla_runtime::{run, ActorEnvironment, RunError, Stopped};
+
+#[derive(Subcommand)]
+pub enum Kind {
+    /// Publishes a tick every period.
+    Ticker(TickerArgs),
+    /// Logs the ticks it receives.
+    Listener(ListenerArgs),
+    /// Bridges this host's crossing topics to zenoh and back.
+    Gateway(GatewayArgs),
+    /// Fault kit: crashes (exit code 3) after N ticks.
+    CrashAfter(faults::CrashAfterArgs),
+    /// Fault kit: initialises, then hangs so its heartbeat stops.
+    HangAfterInit(faults::AfterArgs),
+    /// Fault kit: ignores SIGTERM; only SIGKILL ends it.
+    IgnoreSigterm,
+    /// Fault kit: exits with an error shortly after every start.
+    CrashLoop(faults::AfterArgs),
+    /// Fault kit: exits cleanly (code 0) after a while.
+    ExitClean(faults::AfterArgs),
+}
+
+/// The kind names manifests may use, as clap spells them.
+pub const KINDS: &[&str] =
+    &["ticker", "listener", "gateway", "crash-after", "hang-after-init", "ignore-sigterm", "crash-loop", "exit-clean"];
+
+pub fn run_kind(kind: Kind) -> ExitCode {
+    let result = match kind {
+        Kind::Ticker(args) => run("ticker", |setup| Ticker::build(setup, &args)),
+        Kind::Listener(args) => run("listener", |setup| Listener::build(setup, &args)),
+        Kind::Gateway(args) => run("gateway", |setup| Gateway::build(setup, &args)),
+        Kind::CrashAfter(args) => run("crash-after", |setup| faults::CrashAfter::build(setup, &args)),
+        Kind::HangAfterInit(args) => run("hang-after-init", |setup| faults::HangAfterInit::build(setup, &args)),
+        Kind::IgnoreSigterm => {
+            let env = ActorEnvironment::from_process("ignore-sigterm");
+            flotilla_runtime::telemetry::install(&env.host, &env.actor_name);
+            faults::ignore_sigterm(&env)
+        }
+        Kind::CrashLoop(args) => run("crash-loop", |setup| faults::CrashLoop::build(setup, &args)),
+        Kind::ExitClean(args) => run("exit-clean", |setup| faults::ExitClean::build(setup, &args)),
+    };
+    exit_code(result)
+}
+
+fn exit_code(result: Result<Stopped, RunError>) -> ExitCode {
+    match result {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            // The tracing subscriber may not be installed if the failure came first.
+            eprintln!("actor failed: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

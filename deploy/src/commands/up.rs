@@ -1,0 +1,94 @@
+//! `flotilla up MANIFEST`: runs a host's supervision tree in the foreground until Ctrl-C,
+//! SIGTERM or `flotilla down`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use anyhow::Context as _;
+use flotilla_runtime::launch::{supervisor_spec, DeadNodeCleanup};
+use flotilla_runtime::manifest::Manifest;
+use flotilla_supervisor::{Supervisor, SupervisorOptions};
+use flotilla_transports::remote::{LinkConfig, LinkRole, RemoteSession};
+use flotilla_transports::Deployment;
+use signal_hook::consts::{SIGINT, SIGTERM};
+
+use crate::control::{self, server::LocalControl};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The host's launch manifest (TOML), e.g. deploy/demo.toml.
+    pub manifest: PathBuf,
+    /// Where each actor's log file goes (default: the run directory's `<host>/logs`).
+    #[arg(long)]
+    pub log_dir: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let manifest = Manifest::load(&args.manifest)?;
+    manifest.check_kinds(crate::actors::KINDS)?;
+    let program = std::env::current_exe().context("cannot find the flotilla executable")?;
+    let deployment = Deployment::new(&manifest.prefix)?;
+    let log_dir = args.log_dir.unwrap_or_else(|| control::run_dir().join(&manifest.host).join("logs"));
+    let options = SupervisorOptions::new(&log_dir).hooks(Arc::new(DeadNodeCleanup::new(deployment.clone())));
+    let tree = Supervisor::start(supervisor_spec(&manifest, &program), options)?;
+
+    let local = LocalControl::serve(control::socket_path(&manifest.host), tree.clone(), manifest.host.clone());
+    let local = match local {
+        Ok(local) => local,
+        Err(e) => {
+            tree.shutdown();
+            return Err(e).context("cannot serve the control socket");
+        }
+    };
+    // The control plane's own zenoh session dials the host's gateway (central) or the central
+    // computer (boats), so `--host` works from any computer on the link.
+    let remote = manifest.link.as_ref().and_then(|link| {
+        let endpoints = if link.role == LinkRole::Router { &link.listen } else { &link.connect };
+        let session = RemoteSession::open(&LinkConfig { role: LinkRole::Client, listen: vec![], connect: endpoints.clone() });
+        match session {
+            Ok(session) => match control::server::serve_remote(&session, tree.clone(), manifest.host.clone()) {
+                Ok(queryable) => Some((session, queryable)),
+                Err(e) => {
+                    tracing::warn!(error = %e, "remote control unavailable");
+                    None
+                }
+            },
+            Err(e) => {
+                tracing::warn!(error = %e, "remote control unavailable");
+                None
+            }
+        }
+    });
+
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("cannot handle signals")?;
+    let on_signal = tree.clone();
+    std::thread::Builder::new().name("signals".into()).spawn(move || {
+        if signals.forever().next().is_some() {
+            on_signal.shutdown();
+        }
+    })?;
+
+    let workers = tree.status().workers().count();
+    println!(
+        "tree {} up: {workers} actors, logs in {} (Ctrl-C or `flotilla down` stops it)",
+        manifest.host,
+        log_dir.display()
+    );
+    let outcome = tree.wait();
+    drop(remote);
+    drop(local);
+    if let Err(e) = deployment.remove_files() {
+        tracing::warn!(error = %e, "could not remove the deployment's iceoryx2 files");
+    }
+    match outcome {
+        Ok(()) => {
+            println!("tree {} stopped", manifest.host);
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(failure) => {
+            eprintln!("tree {} failed: {failure}", manifest.host);
+            Ok(ExitCode::FAILURE)
+        }
+    }
+}

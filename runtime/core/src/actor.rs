@@ -1,0 +1,124 @@
+//! What an actor is: a value that builds its ports once, then handles wake-ups.
+
+use std::fmt::Debug;
+use std::time::Duration;
+
+use flotilla_transports::{
+    EncodedPublisher, EncodedSubscriber, EncodedTopic, LocalNode, OpenTopicError, Publisher, Subscriber, Topic,
+    Wakeup, ZeroCopySend,
+};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+
+use crate::environment::ActorEnvironment;
+
+/// An actor's own failure; the process exits non-zero with it and the supervisor decides.
+#[derive(Debug, thiserror::Error)]
+pub enum ActorError {
+    #[error(transparent)]
+    Topic(#[from] OpenTopicError),
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl ActorError {
+    pub fn failed(reason: impl std::fmt::Display) -> Self {
+        ActorError::Failed(reason.to_string())
+    }
+}
+
+/// Identifies a periodic timer made with [`Setup::every`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct TimerId(pub(crate) usize);
+
+/// Why the event loop woke the actor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// One or more subscribed topics have new messages; drain them.
+    Messages,
+    Timer(TimerId),
+}
+
+/// Whether the actor keeps running after a wake-up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    /// Ends the process with exit code 0 (a clean stop: not restarted when transient).
+    Stop,
+}
+
+pub trait Actor {
+    fn on_wake(&mut self, ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError>;
+
+    /// Called once when the loop ends on SIGTERM or after [`Flow::Stop`].
+    fn on_stop(&mut self, _ctx: &mut Context<'_>) {}
+}
+
+/// What an actor may do while handling a wake-up.
+pub struct Context<'a> {
+    pub(crate) env: &'a ActorEnvironment,
+    pub(crate) node: &'a LocalNode,
+}
+
+impl Context<'_> {
+    pub fn env(&self) -> &ActorEnvironment {
+        self.env
+    }
+
+    pub fn node(&self) -> &LocalNode {
+        self.node
+    }
+}
+
+/// Builds an actor's ports and timers before its loop starts.
+pub struct Setup<'a> {
+    pub(crate) env: &'a ActorEnvironment,
+    pub(crate) node: &'a LocalNode,
+    pub(crate) wakeups: Vec<Wakeup>,
+    pub(crate) timers: Vec<Duration>,
+}
+
+impl<'a> Setup<'a> {
+    pub fn env(&self) -> &ActorEnvironment {
+        self.env
+    }
+
+    pub fn node(&self) -> &LocalNode {
+        self.node
+    }
+
+    pub fn publish<T: Debug + ZeroCopySend + 'static>(&self, topic: &Topic<T>) -> Result<Publisher<T>, ActorError> {
+        Ok(Publisher::open(self.node, topic)?)
+    }
+
+    pub fn publish_encoded<M: Serialize>(&self, topic: &EncodedTopic<M>) -> Result<EncodedPublisher<M>, ActorError> {
+        Ok(EncodedPublisher::open(self.node, topic)?)
+    }
+
+    /// A subscriber whose messages wake this actor.
+    pub fn subscribe<T: Debug + ZeroCopySend + 'static>(&mut self, topic: &Topic<T>) -> Result<Subscriber<T>, ActorError> {
+        let subscriber = Subscriber::open(self.node, topic)?;
+        self.wake_on(subscriber.wakeup());
+        Ok(subscriber)
+    }
+
+    pub fn subscribe_encoded<M: DeserializeOwned>(
+        &mut self,
+        topic: &EncodedTopic<M>,
+    ) -> Result<EncodedSubscriber<M>, ActorError> {
+        let subscriber = EncodedSubscriber::open(self.node, topic)?;
+        self.wake_on(subscriber.wakeup());
+        Ok(subscriber)
+    }
+
+    /// Wakes the actor when `wakeup` fires (for ports opened directly through [`Self::node`]).
+    pub fn wake_on(&mut self, wakeup: &Wakeup) {
+        self.wakeups.push(wakeup.clone());
+    }
+
+    /// A timer that wakes the actor every `period`.
+    pub fn every(&mut self, period: Duration) -> TimerId {
+        self.timers.push(period);
+        TimerId(self.timers.len() - 1)
+    }
+}

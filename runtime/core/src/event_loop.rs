@@ -1,0 +1,139 @@
+//! The blocking loop every actor process runs.
+
+use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
+use iceoryx2::waitset::WaitSetRunResult;
+
+use crate::actor::{Actor, ActorError, Context, Flow, Setup, TimerId, Wake};
+use crate::environment::ActorEnvironment;
+use crate::heartbeat::Heartbeat;
+use crate::telemetry::{self, TelemetryForwarder};
+
+/// How the loop ended when the actor did not fail.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stopped {
+    /// SIGTERM: the supervisor asked the actor to stop.
+    Terminated,
+    /// SIGINT (Ctrl-C on an actor run by hand).
+    Interrupted,
+    /// The actor returned [`Flow::Stop`].
+    Finished,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Node(#[from] flotilla_transports::deployment::NodeCreateError),
+    #[error(transparent)]
+    Deployment(#[from] flotilla_transports::deployment::DeploymentError),
+    #[error("actor failed to start: {0}")]
+    Build(ActorError),
+    #[error("actor failed: {0}")]
+    Actor(ActorError),
+    #[error("event loop failed: {0}")]
+    WaitSet(String),
+}
+
+/// Runs an actor until SIGTERM, SIGINT, [`Flow::Stop`] or an error.
+///
+/// `build` opens the actor's ports through [`Setup`]; the loop then blocks in an iceoryx2 WaitSet
+/// on the subscribed topics, the actor's timers and the heartbeat period, so an idle actor uses no
+/// CPU. The heartbeat is beaten from this loop (not a thread of its own) so that an actor stuck in
+/// a handler stops beating and its supervisor kills it.
+pub fn run<A: Actor>(
+    kind: &str,
+    build: impl FnOnce(&mut Setup<'_>) -> Result<A, ActorError>,
+) -> Result<Stopped, RunError> {
+    let env = ActorEnvironment::from_process(kind);
+    let queue = telemetry::install(&env.host, &env.actor_name);
+    let deployment = flotilla_transports::Deployment::new(&env.prefix)?;
+    let node = deployment.node(&env.actor_name)?;
+    let heartbeat = Heartbeat::new(env.heartbeat_fd);
+    heartbeat.beat();
+
+    let mut setup = Setup { env: &env, node: &node, wakeups: Vec::new(), timers: Vec::new() };
+    let mut actor = build(&mut setup).map_err(RunError::Build)?;
+    let Setup { wakeups, timers, .. } = setup;
+    let mut telemetry = match TelemetryForwarder::open(&node, queue) {
+        Ok(forwarder) => Some(forwarder),
+        Err(e) => {
+            tracing::warn!(target: "flotilla::runtime", error = %e, "telemetry topic unavailable; logs go to stderr only");
+            None
+        }
+    };
+
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| RunError::WaitSet(format!("{e:?}")))?;
+    let attach_failed = |e| RunError::WaitSet(format!("cannot attach to the WaitSet: {e:?}"));
+    let mut wakeup_guards = Vec::with_capacity(wakeups.len());
+    for wakeup in &wakeups {
+        wakeup_guards.push(waitset.attach_notification(&**wakeup).map_err(attach_failed)?);
+    }
+    let mut timer_guards = Vec::with_capacity(timers.len());
+    for period in &timers {
+        timer_guards.push(waitset.attach_interval(*period).map_err(attach_failed)?);
+    }
+    let heartbeat_guard = waitset.attach_interval(env.heartbeat_interval).map_err(attach_failed)?;
+
+    tracing::info!(target: "flotilla::runtime", actor = %env.actor_name, kind, "running");
+    let mut ctx = Context { env: &env, node: &node };
+    let mut failure = None;
+    let mut finished = false;
+    let stopped = loop {
+        let mut messages = false;
+        let mut fired = Vec::new();
+        let result = waitset.wait_and_process_once(|id| {
+            for (wakeup, guard) in wakeups.iter().zip(&wakeup_guards) {
+                if id.has_event_from(guard) {
+                    // Consume the notification, or the WaitSet would report it again at once.
+                    let _ = wakeup.try_wait(|_| {});
+                    messages = true;
+                }
+            }
+            for (index, guard) in timer_guards.iter().enumerate() {
+                if id.has_event_from(guard) {
+                    fired.push(TimerId(index));
+                }
+            }
+            CallbackProgression::Continue
+        });
+        match result {
+            Ok(WaitSetRunResult::TerminationRequest) => break Stopped::Terminated,
+            Ok(WaitSetRunResult::Interrupt) => break Stopped::Interrupted,
+            Ok(_) => {}
+            Err(e) => return Err(RunError::WaitSet(format!("{e:?}"))),
+        }
+        heartbeat.beat();
+        let wakes = messages.then_some(Wake::Messages).into_iter().chain(fired.into_iter().map(Wake::Timer));
+        for wake in wakes {
+            match actor.on_wake(&mut ctx, wake) {
+                Ok(Flow::Continue) => {}
+                Ok(Flow::Stop) => finished = true,
+                Err(e) => failure = Some(e),
+            }
+            if finished || failure.is_some() {
+                break;
+            }
+        }
+        if let Some(forwarder) = telemetry.as_mut() {
+            forwarder.flush();
+        }
+        if let Some(e) = failure.take() {
+            tracing::error!(target: "flotilla::runtime", error = %e, "actor failed");
+            if let Some(forwarder) = telemetry.as_mut() {
+                forwarder.flush();
+            }
+            return Err(RunError::Actor(e));
+        }
+        if finished {
+            break Stopped::Finished;
+        }
+    };
+    let _ = &heartbeat_guard;
+    actor.on_stop(&mut ctx);
+    tracing::info!(target: "flotilla::runtime", actor = %env.actor_name, ?stopped, "stopped");
+    if let Some(forwarder) = telemetry.as_mut() {
+        forwarder.flush();
+    }
+    Ok(stopped)
+}

@@ -1,0 +1,399 @@
+//! Launch manifests: one host's supervision tree, its iceoryx2 prefix, its zenoh link and the
+//! topics that cross hosts, in TOML.
+//!
+//! ```toml
+//! host = "boat-7"
+//! prefix = "boat7"                    # iceoryx2 file prefix; defaults to the host name
+//!
+//! [link]                               # zenoh; omit for a host that talks to nobody
+//! role = "client"                      # router (central) | client (boat, camera) | peer
+//! connect = ["tcp/127.0.0.1:7447"]
+//! listen = []
+//!
+//! [root]                               # the root supervisor
+//! strategy = "one_for_one"             # one_for_one | one_for_all | rest_for_one
+//! max_restarts = 10                    # more restarts than this ...
+//! within_s = 30                        # ... within this many seconds: give up
+//!
+//! [[child]]                            # children start in file order
+//! name = "sensors"
+//! supervisor = { strategy = "rest_for_one", max_restarts = 3, within_s = 10 }
+//!
+//! [[child]]
+//! name = "ticker"
+//! parent = "sensors"                   # defaults to "root"
+//! actor = "ticker"                     # the actor kind: `flotilla actor ticker ...`
+//! args = ["--period-ms", "100"]
+//! restart = "permanent"                # permanent | transient | temporary
+//! heartbeat_ms = 1000                  # killed and restarted when silent this long; 0 = off
+//! shutdown_ms = 2000                   # SIGTERM, then SIGKILL after this
+//! backoff = { initial_ms = 100, max_ms = 5000, reset_after_ms = 5000 }
+//!
+//! [[bridge]]                           # forwarded by this host's gateway actor
+//! topic = "flotilla/boat/7/pose"
+//! direction = "in"                     # in: zenoh -> local; out: local -> zenoh
+//! ```
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+
+use flotilla_transports::remote::{LinkConfig, LinkRole};
+use serde::Deserialize;
+use toml::Spanned;
+
+/// What is wrong with a manifest, and where.
+#[derive(Debug, thiserror::Error)]
+#[error("{}:{line}: {field}: {message}", file.display())]
+pub struct ManifestError {
+    pub file: PathBuf,
+    pub line: usize,
+    pub field: String,
+    pub message: String,
+}
+
+pub use flotilla_supervisor::{RestartType as Restart, Strategy};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    In,
+    Out,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupervisorSettings {
+    #[serde(default = "default_strategy")]
+    pub strategy: Strategy,
+    #[serde(default = "default_max_restarts")]
+    pub max_restarts: u32,
+    #[serde(default = "default_within_s")]
+    pub within_s: f64,
+}
+
+impl Default for SupervisorSettings {
+    fn default() -> Self {
+        Self { strategy: default_strategy(), max_restarts: default_max_restarts(), within_s: default_within_s() }
+    }
+}
+
+fn default_strategy() -> Strategy {
+    Strategy::OneForOne
+}
+fn default_max_restarts() -> u32 {
+    10
+}
+fn default_within_s() -> f64 {
+    30.0
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BackoffSettings {
+    #[serde(default = "default_backoff_initial_ms")]
+    pub initial_ms: u64,
+    #[serde(default = "default_backoff_max_ms")]
+    pub max_ms: u64,
+    #[serde(default = "default_backoff_reset_after_ms")]
+    pub reset_after_ms: u64,
+}
+
+impl Default for BackoffSettings {
+    fn default() -> Self {
+        Self {
+            initial_ms: default_backoff_initial_ms(),
+            max_ms: default_backoff_max_ms(),
+            reset_after_ms: default_backoff_reset_after_ms(),
+        }
+    }
+}
+
+fn default_backoff_initial_ms() -> u64 {
+    100
+}
+fn default_backoff_max_ms() -> u64 {
+    5_000
+}
+fn default_backoff_reset_after_ms() -> u64 {
+    5_000
+}
+fn default_restart() -> Restart {
+    Restart::Permanent
+}
+fn default_heartbeat_ms() -> u64 {
+    2_000
+}
+fn default_shutdown_ms() -> u64 {
+    2_000
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawChild {
+    name: Spanned<String>,
+    parent: Option<Spanned<String>>,
+    actor: Option<Spanned<String>>,
+    supervisor: Option<Spanned<SupervisorSettings>>,
+    #[serde(default)]
+    args: Vec<String>,
+    #[serde(default = "default_restart")]
+    restart: Restart,
+    #[serde(default = "default_heartbeat_ms")]
+    heartbeat_ms: u64,
+    #[serde(default = "default_shutdown_ms")]
+    shutdown_ms: u64,
+    #[serde(default)]
+    backoff: BackoffSettings,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLink {
+    role: LinkRole,
+    #[serde(default)]
+    listen: Vec<String>,
+    #[serde(default)]
+    connect: Vec<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBridge {
+    topic: Spanned<String>,
+    direction: Direction,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawManifest {
+    host: Spanned<String>,
+    prefix: Option<Spanned<String>>,
+    link: Option<RawLink>,
+    #[serde(default)]
+    root: SupervisorSettings,
+    #[serde(default)]
+    child: Vec<RawChild>,
+    #[serde(default)]
+    bridge: Vec<RawBridge>,
+}
+
+/// A worker: one actor process.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActorChild {
+    pub kind: String,
+    pub args: Vec<String>,
+    pub restart: Restart,
+    /// `None` when heartbeats are off (`heartbeat_ms = 0`).
+    pub heartbeat_ms: Option<u64>,
+    pub shutdown_ms: u64,
+    pub backoff: BackoffSettings,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum ChildKind {
+    Actor(ActorChild),
+    Supervisor(SupervisorSettings),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Child {
+    pub name: String,
+    /// `"root"` or the name of a supervisor child.
+    pub parent: String,
+    pub kind: ChildKind,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bridge {
+    pub topic: String,
+    pub direction: Direction,
+}
+
+/// A validated manifest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Manifest {
+    pub path: PathBuf,
+    pub host: String,
+    pub prefix: String,
+    pub link: Option<LinkConfig>,
+    pub root: SupervisorSettings,
+    /// In start order.
+    pub children: Vec<Child>,
+    pub bridges: Vec<Bridge>,
+}
+
+/// The name of the root supervisor, which `parent` may name.
+pub const ROOT: &str = "root";
+
+impl Manifest {
+    pub fn load(path: &Path) -> Result<Self, ManifestError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ManifestError {
+            file: path.to_owned(),
+            line: 0,
+            field: "file".into(),
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::parse(path, &text)
+    }
+
+    /// Parses and validates `text`; `path` only names the file in errors. `known_kinds`, when
+    /// given, is checked against every `actor`.
+    pub fn parse(path: &Path, text: &str) -> Result<Self, ManifestError> {
+        let at = |span: std::ops::Range<usize>, field: &str, message: String| ManifestError {
+            file: path.to_owned(),
+            line: line_of(text, span.start),
+            field: field.to_owned(),
+            message,
+        };
+        let raw: RawManifest = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(0);
+            ManifestError { file: path.to_owned(), line, field: "toml".into(), message: e.message().to_owned() }
+        })?;
+
+        let host = raw.host.get_ref().clone();
+        if host.is_empty() || !host.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+            return Err(at(raw.host.span(), "host", format!("{host:?} must be letters, digits, '-' or '_'")));
+        }
+        let (prefix, prefix_span) = match &raw.prefix {
+            Some(p) => (p.get_ref().clone(), p.span()),
+            None => (host.replace('-', "_"), raw.host.span()),
+        };
+        flotilla_transports::Deployment::new(&prefix).map_err(|e| at(prefix_span, "prefix", e.to_string()))?;
+
+        let mut names: HashSet<String> = HashSet::from([ROOT.to_owned()]);
+        let mut supervisors: HashSet<String> = HashSet::from([ROOT.to_owned()]);
+        let mut children = Vec::with_capacity(raw.child.len());
+        for child in &raw.child {
+            let name = child.name.get_ref();
+            if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
+                return Err(at(child.name.span(), "child.name", format!("{name:?} must be letters, digits, '-', '_' or '.'")));
+            }
+            if !names.insert(name.clone()) {
+                return Err(at(child.name.span(), "child.name", format!("{name:?} is used twice (names are unique in a host's tree)")));
+            }
+            let parent = match &child.parent {
+                Some(parent) if !supervisors.contains(parent.get_ref()) => {
+                    return Err(at(
+                        parent.span(),
+                        "child.parent",
+                        format!("{:?} is not \"root\" or a supervisor defined above this child", parent.get_ref()),
+                    ))
+                }
+                Some(parent) => parent.get_ref().clone(),
+                None => ROOT.to_owned(),
+            };
+            let kind = match (&child.actor, &child.supervisor) {
+                (Some(kind), None) => ChildKind::Actor(ActorChild {
+                    kind: kind.get_ref().clone(),
+                    args: child.args.clone(),
+                    restart: child.restart,
+                    heartbeat_ms: (child.heartbeat_ms > 0).then_some(child.heartbeat_ms),
+                    shutdown_ms: child.shutdown_ms,
+                    backoff: child.backoff,
+                }),
+                (None, Some(settings)) => {
+                    supervisors.insert(name.clone());
+                    ChildKind::Supervisor(settings.get_ref().clone())
+                }
+                (Some(kind), Some(_)) => {
+                    return Err(at(kind.span(), "child.actor", format!("child {name:?} sets both `actor` and `supervisor`")))
+                }
+                (None, None) => {
+                    return Err(at(child.name.span(), "child", format!("child {name:?} needs `actor = \"<kind>\"` or `supervisor = {{ ... }}`")))
+                }
+            };
+            children.push(Child { name: name.clone(), parent, kind });
+        }
+        let mut bridged = HashSet::new();
+        let mut bridges = Vec::with_capacity(raw.bridge.len());
+        for bridge in &raw.bridge {
+            let topic = bridge.topic.get_ref();
+            if !bridged.insert(topic.clone()) {
+                // One direction per topic and host, or the gateway would echo its own messages.
+                return Err(at(bridge.topic.span(), "bridge.topic", format!("{topic:?} is bridged twice")));
+            }
+            bridges.push(Bridge { topic: topic.clone(), direction: bridge.direction });
+        }
+        let link = raw.link.map(|l| LinkConfig { role: l.role, listen: l.listen, connect: l.connect });
+        Ok(Self { path: path.to_owned(), host, prefix, link, root: raw.root, children, bridges })
+    }
+
+    /// Checks every actor kind against those the binary carries.
+    pub fn check_kinds(&self, known: &[&str]) -> Result<(), ManifestError> {
+        for child in &self.children {
+            if let ChildKind::Actor(actor) = &child.kind {
+                if !known.contains(&actor.kind.as_str()) {
+                    return Err(ManifestError {
+                        file: self.path.clone(),
+                        line: 0,
+                        field: format!("child {:?}: actor", child.name),
+                        message: format!("unknown actor kind {:?}; known kinds: {}", actor.kind, known.join(", ")),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Manifest, ManifestError> {
+        Manifest::parse(Path::new("test.toml"), text)
+    }
+
+    #[test]
+    fn children_keep_file_order_and_default_to_root() {
+        let m = parse(
+            "host = \"demo\"\n[[child]]\nname = \"a\"\nactor = \"ticker\"\n[[child]]\nname = \"s\"\nsupervisor = { strategy = \"rest_for_one\" }\n[[child]]\nname = \"b\"\nparent = \"s\"\nactor = \"listener\"\n",
+        )
+        .unwrap();
+        let names: Vec<_> = m.children.iter().map(|c| (c.name.as_str(), c.parent.as_str())).collect();
+        assert_eq!(names, [("a", "root"), ("s", "root"), ("b", "s")]);
+        assert_eq!(m.prefix, "demo");
+    }
+
+    #[test]
+    fn duplicate_name_error_names_file_line_and_field() {
+        let e = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\n[[child]]\nname = \"a\"\nactor = \"y\"\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_str()), (6, "child.name"));
+        assert!(e.to_string().starts_with("test.toml:6: child.name:"), "{e}");
+    }
+
+    #[test]
+    fn unknown_field_is_reported_with_its_line() {
+        let e = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\nrestrat = \"permanent\"\n").unwrap_err();
+        assert_eq!(e.line, 5);
+        assert!(e.message.contains("restrat"), "{e}");
+    }
+
+    #[test]
+    fn parent_must_be_a_supervisor_defined_earlier() {
+        let e = parse("host = \"h\"\n[[child]]\nname = \"a\"\nparent = \"later\"\nactor = \"x\"\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_str()), (4, "child.parent"));
+    }
+
+    #[test]
+    fn bad_restart_type_is_rejected() {
+        let e = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\nrestart = \"sometimes\"\n").unwrap_err();
+        assert_eq!(e.line, 5);
+    }
+
+    #[test]
+    fn unknown_kind_is_rejected_by_check_kinds() {
+        let m = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"warp-drive\"\n").unwrap();
+        assert!(m.check_kinds(&["ticker"]).unwrap_err().message.contains("warp-drive"));
+    }
+
+    #[test]
+    fn same_topic_bridged_twice_is_rejected() {
+        let e = parse("host = \"h\"\n[[bridge]]\ntopic = \"t\"\ndirection = \"in\"\n[[bridge]]\ntopic = \"t\"\ndirection = \"out\"\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_str()), (6, "bridge.topic"));
+    }
+}

@@ -1,0 +1,150 @@
+//! A deployment: one host's iceoryx2 namespace, set apart from other hosts on the same machine by
+//! its own file prefix.
+
+use std::path::{Path, PathBuf};
+
+use iceoryx2::config::Config;
+use iceoryx2::node::NodeState;
+use iceoryx2::prelude::{ipc, CallbackProgression, FileName, Node, NodeBuilder, NodeName, SemanticString};
+
+/// Characters iceoryx2 accepts in file names, which the prefix becomes part of.
+fn is_prefix_char(c: char) -> bool {
+    c.is_ascii_alphanumeric() || c == '_' || c == '-'
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DeploymentError {
+    #[error("iceoryx2 prefix {0:?} must be 1 to 32 characters of [A-Za-z0-9_-]")]
+    InvalidPrefix(String),
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum NodeCreateError {
+    #[error("actor name {0:?} is not a valid iceoryx2 node name")]
+    InvalidName(String),
+    #[error("cannot create iceoryx2 node {name:?}: {reason}")]
+    Iceoryx2 { name: String, reason: String },
+}
+
+/// One host's iceoryx2 namespace.
+#[derive(Debug, Clone)]
+pub struct Deployment {
+    prefix: String,
+    config: Config,
+}
+
+impl Deployment {
+    pub fn new(prefix: &str) -> Result<Self, DeploymentError> {
+        if prefix.is_empty() || prefix.len() > 32 || !prefix.chars().all(is_prefix_char) {
+            return Err(DeploymentError::InvalidPrefix(prefix.to_owned()));
+        }
+        let mut config = Config::default();
+        // iceoryx2 prepends the prefix to every file it creates; the trailing '_' keeps
+        // `boat1` from matching `boat10` when the files are removed.
+        let file_prefix = format!("{prefix}_");
+        config.global.prefix = FileName::new(file_prefix.as_bytes())
+            .map_err(|_| DeploymentError::InvalidPrefix(prefix.to_owned()))?;
+        Ok(Self { prefix: prefix.to_owned(), config })
+    }
+
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    pub fn iceoryx2_config(&self) -> &Config {
+        &self.config
+    }
+
+    /// Creates the node an actor owns all its ports through.
+    pub fn node(&self, name: &str) -> Result<LocalNode, NodeCreateError> {
+        let node_name =
+            NodeName::new(name).map_err(|_| NodeCreateError::InvalidName(name.to_owned()))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&self.config)
+            // Termination signals belong to the actor's event loop, not to every node.
+            .signal_handling_mode(iceoryx2::prelude::SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| NodeCreateError::Iceoryx2 { name: name.to_owned(), reason: format!("{e:?}") })?;
+        Ok(LocalNode { node, deployment: self.clone() })
+    }
+
+    /// Removes what dead nodes (killed actors) left behind: their ports in every service and
+    /// their node files, so a replacement does not meet its predecessor's stale ports.
+    /// Returns how many dead nodes were cleaned up.
+    pub fn cleanup_dead_nodes(&self) -> usize {
+        let mut cleaned = 0;
+        let listed = Node::<ipc::Service>::list(&self.config, |state| {
+            if let NodeState::Dead(view) = state {
+                match view.try_remove_stale_resources() {
+                    Ok(()) => cleaned += 1,
+                    Err(e) => tracing::warn!(error = ?e, "could not clean up a dead iceoryx2 node"),
+                }
+            }
+            CallbackProgression::Continue
+        });
+        if let Err(e) = listed {
+            tracing::warn!(error = ?e, prefix = %self.prefix, "could not list iceoryx2 nodes");
+        }
+        cleaned
+    }
+
+    /// Deletes every file this deployment's iceoryx2 services and nodes created (shared memory
+    /// under /dev/shm and management files under the iceoryx2 root). Only for when no actor of
+    /// the deployment runs any more: a finished test or `flotilla down`.
+    pub fn remove_files(&self) -> std::io::Result<usize> {
+        let file_prefix = format!("{}_", self.prefix);
+        let root = PathBuf::from(self.config.global.root_path().as_str());
+        let mut removed = 0;
+        for dir in [Path::new("/dev/shm"), root.as_path()] {
+            removed += remove_prefixed(dir, &file_prefix)?;
+        }
+        Ok(removed)
+    }
+}
+
+fn remove_prefixed(dir: &Path, prefix: &str) -> std::io::Result<usize> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(e),
+    };
+    let mut removed = 0;
+    for entry in entries {
+        let entry = entry?;
+        let path = entry.path();
+        let file_type = entry.file_type()?;
+        if file_type.is_dir() {
+            removed += remove_prefixed(&path, prefix)?;
+        } else if entry.file_name().to_string_lossy().starts_with(prefix) {
+            match std::fs::remove_file(&path) {
+                Ok(()) => removed += 1,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(e),
+            }
+        }
+    }
+    Ok(removed)
+}
+
+/// An actor's iceoryx2 node within its deployment.
+pub struct LocalNode {
+    node: Node<ipc::Service>,
+    deployment: Deployment,
+}
+
+impl LocalNode {
+    pub fn iceoryx2(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    pub fn deployment(&self) -> &Deployment {
+        &self.deployment
+    }
+}
+
+impl std::fmt::Debug for LocalNode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LocalNode").field("name", &self.node.name().as_str()).finish()
+    }
+}

@@ -1,0 +1,158 @@
+//! Variable-size messages: postcard bytes in a shared-memory `[u8]` slice.
+
+use std::marker::PhantomData;
+
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher as RawPublisher;
+use iceoryx2::port::subscriber::Subscriber as RawSubscriber;
+use iceoryx2::prelude::{ipc, AllocationStrategy};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+
+use crate::deployment::LocalNode;
+use crate::publisher::{open_pubsub, open_wakeup, OpenTopicError, SendError};
+use crate::subscriber::{listener, ReceiveError, Wakeup};
+use crate::topic::EncodedTopic;
+
+/// Publishes postcard-encoded `M`.
+pub struct EncodedPublisher<M> {
+    bytes: BytesPublisher,
+    buffer: Vec<u8>,
+    _message: PhantomData<fn(M)>,
+}
+
+impl<M: Serialize> EncodedPublisher<M> {
+    pub fn open(node: &LocalNode, topic: &EncodedTopic<M>) -> Result<Self, OpenTopicError> {
+        let bytes = BytesPublisher::open(node, topic.name(), topic.limits(), topic.initial_max_len())?;
+        Ok(Self { bytes, buffer: Vec::with_capacity(topic.initial_max_len()), _message: PhantomData })
+    }
+
+    pub fn send(&mut self, message: &M) -> Result<(), SendError<()>> {
+        self.buffer.clear();
+        let encoded = postcard::to_extend(message, std::mem::take(&mut self.buffer)).map_err(|e| {
+            SendError::Delivery { topic: self.bytes.topic.clone(), reason: format!("cannot encode: {e}") }
+        })?;
+        let sent = self.bytes.send(&encoded);
+        self.buffer = encoded;
+        sent
+    }
+}
+
+/// Publishes raw bytes (already encoded), for the gateway that forwards what it does not decode.
+pub struct BytesPublisher {
+    topic: String,
+    port: RawPublisher<ipc::Service, [u8], ()>,
+    wakeup: Notifier<ipc::Service>,
+}
+
+impl BytesPublisher {
+    pub fn open(
+        node: &LocalNode,
+        name: &str,
+        limits: crate::TopicLimits,
+        initial_max_len: usize,
+    ) -> Result<Self, OpenTopicError> {
+        let port = open_pubsub!(node, name, limits, [u8])?
+            .publisher_builder()
+            .initial_max_slice_len(initial_max_len.max(1))
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| OpenTopicError::new(name, "publisher", e))?;
+        let wakeup = open_wakeup(node, name, limits)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| OpenTopicError::new(name, "notifier", e))?;
+        Ok(Self { topic: name.to_owned(), port, wakeup })
+    }
+
+    pub fn send(&self, bytes: &[u8]) -> Result<(), SendError<()>> {
+        let sample = self.port.loan_slice_uninit(bytes.len()).map_err(|e| SendError::Loan {
+            message: (),
+            topic: self.topic.clone(),
+            reason: format!("{e:?}"),
+        })?;
+        sample
+            .write_from_slice(bytes)
+            .send()
+            .map_err(|e| SendError::Delivery { topic: self.topic.clone(), reason: format!("{e:?}") })?;
+        if let Err(e) = self.wakeup.notify() {
+            tracing::debug!(topic = %self.topic, error = ?e, "wake-up notification failed");
+        }
+        Ok(())
+    }
+
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+}
+
+/// Why an encoded message could not be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum EncodedReceiveError {
+    #[error(transparent)]
+    Receive(#[from] ReceiveError),
+    #[error("malformed message on topic {topic:?}: {reason}")]
+    Malformed { topic: String, reason: String },
+}
+
+/// Subscribes to postcard-encoded `M`.
+pub struct EncodedSubscriber<M> {
+    bytes: BytesSubscriber,
+    _message: PhantomData<fn() -> M>,
+}
+
+impl<M: DeserializeOwned> EncodedSubscriber<M> {
+    pub fn open(node: &LocalNode, topic: &EncodedTopic<M>) -> Result<Self, OpenTopicError> {
+        Ok(Self { bytes: BytesSubscriber::open(node, topic.name(), topic.limits())?, _message: PhantomData })
+    }
+
+    /// The next message, if one is waiting. A malformed one is reported, and the next call moves on.
+    pub fn try_recv(&self) -> Result<Option<M>, EncodedReceiveError> {
+        let topic = &self.bytes.topic;
+        match self.bytes.port.receive().map_err(|e| ReceiveError { topic: topic.clone(), reason: format!("{e:?}") })? {
+            None => Ok(None),
+            Some(sample) => postcard::from_bytes(sample.payload())
+                .map(Some)
+                .map_err(|e| EncodedReceiveError::Malformed { topic: topic.clone(), reason: e.to_string() }),
+        }
+    }
+
+    pub fn wakeup(&self) -> &Wakeup {
+        &self.bytes.wakeup
+    }
+
+    pub fn topic(&self) -> &str {
+        &self.bytes.topic
+    }
+}
+
+/// Subscribes to raw bytes, for the gateway.
+pub struct BytesSubscriber {
+    topic: String,
+    port: RawSubscriber<ipc::Service, [u8], ()>,
+    wakeup: Wakeup,
+}
+
+impl BytesSubscriber {
+    pub fn open(node: &LocalNode, name: &str, limits: crate::TopicLimits) -> Result<Self, OpenTopicError> {
+        let port = open_pubsub!(node, name, limits, [u8])?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| OpenTopicError::new(name, "subscriber", e))?;
+        Ok(Self { topic: name.to_owned(), port, wakeup: listener(node, name, limits)? })
+    }
+
+    /// Hands the next waiting message's bytes to `take`, straight from shared memory.
+    pub fn try_recv_with<R>(&self, take: impl FnOnce(&[u8]) -> R) -> Result<Option<R>, ReceiveError> {
+        let sample = self.port.receive().map_err(|e| ReceiveError { topic: self.topic.clone(), reason: format!("{e:?}") })?;
+        Ok(sample.map(|sample| take(sample.payload())))
+    }
+
+    pub fn wakeup(&self) -> &Wakeup {
+        &self.wakeup
+    }
+
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+}

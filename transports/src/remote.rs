@@ -1,0 +1,203 @@
+//! Across hosts: a zenoh session with multicast scouting off and endpoints given explicitly, so a
+//! boat dials the central computer and nothing else.
+
+use std::time::Duration;
+
+use zenoh::handlers::FifoChannelHandler;
+pub use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher as ZenohPublisher, Subscriber as ZenohSubscriber};
+use zenoh::sample::Sample;
+use zenoh::{Session, Wait};
+
+/// How a host takes part in the zenoh network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LinkRole {
+    /// The central computer: listens and routes between the hosts that dial it.
+    Router,
+    /// A boat or camera laptop: dials the central computer only.
+    Client,
+    /// A host that only talks to the peers it lists (tests, tools).
+    Peer,
+}
+
+impl LinkRole {
+    fn zenoh_mode(self) -> &'static str {
+        match self {
+            LinkRole::Router => "router",
+            LinkRole::Client => "client",
+            LinkRole::Peer => "peer",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LinkConfig {
+    pub role: LinkRole,
+    pub listen: Vec<String>,
+    pub connect: Vec<String>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum OpenSessionError {
+    #[error("invalid zenoh setting {key}: {reason}")]
+    Config { key: &'static str, reason: String },
+    #[error("cannot open zenoh session (listen {listen:?}, connect {connect:?}): {reason}")]
+    Open { listen: Vec<String>, connect: Vec<String>, reason: String },
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("zenoh {what} on {key:?} failed: {reason}")]
+pub struct RemoteError {
+    pub what: &'static str,
+    pub key: String,
+    pub reason: String,
+}
+
+impl RemoteError {
+    fn new(what: &'static str, key: &str, reason: impl std::fmt::Display) -> Self {
+        Self { what, key: key.to_owned(), reason: reason.to_string() }
+    }
+}
+
+/// One host's zenoh session.
+#[derive(Clone)]
+pub struct RemoteSession {
+    session: Session,
+}
+
+impl RemoteSession {
+    pub fn open(link: &LinkConfig) -> Result<Self, OpenSessionError> {
+        let mut config = zenoh::Config::default();
+        let json = |v: &[String]| serde_json_array(v);
+        let settings: [(&'static str, String); 6] = [
+            ("mode", format!("\"{}\"", link.role.zenoh_mode())),
+            ("scouting/multicast/enabled", "false".into()),
+            // Gossip would let clients learn of and dial each other; boats dial the centre only.
+            ("scouting/gossip/enabled", "false".into()),
+            ("listen/endpoints", json(&link.listen)),
+            ("connect/endpoints", json(&link.connect)),
+            // A boat that starts before the central computer keeps dialling instead of failing.
+            ("connect/timeout_ms", if link.role == LinkRole::Client { "-1".into() } else { "0".into() }),
+        ];
+        for (key, value) in settings {
+            config
+                .insert_json5(key, &value)
+                .map_err(|e| OpenSessionError::Config { key, reason: e.to_string() })?;
+        }
+        if link.role == LinkRole::Client {
+            config
+                .insert_json5("connect/exit_on_failure", "false")
+                .map_err(|e| OpenSessionError::Config { key: "connect/exit_on_failure", reason: e.to_string() })?;
+        }
+        let session = zenoh::open(config).wait().map_err(|e| OpenSessionError::Open {
+            listen: link.listen.clone(),
+            connect: link.connect.clone(),
+            reason: e.to_string(),
+        })?;
+        Ok(Self { session })
+    }
+
+    pub fn publisher(&self, key: &str) -> Result<RemotePublisher, RemoteError> {
+        let publisher = self
+            .session
+            .declare_publisher(key.to_owned())
+            .wait()
+            .map_err(|e| RemoteError::new("publisher", key, e))?;
+        Ok(RemotePublisher { key: key.to_owned(), publisher })
+    }
+
+    pub fn subscriber(&self, key: &str) -> Result<RemoteSubscriber, RemoteError> {
+        let subscriber = self
+            .session
+            .declare_subscriber(key.to_owned())
+            .wait()
+            .map_err(|e| RemoteError::new("subscriber", key, e))?;
+        Ok(RemoteSubscriber { key: key.to_owned(), subscriber })
+    }
+
+    /// Announces that `key` (a host or an actor) is alive for as long as the token is held.
+    pub fn liveliness_token(&self, key: &str) -> Result<LivelinessToken, RemoteError> {
+        self.session
+            .liveliness()
+            .declare_token(key.to_owned())
+            .wait()
+            .map_err(|e| RemoteError::new("liveliness token", key, e))
+    }
+
+    /// The keys of the live tokens matching `pattern`.
+    pub fn alive(&self, pattern: &str, timeout: Duration) -> Result<Vec<String>, RemoteError> {
+        let replies = self
+            .session
+            .liveliness()
+            .get(pattern.to_owned())
+            .timeout(timeout)
+            .wait()
+            .map_err(|e| RemoteError::new("liveliness query", pattern, e))?;
+        let mut keys = Vec::new();
+        while let Ok(reply) = replies.recv() {
+            if let Ok(sample) = reply.result() {
+                keys.push(sample.key_expr().as_str().to_owned());
+            }
+        }
+        keys.sort();
+        Ok(keys)
+    }
+
+    /// The session itself, for request-reply (queryables) that the control plane builds on.
+    pub fn zenoh(&self) -> &Session {
+        &self.session
+    }
+}
+
+fn serde_json_array(values: &[String]) -> String {
+    let quoted: Vec<String> = values.iter().map(|v| format!("{v:?}")).collect();
+    format!("[{}]", quoted.join(","))
+}
+
+pub struct RemotePublisher {
+    key: String,
+    publisher: ZenohPublisher<'static>,
+}
+
+impl RemotePublisher {
+    pub fn put(&self, bytes: &[u8]) -> Result<(), RemoteError> {
+        self.publisher.put(bytes.to_vec()).wait().map_err(|e| RemoteError::new("put", &self.key, e))
+    }
+
+    pub fn key(&self) -> &str {
+        &self.key
+    }
+}
+
+pub struct RemoteSubscriber {
+    key: String,
+    subscriber: ZenohSubscriber<FifoChannelHandler<Sample>>,
+}
+
+impl RemoteSubscriber {
+    /// The next message's key and bytes, waiting at most `timeout`.
+    pub fn recv_timeout(&self, timeout: Duration) -> Result<Option<(String, Vec<u8>)>, RemoteError> {
+        match self.subscriber.recv_timeout(timeout) {
+            Ok(Some(sample)) => {
+                Ok(Some((sample.key_expr().as_str().to_owned(), sample.payload().to_bytes().into_owned())))
+            }
+            Ok(None) => Ok(None),
+            Err(e) => Err(RemoteError::new("receive", &self.key, e)),
+        }
+    }
+
+    pub fn try_recv(&self) -> Result<Option<(String, Vec<u8>)>, RemoteError> {
+        match self.subscriber.try_recv() {
+            Ok(Some(sample)) => {
+                Ok(Some((sample.key_expr().as_str().to_owned(), sample.payload().to_bytes().into_owned())))
+            }
+            Ok(None) => Ok(None),
+            Err(e) => Err(RemoteError::new("receive", &self.key, e)),
+        }
+    }
+
+    pub fn key(&self) -> &str {
+        &self.key
+    }
+}

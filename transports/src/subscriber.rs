@@ -1,0 +1,72 @@
+//! Receiving fixed-size payloads straight out of shared memory.
+
+use std::fmt::Debug;
+use std::rc::Rc;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::subscriber::Subscriber as RawSubscriber;
+use iceoryx2::prelude::{ipc, ZeroCopySend};
+use iceoryx2::sample::Sample;
+
+use crate::deployment::LocalNode;
+use crate::publisher::{open_pubsub, open_wakeup, OpenTopicError};
+use crate::topic::Topic;
+
+#[derive(Debug, thiserror::Error)]
+#[error("could not receive on topic {topic:?}: {reason}")]
+pub struct ReceiveError {
+    pub topic: String,
+    pub reason: String,
+}
+
+/// The wake-up side of a topic: an event loop blocks on it until a publisher sends.
+pub type Wakeup = Rc<Listener<ipc::Service>>;
+
+/// Subscribes to `T` on one topic. Samples borrow shared memory; nothing is copied.
+pub struct Subscriber<T: Debug + ZeroCopySend + 'static> {
+    topic: String,
+    port: RawSubscriber<ipc::Service, T, ()>,
+    wakeup: Wakeup,
+}
+
+impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
+    pub fn open(node: &LocalNode, topic: &Topic<T>) -> Result<Self, OpenTopicError> {
+        let name = topic.name();
+        let port = open_pubsub!(node, name, topic.limits(), T)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| OpenTopicError::new(name, "subscriber", e))?;
+        let wakeup = listener(node, topic.name(), topic.limits())?;
+        Ok(Self { topic: name.to_owned(), port, wakeup })
+    }
+
+    /// The next sample, if one is waiting.
+    pub fn try_recv(&self) -> Result<Option<Sample<ipc::Service, T, ()>>, ReceiveError> {
+        self.port.receive().map_err(|e| ReceiveError { topic: self.topic.clone(), reason: format!("{e:?}") })
+    }
+
+    /// The newest waiting sample, dropping older ones (for state streams such as poses).
+    pub fn latest(&self) -> Result<Option<Sample<ipc::Service, T, ()>>, ReceiveError> {
+        let mut newest = None;
+        while let Some(sample) = self.try_recv()? {
+            newest = Some(sample);
+        }
+        Ok(newest)
+    }
+
+    pub fn wakeup(&self) -> &Wakeup {
+        &self.wakeup
+    }
+
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+}
+
+pub(crate) fn listener(node: &LocalNode, name: &str, limits: crate::TopicLimits) -> Result<Wakeup, OpenTopicError> {
+    let listener = open_wakeup(node, name, limits)?
+        .listener_builder()
+        .create()
+        .map_err(|e| OpenTopicError::new(name, "listener", e))?;
+    Ok(Rc::new(listener))
+}

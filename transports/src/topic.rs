@@ -1,0 +1,105 @@
+//! Topic declarations: a name, a payload type and the service limits every port agrees on.
+
+use std::marker::PhantomData;
+
+/// Limits of a topic's iceoryx2 service. Every publisher and subscriber of a topic opens it with the
+/// same declaration, so the service is created with these and not iceoryx2's defaults (which allow
+/// only two publishers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TopicLimits {
+    pub max_publishers: usize,
+    pub max_subscribers: usize,
+    /// Samples a subscriber can hold before the oldest is overwritten.
+    pub subscriber_buffer: usize,
+    /// Samples a late-joining subscriber receives on connect.
+    pub history: usize,
+    pub max_nodes: usize,
+}
+
+impl TopicLimits {
+    /// One stream of state (poses, ticks): a few writers, many readers, a short buffer.
+    pub const STATE: TopicLimits = TopicLimits {
+        max_publishers: 4,
+        max_subscribers: 32,
+        subscriber_buffer: 16,
+        history: 1,
+        max_nodes: 64,
+    };
+
+    /// Many writers into one stream (telemetry, logs): every actor of a host publishes.
+    pub const FAN_IN: TopicLimits = TopicLimits {
+        max_publishers: 128,
+        max_subscribers: 8,
+        subscriber_buffer: 256,
+        history: 0,
+        max_nodes: 160,
+    };
+}
+
+impl Default for TopicLimits {
+    fn default() -> Self {
+        Self::STATE
+    }
+}
+
+/// A topic of fixed-size `#[repr(C)]` payloads, sent by loan.
+#[derive(Debug)]
+pub struct Topic<T> {
+    name: String,
+    limits: TopicLimits,
+    _payload: PhantomData<fn() -> T>,
+}
+
+impl<T> Topic<T> {
+    pub fn new(name: impl Into<String>, limits: TopicLimits) -> Self {
+        Self { name: name.into(), limits, _payload: PhantomData }
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn limits(&self) -> TopicLimits {
+        self.limits
+    }
+}
+
+impl<T> Clone for Topic<T> {
+    fn clone(&self) -> Self {
+        Self::new(self.name.clone(), self.limits)
+    }
+}
+
+/// A topic of variable-size messages, postcard-encoded into a `[u8]` slice.
+#[derive(Debug)]
+pub struct EncodedTopic<M> {
+    name: String,
+    limits: TopicLimits,
+    /// Largest encoded message the publisher sizes its first segment for; larger ones reallocate.
+    initial_max_len: usize,
+    _message: PhantomData<fn() -> M>,
+}
+
+impl<M> EncodedTopic<M> {
+    pub fn new(name: impl Into<String>, limits: TopicLimits, initial_max_len: usize) -> Self {
+        Self { name: name.into(), limits, initial_max_len, _message: PhantomData }
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn limits(&self) -> TopicLimits {
+        self.limits
+    }
+
+    pub fn initial_max_len(&self) -> usize {
+        self.initial_max_len
+    }
+}
+
+impl<M> Clone for EncodedTopic<M> {
+    fn clone(&self) -> Self {
+        Self::new(self.name.clone(), self.limits, self.initial_max_len)
+    }
+}
