@@ -1,0 +1,170 @@
+//! Spawning a worker's OS process and signalling and reaping it safely.
+
+use std::fs::File;
+use std::io;
+use std::os::fd::{AsFd, AsRawFd, BorrowedFd, OwnedFd, RawFd};
+use std::os::unix::process::CommandExt;
+use std::process::{Child, Command, ExitStatus, Stdio};
+
+use crate::spec::WorkerSpec;
+use crate::sys;
+
+/// The environment variable naming the inherited descriptor a child writes heartbeats to.
+pub const HEARTBEAT_FD_ENV: &str = "FLOTILLA_HEARTBEAT_FD";
+
+/// The descriptor number a child finds its heartbeat pipe at. Fixed and single-digit, so
+/// that even `dash` can write to it (`printf x >&$FLOTILLA_HEARTBEAT_FD`).
+const HEARTBEAT_FD: RawFd = 3;
+
+/// A live (or exited but unreaped) child. Its pid cannot be reused before [`try_reap`]
+/// succeeds, and signals go through its pidfd, so no signal can reach a stranger.
+///
+/// [`try_reap`]: Process::try_reap
+#[derive(Debug)]
+pub(crate) struct Process {
+    child: Child,
+    pidfd: OwnedFd,
+}
+
+/// A spawned child with the read ends of its pipes, all non-blocking.
+#[derive(Debug)]
+pub(crate) struct Spawned {
+    pub(crate) process: Process,
+    pub(crate) stdout: File,
+    pub(crate) stderr: File,
+    pub(crate) heartbeat: Option<File>,
+}
+
+impl Process {
+    pub(crate) fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Readable once the process has exited.
+    pub(crate) fn exit_fd(&self) -> BorrowedFd<'_> {
+        self.pidfd.as_fd()
+    }
+
+    pub(crate) fn signal(&self, signal: libc::c_int) -> io::Result<()> {
+        sys::pidfd_send_signal(self.pidfd.as_fd(), signal)
+    }
+
+    /// The exit status if the process has exited; reaps it.
+    pub(crate) fn try_reap(&mut self) -> io::Result<Option<ExitStatus>> {
+        self.child.try_wait()
+    }
+}
+
+/// Starts `spec`'s program with stdin from `/dev/null`, stdout and stderr piped, a parent-death
+/// signal of SIGKILL and, if it has a heartbeat deadline, the write end of a heartbeat pipe.
+///
+/// Must be called on the thread that will reap the child: the parent-death signal fires when
+/// the spawning *thread* exits.
+pub(crate) fn spawn(spec: &WorkerSpec) -> io::Result<Spawned> {
+    let heartbeat = match spec.heartbeat {
+        Some(_) => {
+            let (read, write) = sys::pipe()?;
+            let write = if write.as_raw_fd() < 3 {
+                sys::dup_above_stdio(write.as_fd())?
+            } else {
+                write
+            };
+            Some((read, write))
+        }
+        None => None,
+    };
+    let heartbeat_fd = heartbeat.as_ref().map(|(_, write)| write.as_raw_fd());
+
+    let mut command = Command::new(&spec.program);
+    command
+        .args(&spec.args)
+        .envs(spec.env.iter().map(|(key, value)| (key, value)))
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    match heartbeat_fd {
+        Some(_) => command.env(HEARTBEAT_FD_ENV, HEARTBEAT_FD.to_string()),
+        None => command.env_remove(HEARTBEAT_FD_ENV),
+    };
+    let parent = std::process::id();
+    // SAFETY: `prepare_child` makes only async-signal-safe calls.
+    unsafe { command.pre_exec(move || prepare_child(parent, heartbeat_fd)) };
+
+    let mut child = command.spawn()?;
+    // Only the child may hold the write end, so the pipe reports EOF when it is gone.
+    let heartbeat = heartbeat.map(|(read, _write)| read);
+    match adopt(&mut child, heartbeat) {
+        Ok((pidfd, stdout, stderr, heartbeat)) => Ok(Spawned {
+            process: Process { child, pidfd },
+            stdout,
+            stderr,
+            heartbeat,
+        }),
+        Err(error) => {
+            // Without its descriptors the child cannot be supervised; it must not linger.
+            let _ = child.kill();
+            let _ = child.wait();
+            Err(error)
+        }
+    }
+}
+
+type Adopted = (OwnedFd, File, File, Option<File>);
+
+fn adopt(child: &mut Child, heartbeat: Option<OwnedFd>) -> io::Result<Adopted> {
+    let pidfd = sys::pidfd_open(child.id())?;
+    let stdout = OwnedFd::from(
+        child
+            .stdout
+            .take()
+            .ok_or_else(|| io::Error::other("stdout was not piped"))?,
+    );
+    let stderr = OwnedFd::from(
+        child
+            .stderr
+            .take()
+            .ok_or_else(|| io::Error::other("stderr was not piped"))?,
+    );
+    for fd in [Some(&stdout), Some(&stderr), heartbeat.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        sys::set_nonblocking(fd.as_fd())?;
+    }
+    Ok((
+        pidfd,
+        File::from(stdout),
+        File::from(stderr),
+        heartbeat.map(File::from),
+    ))
+}
+
+/// Runs in the forked child before `exec`.
+fn prepare_child(parent: u32, heartbeat_fd: Option<RawFd>) -> io::Result<()> {
+    // SAFETY: prctl(PR_SET_PDEATHSIG) only sets a flag on the calling process.
+    if unsafe {
+        libc::prctl(
+            libc::PR_SET_PDEATHSIG,
+            libc::SIGKILL as libc::c_ulong,
+            0,
+            0,
+            0,
+        )
+    } == -1
+    {
+        return Err(io::Error::last_os_error());
+    }
+    // The supervisor may have died between fork and prctl; then no signal will ever come.
+    // SAFETY: getppid has no preconditions.
+    if u32::try_from(unsafe { libc::getppid() }).ok() != Some(parent) {
+        return Err(io::Error::from_raw_os_error(libc::ESRCH));
+    }
+    // Whatever the child inherited at HEARTBEAT_FD is replaced. It cannot be std's
+    // exec-error pipe: that pipe is created after the heartbeat pipe, which took the lowest
+    // free descriptors.
+    match heartbeat_fd {
+        Some(HEARTBEAT_FD) => sys::inherit_on_exec(HEARTBEAT_FD),
+        Some(fd) => sys::dup2(fd, HEARTBEAT_FD),
+        None => Ok(()),
+    }
+}

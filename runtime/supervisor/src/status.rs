@@ -1,0 +1,80 @@
+//! A snapshot of the tree for `status` displays and scripts.
+
+use std::time::Duration;
+
+use serde::Serialize;
+
+use crate::exit::ExitReason;
+use crate::spec::RestartType;
+
+/// Every node of the tree in pre-order: a supervisor, then its children in start order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TreeStatus {
+    pub nodes: Vec<NodeStatus>,
+}
+
+impl TreeStatus {
+    pub fn node(&self, name: &str) -> Option<&NodeStatus> {
+        self.nodes.iter().find(|node| node.name == name)
+    }
+
+    pub fn workers(&self) -> impl Iterator<Item = &NodeStatus> {
+        self.nodes
+            .iter()
+            .filter(|node| node.kind == NodeKind::Worker)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NodeStatus {
+    pub name: String,
+    /// Names from the root down to this node, joined by `/`.
+    pub path: String,
+    /// The supervising node; `None` for the root.
+    pub parent: Option<String>,
+    pub kind: NodeKind,
+    pub state: NodeState,
+    /// Set while a worker's process exists (until it is reaped).
+    pub pid: Option<u32>,
+    /// How often the node was started again after its first start: by its own failure, a
+    /// sibling's failure under `OneForAll`/`RestForOne`, its supervisor's restart or an
+    /// operator's `restart`.
+    pub restarts: u32,
+    /// Always `Permanent` for supervisors.
+    pub restart_type: RestartType,
+    /// Time since the current run started; `None` while not running.
+    #[serde(
+        rename = "uptime_s",
+        serialize_with = "crate::serde_secs::serialize_option"
+    )]
+    pub uptime: Option<Duration>,
+    /// `last_exit_reason` as a sentence.
+    pub last_exit: Option<String>,
+    pub last_exit_reason: Option<ExitReason>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NodeKind {
+    Worker,
+    Supervisor,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NodeState {
+    /// Waiting for earlier siblings to start, or (for a worker with a heartbeat deadline)
+    /// spawned but not yet beating.
+    Starting,
+    Running,
+    /// Waiting for its backoff delay before a restart.
+    Backoff,
+    /// Asked to stop (SIGTERM sent, or a supervisor stopping its children).
+    Stopping,
+    /// Stopped by the supervisor or an operator; an operator `restart` brings it back.
+    Stopped,
+    /// Ended on its own and is not restarted (temporary, or transient with a clean exit).
+    Exited,
+    /// A supervisor that gave up, or the child that made it give up.
+    Failed,
+}
