@@ -1,0 +1,454 @@
+//! Planar poses, velocities, wrenches and convex polygons: the vocabulary every model shares.
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Wraps an angle to (-pi, pi].
+pub fn wrap_angle(angle: f64) -> f64 {
+    let wrapped = (angle + PI).rem_euclid(TAU) - PI;
+    if wrapped <= -PI {
+        wrapped + TAU
+    } else {
+        wrapped
+    }
+}
+
+/// A planar pose: position in metres, heading in radians counter-clockwise from the x axis.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Pose2 {
+    pub x: f64,
+    pub y: f64,
+    pub heading: f64,
+}
+
+impl Pose2 {
+    pub const fn new(x: f64, y: f64, heading: f64) -> Self {
+        Self { x, y, heading }
+    }
+
+    pub fn position(&self) -> Vector2<f64> {
+        Vector2::new(self.x, self.y)
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.heading.is_finite()
+    }
+
+    /// A vector expressed in this pose's frame, rotated into the parent frame.
+    pub fn rotate(&self, v: Vector2<f64>) -> Vector2<f64> {
+        let (s, c) = self.heading.sin_cos();
+        Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+    }
+
+    /// A vector expressed in the parent frame, rotated into this pose's frame.
+    pub fn unrotate(&self, v: Vector2<f64>) -> Vector2<f64> {
+        let (s, c) = self.heading.sin_cos();
+        Vector2::new(c * v.x + s * v.y, -s * v.x + c * v.y)
+    }
+
+    /// A point given in this pose's frame, in the parent frame.
+    pub fn transform_point(&self, p: Vector2<f64>) -> Vector2<f64> {
+        self.position() + self.rotate(p)
+    }
+
+    /// A point given in the parent frame, in this pose's frame.
+    pub fn inverse_transform_point(&self, p: Vector2<f64>) -> Vector2<f64> {
+        self.unrotate(p - self.position())
+    }
+
+    /// `other` (expressed in this pose's frame) expressed in the parent frame.
+    pub fn compose(&self, other: &Pose2) -> Pose2 {
+        let p = self.transform_point(other.position());
+        Pose2::new(p.x, p.y, wrap_angle(self.heading + other.heading))
+    }
+
+    pub fn inverse(&self) -> Pose2 {
+        let p = self.unrotate(-self.position());
+        Pose2::new(p.x, p.y, wrap_angle(-self.heading))
+    }
+
+    /// This pose expressed in the frame of `base`.
+    pub fn relative_to(&self, base: &Pose2) -> Pose2 {
+        base.inverse().compose(self)
+    }
+}
+
+/// A planar velocity: linear (m/s) and yaw rate (rad/s); the frame (world or body) is named where used.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Twist2 {
+    pub x: f64,
+    pub y: f64,
+    pub yaw: f64,
+}
+
+impl Twist2 {
+    pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
+        Self { x, y, yaw }
+    }
+
+    pub fn linear(&self) -> Vector2<f64> {
+        Vector2::new(self.x, self.y)
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.yaw.is_finite()
+    }
+}
+
+/// A planar wrench: force (N) and yaw moment (N m); the frame is named where used.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Wrench2 {
+    pub x: f64,
+    pub y: f64,
+    pub yaw: f64,
+}
+
+impl Wrench2 {
+    pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
+        Self { x, y, yaw }
+    }
+
+    pub fn force(&self) -> Vector2<f64> {
+        Vector2::new(self.x, self.y)
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.yaw.is_finite()
+    }
+
+    /// The wrench about a body origin of a force applied at `lever` from that origin.
+    pub fn from_force_at(force: Vector2<f64>, lever: Vector2<f64>) -> Self {
+        Self::new(force.x, force.y, cross(lever, force))
+    }
+}
+
+impl std::ops::Add for Wrench2 {
+    type Output = Wrench2;
+    fn add(self, rhs: Wrench2) -> Wrench2 {
+        Wrench2::new(self.x + rhs.x, self.y + rhs.y, self.yaw + rhs.yaw)
+    }
+}
+
+impl std::ops::AddAssign for Wrench2 {
+    fn add_assign(&mut self, rhs: Wrench2) {
+        *self = *self + rhs;
+    }
+}
+
+/// The z component of the cross product of two planar vectors.
+pub fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// An axis-aligned rectangle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Rect {
+    pub min_x: f64,
+    pub min_y: f64,
+    pub max_x: f64,
+    pub max_y: f64,
+}
+
+impl Rect {
+    /// A rectangle of the given size centred at (`cx`, `cy`).
+    pub fn centred(cx: f64, cy: f64, width: f64, height: f64) -> Self {
+        Self {
+            min_x: cx - width / 2.0,
+            min_y: cy - height / 2.0,
+            max_x: cx + width / 2.0,
+            max_y: cy + height / 2.0,
+        }
+    }
+
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        x >= self.min_x && x <= self.max_x && y >= self.min_y && y <= self.max_y
+    }
+
+    pub fn overlaps(&self, other: &Rect) -> bool {
+        self.min_x <= other.max_x
+            && other.min_x <= self.max_x
+            && self.min_y <= other.max_y
+            && other.min_y <= self.max_y
+    }
+
+    pub fn is_valid(&self) -> bool {
+        [self.min_x, self.min_y, self.max_x, self.max_y]
+            .iter()
+            .all(|v| v.is_finite())
+            && self.min_x < self.max_x
+            && self.min_y < self.max_y
+    }
+
+    /// The bounding box of points, grown by `margin` on every side.
+    pub fn bounding(points: &[Vector2<f64>], margin: f64) -> Self {
+        let mut rect = Rect {
+            min_x: f64::INFINITY,
+            min_y: f64::INFINITY,
+            max_x: f64::NEG_INFINITY,
+            max_y: f64::NEG_INFINITY,
+        };
+        for p in points {
+            rect.min_x = rect.min_x.min(p.x - margin);
+            rect.min_y = rect.min_y.min(p.y - margin);
+            rect.max_x = rect.max_x.max(p.x + margin);
+            rect.max_y = rect.max_y.max(p.y + margin);
+        }
+        rect
+    }
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum PolygonError {
+    #[error("polygon has a non-finite vertex")]
+    NonFinite,
+    #[error("polygon has no area: its {0} points are fewer than three or all on one line")]
+    Degenerate(usize),
+}
+
+/// A convex polygon, vertices counter-clockwise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConvexPolygon {
+    vertices: Vec<Vector2<f64>>,
+}
+
+/// How deep two convex shapes overlap, and along which unit normal (pointing from the first to the second).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Penetration {
+    pub normal: Vector2<f64>,
+    pub depth: f64,
+}
+
+impl ConvexPolygon {
+    /// The convex hull of `points`.
+    pub fn hull_of(points: &[Vector2<f64>]) -> Result<Self, PolygonError> {
+        if points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+            return Err(PolygonError::NonFinite);
+        }
+        let vertices = convex_hull(points);
+        if vertices.len() < 3 {
+            return Err(PolygonError::Degenerate(points.len()));
+        }
+        Ok(Self { vertices })
+    }
+
+    /// A `length` x `width` rectangle centred at the origin, long side along x.
+    pub fn rectangle(length: f64, width: f64) -> Result<Self, PolygonError> {
+        let (a, b) = (length / 2.0, width / 2.0);
+        Self::hull_of(&[
+            Vector2::new(-a, -b),
+            Vector2::new(a, -b),
+            Vector2::new(a, b),
+            Vector2::new(-a, b),
+        ])
+    }
+
+    pub fn vertices(&self) -> &[Vector2<f64>] {
+        &self.vertices
+    }
+
+    /// This polygon (given in `pose`'s frame) in the parent frame.
+    pub fn transformed(&self, pose: &Pose2) -> ConvexPolygon {
+        ConvexPolygon {
+            vertices: self
+                .vertices
+                .iter()
+                .map(|v| pose.transform_point(*v))
+                .collect(),
+        }
+    }
+
+    /// The polygon mirrored through the origin.
+    pub fn negated(&self) -> ConvexPolygon {
+        // Point reflection keeps counter-clockwise order.
+        ConvexPolygon {
+            vertices: self.vertices.iter().map(|v| -v).collect(),
+        }
+    }
+
+    /// The Minkowski sum (the convolution of the two shapes' indicator functions, thresholded).
+    pub fn minkowski_sum(&self, other: &ConvexPolygon) -> ConvexPolygon {
+        let sums: Vec<Vector2<f64>> = self
+            .vertices
+            .iter()
+            .flat_map(|a| other.vertices.iter().map(move |b| a + b))
+            .collect();
+        ConvexPolygon {
+            vertices: convex_hull(&sums),
+        }
+    }
+
+    /// Whether `p` lies inside or on the boundary.
+    pub fn contains(&self, p: Vector2<f64>) -> bool {
+        let n = self.vertices.len();
+        (0..n).all(|i| {
+            let a = self.vertices[i];
+            let b = self.vertices[(i + 1) % n];
+            cross(b - a, p - a) >= -1e-12
+        })
+    }
+
+    pub fn centroid(&self) -> Vector2<f64> {
+        centroid(&self.vertices)
+    }
+
+    pub fn bounds(&self) -> Rect {
+        Rect::bounding(&self.vertices, 0.0)
+    }
+
+    /// Separating-axis overlap test with the minimum translation to separate.
+    pub fn penetration(&self, other: &ConvexPolygon) -> Option<Penetration> {
+        penetration(&self.vertices, &other.vertices)
+    }
+}
+
+/// Centroid of a polygon's vertices (the mean vertex: enough for contact normals).
+pub fn centroid(vertices: &[Vector2<f64>]) -> Vector2<f64> {
+    let sum = vertices.iter().fold(Vector2::zeros(), |acc, v| acc + v);
+    sum / vertices.len().max(1) as f64
+}
+
+/// Separating-axis test of two convex counter-clockwise polygons; the normal points from `a` to `b`.
+pub fn penetration(a: &[Vector2<f64>], b: &[Vector2<f64>]) -> Option<Penetration> {
+    let mut best = Penetration {
+        normal: Vector2::zeros(),
+        depth: f64::INFINITY,
+    };
+    for polygon in [a, b] {
+        let n = polygon.len();
+        for i in 0..n {
+            let edge = polygon[(i + 1) % n] - polygon[i];
+            let norm = edge.norm();
+            if norm < 1e-15 {
+                continue;
+            }
+            let axis = Vector2::new(edge.y, -edge.x) / norm;
+            let (a_min, a_max) = project(a, axis);
+            let (b_min, b_max) = project(b, axis);
+            let overlap = (a_max - b_min).min(b_max - a_min);
+            if overlap <= 0.0 {
+                return None;
+            }
+            if overlap < best.depth {
+                best = Penetration {
+                    normal: axis,
+                    depth: overlap,
+                };
+            }
+        }
+    }
+    if !best.depth.is_finite() {
+        return None;
+    }
+    if (centroid(b) - centroid(a)).dot(&best.normal) < 0.0 {
+        best.normal = -best.normal;
+    }
+    Some(best)
+}
+
+fn project(polygon: &[Vector2<f64>], axis: Vector2<f64>) -> (f64, f64) {
+    polygon
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            let d = v.dot(&axis);
+            (lo.min(d), hi.max(d))
+        })
+}
+
+/// Andrew's monotone chain; drops collinear points; counter-clockwise.
+fn convex_hull(points: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
+    let mut sorted: Vec<Vector2<f64>> = points.to_vec();
+    sorted.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    sorted.dedup();
+    if sorted.len() < 3 {
+        return sorted;
+    }
+    let mut hull = half_hull(sorted.iter());
+    hull.extend(half_hull(sorted.iter().rev()));
+    hull
+}
+
+/// One chain of the monotone-chain hull, without its last point (the next chain's first).
+fn half_hull<'a>(points: impl Iterator<Item = &'a Vector2<f64>>) -> Vec<Vector2<f64>> {
+    let mut chain: Vec<Vector2<f64>> = Vec::new();
+    for p in points {
+        while chain.len() >= 2
+            && cross(
+                chain[chain.len() - 1] - chain[chain.len() - 2],
+                p - chain[chain.len() - 2],
+            ) <= 1e-15
+        {
+            chain.pop();
+        }
+        chain.push(*p);
+    }
+    chain.pop();
+    chain
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrapped_angles_stay_in_the_half_open_interval() {
+        for k in -20..=20 {
+            let a = wrap_angle(0.3 + k as f64 * TAU);
+            assert!((a - 0.3).abs() < 1e-9);
+        }
+        assert!((wrap_angle(PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn composing_a_pose_with_its_inverse_gives_identity() {
+        let p = Pose2::new(1.5, -2.0, 2.5);
+        let id = p.compose(&p.inverse());
+        assert!(id.x.abs() < 1e-12 && id.y.abs() < 1e-12 && id.heading.abs() < 1e-12);
+        let q = Pose2::new(-0.3, 0.7, -1.0);
+        let back = p.compose(&q.relative_to(&p));
+        assert!((back.x - q.x).abs() < 1e-12 && (back.y - q.y).abs() < 1e-12);
+        assert!(wrap_angle(back.heading - q.heading).abs() < 1e-12);
+    }
+
+    #[test]
+    fn minkowski_sum_of_two_squares_is_the_square_of_summed_sides() {
+        let a = ConvexPolygon::rectangle(2.0, 2.0).unwrap();
+        let b = ConvexPolygon::rectangle(1.0, 1.0).unwrap();
+        let sum = a.minkowski_sum(&b);
+        assert_eq!(sum.vertices().len(), 4);
+        assert!(sum.contains(Vector2::new(1.49, 1.49)));
+        assert!(!sum.contains(Vector2::new(1.51, 0.0)));
+    }
+
+    #[test]
+    fn penetration_depth_and_normal_match_overlapping_boxes() {
+        let a = ConvexPolygon::rectangle(2.0, 1.0).unwrap();
+        let b = a.transformed(&Pose2::new(1.9, 0.2, 0.0));
+        let pen = a.penetration(&b).unwrap();
+        assert!((pen.depth - 0.1).abs() < 1e-12);
+        assert!((pen.normal - Vector2::new(1.0, 0.0)).norm() < 1e-12);
+        assert!(a
+            .penetration(&a.transformed(&Pose2::new(2.1, 0.0, 0.0)))
+            .is_none());
+    }
+
+    #[test]
+    fn collinear_points_are_rejected_as_a_polygon() {
+        let line = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(1.0, 1.0),
+            Vector2::new(2.0, 2.0),
+        ];
+        assert_eq!(
+            ConvexPolygon::hull_of(&line),
+            Err(PolygonError::Degenerate(3))
+        );
+        assert_eq!(
+            ConvexPolygon::hull_of(&[Vector2::new(f64::NAN, 0.0)]),
+            Err(PolygonError::NonFinite)
+        );
+    }
+}

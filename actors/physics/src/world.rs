@@ -1,0 +1,1041 @@
+//! The pool: hulls, fixed obstacles, land-anchored pieces, contact, docking, disturbances.
+//!
+//! `World::step(dt, commands)` advances the pool by `dt` in equal substeps of at most
+//! `WorldConfig::step_s`, so a given sequence of steps and commands reproduces the same run for the
+//! same seed. Contact between hulls, with the pool walls and with obstacles is a penalty
+//! spring-damper on the separating-axis overlap. Land-anchored pieces are module-sized bodies that
+//! never move; their connectors are passive: hooks always swept, and each loop's winch closes to
+//! full tension as soon as a hook catches it.
+
+use std::collections::BTreeSet;
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::disturbance::{DisturbanceError, DisturbanceParams, Disturbances};
+use crate::docking::{
+    DockingError, DockingModel, DockingParams, HookCommand, HookContact, HookState, Mechanism,
+    MechanismCommand, WinchCommand, WinchState,
+};
+use crate::geometry::{centroid, cross, penetration, ConvexPolygon, Pose2, Rect, Twist2, Wrench2};
+use crate::hull::{HullParams, HullParamsError, HullState};
+use crate::thrusters::ThrusterLayout;
+
+/// A body in the pool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum BodyId {
+    Boat(u32),
+    Anchored(u32),
+}
+
+/// What one boat's actuators are told for the next step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct BoatCommand {
+    /// Force of each jet (N), in `ThrusterLayout` order; clamped to the jets' limit.
+    pub thrust_n: [f64; 4],
+    pub mechanism: MechanismCommand,
+}
+
+/// Things that happened during a step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum WorldEvent {
+    /// Hook `hook` of `male` caught loop `loop_index` of `female`.
+    Captured {
+        male: BodyId,
+        female: BodyId,
+        hook: u8,
+        loop_index: u8,
+    },
+    /// The caught loop's winch reached its tension: the two are docked.
+    Docked { male: BodyId, female: BodyId },
+    /// The hook let go.
+    Released { male: BodyId, female: BodyId },
+    /// A swept hook started striking another hull, pushing the two apart.
+    HookStruck { male: BodyId, struck: BodyId },
+    /// Two hulls not joined by a connection started touching.
+    ContactBegan { a: BodyId, b: BodyId },
+    /// A boat started touching the pool wall.
+    WallContact { boat: u32 },
+    /// A boat started touching a fixed obstacle.
+    ObstacleContact { boat: u32, obstacle: u32 },
+}
+
+/// Ground truth of one boat: for the cameras only.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GroundTruth {
+    pub boat: u32,
+    pub time_s: f64,
+    pub pose: Pose2,
+    /// World-frame velocity.
+    pub velocity: Twist2,
+}
+
+/// Penalty contact between hulls, walls and obstacles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactParams {
+    pub stiffness_n_m: f64,
+    pub damping_n_s_m: f64,
+}
+
+impl Default for ContactParams {
+    /// Stiff enough that a 0.2 m/s impact sinks about 1 cm, damped to about a third of critical.
+    fn default() -> Self {
+        Self {
+            stiffness_n_m: 2000.0,
+            damping_n_s_m: 40.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldConfig {
+    /// The pool walls.
+    pub pool: Rect,
+    /// Largest integration substep (s).
+    pub step_s: f64,
+    pub hull: HullParams,
+    pub thrusters: ThrusterLayout,
+    pub docking: DockingParams,
+    pub disturbances: DisturbanceParams,
+    pub contact: ContactParams,
+    pub seed: u64,
+}
+
+impl Default for WorldConfig {
+    /// The paper's 12.8 m x 3.7 m camera workspace centred at the origin, 10 ms steps, pool
+    /// disturbances, seed 0.
+    fn default() -> Self {
+        let hull = HullParams::default();
+        Self {
+            pool: Rect::centred(0.0, 0.0, 12.8, 3.7),
+            step_s: 0.01,
+            hull,
+            thrusters: ThrusterLayout::default(),
+            docking: DockingParams::for_hull(&hull),
+            disturbances: DisturbanceParams::pool(),
+            contact: ContactParams::default(),
+            seed: 0,
+        }
+    }
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum WorldError {
+    #[error("pool rectangle is empty or not finite")]
+    BadPool,
+    #[error("integration step {0} s must be finite and positive")]
+    BadStep(f64),
+    #[error("contact parameters must be finite and not negative")]
+    BadContact,
+    #[error(transparent)]
+    Hull(#[from] HullParamsError),
+    #[error(transparent)]
+    Docking(#[from] DockingError),
+    #[error(transparent)]
+    Disturbance(#[from] DisturbanceError),
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum PlaceError {
+    #[error("pose {0:?} is not finite")]
+    NonFinite(Pose2),
+    #[error("pose ({x}, {y}) lies outside the pool")]
+    OutsidePool { x: f64, y: f64 },
+    #[error("the world already holds {0} bodies of this kind")]
+    TooMany(usize),
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum StepError {
+    #[error("step {0} s must be finite and positive")]
+    BadDuration(f64),
+    #[error("{got} commands for {expected} boats")]
+    CommandCount { expected: usize, got: usize },
+    #[error("boat {boat} commanded a non-finite thrust")]
+    NonFiniteThrust { boat: u32 },
+    #[error("boat {boat} commanded winch tension {tension}, it must lie in [0, 1]")]
+    BadTension { boat: u32, tension: f64 },
+}
+
+/// A hook holding a loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Connection {
+    pub male: BodyId,
+    pub female: BodyId,
+    pub hook: u8,
+    pub loop_index: u8,
+    /// Whether `Docked` was reported for it.
+    pub docked: bool,
+}
+
+#[derive(Debug, Clone)]
+struct Body {
+    id: BodyId,
+    state: HullState,
+    mechanism: Mechanism,
+    /// Land-anchored: never moves, passive connectors.
+    fixed: bool,
+}
+
+/// The simulated pool.
+#[derive(Debug, Clone)]
+pub struct World {
+    config: WorldConfig,
+    docking: DockingModel,
+    disturbances: Disturbances,
+    time_s: f64,
+    bodies: Vec<Body>,
+    /// Body index of each boat and each anchored piece, by id.
+    boats: Vec<usize>,
+    anchored: Vec<usize>,
+    obstacles: Vec<(ConvexPolygon, Rect)>,
+    connections: Vec<Connection>,
+    touching: BTreeSet<(BodyId, BodyId)>,
+    walls: BTreeSet<u32>,
+    obstacle_contacts: BTreeSet<(u32, u32)>,
+    struck: BTreeSet<(BodyId, u8, BodyId)>,
+    // Per-substep scratch, kept to avoid allocating every step.
+    wrenches: Vec<Wrench2>,
+    corners: Vec<[Vector2<f64>; 4]>,
+    boxes: Vec<Rect>,
+    order: Vec<usize>,
+}
+
+fn index_of(boats: &[usize], anchored: &[usize], id: BodyId) -> Option<usize> {
+    match id {
+        BodyId::Boat(i) => boats.get(i as usize).copied(),
+        BodyId::Anchored(i) => anchored.get(i as usize).copied(),
+    }
+}
+
+/// How far beyond its hull a body's connectors reach, for the broad phase.
+fn connector_margin(params: &DockingParams) -> f64 {
+    params.hook_reach_m + params.loop_reach_m + 0.01
+}
+
+impl World {
+    pub fn new(config: WorldConfig) -> Result<Self, WorldError> {
+        if !config.pool.is_valid() {
+            return Err(WorldError::BadPool);
+        }
+        if !(config.step_s.is_finite() && config.step_s > 0.0) {
+            return Err(WorldError::BadStep(config.step_s));
+        }
+        let c = config.contact;
+        if !(c.stiffness_n_m.is_finite()
+            && c.stiffness_n_m >= 0.0
+            && c.damping_n_s_m.is_finite()
+            && c.damping_n_s_m >= 0.0)
+        {
+            return Err(WorldError::BadContact);
+        }
+        config.hull.validate()?;
+        let docking = DockingModel::new(config.docking)?;
+        let disturbances = Disturbances::new(config.disturbances, config.seed)?;
+        Ok(Self {
+            config,
+            docking,
+            disturbances,
+            time_s: 0.0,
+            bodies: Vec::new(),
+            boats: Vec::new(),
+            anchored: Vec::new(),
+            obstacles: Vec::new(),
+            connections: Vec::new(),
+            touching: BTreeSet::new(),
+            walls: BTreeSet::new(),
+            obstacle_contacts: BTreeSet::new(),
+            struck: BTreeSet::new(),
+            wrenches: Vec::new(),
+            corners: Vec::new(),
+            boxes: Vec::new(),
+            order: Vec::new(),
+        })
+    }
+
+    fn check_place(&self, pose: &Pose2) -> Result<(), PlaceError> {
+        if !pose.is_finite() {
+            return Err(PlaceError::NonFinite(*pose));
+        }
+        if !self.config.pool.contains(pose.x, pose.y) {
+            return Err(PlaceError::OutsidePool {
+                x: pose.x,
+                y: pose.y,
+            });
+        }
+        Ok(())
+    }
+
+    /// Adds a boat at rest; its id is the number of boats added before it.
+    pub fn add_boat(&mut self, pose: Pose2) -> Result<u32, PlaceError> {
+        self.check_place(&pose)?;
+        let id =
+            u32::try_from(self.boats.len()).map_err(|_| PlaceError::TooMany(self.boats.len()))?;
+        self.boats.push(self.bodies.len());
+        self.bodies.push(Body {
+            id: BodyId::Boat(id),
+            state: HullState::at_rest(pose),
+            mechanism: Mechanism::new(&self.config.docking),
+            fixed: false,
+        });
+        Ok(id)
+    }
+
+    /// Adds a land-anchored, module-sized piece (a ramp or pier end boats can dock to).
+    pub fn add_anchored(&mut self, pose: Pose2) -> Result<u32, PlaceError> {
+        self.check_place(&pose)?;
+        let id = u32::try_from(self.anchored.len())
+            .map_err(|_| PlaceError::TooMany(self.anchored.len()))?;
+        self.anchored.push(self.bodies.len());
+        let mut mechanism = Mechanism::new(&self.config.docking);
+        mechanism.hooks = [HookState::Swept; 2];
+        self.bodies.push(Body {
+            id: BodyId::Anchored(id),
+            state: HullState::at_rest(pose),
+            mechanism,
+            fixed: true,
+        });
+        Ok(id)
+    }
+
+    /// Adds a fixed convex obstacle (world frame); returns its index.
+    pub fn add_obstacle(&mut self, polygon: ConvexPolygon) -> u32 {
+        let bounds = polygon.bounds();
+        self.obstacles.push((polygon, bounds));
+        u32::try_from(self.obstacles.len() - 1).unwrap_or(u32::MAX)
+    }
+
+    pub fn config(&self) -> &WorldConfig {
+        &self.config
+    }
+
+    pub fn docking(&self) -> &DockingModel {
+        &self.docking
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    pub fn boat_count(&self) -> usize {
+        self.boats.len()
+    }
+
+    pub fn boat(&self, boat: u32) -> Option<&HullState> {
+        let index = *self.boats.get(boat as usize)?;
+        Some(&self.bodies[index].state)
+    }
+
+    pub fn mechanism(&self, body: BodyId) -> Option<&Mechanism> {
+        let index = index_of(&self.boats, &self.anchored, body)?;
+        Some(&self.bodies[index].mechanism)
+    }
+
+    pub fn connections(&self) -> &[Connection] {
+        &self.connections
+    }
+
+    /// Whether two bodies are joined by a connection (either way round).
+    pub fn connected(&self, a: BodyId, b: BodyId) -> bool {
+        self.connections
+            .iter()
+            .any(|c| (c.male == a && c.female == b) || (c.male == b && c.female == a))
+    }
+
+    /// Every boat's ground truth, by boat id.
+    pub fn ground_truth(&self) -> Vec<GroundTruth> {
+        self.boats
+            .iter()
+            .enumerate()
+            .map(|(id, &index)| {
+                let state = &self.bodies[index].state;
+                GroundTruth {
+                    boat: id as u32,
+                    time_s: self.time_s,
+                    pose: state.pose,
+                    velocity: state.world_velocity(),
+                }
+            })
+            .collect()
+    }
+
+    /// Advances the pool by `dt` seconds with one command per boat (by boat id).
+    pub fn step(
+        &mut self,
+        dt: f64,
+        commands: &[BoatCommand],
+    ) -> Result<Vec<WorldEvent>, StepError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(StepError::BadDuration(dt));
+        }
+        if commands.len() != self.boats.len() {
+            return Err(StepError::CommandCount {
+                expected: self.boats.len(),
+                got: commands.len(),
+            });
+        }
+        for (boat, command) in commands.iter().enumerate() {
+            let boat = boat as u32;
+            if command.thrust_n.iter().any(|f| !f.is_finite()) {
+                return Err(StepError::NonFiniteThrust { boat });
+            }
+            for winch in command.mechanism.winches {
+                if let WinchCommand::Close { tension } = winch {
+                    if !(0.0..=1.0).contains(&tension) {
+                        return Err(StepError::BadTension { boat, tension });
+                    }
+                }
+            }
+        }
+        let substeps = (dt / self.config.step_s).ceil().max(1.0) as usize;
+        let h = dt / substeps as f64;
+        let mut events = Vec::new();
+        for _ in 0..substeps {
+            self.substep(h, commands, &mut events);
+        }
+        Ok(events)
+    }
+
+    fn substep(&mut self, h: f64, commands: &[BoatCommand], events: &mut Vec<WorldEvent>) {
+        self.update_mechanisms(h, commands, events);
+        let n = self.bodies.len();
+        self.wrenches.clear();
+        self.wrenches.resize(n, Wrench2::default());
+        self.corners.clear();
+        self.boxes.clear();
+        let margin = connector_margin(&self.config.docking);
+        for body in &self.bodies {
+            let corners = self.config.hull.corners(&body.state.pose);
+            self.boxes.push(Rect::bounding(&corners, margin));
+            self.corners.push(corners);
+        }
+
+        for (boat, &index) in self.boats.iter().enumerate() {
+            let body = &self.bodies[index];
+            let thrust = self
+                .config
+                .thrusters
+                .wrench(&self.config.thrusters.saturate(&commands[boat].thrust_n));
+            let force = body.state.pose.rotate(thrust.force());
+            self.wrenches[index] += Wrench2::new(force.x, force.y, thrust.yaw);
+            self.wrenches[index] += self.disturbances.wrench_on(&body.state.pose);
+        }
+
+        let mut touching = BTreeSet::new();
+        let mut struck = BTreeSet::new();
+        let mut compliant = vec![[false; 2]; n];
+        // Sweep and prune along x.
+        self.order.clear();
+        self.order.extend(0..n);
+        let boxes = &self.boxes;
+        self.order
+            .sort_by(|&a, &b| boxes[a].min_x.total_cmp(&boxes[b].min_x).then(a.cmp(&b)));
+        let order = std::mem::take(&mut self.order);
+        for (k, &i) in order.iter().enumerate() {
+            for &j in &order[k + 1..] {
+                if self.boxes[j].min_x > self.boxes[i].max_x {
+                    break;
+                }
+                if !self.boxes[i].overlaps(&self.boxes[j])
+                    || (self.bodies[i].fixed && self.bodies[j].fixed)
+                {
+                    continue;
+                }
+                let (a, b) = if i < j { (i, j) } else { (j, i) };
+                self.hull_contact(a, b, &mut touching);
+                self.hooks(a, b, &mut struck, &mut compliant, events);
+                self.hooks(b, a, &mut struck, &mut compliant, events);
+            }
+        }
+        self.order = order;
+        for (body, flags) in self.bodies.iter_mut().zip(&compliant) {
+            for (hook, &blocked) in body.mechanism.hooks.iter_mut().zip(flags) {
+                if *hook != HookState::Retracted {
+                    *hook = if blocked {
+                        HookState::CompliantRetraction
+                    } else {
+                        HookState::Swept
+                    };
+                }
+            }
+        }
+        self.walls_and_obstacles(events);
+        self.connection_forces();
+
+        for pair in touching.difference(&self.touching) {
+            events.push(WorldEvent::ContactBegan {
+                a: pair.0,
+                b: pair.1,
+            });
+        }
+        self.touching = touching;
+        for key in struck.difference(&self.struck) {
+            events.push(WorldEvent::HookStruck {
+                male: key.0,
+                struck: key.2,
+            });
+        }
+        self.struck = struck;
+
+        let current = self.disturbances.current();
+        for (body, wrench) in self.bodies.iter_mut().zip(&self.wrenches) {
+            if !body.fixed {
+                body.state.step(&self.config.hull, h, *wrench, current);
+            }
+        }
+        self.disturbances.advance(h);
+        self.time_s += h;
+    }
+
+    fn update_mechanisms(
+        &mut self,
+        h: f64,
+        commands: &[BoatCommand],
+        events: &mut Vec<WorldEvent>,
+    ) {
+        let params = self.config.docking;
+        for index in 0..self.bodies.len() {
+            let command = match self.bodies[index].id {
+                BodyId::Boat(id) => commands[id as usize].mechanism,
+                anchored @ BodyId::Anchored(_) => {
+                    let held = |l: u8| {
+                        self.connections
+                            .iter()
+                            .any(|c| c.female == anchored && c.loop_index == l)
+                    };
+                    let winch = |l: u8| {
+                        if held(l) {
+                            WinchCommand::Close { tension: 1.0 }
+                        } else {
+                            WinchCommand::Extend
+                        }
+                    };
+                    MechanismCommand {
+                        hooks: [HookCommand::Sweep; 2],
+                        winches: [winch(0), winch(1)],
+                    }
+                }
+            };
+            self.bodies[index].mechanism.apply(&params, &command, h);
+        }
+        let (bodies, boats, anchored) = (&self.bodies, &self.boats, &self.anchored);
+        let mechanism_of = |id: BodyId| index_of(boats, anchored, id).map(|i| bodies[i].mechanism);
+        self.connections.retain(|c| {
+            let held = mechanism_of(c.male).is_some_and(|m| m.hook_ready(c.hook as usize));
+            if !held {
+                events.push(WorldEvent::Released {
+                    male: c.male,
+                    female: c.female,
+                });
+            }
+            held
+        });
+        for c in &mut self.connections {
+            let tensioned = mechanism_of(c.female)
+                .is_some_and(|m| m.winches[c.loop_index as usize].state == WinchState::Tensioned);
+            if tensioned && !c.docked {
+                c.docked = true;
+                events.push(WorldEvent::Docked {
+                    male: c.male,
+                    female: c.female,
+                });
+            }
+        }
+    }
+
+    /// Applies `force` (world) at world point `at` to body `index`.
+    fn push(&mut self, index: usize, force: Vector2<f64>, at: Vector2<f64>) {
+        let lever = at - self.bodies[index].state.pose.position();
+        self.wrenches[index] += Wrench2::from_force_at(force, lever);
+    }
+
+    fn hull_contact(&mut self, a: usize, b: usize, touching: &mut BTreeSet<(BodyId, BodyId)>) {
+        let Some(overlap) = penetration(&self.corners[a], &self.corners[b]) else {
+            return;
+        };
+        let normal = overlap.normal;
+        // The contact point: between the deepest corner of each hull into the other.
+        let deepest_a = self.corners[a]
+            .iter()
+            .copied()
+            .max_by(|p, q| p.dot(&normal).total_cmp(&q.dot(&normal)))
+            .unwrap_or_else(|| centroid(&self.corners[a]));
+        let deepest_b = self.corners[b]
+            .iter()
+            .copied()
+            .min_by(|p, q| p.dot(&normal).total_cmp(&q.dot(&normal)))
+            .unwrap_or_else(|| centroid(&self.corners[b]));
+        let at = (deepest_a + deepest_b) / 2.0;
+        let closing = (self.bodies[b].state.point_velocity(at)
+            - self.bodies[a].state.point_velocity(at))
+        .dot(&normal);
+        let c = self.config.contact;
+        let magnitude = (c.stiffness_n_m * overlap.depth - c.damping_n_s_m * closing).max(0.0);
+        self.push(b, normal * magnitude, at);
+        self.push(a, -normal * magnitude, at);
+        let (ida, idb) = (self.bodies[a].id, self.bodies[b].id);
+        if !self.connected(ida, idb) {
+            touching.insert((ida.min(idb), ida.max(idb)));
+        }
+    }
+
+    /// Hooks of `male` against the hull and loops of `female`.
+    fn hooks(
+        &mut self,
+        male: usize,
+        female: usize,
+        struck: &mut BTreeSet<(BodyId, u8, BodyId)>,
+        compliant: &mut [[bool; 2]],
+        events: &mut Vec<WorldEvent>,
+    ) {
+        let relative = self.bodies[female]
+            .state
+            .pose
+            .relative_to(&self.bodies[male].state.pose);
+        let params = *self.docking.params();
+        // Only a module on the male's north side can meet its hooks.
+        if relative.y <= 0.0
+            || relative.position().norm() > params.hull_length_m + 2.0 * connector_margin(&params)
+        {
+            return;
+        }
+        let (male_id, female_id) = (self.bodies[male].id, self.bodies[female].id);
+        for hook in 0..2u8 {
+            let h = hook as usize;
+            if !self.bodies[male].mechanism.hook_ready(h)
+                || self
+                    .connections
+                    .iter()
+                    .any(|c| c.male == male_id && c.hook == hook)
+            {
+                continue;
+            }
+            let male_pose = self.bodies[male].state.pose;
+            match self.docking.hook_contact(h, &relative) {
+                HookContact::Strike { normal, depth } => {
+                    let force = male_pose.rotate(normal) * (params.strike_stiffness_n_m * depth);
+                    let anchor = male_pose.transform_point(self.docking.hook_anchor(h));
+                    self.push(female, force, anchor);
+                    self.push(male, -force, anchor);
+                    struck.insert((male_id, hook, female_id));
+                    continue;
+                }
+                HookContact::Compliant => {
+                    let force = male_pose.rotate(Vector2::new(0.0, params.compliant_force_n));
+                    let anchor = male_pose.transform_point(self.docking.hook_anchor(h));
+                    self.push(female, force, anchor);
+                    self.push(male, -force, anchor);
+                    compliant[male][h] = true;
+                }
+                HookContact::Clear => {}
+            }
+            for loop_index in 0..2u8 {
+                let l = loop_index as usize;
+                let free = !self
+                    .connections
+                    .iter()
+                    .any(|c| c.female == female_id && c.loop_index == loop_index);
+                if free
+                    && self.bodies[female].mechanism.loop_catchable(l)
+                    && self.docking.catches(h, l, &relative)
+                {
+                    self.connections.push(Connection {
+                        male: male_id,
+                        female: female_id,
+                        hook,
+                        loop_index,
+                        docked: false,
+                    });
+                    events.push(WorldEvent::Captured {
+                        male: male_id,
+                        female: female_id,
+                        hook,
+                        loop_index,
+                    });
+                    break;
+                }
+            }
+        }
+    }
+
+    fn walls_and_obstacles(&mut self, events: &mut Vec<WorldEvent>) {
+        let c = self.config.contact;
+        let pool = self.config.pool;
+        let mut walls = BTreeSet::new();
+        let mut obstacle_contacts = BTreeSet::new();
+        for boat in 0..self.boats.len() {
+            let index = self.boats[boat];
+            let boat = boat as u32;
+            for k in 0..4 {
+                let corner = self.corners[index][k];
+                let outside = Vector2::new(
+                    (pool.min_x - corner.x).max(0.0) - (corner.x - pool.max_x).max(0.0),
+                    (pool.min_y - corner.y).max(0.0) - (corner.y - pool.max_y).max(0.0),
+                );
+                if outside == Vector2::zeros() {
+                    continue;
+                }
+                let depth = outside.norm();
+                let normal = outside / depth;
+                let closing = self.bodies[index].state.point_velocity(corner).dot(&normal);
+                let magnitude = (c.stiffness_n_m * depth - c.damping_n_s_m * closing).max(0.0);
+                self.push(index, normal * magnitude, corner);
+                walls.insert(boat);
+            }
+            for o in 0..self.obstacles.len() {
+                if !self.obstacles[o].1.overlaps(&self.boxes[index]) {
+                    continue;
+                }
+                let Some(overlap) =
+                    penetration(self.obstacles[o].0.vertices(), &self.corners[index])
+                else {
+                    continue;
+                };
+                let normal = overlap.normal;
+                let at = self.corners[index]
+                    .iter()
+                    .copied()
+                    .min_by(|p, q| p.dot(&normal).total_cmp(&q.dot(&normal)))
+                    .unwrap_or_else(|| self.bodies[index].state.pose.position());
+                let closing = -self.bodies[index].state.point_velocity(at).dot(&normal);
+                let magnitude =
+                    (c.stiffness_n_m * overlap.depth + c.damping_n_s_m * closing).max(0.0);
+                self.push(index, normal * magnitude, at);
+                obstacle_contacts.insert((boat, o as u32));
+            }
+        }
+        for &boat in walls.difference(&self.walls) {
+            events.push(WorldEvent::WallContact { boat });
+        }
+        for &(boat, obstacle) in obstacle_contacts.difference(&self.obstacle_contacts) {
+            events.push(WorldEvent::ObstacleContact { boat, obstacle });
+        }
+        self.walls = walls;
+        self.obstacle_contacts = obstacle_contacts;
+    }
+
+    fn connection_forces(&mut self) {
+        let params = *self.docking.params();
+        for k in 0..self.connections.len() {
+            let connection = self.connections[k];
+            let find = |id: BodyId| index_of(&self.boats, &self.anchored, id);
+            let (Some(m), Some(f)) = (find(connection.male), find(connection.female)) else {
+                continue;
+            };
+            let (male, female) = (&self.bodies[m], &self.bodies[f]);
+            let winch = female.mechanism.winches[connection.loop_index as usize];
+            let (stiffness, yaw_stiffness) = female
+                .mechanism
+                .connection_stiffness(&params, connection.loop_index as usize);
+            let p_male = male
+                .state
+                .pose
+                .transform_point(self.docking.hook_anchor(connection.hook as usize));
+            let p_female = female
+                .state
+                .pose
+                .transform_point(self.docking.loop_anchor(connection.loop_index as usize));
+            let d = p_female - p_male;
+            let distance = d.norm();
+            let mut force = Vector2::zeros();
+            if distance > winch.rope_m && distance > 1e-12 {
+                let along = d / distance;
+                let stretch_rate = (female.state.point_velocity(p_female)
+                    - male.state.point_velocity(p_male))
+                .dot(&along);
+                let pull =
+                    stiffness * (distance - winch.rope_m) + params.damping_n_s_m * stretch_rate;
+                force = along * pull.max(0.0);
+            }
+            let twist =
+                crate::geometry::wrap_angle(female.state.pose.heading - male.state.pose.heading);
+            let spin = female.state.velocity.yaw - male.state.velocity.yaw;
+            let tension = winch.tension;
+            let moment = yaw_stiffness * twist + tension * params.yaw_damping_n_m_s * spin;
+            let male_lever = p_male - male.state.pose.position();
+            let female_lever = p_female - female.state.pose.position();
+            self.wrenches[m] += Wrench2::new(force.x, force.y, cross(male_lever, force) + moment);
+            self.wrenches[f] +=
+                Wrench2::new(-force.x, -force.y, cross(female_lever, -force) - moment);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn calm_world() -> World {
+        World::new(WorldConfig {
+            disturbances: DisturbanceParams::calm(),
+            ..WorldConfig::default()
+        })
+        .unwrap()
+    }
+
+    fn forward(force: f64) -> BoatCommand {
+        // Pure surge: all four jets equal (see `thrusters`).
+        BoatCommand {
+            thrust_n: [force; 4],
+            ..BoatCommand::default()
+        }
+    }
+
+    #[test]
+    fn the_same_seed_and_steps_reproduce_the_same_run() {
+        let run = |seed: u64| {
+            let mut world = World::new(WorldConfig {
+                seed,
+                ..WorldConfig::default()
+            })
+            .unwrap();
+            for i in 0..5 {
+                world
+                    .add_boat(Pose2::new(-2.0 + i as f64 * 0.6, 0.1 * i as f64, 0.2))
+                    .unwrap();
+            }
+            let commands = vec![forward(0.1); 5];
+            for _ in 0..300 {
+                world.step(0.02, &commands).unwrap();
+            }
+            world.ground_truth()
+        };
+        assert_eq!(run(11), run(11));
+        assert_ne!(run(11), run(12));
+    }
+
+    #[test]
+    fn two_boats_driven_together_touch_and_do_not_pass_through() {
+        let mut world = calm_world();
+        world.add_boat(Pose2::new(-1.0, 0.0, 0.0)).unwrap();
+        world
+            .add_boat(Pose2::new(1.0, 0.0, std::f64::consts::PI))
+            .unwrap();
+        let mut began = 0;
+        for _ in 0..2000 {
+            let events = world.step(0.01, &[forward(0.3), forward(0.3)]).unwrap();
+            began += events
+                .iter()
+                .filter(|e| matches!(e, WorldEvent::ContactBegan { .. }))
+                .count();
+        }
+        let truth = world.ground_truth();
+        let gap = truth[1].pose.x - truth[0].pose.x;
+        assert!(began >= 1, "the boats should touch");
+        assert!(
+            gap > 0.45 && gap < 0.49,
+            "centres {gap} m apart: the hulls overlap too much or never met"
+        );
+    }
+
+    #[test]
+    fn a_boat_driven_into_the_wall_stays_in_the_pool() {
+        let mut world = calm_world();
+        world.add_boat(Pose2::new(5.5, 0.0, 0.0)).unwrap();
+        let mut wall = false;
+        for _ in 0..3000 {
+            let events = world.step(0.01, &[forward(0.5)]).unwrap();
+            wall |= events.contains(&WorldEvent::WallContact { boat: 0 });
+        }
+        let x = world.boat(0).unwrap().pose.x;
+        assert!(wall && x < 6.4 - 0.24 + 0.02 && x > 6.0, "boat at x = {x}");
+    }
+
+    #[test]
+    fn a_boat_driven_into_an_obstacle_is_stopped_by_it() {
+        let mut world = calm_world();
+        world.add_boat(Pose2::new(-1.0, 0.0, 0.0)).unwrap();
+        let pillar = ConvexPolygon::rectangle(0.4, 0.4).unwrap();
+        world.add_obstacle(pillar);
+        let mut hit = false;
+        for _ in 0..3000 {
+            let events = world.step(0.01, &[forward(0.4)]).unwrap();
+            hit |= events.contains(&WorldEvent::ObstacleContact {
+                boat: 0,
+                obstacle: 0,
+            });
+        }
+        let x = world.boat(0).unwrap().pose.x;
+        assert!(hit && x < -0.2 - 0.24 + 0.02, "boat at x = {x}");
+    }
+
+    /// A female boat north of a male one, offset by half a module (brick pattern), `gap` apart.
+    fn docking_pair(gap: f64) -> World {
+        let mut world = calm_world();
+        world.add_boat(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        let nominal = world.docking().docked_pose(1, 0);
+        world
+            .add_boat(Pose2::new(nominal.x, nominal.y + gap, 0.0))
+            .unwrap();
+        world
+    }
+
+    fn hooks_out_winch_closing(close: bool) -> [BoatCommand; 2] {
+        let male = BoatCommand {
+            mechanism: MechanismCommand {
+                hooks: [HookCommand::Sweep; 2],
+                ..MechanismCommand::default()
+            },
+            ..BoatCommand::default()
+        };
+        let winch = if close {
+            WinchCommand::Close { tension: 1.0 }
+        } else {
+            WinchCommand::Extend
+        };
+        let female = BoatCommand {
+            mechanism: MechanismCommand {
+                winches: [winch; 2],
+                ..MechanismCommand::default()
+            },
+            ..BoatCommand::default()
+        };
+        [male, female]
+    }
+
+    #[test]
+    fn a_hook_in_range_catches_the_loop_and_the_winch_pulls_the_boats_into_the_brick_pattern() {
+        let mut world = docking_pair(0.05);
+        let events = world.step(0.01, &hooks_out_winch_closing(false)).unwrap();
+        assert!(events.contains(&WorldEvent::Captured {
+            male: BodyId::Boat(0),
+            female: BodyId::Boat(1),
+            hook: 1,
+            loop_index: 0
+        }));
+        let mut docked = false;
+        for _ in 0..500 {
+            let events = world.step(0.01, &hooks_out_winch_closing(true)).unwrap();
+            docked |= events.contains(&WorldEvent::Docked {
+                male: BodyId::Boat(0),
+                female: BodyId::Boat(1),
+            });
+        }
+        assert!(docked);
+        let truth = world.ground_truth();
+        let relative = truth[1].pose.relative_to(&truth[0].pose);
+        let nominal = world.docking().docked_pose(1, 0);
+        assert!(
+            (relative.x - nominal.x).abs() < 0.01 && (relative.y - nominal.y).abs() < 0.01,
+            "{relative:?}"
+        );
+        assert!(relative.heading.abs() < 0.02);
+        // Retracting the hook releases the pair.
+        let mut released = false;
+        for _ in 0..10 {
+            let events = world
+                .step(0.01, &[BoatCommand::default(), BoatCommand::default()])
+                .unwrap();
+            released |= events.contains(&WorldEvent::Released {
+                male: BodyId::Boat(0),
+                female: BodyId::Boat(1),
+            });
+        }
+        assert!(released && world.connections().is_empty());
+    }
+
+    #[test]
+    fn a_hook_too_close_strikes_the_other_hull_and_pushes_the_boats_apart() {
+        let mut world = docking_pair(0.015);
+        let mut struck = false;
+        let mut captured = false;
+        for _ in 0..100 {
+            let events = world.step(0.01, &hooks_out_winch_closing(false)).unwrap();
+            struck |= events
+                .iter()
+                .any(|e| matches!(e, WorldEvent::HookStruck { .. }));
+            captured |= events
+                .iter()
+                .any(|e| matches!(e, WorldEvent::Captured { .. }));
+        }
+        let truth = world.ground_truth();
+        let gap = truth[1].pose.y - truth[0].pose.y - world.config().hull.width_m;
+        assert!(struck && gap > 0.015, "gap {gap}");
+        // Pushed out of the strike band, the hook then catches the loop.
+        assert!(captured);
+    }
+
+    #[test]
+    fn at_zero_distance_the_hook_retracts_compliantly_and_still_docks() {
+        let mut world = docking_pair(0.0);
+        let events = world.step(0.01, &hooks_out_winch_closing(false)).unwrap();
+        assert!(!events
+            .iter()
+            .any(|e| matches!(e, WorldEvent::HookStruck { .. })));
+        assert!(events
+            .iter()
+            .any(|e| matches!(e, WorldEvent::Captured { .. })));
+        let mechanism = world.mechanism(BodyId::Boat(0)).unwrap();
+        assert_eq!(mechanism.hooks[1], HookState::CompliantRetraction);
+    }
+
+    #[test]
+    fn a_boat_docks_to_a_land_anchored_piece() {
+        let mut world = calm_world();
+        world.add_anchored(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        // The boat is the female: its loops face the anchored piece's hooks.
+        let nominal = world.docking().docked_pose(0, 1);
+        world
+            .add_boat(Pose2::new(nominal.x, nominal.y + 0.05, 0.0))
+            .unwrap();
+        let events = world.step(0.01, &[BoatCommand::default()]).unwrap();
+        assert!(events.iter().any(|e| matches!(
+            e,
+            WorldEvent::Captured {
+                male: BodyId::Anchored(0),
+                ..
+            }
+        )));
+        let [_, close] = hooks_out_winch_closing(true);
+        let mut docked = false;
+        for _ in 0..300 {
+            let events = world.step(0.01, &[close]).unwrap();
+            docked |= events.contains(&WorldEvent::Docked {
+                male: BodyId::Anchored(0),
+                female: BodyId::Boat(0),
+            });
+        }
+        assert!(docked);
+        let pose = world.boat(0).unwrap().pose;
+        assert!((pose.y - nominal.y).abs() < 0.01, "{pose:?}");
+    }
+
+    #[test]
+    fn bad_steps_and_commands_are_rejected() {
+        let mut world = calm_world();
+        world.add_boat(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        assert_eq!(
+            world.step(0.0, &[BoatCommand::default()]),
+            Err(StepError::BadDuration(0.0))
+        );
+        assert_eq!(
+            world.step(0.01, &[]),
+            Err(StepError::CommandCount {
+                expected: 1,
+                got: 0
+            })
+        );
+        let nan = BoatCommand {
+            thrust_n: [f64::NAN, 0.0, 0.0, 0.0],
+            ..BoatCommand::default()
+        };
+        assert_eq!(
+            world.step(0.01, &[nan]),
+            Err(StepError::NonFiniteThrust { boat: 0 })
+        );
+        let mut tight = BoatCommand::default();
+        tight.mechanism.winches[0] = WinchCommand::Close { tension: 2.0 };
+        assert_eq!(
+            world.step(0.01, &[tight]),
+            Err(StepError::BadTension {
+                boat: 0,
+                tension: 2.0
+            })
+        );
+        assert_eq!(
+            world.add_boat(Pose2::new(9.0, 0.0, 0.0)),
+            Err(PlaceError::OutsidePool { x: 9.0, y: 0.0 })
+        );
+    }
+}
