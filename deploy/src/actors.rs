@@ -1,6 +1,7 @@
 //! `flotilla actor <kind> ...`: every actor kind the binary carries. Supervisors start these;
 //! a user can also run one by hand.
 
+use std::net::{SocketAddr, UdpSocket};
 use std::process::ExitCode;
 
 use clap::Subcommand;
@@ -8,6 +9,7 @@ use flotilla_demo::faults;
 use flotilla_demo::listener::{Listener, ListenerArgs};
 use flotilla_demo::ticker::{Ticker, TickerArgs};
 use flotilla_gateway::{Gateway, GatewayArgs};
+use flotilla_runtime::blocking::{run_blocking, BlockingRunError};
 use flotilla_runtime::{run, ActorEnvironment, RunError, Stopped};
 
 #[derive(Subcommand)]
@@ -28,11 +30,41 @@ pub enum Kind {
     CrashLoop(faults::AfterArgs),
     /// Fault kit: exits cleanly (code 0) after a while.
     ExitClean(faults::AfterArgs),
+    /// Fleet clock server (central computer): answers time probes on a UDP socket.
+    ClockServer(ClockServerArgs),
+    /// Fleet clock client (every other host): estimates offset and drift, publishes the model.
+    ClockClient(ClockClientArgs),
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ClockServerArgs {
+    #[arg(long, default_value = "0.0.0.0:7450")]
+    pub bind: SocketAddr,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ClockClientArgs {
+    /// The central computer's clock server.
+    #[arg(long)]
+    pub server: SocketAddr,
+    /// Probes per second.
+    #[arg(long, default_value_t = 8.0)]
+    pub rate_hz: f64,
 }
 
 /// The kind names manifests may use, as clap spells them.
-pub const KINDS: &[&str] =
-    &["ticker", "listener", "gateway", "crash-after", "hang-after-init", "ignore-sigterm", "crash-loop", "exit-clean"];
+pub const KINDS: &[&str] = &[
+    "ticker",
+    "listener",
+    "gateway",
+    "crash-after",
+    "hang-after-init",
+    "ignore-sigterm",
+    "crash-loop",
+    "exit-clean",
+    "clock-server",
+    "clock-client",
+];
 
 pub fn run_kind(kind: Kind) -> ExitCode {
     let result = match kind {
@@ -48,8 +80,32 @@ pub fn run_kind(kind: Kind) -> ExitCode {
         }
         Kind::CrashLoop(args) => run("crash-loop", |setup| faults::CrashLoop::build(setup, &args)),
         Kind::ExitClean(args) => run("exit-clean", |setup| faults::ExitClean::build(setup, &args)),
+        Kind::ClockServer(args) => return blocking_exit_code(run_blocking("clock-server", move |_, stop| {
+            let socket = UdpSocket::bind(args.bind).map_err(|e| format!("cannot bind {}: {e}", args.bind))?;
+            flotilla_clock::run_server(socket, stop).map(drop).map_err(|e| e.to_string())
+        })),
+        Kind::ClockClient(args) => return blocking_exit_code(run_blocking("clock-client", move |env, stop| {
+            let config = flotilla_clock::ClientConfig {
+                server: args.server,
+                prefix: env.prefix.clone(),
+                rate_hz: args.rate_hz,
+                local_clock: flotilla_clock::LocalClock::default(),
+                estimator: flotilla_clock::EstimatorConfig::default(),
+            };
+            flotilla_clock::run_client(config, stop).map(drop).map_err(|e| e.to_string())
+        })),
     };
     exit_code(result)
+}
+
+fn blocking_exit_code(result: Result<(), BlockingRunError>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!(target: "flotilla::runtime", error = %e, "actor failed");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 fn exit_code(result: Result<Stopped, RunError>) -> ExitCode {

@@ -67,7 +67,17 @@ pub struct RemoteSession {
 }
 
 impl RemoteSession {
+    /// A host's long-lived session: a client keeps dialling until its router is there.
     pub fn open(link: &LinkConfig) -> Result<Self, OpenSessionError> {
+        Self::open_with(link, None)
+    }
+
+    /// A short-lived session (a CLI command): fails when the endpoints do not answer in `timeout`.
+    pub fn open_within(link: &LinkConfig, timeout: Duration) -> Result<Self, OpenSessionError> {
+        Self::open_with(link, Some(timeout))
+    }
+
+    fn open_with(link: &LinkConfig, timeout: Option<Duration>) -> Result<Self, OpenSessionError> {
         let mut config = zenoh::Config::default();
         let json = |v: &[String]| serde_json_array(v);
         let settings: [(&'static str, String); 6] = [
@@ -78,7 +88,14 @@ impl RemoteSession {
             ("listen/endpoints", json(&link.listen)),
             ("connect/endpoints", json(&link.connect)),
             // A boat that starts before the central computer keeps dialling instead of failing.
-            ("connect/timeout_ms", if link.role == LinkRole::Client { "-1".into() } else { "0".into() }),
+            (
+                "connect/timeout_ms",
+                match timeout {
+                    Some(timeout) => timeout.as_millis().to_string(),
+                    None if link.role == LinkRole::Client => "-1".into(),
+                    None => "0".into(),
+                },
+            ),
         ];
         for (key, value) in settings {
             config
@@ -86,8 +103,9 @@ impl RemoteSession {
                 .map_err(|e| OpenSessionError::Config { key, reason: e.to_string() })?;
         }
         if link.role == LinkRole::Client {
+            let exit_on_failure = if timeout.is_some() { "true" } else { "false" };
             config
-                .insert_json5("connect/exit_on_failure", "false")
+                .insert_json5("connect/exit_on_failure", exit_on_failure)
                 .map_err(|e| OpenSessionError::Config { key: "connect/exit_on_failure", reason: e.to_string() })?;
         }
         let session = zenoh::open(config).wait().map_err(|e| OpenSessionError::Open {

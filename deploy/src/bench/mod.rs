@@ -6,11 +6,18 @@ use clap::Subcommand;
 
 mod assign;
 mod clock;
+mod ipc;
+mod latency;
 mod plan;
 mod pool;
+mod restart;
 
 #[derive(Subcommand)]
 pub enum Command {
+    /// One-way latency: Flotilla topic, raw iceoryx2, zenoh over loopback TCP, UDP loopback.
+    Ipc(ipc::Args),
+    /// SIGKILL of an actor to its replacement publishing again.
+    Restart(restart::Args),
     /// Assembly plan and best seed for 1,000 / 10,000 / 14,500 sites.
     Plan(plan::Args),
     /// Assignment (sum and bottleneck) against scipy's linear_sum_assignment.
@@ -23,6 +30,8 @@ pub enum Command {
 
 pub fn run(command: Command) -> anyhow::Result<ExitCode> {
     match command {
+        Command::Ipc(args) => ipc::run(args),
+        Command::Restart(args) => restart::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Assign(args) => assign::run(args),
         Command::Clock(args) => clock::run(args),

@@ -22,11 +22,18 @@ pub struct Args {
     /// Where each actor's log file goes (default: the run directory's `<host>/logs`).
     #[arg(long)]
     pub log_dir: Option<PathBuf>,
+    /// Only check the manifest and exit.
+    #[arg(long)]
+    pub check: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let manifest = Manifest::load(&args.manifest)?;
     manifest.check_kinds(crate::actors::KINDS)?;
+    if args.check {
+        println!("{}: host {}, {} children, {} bridges", args.manifest.display(), manifest.host, manifest.children.len(), manifest.bridges.len());
+        return Ok(ExitCode::SUCCESS);
+    }
     let program = std::env::current_exe().context("cannot find the flotilla executable")?;
     let deployment = Deployment::new(&manifest.prefix)?;
     let log_dir = args.log_dir.unwrap_or_else(|| control::run_dir().join(&manifest.host).join("logs"));

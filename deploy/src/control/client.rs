@@ -64,7 +64,9 @@ fn local_host(target: &Target) -> anyhow::Result<Option<String>> {
 }
 
 fn remote_request(connect: &str, host: &str, request: &Request) -> anyhow::Result<Reply> {
-    let session = RemoteSession::open(&LinkConfig { role: LinkRole::Client, listen: vec![], connect: vec![connect.to_owned()] })?;
+    let link = LinkConfig { role: LinkRole::Client, listen: vec![], connect: vec![connect.to_owned()] };
+    let session = RemoteSession::open_within(&link, Duration::from_secs(3))
+        .with_context(|| format!("host {host} has no control socket here and {connect} does not answer"))?;
     let replies = session
         .zenoh()
         .get(super::control_key(host))

@@ -6,6 +6,7 @@
 //! forwards the actor's `tracing` output to the host's telemetry topic.
 
 pub mod actor;
+pub mod blocking;
 pub mod environment;
 pub mod event_loop;
 pub mod heartbeat;

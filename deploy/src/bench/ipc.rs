@@ -1,0 +1,279 @@
+//! `flotilla bench ipc`: one-way latency of a Flotilla local topic beside raw iceoryx2, zenoh over
+//! loopback TCP and a UDP loopback socket, measured in one run.
+//!
+//! Every transport runs the same ping-pong between two threads that block while waiting (no
+//! spinning): one-way latency is half the round trip. The Flotilla and raw iceoryx2 cases both
+//! wake the receiver through an iceoryx2 event, so the ratio is the cost of Flotilla's typed layer.
+
+use std::net::UdpSocket;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use flotilla_messages::demo::Tick;
+use flotilla_transports::iceoryx2::prelude::{ipc, NodeBuilder, SignalHandlingMode};
+use flotilla_transports::remote::{LinkConfig, LinkRole, RemoteSession};
+use flotilla_transports::{Deployment, Publisher, Subscriber, Topic, TopicLimits};
+
+use super::latency::{now_ns, Percentiles};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Round trips per transport.
+    #[arg(long, default_value_t = 5000)]
+    pub rounds: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+const WARMUP: usize = 200;
+const STOP: u64 = u64::MAX;
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let prefix = format!("benchipc{}", std::process::id());
+    let deployment = Deployment::new(&prefix)?;
+    let rounds = args.rounds.max(10);
+    let flotilla = flotilla_topic(&deployment, rounds).context("flotilla topic")?;
+    let iceoryx2 = raw_iceoryx2(&deployment, rounds).context("raw iceoryx2")?;
+    let zenoh = zenoh_tcp((rounds / 4).max(10)).context("zenoh")?;
+    let udp = udp_loopback(rounds).context("udp")?;
+    let _ = deployment.remove_files();
+
+    let ratio = |a: u64, b: u64| a as f64 / b.max(1) as f64;
+    println!("one-way latency, {rounds} round trips each (zenoh {}), half the round trip", zenoh.samples);
+    println!("{:<22} {:>10} {:>10}", "transport", "p50 µs", "p99 µs");
+    for (name, p) in [("flotilla topic", flotilla), ("raw iceoryx2", iceoryx2), ("zenoh tcp loopback", zenoh), ("udp loopback", udp)] {
+        println!("{name:<22} {:>10.2} {:>10.2}", p.p50_ns as f64 / 1e3, p.p99_ns as f64 / 1e3);
+    }
+    println!(
+        "flotilla / iceoryx2: p50 {:.2}x, p99 {:.2}x (target <= 1.2x); zenoh / flotilla: p50 {:.1}x (target >= 20x); udp / flotilla: p50 {:.1}x",
+        ratio(flotilla.p50_ns, iceoryx2.p50_ns),
+        ratio(flotilla.p99_ns, iceoryx2.p99_ns),
+        ratio(zenoh.p50_ns, flotilla.p50_ns),
+        ratio(udp.p50_ns, flotilla.p50_ns),
+    );
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "rounds": rounds,
+                "flotilla_p50_ns": flotilla.p50_ns, "flotilla_p99_ns": flotilla.p99_ns,
+                "iceoryx2_p50_ns": iceoryx2.p50_ns, "iceoryx2_p99_ns": iceoryx2.p99_ns,
+                "zenoh_p50_ns": zenoh.p50_ns, "zenoh_p99_ns": zenoh.p99_ns,
+                "udp_p50_ns": udp.p50_ns, "udp_p99_ns": udp.p99_ns,
+                "flotilla_vs_iceoryx2_p50": ratio(flotilla.p50_ns, iceoryx2.p50_ns),
+                "flotilla_vs_iceoryx2_p99": ratio(flotilla.p99_ns, iceoryx2.p99_ns),
+                "zenoh_vs_flotilla_p50": ratio(zenoh.p50_ns, flotilla.p50_ns),
+            })
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn summarize(samples: Vec<u64>) -> anyhow::Result<Percentiles> {
+    Percentiles::of(samples).context("no samples")
+}
+
+fn tick(seq: u64) -> Tick {
+    Tick { seq, sent_ns: now_ns(), publisher_pid: 0, _pad: 0 }
+}
+
+fn flotilla_topic(deployment: &Deployment, rounds: usize) -> anyhow::Result<Percentiles> {
+    let ping = Topic::<Tick>::new(format!("flotilla/bench/{}/ping", deployment.prefix()), TopicLimits::STATE);
+    let pong = Topic::<Tick>::new(format!("flotilla/bench/{}/pong", deployment.prefix()), TopicLimits::STATE);
+    let echo_deployment = deployment.clone();
+    let (echo_ping, echo_pong) = (ping.clone(), pong.clone());
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let echo = std::thread::spawn(move || -> anyhow::Result<()> {
+        let node = echo_deployment.node("bench-echo")?;
+        let inbox = Subscriber::open(&node, &echo_ping)?;
+        let outbox = Publisher::open(&node, &echo_pong)?;
+        let _ = ready_tx.send(());
+        loop {
+            inbox.wakeup().blocking_wait(|_| {}).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            while let Some(sample) = inbox.try_recv()? {
+                let message = *sample;
+                outbox.send(message).map_err(|e| anyhow::anyhow!("{e}"))?;
+                if message.seq == STOP {
+                    return Ok(());
+                }
+            }
+        }
+    });
+    let node = deployment.node("bench-ping")?;
+    let outbox = Publisher::open(&node, &ping)?;
+    let inbox = Subscriber::open(&node, &pong)?;
+    ready_rx.recv_timeout(Duration::from_secs(10)).context("echo thread did not start")?;
+    let mut samples = Vec::with_capacity(rounds);
+    for seq in 0..(WARMUP + rounds) as u64 {
+        let sent = tick(seq);
+        outbox.send(sent).map_err(|e| anyhow::anyhow!("{e}"))?;
+        'wait: loop {
+            inbox.wakeup().timed_wait(|_| {}, Duration::from_secs(5)).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            while let Some(sample) = inbox.try_recv()? {
+                if sample.seq == seq {
+                    break 'wait;
+                }
+            }
+        }
+        if seq as usize >= WARMUP {
+            samples.push((now_ns() - sent.sent_ns) / 2);
+        }
+    }
+    outbox.send(tick(STOP)).map_err(|e| anyhow::anyhow!("{e}"))?;
+    echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+    summarize(samples)
+}
+
+/// The same ping-pong written directly against iceoryx2's API: pub-sub plus an event service.
+fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Percentiles> {
+    let base = format!("raw/bench/{}", deployment.prefix());
+    let config = deployment.iceoryx2_config().clone();
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let echo_config = config.clone();
+    let echo_base = base.clone();
+    let io = |e: &dyn std::fmt::Debug| anyhow::anyhow!("{e:?}");
+    let echo = std::thread::spawn(move || -> anyhow::Result<()> {
+        let io = |e: &dyn std::fmt::Debug| anyhow::anyhow!("{e:?}");
+        let node = NodeBuilder::new().config(&echo_config).signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>().map_err(|e| io(&e))?;
+        let ping_name = format!("{echo_base}/ping");
+        let pong_name = format!("{echo_base}/pong");
+        let ping = node.service_builder(&ping_name.as_str().try_into().map_err(|e| io(&e))?).publish_subscribe::<Tick>().open_or_create().map_err(|e| io(&e))?;
+        let pong = node.service_builder(&pong_name.as_str().try_into().map_err(|e| io(&e))?).publish_subscribe::<Tick>().open_or_create().map_err(|e| io(&e))?;
+        let ping_event = node.service_builder(&ping_name.as_str().try_into().map_err(|e| io(&e))?).event().open_or_create().map_err(|e| io(&e))?;
+        let pong_event = node.service_builder(&pong_name.as_str().try_into().map_err(|e| io(&e))?).event().open_or_create().map_err(|e| io(&e))?;
+        let subscriber = ping.subscriber_builder().create().map_err(|e| io(&e))?;
+        let listener = ping_event.listener_builder().create().map_err(|e| io(&e))?;
+        let publisher = pong.publisher_builder().create().map_err(|e| io(&e))?;
+        let notifier = pong_event.notifier_builder().create().map_err(|e| io(&e))?;
+        let _ = ready_tx.send(());
+        loop {
+            listener.blocking_wait(|_| {}).map_err(|e| io(&e))?;
+            while let Some(sample) = subscriber.receive().map_err(|e| io(&e))? {
+                let message = *sample;
+                publisher.loan_uninit().map_err(|e| io(&e))?.write_payload(message).send().map_err(|e| io(&e))?;
+                notifier.notify().map_err(|e| io(&e))?;
+                if message.seq == STOP {
+                    return Ok(());
+                }
+            }
+        }
+    });
+    let node = NodeBuilder::new().config(&config).signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>().map_err(|e| io(&e))?;
+    let ping_name = format!("{base}/ping");
+    let pong_name = format!("{base}/pong");
+    ready_rx.recv_timeout(Duration::from_secs(10)).context("echo thread did not start")?;
+    let ping = node.service_builder(&ping_name.as_str().try_into().map_err(|e| io(&e))?).publish_subscribe::<Tick>().open_or_create().map_err(|e| io(&e))?;
+    let pong = node.service_builder(&pong_name.as_str().try_into().map_err(|e| io(&e))?).publish_subscribe::<Tick>().open_or_create().map_err(|e| io(&e))?;
+    let ping_event = node.service_builder(&ping_name.as_str().try_into().map_err(|e| io(&e))?).event().open_or_create().map_err(|e| io(&e))?;
+    let pong_event = node.service_builder(&pong_name.as_str().try_into().map_err(|e| io(&e))?).event().open_or_create().map_err(|e| io(&e))?;
+    let publisher = ping.publisher_builder().create().map_err(|e| io(&e))?;
+    let notifier = ping_event.notifier_builder().create().map_err(|e| io(&e))?;
+    let subscriber = pong.subscriber_builder().create().map_err(|e| io(&e))?;
+    let listener = pong_event.listener_builder().create().map_err(|e| io(&e))?;
+    let send = |message: Tick| -> anyhow::Result<()> {
+        publisher.loan_uninit().map_err(|e| io(&e))?.write_payload(message).send().map_err(|e| io(&e))?;
+        notifier.notify().map_err(|e| io(&e))?;
+        Ok(())
+    };
+    let mut samples = Vec::with_capacity(rounds);
+    for seq in 0..(WARMUP + rounds) as u64 {
+        let sent = tick(seq);
+        send(sent)?;
+        'wait: loop {
+            listener.timed_wait(|_| {}, Duration::from_secs(5)).map_err(|e| io(&e))?;
+            while let Some(sample) = subscriber.receive().map_err(|e| io(&e))? {
+                if sample.seq == seq {
+                    break 'wait;
+                }
+            }
+        }
+        if seq as usize >= WARMUP {
+            samples.push((now_ns() - sent.sent_ns) / 2);
+        }
+    }
+    send(tick(STOP))?;
+    echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+    summarize(samples)
+}
+
+fn zenoh_tcp(rounds: usize) -> anyhow::Result<Percentiles> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let server = RemoteSession::open(&LinkConfig { role: LinkRole::Peer, listen: vec![endpoint.clone()], connect: vec![] })?;
+    let client = RemoteSession::open(&LinkConfig { role: LinkRole::Peer, listen: vec![], connect: vec![endpoint] })?;
+    let key = format!("flotilla/bench/{}", std::process::id());
+    let server_in = server.subscriber(&format!("{key}/ping"))?;
+    let server_out = server.publisher(&format!("{key}/pong"))?;
+    let client_in = client.subscriber(&format!("{key}/pong"))?;
+    let client_out = client.publisher(&format!("{key}/ping"))?;
+    let echo = std::thread::spawn(move || -> anyhow::Result<()> {
+        loop {
+            let Some((_, bytes)) = server_in.recv_timeout(Duration::from_secs(20))? else { anyhow::bail!("echo timed out") };
+            server_out.put(&bytes)?;
+            if bytes == STOP.to_le_bytes() {
+                return Ok(());
+            }
+        }
+    });
+    // Wait until the two sessions see each other.
+    let mut linked = false;
+    for _ in 0..100 {
+        client_out.put(&0u64.to_le_bytes())?;
+        if client_in.recv_timeout(Duration::from_millis(100))?.is_some() {
+            linked = true;
+            break;
+        }
+    }
+    anyhow::ensure!(linked, "zenoh sessions did not connect");
+    while client_in.try_recv()?.is_some() {}
+    let mut samples = Vec::with_capacity(rounds);
+    for seq in 1..=(WARMUP + rounds) as u64 {
+        let start = now_ns();
+        client_out.put(&seq.to_le_bytes())?;
+        loop {
+            let Some((_, bytes)) = client_in.recv_timeout(Duration::from_secs(5))? else { anyhow::bail!("zenoh pong timed out") };
+            if bytes == seq.to_le_bytes() {
+                break;
+            }
+        }
+        if seq as usize > WARMUP {
+            samples.push((now_ns() - start) / 2);
+        }
+    }
+    client_out.put(&STOP.to_le_bytes())?;
+    echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+    summarize(samples)
+}
+
+fn udp_loopback(rounds: usize) -> anyhow::Result<Percentiles> {
+    let server = UdpSocket::bind("127.0.0.1:0")?;
+    let client = UdpSocket::bind("127.0.0.1:0")?;
+    client.connect(server.local_addr()?)?;
+    client.set_read_timeout(Some(Duration::from_secs(5)))?;
+    server.set_read_timeout(Some(Duration::from_secs(20)))?;
+    let echo = std::thread::spawn(move || -> anyhow::Result<()> {
+        let mut buf = [0u8; 64];
+        loop {
+            let (n, from) = server.recv_from(&mut buf)?;
+            server.send_to(&buf[..n], from)?;
+            if buf[..n] == STOP.to_le_bytes() {
+                return Ok(());
+            }
+        }
+    });
+    let mut samples = Vec::with_capacity(rounds);
+    let mut buf = [0u8; 64];
+    for seq in 0..(WARMUP + rounds) as u64 {
+        let start = now_ns();
+        client.send(&seq.to_le_bytes())?;
+        let n = client.recv(&mut buf)?;
+        anyhow::ensure!(buf[..n] == seq.to_le_bytes(), "udp echo out of order");
+        if seq as usize >= WARMUP {
+            samples.push((now_ns() - start) / 2);
+        }
+    }
+    client.send(&STOP.to_le_bytes())?;
+    echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+    summarize(samples)
+}

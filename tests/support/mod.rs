@@ -1,0 +1,161 @@
+//! Test harness: real `flotilla up` processes on generated manifests, each in a run directory
+//! and iceoryx2 prefix of its own, stopped and cleaned up on drop.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+pub const FLOTILLA: &str = env!("CARGO_BIN_EXE_flotilla");
+
+static NEXT: AtomicU32 = AtomicU32::new(0);
+
+/// A name unique to this test process and call, usable as host, prefix and file name.
+pub fn unique(stem: &str) -> String {
+    format!("{stem}{}x{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed))
+}
+
+/// A TCP port on loopback that nothing listens on right now.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("a free port")
+}
+
+pub struct Tree {
+    pub host: String,
+    pub dir: PathBuf,
+    pub manifest: PathBuf,
+    up: Option<Child>,
+}
+
+impl Tree {
+    /// Starts `flotilla up` on `body` (a manifest without `host` and `prefix`, which it adds).
+    pub fn up(stem: &str, body: &str) -> Tree {
+        let host = unique(stem);
+        let dir = std::env::temp_dir().join(format!("flotilla-test-{host}"));
+        std::fs::create_dir_all(&dir).expect("test dir");
+        let manifest = dir.join(format!("{host}.toml"));
+        std::fs::write(&manifest, format!("host = \"{host}\"\nprefix = \"{host}\"\n{body}")).expect("manifest");
+        let up = Command::new(FLOTILLA)
+            .arg("up")
+            .arg(&manifest)
+            .env("FLOTILLA_RUN_DIR", &dir)
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(dir.join("up.stderr")).expect("stderr file"))
+            .spawn()
+            .expect("flotilla up starts");
+        let tree = Tree { host, dir, manifest, up: Some(up) };
+        let socket = tree.dir.join(format!("{}.sock", tree.host));
+        tree.wait_for(Duration::from_secs(20), "control socket", |t| socket.exists() && t.try_status().is_some());
+        tree
+    }
+
+    /// Runs a CLI command against this tree and returns (success, stdout, stderr).
+    pub fn cli(&self, args: &[&str]) -> (bool, String, String) {
+        let out = Command::new(FLOTILLA)
+            .args(args)
+            .arg("--host")
+            .arg(&self.host)
+            .env("FLOTILLA_RUN_DIR", &self.dir)
+            .output()
+            .expect("flotilla runs");
+        (out.status.success(), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+    }
+
+    pub fn try_status(&self) -> Option<Value> {
+        let (ok, stdout, _) = self.cli(&["status", "--json"]);
+        ok.then(|| serde_json::from_str(stdout.trim()).ok()).flatten()
+    }
+
+    pub fn status(&self) -> Value {
+        self.try_status().expect("status answers")
+    }
+
+    pub fn actor(&self, name: &str) -> Value {
+        let status = self.status();
+        status["actors"].as_array().and_then(|a| a.iter().find(|n| n["name"] == name).cloned()).unwrap_or(Value::Null)
+    }
+
+    pub fn pid(&self, name: &str) -> Option<u64> {
+        self.actor(name)["pid"].as_u64()
+    }
+
+    pub fn restarts(&self, name: &str) -> u64 {
+        self.actor(name)["restarts"].as_u64().unwrap_or(0)
+    }
+
+    pub fn kill(&self, name: &str) -> u64 {
+        let (ok, stdout, stderr) = self.cli(&["kill", name]);
+        assert!(ok, "kill {name}: {stderr}");
+        stdout.split("pid ").nth(1).and_then(|s| s.split(')').next()).and_then(|p| p.parse().ok()).expect("kill prints the pid")
+    }
+
+    pub fn log(&self, actor: &str) -> String {
+        std::fs::read_to_string(self.dir.join(&self.host).join("logs").join(format!("{actor}.log"))).unwrap_or_default()
+    }
+
+    /// Polls `condition` every 50 ms until it holds; panics naming `what` after `timeout`.
+    pub fn wait_for(&self, timeout: Duration, what: &str, mut condition: impl FnMut(&Tree) -> bool) {
+        let start = Instant::now();
+        while !condition(self) {
+            assert!(start.elapsed() < timeout, "timed out after {timeout:?} waiting for {what}; up stderr:\n{}", self.up_stderr());
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    pub fn up_stderr(&self) -> String {
+        std::fs::read_to_string(self.dir.join("up.stderr")).unwrap_or_default()
+    }
+
+    /// Waits for `flotilla up` to exit on its own and returns its exit code.
+    pub fn wait_exit(&mut self, timeout: Duration) -> Option<i32> {
+        let up = self.up.as_mut()?;
+        let start = Instant::now();
+        loop {
+            if let Ok(Some(status)) = up.try_wait() {
+                self.up = None;
+                return status.code();
+            }
+            if start.elapsed() > timeout {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for Tree {
+    fn drop(&mut self) {
+        if let Some(mut up) = self.up.take() {
+            // SAFETY: signals the child we spawned and have not reaped.
+            unsafe { libc::kill(up.id() as i32, libc::SIGTERM) };
+            let start = Instant::now();
+            while up.try_wait().ok().flatten().is_none() {
+                if start.elapsed() > Duration::from_secs(15) {
+                    let _ = up.kill();
+                    let _ = up.wait();
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(50));
+            }
+        }
+        if let Ok(deployment) = flotilla_transports::Deployment::new(&self.host) {
+            let _ = deployment.remove_files();
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Whether a process with this pid exists (and is not a zombie of ours).
+pub fn process_exists(pid: u64) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat.split(") ").nth(1).is_some_and(|rest| rest.starts_with('Z')),
+        Err(_) => false,
+    }
+}
+
+pub fn path_exists(path: &Path) -> bool {
+    path.exists()
+}
