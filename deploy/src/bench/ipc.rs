@@ -11,6 +11,7 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use flotilla_messages::demo::Tick;
+use flotilla_transports::iceoryx2;
 use flotilla_transports::iceoryx2::prelude::{ipc, NodeBuilder, SignalHandlingMode};
 use flotilla_transports::remote::{LinkConfig, LinkRole, RemoteSession};
 use flotilla_transports::{Deployment, Publisher, Subscriber, Topic, TopicLimits};
@@ -125,64 +126,74 @@ fn flotilla_topic(deployment: &Deployment, rounds: usize) -> anyhow::Result<Perc
     summarize(samples)
 }
 
-/// The same ping-pong written directly against iceoryx2's API: pub-sub plus an event service.
+/// One side of the raw iceoryx2 ping-pong: what it sends on and what it waits on.
+struct RawPorts {
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, Tick, ()>,
+    notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
+    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, Tick, ()>,
+    listener: iceoryx2::port::listener::Listener<ipc::Service>,
+}
+
+fn raw_error(e: impl std::fmt::Debug) -> anyhow::Error {
+    anyhow::anyhow!("{e:?}")
+}
+
+impl RawPorts {
+    /// Written directly against iceoryx2's API: a pub-sub and an event service per direction.
+    fn open(config: &iceoryx2::config::Config, send: &str, receive: &str) -> anyhow::Result<(iceoryx2::node::Node<ipc::Service>, Self)> {
+        let node = NodeBuilder::new()
+            .config(config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(raw_error)?;
+        let name = |n: &str| -> anyhow::Result<iceoryx2::prelude::ServiceName> { n.try_into().map_err(raw_error) };
+        let pubsub = |n: &str| node.service_builder(&name(n)?).publish_subscribe::<Tick>().open_or_create().map_err(raw_error);
+        let event = |n: &str| node.service_builder(&name(n)?).event().open_or_create().map_err(raw_error);
+        let ports = RawPorts {
+            publisher: pubsub(send)?.publisher_builder().create().map_err(raw_error)?,
+            notifier: event(send)?.notifier_builder().create().map_err(raw_error)?,
+            subscriber: pubsub(receive)?.subscriber_builder().create().map_err(raw_error)?,
+            listener: event(receive)?.listener_builder().create().map_err(raw_error)?,
+        };
+        Ok((node, ports))
+    }
+
+    fn send(&self, message: Tick) -> anyhow::Result<()> {
+        self.publisher.loan_uninit().map_err(raw_error)?.write_payload(message).send().map_err(raw_error)?;
+        self.notifier.notify().map_err(raw_error)?;
+        Ok(())
+    }
+}
+
 fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Percentiles> {
-    let base = format!("raw/bench/{}", deployment.prefix());
+    let ping = format!("raw/bench/{}/ping", deployment.prefix());
+    let pong = format!("raw/bench/{}/pong", deployment.prefix());
     let config = deployment.iceoryx2_config().clone();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-    let echo_config = config.clone();
-    let echo_base = base.clone();
-    let io = |e: &dyn std::fmt::Debug| anyhow::anyhow!("{e:?}");
+    let (echo_config, echo_ping, echo_pong) = (config.clone(), ping.clone(), pong.clone());
     let echo = std::thread::spawn(move || -> anyhow::Result<()> {
-        let io = |e: &dyn std::fmt::Debug| anyhow::anyhow!("{e:?}");
-        let node = NodeBuilder::new().config(&echo_config).signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>().map_err(|e| io(&e))?;
-        let ping_name = format!("{echo_base}/ping");
-        let pong_name = format!("{echo_base}/pong");
-        let ping = node.service_builder(&ping_name.as_str().try_into().map_err(|e| io(&e))?).publish_subscribe::<Tick>().open_or_create().map_err(|e| io(&e))?;
-        let pong = node.service_builder(&pong_name.as_str().try_into().map_err(|e| io(&e))?).publish_subscribe::<Tick>().open_or_create().map_err(|e| io(&e))?;
-        let ping_event = node.service_builder(&ping_name.as_str().try_into().map_err(|e| io(&e))?).event().open_or_create().map_err(|e| io(&e))?;
-        let pong_event = node.service_builder(&pong_name.as_str().try_into().map_err(|e| io(&e))?).event().open_or_create().map_err(|e| io(&e))?;
-        let subscriber = ping.subscriber_builder().create().map_err(|e| io(&e))?;
-        let listener = ping_event.listener_builder().create().map_err(|e| io(&e))?;
-        let publisher = pong.publisher_builder().create().map_err(|e| io(&e))?;
-        let notifier = pong_event.notifier_builder().create().map_err(|e| io(&e))?;
+        let (_node, ports) = RawPorts::open(&echo_config, &echo_pong, &echo_ping)?;
         let _ = ready_tx.send(());
         loop {
-            listener.blocking_wait(|_| {}).map_err(|e| io(&e))?;
-            while let Some(sample) = subscriber.receive().map_err(|e| io(&e))? {
+            ports.listener.blocking_wait(|_| {}).map_err(raw_error)?;
+            while let Some(sample) = ports.subscriber.receive().map_err(raw_error)? {
                 let message = *sample;
-                publisher.loan_uninit().map_err(|e| io(&e))?.write_payload(message).send().map_err(|e| io(&e))?;
-                notifier.notify().map_err(|e| io(&e))?;
+                ports.send(message)?;
                 if message.seq == STOP {
                     return Ok(());
                 }
             }
         }
     });
-    let node = NodeBuilder::new().config(&config).signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>().map_err(|e| io(&e))?;
-    let ping_name = format!("{base}/ping");
-    let pong_name = format!("{base}/pong");
     ready_rx.recv_timeout(Duration::from_secs(10)).context("echo thread did not start")?;
-    let ping = node.service_builder(&ping_name.as_str().try_into().map_err(|e| io(&e))?).publish_subscribe::<Tick>().open_or_create().map_err(|e| io(&e))?;
-    let pong = node.service_builder(&pong_name.as_str().try_into().map_err(|e| io(&e))?).publish_subscribe::<Tick>().open_or_create().map_err(|e| io(&e))?;
-    let ping_event = node.service_builder(&ping_name.as_str().try_into().map_err(|e| io(&e))?).event().open_or_create().map_err(|e| io(&e))?;
-    let pong_event = node.service_builder(&pong_name.as_str().try_into().map_err(|e| io(&e))?).event().open_or_create().map_err(|e| io(&e))?;
-    let publisher = ping.publisher_builder().create().map_err(|e| io(&e))?;
-    let notifier = ping_event.notifier_builder().create().map_err(|e| io(&e))?;
-    let subscriber = pong.subscriber_builder().create().map_err(|e| io(&e))?;
-    let listener = pong_event.listener_builder().create().map_err(|e| io(&e))?;
-    let send = |message: Tick| -> anyhow::Result<()> {
-        publisher.loan_uninit().map_err(|e| io(&e))?.write_payload(message).send().map_err(|e| io(&e))?;
-        notifier.notify().map_err(|e| io(&e))?;
-        Ok(())
-    };
+    let (_node, ports) = RawPorts::open(&config, &ping, &pong)?;
     let mut samples = Vec::with_capacity(rounds);
     for seq in 0..(WARMUP + rounds) as u64 {
         let sent = tick(seq);
-        send(sent)?;
+        ports.send(sent)?;
         'wait: loop {
-            listener.timed_wait(|_| {}, Duration::from_secs(5)).map_err(|e| io(&e))?;
-            while let Some(sample) = subscriber.receive().map_err(|e| io(&e))? {
+            ports.listener.timed_wait(|_| {}, Duration::from_secs(5)).map_err(raw_error)?;
+            while let Some(sample) = ports.subscriber.receive().map_err(raw_error)? {
                 if sample.seq == seq {
                     break 'wait;
                 }
@@ -192,7 +203,7 @@ fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Percen
             samples.push((now_ns() - sent.sent_ns) / 2);
         }
     }
-    send(tick(STOP))?;
+    ports.send(tick(STOP))?;
     echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
     summarize(samples)
 }
