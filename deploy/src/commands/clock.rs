@@ -1,13 +1,103 @@
-//! Placeholder until its owner lands it.
+//! `flotilla clock status`: the fleet clock models published on this host.
 
 use std::process::ExitCode;
+
+use anyhow::Context;
+use flotilla_clock::{published_prefixes, ClockStatus, FleetClock};
 
 #[derive(clap::Subcommand)]
 pub enum Command {
     /// Each host's offset, drift, bound, samples used and last sync.
-    Status,
+    Status(StatusArgs),
 }
 
-pub fn run(_command: Command) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not built yet")
+#[derive(clap::Args)]
+pub struct StatusArgs {
+    /// Only the model of this deployment prefix (default: every model in /dev/shm).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// One JSON object: {"clocks": [{"prefix", "synced", "offset_ns", "drift_ppm", "bound_ns", ...}]}.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(command: Command) -> anyhow::Result<ExitCode> {
+    match command {
+        Command::Status(args) => status(args),
+    }
+}
+
+fn status(args: StatusArgs) -> anyhow::Result<ExitCode> {
+    let prefixes = match args.prefix {
+        Some(prefix) => vec![prefix],
+        None => published_prefixes().context("listing /dev/shm")?,
+    };
+    let mut clocks = Vec::new();
+    for prefix in prefixes {
+        let status = FleetClock::open(&prefix)?
+            .status()
+            .with_context(|| format!("reading the clock model of prefix {prefix}"))?;
+        clocks.push((prefix, status));
+    }
+    if args.json {
+        let entries: Vec<serde_json::Value> = clocks
+            .iter()
+            .map(|(prefix, status)| json_entry(prefix, status))
+            .collect();
+        println!("{}", serde_json::json!({ "clocks": entries }));
+    } else if clocks.is_empty() {
+        println!("no fleet clock models in /dev/shm (is a clock client running?)");
+    } else {
+        print_table(&clocks);
+    }
+    Ok(if clocks.is_empty() {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn json_entry(prefix: &str, status: &ClockStatus) -> serde_json::Value {
+    let synced = status.synced;
+    serde_json::json!({
+        "prefix": prefix,
+        "path": status.path,
+        "synced": synced,
+        "client_running": status.publisher_running,
+        "offset_ns": synced.then_some(status.offset_ns),
+        "drift_ppm": synced.then_some(status.drift_ppm),
+        "bound_ns": synced.then_some(status.bound_ns),
+        "samples_used": status.samples_used,
+        "min_delay_ns": synced.then_some(status.min_delay_ns),
+        "since_last_sync_s": synced.then_some(status.since_last_sync_s),
+    })
+}
+
+fn print_table(clocks: &[(String, ClockStatus)]) {
+    println!(
+        "{:<20} {:>7} {:>16} {:>11} {:>12} {:>8} {:>11} {:>10}",
+        "PREFIX", "CLIENT", "OFFSET", "DRIFT", "BOUND", "SAMPLES", "MIN DELAY", "LAST SYNC"
+    );
+    for (prefix, status) in clocks {
+        let client = if status.publisher_running {
+            "running"
+        } else {
+            "stopped"
+        };
+        if !status.synced {
+            println!("{prefix:<20} {client:>7} {:>16}", "not synced");
+            continue;
+        }
+        println!(
+            "{:<20} {:>7} {:>16} {:>11} {:>12} {:>8} {:>11} {:>10}",
+            prefix,
+            client,
+            format!("{:+.3} ms", status.offset_ns as f64 / 1e6),
+            format!("{:+.3} ppm", status.drift_ppm),
+            format!("±{:.1} µs", status.bound_ns as f64 / 1e3),
+            status.samples_used,
+            format!("{:.3} ms", status.min_delay_ns as f64 / 1e6),
+            format!("{:.1} s ago", status.since_last_sync_s),
+        );
+    }
 }

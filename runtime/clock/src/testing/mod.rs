@@ -1,0 +1,14 @@
+//! Test support shared by this crate's tests and `flotilla bench clock`: hosts as network
+//! namespaces, and a link emulator between them (this kernel has no `netem`).
+
+mod hosts;
+mod link_emulator;
+mod netns;
+mod rig;
+mod rng;
+
+pub use hosts::{EmulatedHosts, CLIENT_FACING_RELAY};
+pub use link_emulator::{Direction, LinkProfile, Relay, RelayStats};
+pub use netns::{is_root, NetNs, NetNsError};
+pub use rig::{ClockRig, Reading, RigError};
+pub use rng::SplitMix64;
