@@ -1,10 +1,186 @@
-//! Placeholder until its owner lands it.
+//! `flotilla plan BLUEPRINT [--seed auto|SITE] [--json]`: the assembly plan of a blueprint.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-#[derive(clap::Args)]
-pub struct Args {}
+use anyhow::{bail, Context};
+use flotilla_planning::{
+    best_seed_with, BestSeed, BestSeedOptions, Blueprint, ModuleSize, Plan, Planner,
+};
+use serde_json::json;
 
-pub fn run(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("not built yet")
+#[derive(clap::Args)]
+pub struct Args {
+    /// Blueprint file (rows of `[]` modules and `##` fixed pieces; see DESIGN.md).
+    blueprint: PathBuf,
+    /// Seed site id, or `auto` for the seed with the lowest plan.
+    #[arg(long, default_value = "auto")]
+    seed: String,
+    /// Print one JSON object: sites, seed, edges, levels, height, closing.
+    #[arg(long)]
+    json: bool,
+    /// With `--seed auto`: plan at most this many seeds (in increasing eccentricity); 0 plans
+    /// until the best is proven.
+    #[arg(long, default_value_t = 128)]
+    max_seeds: usize,
+}
+
+/// Pictures wider or taller than this are left out of the summary.
+const MAX_PICTURE_COLUMNS: usize = 240;
+const MAX_PICTURE_ROWS: usize = 120;
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let name = args.blueprint.display().to_string();
+    let bytes = std::fs::read(&args.blueprint).with_context(|| format!("cannot read {name}"))?;
+    let blueprint =
+        Blueprint::from_bytes(&bytes).map_err(|error| anyhow::anyhow!("{name}: {error}"))?;
+    let (plan, best) = match args.seed.as_str() {
+        "auto" => {
+            let options = BestSeedOptions {
+                max_seeds: (args.max_seeds > 0).then_some(args.max_seeds),
+            };
+            let best = best_seed_with(&Planner::new(&blueprint), options)
+                .map_err(|error| anyhow::anyhow!("{name}: {error}"))?;
+            (best.plan.clone(), Some(best))
+        }
+        text => {
+            let Ok(seed) = text.parse::<usize>() else {
+                bail!("--seed must be `auto` or a site id, not {text:?}");
+            };
+            let plan = Planner::new(&blueprint)
+                .plan(seed)
+                .map_err(|error| anyhow::anyhow!("{name}: {error}"))?;
+            (plan, None)
+        }
+    };
+    if args.json {
+        println!("{}", to_json(&blueprint, &plan, best.as_ref()));
+    } else {
+        print_summary(&name, &blueprint, &plan, best.as_ref());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn to_json(
+    blueprint: &Blueprint,
+    plan: &Plan,
+    best: Option<&BestSeed>,
+) -> serde_json::Value {
+    let positions = blueprint.positions(ModuleSize::default());
+    let sites: Vec<_> = blueprint
+        .sites()
+        .iter()
+        .zip(&positions)
+        .enumerate()
+        .map(|(id, (place, position))| json!({"id": id, "row": place.row, "col": place.col, "x": position.x, "y": position.y}))
+        .collect();
+    let mut value = json!({
+        "sites": sites,
+        "seed": plan.seed,
+        "edges": plan.edges,
+        "levels": plan.levels,
+        "height": plan.height,
+        "closing": plan.closing,
+    });
+    if let Some(best) = best {
+        value["seed_eccentricity"] = json!(best.eccentricity);
+        value["eccentricity_bound"] = json!(best.eccentricity_bound);
+        value["seeds_planned"] = json!(best.seeds_planned);
+        value["proven_best"] = json!(best.proven_best);
+    }
+    value
+}
+
+fn print_summary(name: &str, blueprint: &Blueprint, plan: &Plan, best: Option<&BestSeed>) {
+    let sites = blueprint.sites().len();
+    let seed = blueprint.sites()[plan.seed];
+    println!(
+        "{name}: {sites} sites, {} fixed pieces",
+        blueprint.fixed_pieces().len()
+    );
+    print!(
+        "seed {} (row {}, column {}), height {}",
+        plan.seed, seed.row, seed.col, plan.height
+    );
+    match best {
+        Some(best) => println!(
+            " ({} after planning {} seeds; its eccentricity {}, no seed can go below {})",
+            if best.proven_best {
+                "best seed, proven"
+            } else {
+                "lowest found, not proven best"
+            },
+            best.seeds_planned,
+            best.eccentricity,
+            best.eccentricity_bound
+        ),
+        None => println!(),
+    }
+    println!(
+        "{} precedence edges; sites per level: {}",
+        plan.edges.len(),
+        level_counts(plan)
+    );
+    if plan.closing.is_empty() {
+        println!("no closing sites");
+    } else {
+        let ids: Vec<String> = plan.closing.iter().map(ToString::to_string).collect();
+        println!(
+            "closing sites (dock to the structure and to fixed pieces at once): {}",
+            ids.join(", ")
+        );
+    }
+    let width = blueprint
+        .sites()
+        .iter()
+        .chain(blueprint.fixed_pieces())
+        .map(|p| p.col + 2)
+        .max()
+        .unwrap_or(0);
+    if width > MAX_PICTURE_COLUMNS || blueprint.rows() > MAX_PICTURE_ROWS {
+        println!(
+            "(blueprint too large to draw: {} rows x {width} columns)",
+            blueprint.rows()
+        );
+        return;
+    }
+    println!();
+    let wide = plan.height >= 100;
+    println!(
+        "levels at each site ({}`##` fixed, `()` seed):",
+        if wide { "last two digits; " } else { "" }
+    );
+    let mut canvas = vec![vec![' '; width]; blueprint.rows()];
+    let level = plan.level_of(sites);
+    for (id, place) in blueprint.sites().iter().enumerate() {
+        let label = if id == plan.seed {
+            "()".to_string()
+        } else {
+            format!("{:02}", level[id] % 100)
+        };
+        for (offset, ch) in label.chars().enumerate() {
+            canvas[place.row][place.col + offset] = ch;
+        }
+    }
+    for place in blueprint.fixed_pieces() {
+        canvas[place.row][place.col] = '#';
+        canvas[place.row][place.col + 1] = '#';
+    }
+    for row in canvas {
+        println!("  {}", row.into_iter().collect::<String>().trim_end());
+    }
+}
+
+fn level_counts(plan: &Plan) -> String {
+    const SHOWN: usize = 24;
+    let mut counts: Vec<String> = plan
+        .levels
+        .iter()
+        .take(SHOWN)
+        .map(|ids| ids.len().to_string())
+        .collect();
+    if plan.levels.len() > SHOWN {
+        counts.push("...".to_string());
+    }
+    counts.join(" ")
 }

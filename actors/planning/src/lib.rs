@@ -1,0 +1,41 @@
+//! Flotilla planning: the two algorithms of the paper's section V as pure functions.
+//!
+//! - Assembly planning (V-A): parse a brick-pattern [`Blueprint`], build the assembly [`Plan`]
+//!   (a precedence DAG rooted at a seed, valid for every fill order consistent with it) with
+//!   [`plan()`], pick the seed of minimum height with [`best_seed()`], and check any plan with
+//!   [`check`].
+//! - Trajectory planning (V-B): from free boats, goal points, convex obstacles and a boat radius,
+//!   [`plan_trajectories`] builds a visibility graph, assigns boats to goals minimising the
+//!   longest path (ties: least sum of squares), and schedules collision-free timed trajectories.
+//!   The assignment solvers are public on their own ([`solve_sum`], [`solve_bottleneck`]).
+//!
+//! No I/O beyond parsing the text it is given; no runtime or transport dependencies.
+
+pub mod assignment;
+pub mod best_seed;
+pub mod blueprint;
+mod eccentricity;
+pub mod geometry;
+mod levels;
+pub mod plan;
+mod rules;
+pub mod schedule;
+pub mod search;
+pub mod trajectory;
+pub mod validity;
+pub mod visibility;
+
+pub use assignment::{solve_bottleneck, solve_sum, Assignment, AssignmentError, Costs};
+pub use best_seed::{best_seed, best_seed_with, BestSeed, BestSeedOptions};
+pub use blueprint::{Blueprint, Cell, ModuleSize, ParseError, Place, Position, SiteId};
+pub use geometry::{ConvexPolygon, Point, PolygonError};
+pub use plan::{plan, Plan, PlanError, Planner};
+pub use schedule::{
+    min_separation, schedule, ScheduleError, ScheduleParams, TimedPoint, Trajectory,
+};
+pub use search::SearchLimits;
+pub use trajectory::{
+    plan_trajectories, BoatTrajectory, TrajectoryError, TrajectoryParams, TrajectoryPlan,
+};
+pub use validity::{check, Violation};
+pub use visibility::VisibilityGraph;

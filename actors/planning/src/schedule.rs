@@ -1,0 +1,354 @@
+//! Timed trajectories along given paths at a speed limit, keeping every pair of boats at least a
+//! safety distance apart at every instant by delaying departures.
+//!
+//! Each boat waits at its start, travels its path at full speed, then stays at its goal. Which
+//! boat must go first follows from the geometry: if boat a's path passes near boat b's start, b
+//! must leave first; if it passes near b's goal, a must pass before b arrives. Boats are
+//! scheduled in an order that respects these precedences, each with the least delay (on a grid
+//! of `delay_step`) that keeps it clear of all boats scheduled before it. Such a delay always
+//! exists: once everyone scheduled has arrived, the boat's path is clear of their goals and of
+//! the starts of those still to come.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::geometry::Point;
+
+/// A position at a time (seconds).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TimedPoint {
+    pub t: f64,
+    pub point: Point,
+}
+
+/// Piecewise-linear motion through `waypoints` (times increasing); the boat is at the first
+/// point before the first time and at the last point after the last time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Trajectory {
+    pub waypoints: Vec<TimedPoint>,
+}
+
+impl Trajectory {
+    /// Position at time `t`.
+    pub fn at(&self, t: f64) -> Point {
+        let w = &self.waypoints;
+        match w.iter().position(|p| p.t > t) {
+            None => w.last().map_or(Point::new(0.0, 0.0), |p| p.point),
+            Some(0) => w[0].point,
+            Some(k) => interpolate(w[k - 1], w[k], t),
+        }
+    }
+
+    /// When the boat leaves its start (the second waypoint: the first two are the wait).
+    pub fn departure(&self) -> f64 {
+        self.waypoints.get(1).map_or(0.0, |p| p.t)
+    }
+
+    pub fn arrival(&self) -> f64 {
+        self.waypoints.last().map_or(0.0, |p| p.t)
+    }
+}
+
+/// Speed and separation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScheduleParams {
+    /// Metres per second.
+    pub speed: f64,
+    /// Least centre-to-centre distance between two boats, metres.
+    pub safety_distance: f64,
+    /// Granularity of departure delays, seconds.
+    pub delay_step: f64,
+}
+
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum ScheduleError {
+    #[error("speed, safety distance and delay step must be positive and finite")]
+    BadParams,
+    #[error("boat {0} has an empty path")]
+    EmptyPath(usize),
+    #[error("boats {0} and {1} start closer than the safety distance")]
+    StartsTooClose(usize, usize),
+    #[error("the goals of boats {0} and {1} are closer than the safety distance")]
+    GoalsTooClose(usize, usize),
+    #[error(
+        "boats {0} and {1} block each other (each path passes the other's start or goal); no delay can separate them"
+    )]
+    Deadlock(usize, usize),
+}
+
+/// Trajectories for `paths` (one per boat; a one-point path is a boat that stays).
+pub fn schedule(
+    paths: &[Vec<Point>],
+    params: ScheduleParams,
+) -> Result<Vec<Trajectory>, ScheduleError> {
+    let ScheduleParams {
+        speed,
+        safety_distance: d,
+        delay_step,
+    } = params;
+    if ![speed, d, delay_step]
+        .iter()
+        .all(|v| v.is_finite() && *v > 0.0)
+    {
+        return Err(ScheduleError::BadParams);
+    }
+    if let Some(empty) = paths.iter().position(|p| p.is_empty()) {
+        return Err(ScheduleError::EmptyPath(empty));
+    }
+    let n = paths.len();
+    let boxes: Vec<(Point, Point)> = paths.iter().map(|p| bounds(p, d)).collect();
+    let mut later: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mut earlier_count = vec![0usize; n];
+    let mut interacting: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for a in 0..n {
+        for b in a + 1..n {
+            if !overlap(&boxes[a], &boxes[b]) {
+                continue;
+            }
+            interacting[a].push(b);
+            interacting[b].push(a);
+            let (sa, ga) = (paths[a][0], paths[a][paths[a].len() - 1]);
+            let (sb, gb) = (paths[b][0], paths[b][paths[b].len() - 1]);
+            if sa.distance(sb) < d {
+                return Err(ScheduleError::StartsTooClose(a, b));
+            }
+            if ga.distance(gb) < d {
+                return Err(ScheduleError::GoalsTooClose(a, b));
+            }
+            // (first, second) pairs forced by the geometry.
+            let mut forced = Vec::new();
+            if near(&paths[a], sb, d) {
+                forced.push((b, a));
+            }
+            if near(&paths[a], gb, d) {
+                forced.push((a, b));
+            }
+            if near(&paths[b], sa, d) {
+                forced.push((a, b));
+            }
+            if near(&paths[b], ga, d) {
+                forced.push((b, a));
+            }
+            forced.dedup();
+            if forced.contains(&(a, b)) && forced.contains(&(b, a)) {
+                return Err(ScheduleError::Deadlock(a, b));
+            }
+            if let Some(&(first, second)) = forced.first() {
+                later[first].push(second);
+                earlier_count[second] += 1;
+            }
+        }
+    }
+    let order = precedence_order(&later, &mut earlier_count)
+        .map_err(|(a, b)| ScheduleError::Deadlock(a, b))?;
+    let mut trajectories: Vec<Option<Trajectory>> = vec![None; n];
+    for &boat in &order {
+        let horizon = interacting[boat]
+            .iter()
+            .filter_map(|&other| trajectories[other].as_ref().map(Trajectory::arrival))
+            .fold(0.0, f64::max);
+        let mut delay = 0.0;
+        let trajectory = loop {
+            let candidate = timed(&paths[boat], delay, speed);
+            let conflict = interacting[boat].iter().copied().find(|&other| {
+                trajectories[other]
+                    .as_ref()
+                    .is_some_and(|t| min_separation(&candidate, t) < d)
+            });
+            match conflict {
+                None => break candidate,
+                // Past the horizon everyone scheduled is parked clear of this path.
+                Some(other) if delay > horizon + delay_step => {
+                    return Err(ScheduleError::Deadlock(other, boat))
+                }
+                Some(_) => delay += delay_step,
+            }
+        };
+        trajectories[boat] = Some(trajectory);
+    }
+    Ok(trajectories
+        .into_iter()
+        .map(|t| {
+            t.unwrap_or(Trajectory {
+                waypoints: Vec::new(),
+            })
+        })
+        .collect())
+}
+
+/// Kahn's order, smallest index first among the ready; on a cycle, two boats on it.
+fn precedence_order(
+    later: &[Vec<usize>],
+    earlier_count: &mut [usize],
+) -> Result<Vec<usize>, (usize, usize)> {
+    let mut ready: std::collections::BinaryHeap<std::cmp::Reverse<usize>> = (0..later.len())
+        .filter(|&b| earlier_count[b] == 0)
+        .map(std::cmp::Reverse)
+        .collect();
+    let mut order = Vec::with_capacity(later.len());
+    while let Some(std::cmp::Reverse(boat)) = ready.pop() {
+        order.push(boat);
+        for &next in &later[boat] {
+            earlier_count[next] -= 1;
+            if earlier_count[next] == 0 {
+                ready.push(std::cmp::Reverse(next));
+            }
+        }
+    }
+    if order.len() == later.len() {
+        return Ok(order);
+    }
+    let stuck = (0..later.len())
+        .find(|&b| earlier_count[b] > 0)
+        .unwrap_or(0);
+    let partner = (0..later.len())
+        .find(|&b| earlier_count[b] > 0 && later[b].contains(&stuck))
+        .unwrap_or(stuck);
+    Err((partner, stuck))
+}
+
+/// Waits at the start until `delay`, then follows `path` at `speed`.
+fn timed(path: &[Point], delay: f64, speed: f64) -> Trajectory {
+    let mut waypoints = vec![TimedPoint {
+        t: 0.0,
+        point: path[0],
+    }];
+    let mut t = delay;
+    waypoints.push(TimedPoint { t, point: path[0] });
+    for pair in path.windows(2) {
+        t += pair[0].distance(pair[1]) / speed;
+        waypoints.push(TimedPoint { t, point: pair[1] });
+    }
+    Trajectory { waypoints }
+}
+
+fn interpolate(a: TimedPoint, b: TimedPoint, t: f64) -> Point {
+    let span = b.t - a.t;
+    if span <= 0.0 {
+        return b.point;
+    }
+    let s = ((t - a.t) / span).clamp(0.0, 1.0);
+    Point::new(
+        a.point.x + s * (b.point.x - a.point.x),
+        a.point.y + s * (b.point.y - a.point.y),
+    )
+}
+
+/// Least distance between two trajectories over all time (exact: both move linearly between
+/// the merged waypoint times).
+pub fn min_separation(a: &Trajectory, b: &Trajectory) -> f64 {
+    let mut times: Vec<f64> = a
+        .waypoints
+        .iter()
+        .chain(&b.waypoints)
+        .map(|p| p.t)
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    let mut best = a.at(0.0).distance(b.at(0.0));
+    for pair in times.windows(2) {
+        let (t0, t1) = (pair[0], pair[1]);
+        let p0 = a.at(t0);
+        let q0 = b.at(t0);
+        let p1 = a.at(t1);
+        let q1 = b.at(t1);
+        let start = Point::new(p0.x - q0.x, p0.y - q0.y);
+        let end = Point::new(p1.x - q1.x, p1.y - q1.y);
+        best = best.min(segment_to_origin(start, end));
+    }
+    if let Some(&t) = times.last() {
+        best = best.min(a.at(t).distance(b.at(t)));
+    }
+    best
+}
+
+/// Distance from the origin to the segment `start`-`end`.
+fn segment_to_origin(start: Point, end: Point) -> f64 {
+    point_segment_distance(Point::new(0.0, 0.0), start, end)
+}
+
+fn point_segment_distance(p: Point, a: Point, b: Point) -> f64 {
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    let length_squared = dx * dx + dy * dy;
+    let s = if length_squared == 0.0 {
+        0.0
+    } else {
+        (((p.x - a.x) * dx + (p.y - a.y) * dy) / length_squared).clamp(0.0, 1.0)
+    };
+    p.distance(Point::new(a.x + s * dx, a.y + s * dy))
+}
+
+/// Whether `path` passes within `d` of `point`, not counting a path that is just that point.
+fn near(path: &[Point], point: Point, d: f64) -> bool {
+    if path.len() == 1 {
+        return path[0].distance(point) < d;
+    }
+    path.windows(2)
+        .any(|w| point_segment_distance(point, w[0], w[1]) < d)
+}
+
+fn bounds(path: &[Point], margin: f64) -> (Point, Point) {
+    let min = path
+        .iter()
+        .fold(Point::new(f64::INFINITY, f64::INFINITY), |a, p| {
+            Point::new(a.x.min(p.x), a.y.min(p.y))
+        });
+    let max = path
+        .iter()
+        .fold(Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY), |a, p| {
+            Point::new(a.x.max(p.x), a.y.max(p.y))
+        });
+    (
+        Point::new(min.x - margin, min.y - margin),
+        Point::new(max.x + margin, max.y + margin),
+    )
+}
+
+fn overlap(a: &(Point, Point), b: &(Point, Point)) -> bool {
+    a.0.x <= b.1.x && b.0.x <= a.1.x && a.0.y <= b.1.y && b.0.y <= a.1.y
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PARAMS: ScheduleParams = ScheduleParams {
+        speed: 0.1,
+        safety_distance: 0.5,
+        delay_step: 0.5,
+    };
+
+    #[test]
+    fn crossing_paths_are_separated_by_delaying_one_boat() {
+        let paths = vec![
+            vec![Point::new(-2.0, 0.0), Point::new(2.0, 0.0)],
+            vec![Point::new(0.0, -2.0), Point::new(0.0, 2.0)],
+        ];
+        let trajectories = schedule(&paths, PARAMS).unwrap();
+        assert!(min_separation(&trajectories[0], &trajectories[1]) >= 0.5);
+        assert!(trajectories[1].departure() > 0.0);
+    }
+
+    #[test]
+    fn a_boat_whose_start_is_on_another_path_leaves_first() {
+        let paths = vec![
+            vec![Point::new(-3.0, 0.0), Point::new(3.0, 0.0)],
+            vec![Point::new(0.0, 0.0), Point::new(0.0, 3.0)],
+        ];
+        let trajectories = schedule(&paths, PARAMS).unwrap();
+        assert!(min_separation(&trajectories[0], &trajectories[1]) >= 0.5);
+        assert_eq!(trajectories[1].departure(), 0.0);
+    }
+
+    #[test]
+    fn boats_swapping_along_one_line_are_reported_as_deadlocked() {
+        let paths = vec![
+            vec![Point::new(0.0, 0.0), Point::new(3.0, 0.0)],
+            vec![Point::new(3.0, 0.0), Point::new(0.0, 0.0)],
+        ];
+        assert!(matches!(
+            schedule(&paths, PARAMS),
+            Err(ScheduleError::GoalsTooClose(0, 1)) | Err(ScheduleError::Deadlock(0, 1))
+        ));
+    }
+}

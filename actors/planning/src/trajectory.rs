@@ -1,0 +1,133 @@
+//! The trajectory planner (paper V-B, after Turpin, Michael and Kumar): from free boats, goal
+//! points, convex obstacles and a boat radius to assigned, collision-free timed trajectories.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::assignment::{solve_bottleneck, AssignmentError, Costs};
+use crate::geometry::{ConvexPolygon, Point};
+use crate::schedule::{schedule, ScheduleError, ScheduleParams, Trajectory};
+use crate::visibility::VisibilityGraph;
+
+/// Boat size, separation and speed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryParams {
+    /// Obstacles are inflated by this, metres.
+    pub boat_radius: f64,
+    /// Least centre-to-centre distance between boats at every instant, metres.
+    pub safety_distance: f64,
+    /// Speed limit, metres per second.
+    pub speed: f64,
+    /// Granularity of departure delays, seconds.
+    pub delay_step: f64,
+}
+
+impl Default for TrajectoryParams {
+    /// The pool boats: 0.481 m long (radius of the circumscribed circle ~0.26 m), 0.1 m/s.
+    fn default() -> Self {
+        TrajectoryParams {
+            boat_radius: 0.26,
+            safety_distance: 0.55,
+            speed: 0.1,
+            delay_step: 1.0,
+        }
+    }
+}
+
+/// One boat's part of the plan.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoatTrajectory {
+    pub boat: usize,
+    /// The goal it goes to; `None` if there were fewer goals than boats and it stays.
+    pub goal: Option<usize>,
+    /// Shortest path around the obstacles (corners of the inflated obstacles).
+    pub path: Vec<Point>,
+    pub length: f64,
+    pub trajectory: Trajectory,
+}
+
+/// Assigned, scheduled trajectories for every boat.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryPlan {
+    pub boats: Vec<BoatTrajectory>,
+    /// The longest path (what the assignment minimises).
+    pub max_length: f64,
+    pub sum_of_squared_lengths: f64,
+    /// When the last boat arrives, seconds.
+    pub makespan: f64,
+}
+
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum TrajectoryError {
+    #[error("boat {0} at ({x:.3}, {y:.3}) is inside an obstacle (inflated by the boat radius)", x = .1.x, y = .1.y)]
+    BoatBlocked(usize, Point),
+    #[error("goal {0} at ({x:.3}, {y:.3}) is inside an obstacle (inflated by the boat radius)", x = .1.x, y = .1.y)]
+    GoalBlocked(usize, Point),
+    #[error("boat radius must be finite and not negative")]
+    BadRadius,
+    #[error("assignment failed: {0}")]
+    Assignment(#[from] AssignmentError),
+    #[error("schedule failed: {0}")]
+    Schedule(#[from] ScheduleError),
+}
+
+/// Plans trajectories from `boats` to `goals` among `obstacles`.
+pub fn plan_trajectories(
+    boats: &[Point],
+    goals: &[Point],
+    obstacles: &[ConvexPolygon],
+    params: TrajectoryParams,
+) -> Result<TrajectoryPlan, TrajectoryError> {
+    if !params.boat_radius.is_finite() || params.boat_radius < 0.0 {
+        return Err(TrajectoryError::BadRadius);
+    }
+    let graph = VisibilityGraph::new(obstacles, params.boat_radius);
+    if let Some(boat) = boats.iter().position(|&p| !graph.is_free(p)) {
+        return Err(TrajectoryError::BoatBlocked(boat, boats[boat]));
+    }
+    if let Some(goal) = goals.iter().position(|&p| !graph.is_free(p)) {
+        return Err(TrajectoryError::GoalBlocked(goal, goals[goal]));
+    }
+    let lengths = graph.path_lengths(boats, goals);
+    let assignment = solve_bottleneck(Costs {
+        values: &lengths,
+        rows: boats.len(),
+        cols: goals.len(),
+    })?;
+    let mut paths = Vec::with_capacity(boats.len());
+    for (boat, goal) in assignment.columns.iter().enumerate() {
+        let path = match goal {
+            Some(goal) => graph
+                .shortest_path(boats[boat], goals[*goal])
+                .ok_or(AssignmentError::Infeasible)?,
+            None => vec![boats[boat]],
+        };
+        paths.push(path);
+    }
+    let schedule_params = ScheduleParams {
+        speed: params.speed,
+        safety_distance: params.safety_distance,
+        delay_step: params.delay_step,
+    };
+    let trajectories = schedule(&paths, schedule_params)?;
+    let mut plan = TrajectoryPlan {
+        boats: Vec::new(),
+        max_length: 0.0,
+        sum_of_squared_lengths: 0.0,
+        makespan: 0.0,
+    };
+    for (boat, (path, trajectory)) in paths.into_iter().zip(trajectories).enumerate() {
+        let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
+        plan.max_length = plan.max_length.max(length);
+        plan.sum_of_squared_lengths += length * length;
+        plan.makespan = plan.makespan.max(trajectory.arrival());
+        plan.boats.push(BoatTrajectory {
+            boat,
+            goal: assignment.columns[boat],
+            path,
+            length,
+            trajectory,
+        });
+    }
+    Ok(plan)
+}
