@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// Seconds each profile runs before measuring (both clocks converge meanwhile).
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 30)]
     settle_s: u64,
     /// Seconds each profile is measured.
     #[arg(long, default_value_t = 30)]

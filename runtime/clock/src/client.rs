@@ -91,6 +91,9 @@ pub fn run_client(config: ClientConfig, stop: &AtomicBool) -> Result<ClientStats
     let socket = UdpSocket::bind(bind)
         .and_then(TimestampedSocket::new)
         .map_err(ClientError::Socket)?;
+    if !socket.enable_transmit_stamps() {
+        tracing::warn!("no kernel transmit timestamps; probe send times are taken before sendto");
+    }
     tracing::info!(server = %config.server, model = %publisher.path().display(), inherited = publisher.inherited(), "fleet clock client started");
     let mut client = Client {
         local_clock: config.local_clock,
@@ -103,6 +106,7 @@ pub fn run_client(config: ClientConfig, stop: &AtomicBool) -> Result<ClientStats
         published_once: false,
         last_good_ns: monotonic_ns(),
         holding_over: false,
+        transmit_stamp: None,
     };
     let period_ns = (1e9 / config.rate_hz) as i64;
     let mut next_probe = monotonic_ns();
@@ -181,6 +185,8 @@ struct Client {
     published_once: bool,
     last_good_ns: i64,
     holding_over: bool,
+    /// The kernel's transmit time of the outstanding probe, monotonic.
+    transmit_stamp: Option<i64>,
 }
 
 impl Client {
@@ -190,7 +196,9 @@ impl Client {
         let Ok(datagram) = Message::Probe(Probe { seq }).encode(&mut out) else {
             return;
         };
-        let t1 = self.local_clock.now_ns();
+        // Stamps of earlier probes must not be taken for this one's.
+        let _ = self.socket.transmit_stamp();
+        let sent_after = self.local_clock.now_ns();
         if let Err(error) = self.socket.send_to(datagram, self.server) {
             // Unreachable networks are what a partition looks like from here: hold over.
             self.stats.send_errors += 1;
@@ -199,6 +207,7 @@ impl Client {
             return;
         }
         self.stats.probes_sent += 1;
+        self.transmit_stamp = self.socket.transmit_stamp();
         while !stop.load(Ordering::Relaxed) {
             let now = monotonic_ns();
             if now >= deadline {
@@ -208,6 +217,13 @@ impl Client {
                 now + (deadline - now).min(STOP_POLL.as_nanos() as i64),
                 Some(seq),
             ) {
+                // The kernel's stamp is when the probe entered the device; no stamp, or an
+                // implausible one, leaves the time read before the send.
+                let t1 = self
+                    .transmit_stamp
+                    .map(|stamp| self.local_clock.from_monotonic(stamp))
+                    .filter(|&stamped| stamped >= sent_after && stamped <= t4)
+                    .unwrap_or(sent_after);
                 let sample = Sample {
                     t1_ns: t1,
                     t2_ns: reply.receive_ns,
@@ -226,7 +242,11 @@ impl Client {
     fn drain_until(&mut self, deadline: i64, wanted: Option<u64>) -> Option<(Reply, i64)> {
         let wait = Duration::from_nanos((deadline - monotonic_ns()).max(0) as u64);
         match self.socket.wait_readable(wait) {
-            Ok(true) => {}
+            Ok(true) => {
+                if let Some(stamp) = self.socket.transmit_stamp() {
+                    self.transmit_stamp = Some(stamp);
+                }
+            }
             Ok(false) => return None,
             Err(error) => {
                 tracing::warn!(%error, "waiting for clock replies");

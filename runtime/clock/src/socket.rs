@@ -6,8 +6,12 @@
 //! the stamp only for the datagram's *age* (realtime now minus realtime stamp, microseconds) and
 //! subtract that age from a monotonic reading taken at the same moment. A negative or implausibly
 //! large age (a realtime step in between) falls back to the monotonic time of the read itself.
-//! `SO_TIMESTAMPING` offers the same software stamps plus transmit stamps, but a transmit stamp
-//! arrives on the error queue after the datagram left, too late to go inside it.
+//!
+//! `SO_TIMESTAMPING` also gives software *transmit* stamps, taken as the datagram enters the
+//! device, read back from the error queue after the send. That is too late to go inside the
+//! datagram, so the server cannot use it for t3, but the client keeps t1 to itself and does: the
+//! send path of a thread that just woke from a long sleep is measurably slower than that of one
+//! already running, which would otherwise show up as a one-way asymmetry.
 
 use std::io;
 use std::mem::{size_of, zeroed};
@@ -19,6 +23,9 @@ use crate::local_clock::monotonic_ns;
 
 /// `SO_TIMESTAMPNS` (`SO_TIMESTAMPNS_OLD`, a 64-bit timespec on 64-bit Linux); `SCM_` has the same value.
 const SO_TIMESTAMPNS: libc::c_int = 35;
+/// `SO_TIMESTAMPING` (`SO_TIMESTAMPING_OLD`); its control message carries three timespecs, the
+/// first the software stamp.
+const SO_TIMESTAMPING: libc::c_int = 37;
 /// An age above this means the realtime clock was stepped between the stamp and our read.
 const MAX_PLAUSIBLE_AGE_NS: i64 = 1_000_000_000;
 
@@ -54,6 +61,53 @@ impl TimestampedSocket {
         Ok(Self { socket })
     }
 
+    /// Asks for software transmit stamps, read back with [`Self::transmit_stamp`]; false when
+    /// the kernel refuses.
+    pub fn enable_transmit_stamps(&self) -> bool {
+        let flags = libc::SOF_TIMESTAMPING_TX_SOFTWARE
+            | libc::SOF_TIMESTAMPING_SOFTWARE
+            | libc::SOF_TIMESTAMPING_OPT_TSONLY;
+        // SAFETY: a valid socket fd and a c_uint option value of the size passed.
+        let rc = unsafe {
+            libc::setsockopt(
+                self.socket.as_raw_fd(),
+                libc::SOL_SOCKET,
+                SO_TIMESTAMPING,
+                (&flags as *const libc::c_uint).cast(),
+                size_of::<libc::c_uint>() as libc::socklen_t,
+            )
+        };
+        rc == 0
+    }
+
+    /// Empties the error queue and returns the newest transmit stamp in it, in `CLOCK_MONOTONIC`.
+    pub fn transmit_stamp(&self) -> Option<i64> {
+        let mut newest = None;
+        loop {
+            let mut control = [0u64; 16];
+            // SAFETY: all-zero is a valid msghdr; the control buffer outlives the call.
+            let mut header: libc::msghdr = unsafe { zeroed() };
+            header.msg_control = control.as_mut_ptr().cast();
+            header.msg_controllen = size_of::<[u64; 16]>();
+            // SAFETY: `header` points at live buffers; there is no payload (OPT_TSONLY).
+            let rc = unsafe {
+                libc::recvmsg(
+                    self.socket.as_raw_fd(),
+                    &mut header,
+                    libc::MSG_ERRQUEUE | libc::MSG_DONTWAIT,
+                )
+            };
+            if rc < 0 {
+                return newest;
+            }
+            let read_monotonic = monotonic_ns();
+            let read_realtime = realtime_ns();
+            if let Some(stamp) = control_stamp(&header, SO_TIMESTAMPING) {
+                newest = to_monotonic(stamp, read_monotonic, read_realtime);
+            }
+        }
+    }
+
     pub fn local_addr(&self) -> io::Result<SocketAddr> {
         self.socket.local_addr()
     }
@@ -62,7 +116,7 @@ impl TimestampedSocket {
         self.socket.send_to(datagram, to)
     }
 
-    /// Waits at most `timeout` for a datagram; true when one can be read.
+    /// Waits at most `timeout` for a datagram (or a transmit stamp); true when one waits.
     pub fn wait_readable(&self, timeout: Duration) -> io::Result<bool> {
         Ok(wait_readable_any(&[self], timeout)?[0])
     }
@@ -91,12 +145,9 @@ impl TimestampedSocket {
         if len < 0 {
             return Err(io::Error::last_os_error());
         }
-        let monotonic_ns = match kernel_stamp(&header) {
-            Some(stamp) if (0..MAX_PLAUSIBLE_AGE_NS).contains(&(read_realtime - stamp)) => {
-                read_monotonic - (read_realtime - stamp)
-            }
-            _ => read_monotonic,
-        };
+        let monotonic_ns = control_stamp(&header, SO_TIMESTAMPNS)
+            .and_then(|stamp| to_monotonic(stamp, read_monotonic, read_realtime))
+            .unwrap_or(read_monotonic);
         let from =
             socket_addr(&from).ok_or_else(|| io::Error::other("datagram from a non-IP address"))?;
         Ok(Received {
@@ -141,7 +192,7 @@ pub(crate) fn wait_readable_any(
     }
     Ok(polls
         .iter()
-        .map(|p| rc > 0 && p.revents & libc::POLLIN != 0)
+        .map(|p| rc > 0 && p.revents & (libc::POLLIN | libc::POLLERR) != 0)
         .collect())
 }
 
@@ -155,14 +206,23 @@ fn realtime_ns() -> i64 {
     now.tv_sec * 1_000_000_000 + now.tv_nsec
 }
 
-/// The `SCM_TIMESTAMPNS` control message of a received datagram, in realtime nanoseconds.
-fn kernel_stamp(header: &libc::msghdr) -> Option<i64> {
+/// The realtime `stamp` as monotonic time, from the pair of clocks read just after it; `None`
+/// when its age is implausible (the realtime clock was stepped in between).
+fn to_monotonic(stamp: i64, read_monotonic: i64, read_realtime: i64) -> Option<i64> {
+    let age = read_realtime - stamp;
+    (0..MAX_PLAUSIBLE_AGE_NS)
+        .contains(&age)
+        .then_some(read_monotonic - age)
+}
+
+/// The first timespec of the `SOL_SOCKET` control message of type `kind`, in realtime nanoseconds.
+fn control_stamp(header: &libc::msghdr, kind: libc::c_int) -> Option<i64> {
     // SAFETY: `header` was filled by recvmsg, so the CMSG macros walk initialised control data
     // within `msg_controllen`.
     unsafe {
         let mut message = libc::CMSG_FIRSTHDR(header);
         while !message.is_null() {
-            if (*message).cmsg_level == libc::SOL_SOCKET && (*message).cmsg_type == SO_TIMESTAMPNS {
+            if (*message).cmsg_level == libc::SOL_SOCKET && (*message).cmsg_type == kind {
                 let stamp: libc::timespec =
                     std::ptr::read_unaligned(libc::CMSG_DATA(message).cast());
                 return Some(stamp.tv_sec * 1_000_000_000 + stamp.tv_nsec);
@@ -204,6 +264,25 @@ fn socket_addr(storage: &libc::sockaddr_storage) -> Option<SocketAddr> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn kernel_transmit_time_lies_within_the_send_call() {
+        let sender =
+            TimestampedSocket::new(UdpSocket::bind("127.0.0.1:0").expect("bind")).expect("socket");
+        let receiver = UdpSocket::bind("127.0.0.1:0").expect("bind");
+        assert!(sender.enable_transmit_stamps());
+        let before = monotonic_ns();
+        sender
+            .send_to(b"ping", receiver.local_addr().expect("addr"))
+            .expect("send");
+        let after = monotonic_ns();
+        let stamp = sender.transmit_stamp().expect("a transmit stamp");
+        assert!(
+            before <= stamp && stamp <= after,
+            "{before} <= {stamp} <= {after}"
+        );
+        assert_eq!(sender.transmit_stamp(), None, "the error queue was emptied");
+    }
 
     #[test]
     fn kernel_receive_time_lies_between_the_send_and_the_read() {
