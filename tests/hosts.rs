@@ -123,3 +123,44 @@ fn malformed_frames_off_the_wire_are_counted_and_dropped() {
     assert_eq!(link.central.pid("gateway"), pid, "the gateway did not crash");
     assert_eq!(link.central.restarts("gateway"), 0);
 }
+
+#[test]
+fn clock_status_of_another_host_comes_over_zenoh_once_synced() {
+    let port = free_port();
+    let clock_port = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let _central = Tree::up(
+        "clockc",
+        &format!(
+            "[link]\nrole = \"router\"\nlisten = [\"tcp/127.0.0.1:{port}\"]\n\
+             [[child]]\nname = \"gateway\"\nactor = \"gateway\"\n\
+             [[child]]\nname = \"clock-server\"\nactor = \"clock-server\"\nargs = [\"--bind\", \"127.0.0.1:{clock_port}\"]\n"
+        ),
+    );
+    let boat = Tree::up(
+        "clockb",
+        &format!(
+            "[link]\nrole = \"client\"\nconnect = [\"tcp/127.0.0.1:{port}\"]\n\
+             [[child]]\nname = \"gateway\"\nactor = \"gateway\"\n\
+             [[child]]\nname = \"clock-client\"\nactor = \"clock-client\"\nargs = [\"--server\", \"127.0.0.1:{clock_port}\", \"--rate-hz\", \"20\"]\n"
+        ),
+    );
+    let elsewhere = std::env::temp_dir().join(support::unique("elsewhere"));
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut last = String::new();
+    let synced = (0..60).any(|_| {
+        let out = std::process::Command::new(support::FLOTILLA)
+            .args(["clock", "status", "--json", "--host", &boat.host, "--connect", &endpoint])
+            .env("FLOTILLA_RUN_DIR", &elsewhere)
+            .output()
+            .expect("flotilla runs");
+        last = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        let parsed: Option<serde_json::Value> = serde_json::from_slice(&out.stdout).ok();
+        let ok = parsed.is_some_and(|v| v["clocks"][0]["synced"] == true && v["clocks"][0]["bound_ns"].as_u64().is_some());
+        if !ok {
+            std::thread::sleep(Duration::from_millis(250));
+        }
+        ok
+    });
+    assert!(synced, "boat's clock never reported synced over zenoh; last answer: {last}");
+    let _ = flotilla_clock::ClockPublisher::remove(&boat.host);
+}

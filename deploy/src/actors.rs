@@ -92,10 +92,45 @@ pub fn run_kind(kind: Kind) -> ExitCode {
                 local_clock: flotilla_clock::LocalClock::default(),
                 estimator: flotilla_clock::EstimatorConfig::default(),
             };
-            flotilla_clock::run_client(config, stop).map(drop).map_err(|e| e.to_string())
+            std::thread::scope(|scope| {
+                scope.spawn(|| report_clock(&env.prefix, stop));
+                flotilla_clock::run_client(config, stop).map(drop).map_err(|e| e.to_string())
+            })
         })),
     };
     exit_code(result)
+}
+
+/// How often the clock client puts its figures on the telemetry topic.
+const CLOCK_REPORT_PERIOD: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// Logs the host's clock model (offset, drift, bound, samples, last sync) every few seconds; the
+/// runtime forwards these records to the telemetry topic for dashboards.
+fn report_clock(prefix: &str, stop: &std::sync::atomic::AtomicBool) {
+    let step = std::time::Duration::from_millis(100);
+    let mut waited = std::time::Duration::ZERO;
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        std::thread::sleep(step);
+        waited += step;
+        if waited < CLOCK_REPORT_PERIOD {
+            continue;
+        }
+        waited = std::time::Duration::ZERO;
+        let status = flotilla_clock::FleetClock::open(prefix).map_err(|e| e.to_string()).and_then(|c| c.status().map_err(|e| e.to_string()));
+        match status {
+            Ok(s) if s.synced => tracing::info!(
+                target: "flotilla::clock",
+                offset_ns = s.offset_ns,
+                drift_ppm = s.drift_ppm,
+                bound_ns = s.bound_ns,
+                samples = s.samples_used,
+                since_last_sync_s = s.since_last_sync_s,
+                "fleet clock"
+            ),
+            Ok(_) => tracing::info!(target: "flotilla::clock", "fleet clock not synced yet"),
+            Err(e) => tracing::warn!(target: "flotilla::clock", error = %e, "fleet clock model unreadable"),
+        }
+    }
 }
 
 fn blocking_exit_code(result: Result<(), BlockingRunError>) -> ExitCode {

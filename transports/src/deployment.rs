@@ -6,6 +6,10 @@ use std::path::{Path, PathBuf};
 use iceoryx2::config::Config;
 use iceoryx2::node::NodeState;
 use iceoryx2::prelude::{ipc, CallbackProgression, FileName, Node, NodeBuilder, NodeName, SemanticString};
+use iceoryx2::prelude::Path as IceoryxPath;
+
+/// Where every deployment's iceoryx2 management files live (shared memory itself is in /dev/shm).
+const ROOT_PATH: &str = "/dev/shm/flotilla-iceoryx2/";
 
 /// Characters iceoryx2 accepts in file names, which the prefix becomes part of.
 fn is_prefix_char(c: char) -> bool {
@@ -44,6 +48,10 @@ impl Deployment {
         let file_prefix = format!("{prefix}_");
         config.global.prefix = FileName::new(file_prefix.as_bytes())
             .map_err(|_| DeploymentError::InvalidPrefix(prefix.to_owned()))?;
+        // Node and service management files on tmpfs: iceoryx2 fsyncs them, and on a disk that
+        // costs milliseconds of every actor's start (and so of every restart).
+        let root = IceoryxPath::new(ROOT_PATH.as_bytes()).map_err(|_| DeploymentError::InvalidPrefix(prefix.to_owned()))?;
+        config.global.set_root_path(&root);
         Ok(Self { prefix: prefix.to_owned(), config })
     }
 

@@ -5,6 +5,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use flotilla_clock::{published_prefixes, ClockStatus, FleetClock};
 
+use crate::control::client::{request, Target};
+use crate::control::protocol::{Reply, Request};
+
 #[derive(clap::Subcommand)]
 pub enum Command {
     /// Each host's offset, drift, bound, samples used and last sync.
@@ -14,8 +17,14 @@ pub enum Command {
 #[derive(clap::Args)]
 pub struct StatusArgs {
     /// Only the model of this deployment prefix (default: every model in /dev/shm).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "host")]
     prefix: Option<String>,
+    /// The running tree of this host (here or, over zenoh, on another computer) reports its model.
+    #[arg(long)]
+    host: Option<String>,
+    /// zenoh endpoint to reach a host that does not run on this computer.
+    #[arg(long, env = "FLOTILLA_CONNECT", default_value = "tcp/127.0.0.1:7447")]
+    connect: String,
     /// One JSON object: {"clocks": [{"prefix", "synced", "offset_ns", "drift_ppm", "bound_ns", ...}]}.
     #[arg(long)]
     json: bool,
@@ -28,6 +37,10 @@ pub fn run(command: Command) -> anyhow::Result<ExitCode> {
 }
 
 fn status(args: StatusArgs) -> anyhow::Result<ExitCode> {
+    if let Some(host) = &args.host {
+        let target = Target { host: Some(host.clone()), connect: args.connect.clone() };
+        return remote_status(&target, args.json);
+    }
     let prefixes = match args.prefix {
         Some(prefix) => vec![prefix],
         None => published_prefixes().context("listing /dev/shm")?,
@@ -57,7 +70,24 @@ fn status(args: StatusArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-fn json_entry(prefix: &str, status: &ClockStatus) -> serde_json::Value {
+/// Asks a host's `flotilla up` for its clock model.
+fn remote_status(target: &Target, json: bool) -> anyhow::Result<ExitCode> {
+    request(target, &Request::Clock, |reply| match reply {
+        Reply::Clock { host, clock } if json => {
+            println!("{}", serde_json::json!({ "host": host, "clocks": [clock] }));
+            Ok(())
+        }
+        Reply::Clock { host, clock } => {
+            println!("host {host}: {clock}");
+            Ok(())
+        }
+        Reply::Error { message } => anyhow::bail!("{message}"),
+        other => anyhow::bail!("unexpected reply: {other:?}"),
+    })?;
+    Ok(ExitCode::SUCCESS)
+}
+
+pub(crate) fn json_entry(prefix: &str, status: &ClockStatus) -> serde_json::Value {
     let synced = status.synced;
     serde_json::json!({
         "prefix": prefix,

@@ -13,7 +13,7 @@ use flotilla_transports::remote::{LinkConfig, LinkRole, RemoteSession};
 use flotilla_transports::Deployment;
 use signal_hook::consts::{SIGINT, SIGTERM};
 
-use crate::control::{self, server::LocalControl};
+use crate::control::{self, server::HostIdentity, server::LocalControl};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -40,7 +40,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let options = SupervisorOptions::new(&log_dir).hooks(Arc::new(DeadNodeCleanup::new(deployment.clone())));
     let tree = Supervisor::start(supervisor_spec(&manifest, &program), options)?;
 
-    let local = LocalControl::serve(control::socket_path(&manifest.host), tree.clone(), manifest.host.clone());
+    let identity = HostIdentity { host: manifest.host.clone(), prefix: manifest.prefix.clone() };
+    let local = LocalControl::serve(control::socket_path(&manifest.host), tree.clone(), identity.clone());
     let local = match local {
         Ok(local) => local,
         Err(e) => {
@@ -54,7 +55,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let endpoints = if link.role == LinkRole::Router { &link.listen } else { &link.connect };
         let session = RemoteSession::open(&LinkConfig { role: LinkRole::Client, listen: vec![], connect: endpoints.clone() });
         match session {
-            Ok(session) => match control::server::serve_remote(&session, tree.clone(), manifest.host.clone()) {
+            Ok(session) => match control::server::serve_remote(&session, tree.clone(), identity.clone()) {
                 Ok(queryable) => Some((session, queryable)),
                 Err(e) => {
                     tracing::warn!(error = %e, "remote control unavailable");

@@ -14,6 +14,8 @@ pub enum Request {
     Kill { actor: String },
     Restart { actor: String },
     Down,
+    /// The host's fleet-clock model.
+    Clock,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -22,6 +24,7 @@ pub enum Reply {
     Status { host: String, status: serde_json::Value },
     Lines { lines: Vec<String> },
     Killed { actor: String, pid: u32 },
+    Clock { host: String, clock: serde_json::Value },
     Done,
     Error { message: String },
 }

@@ -11,8 +11,16 @@ use zenoh::Wait;
 
 use super::protocol::{Reply, Request};
 
+/// The host a control server answers for.
+#[derive(Debug, Clone)]
+pub struct HostIdentity {
+    pub host: String,
+    pub prefix: String,
+}
+
 /// Answers one request against the tree.
-pub fn answer(request: &Request, tree: &SupervisorHandle, host: &str) -> Reply {
+pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentity) -> Reply {
+    let host = &identity.host;
     let failed = |e: &dyn std::fmt::Display| Reply::Error { message: e.to_string() };
     match request {
         Request::Status => Reply::Status { host: host.to_owned(), status: status_json(tree) },
@@ -33,6 +41,10 @@ pub fn answer(request: &Request, tree: &SupervisorHandle, host: &str) -> Reply {
             tree.shutdown();
             Reply::Done
         }
+        Request::Clock => match flotilla_clock::FleetClock::open(&identity.prefix).map_err(|e| e.to_string()).and_then(|clock| clock.status().map_err(|e| e.to_string())) {
+            Ok(status) => Reply::Clock { host: host.clone(), clock: crate::commands::clock::json_entry(&identity.prefix, &status) },
+            Err(e) => Reply::Error { message: format!("no fleet clock model on {host}: {e}") },
+        },
     }
 }
 
@@ -50,7 +62,7 @@ pub struct LocalControl {
 }
 
 impl LocalControl {
-    pub fn serve(path: PathBuf, tree: SupervisorHandle, host: String) -> std::io::Result<Self> {
+    pub fn serve(path: PathBuf, tree: SupervisorHandle, identity: HostIdentity) -> std::io::Result<Self> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }
@@ -63,11 +75,11 @@ impl LocalControl {
         // A socket file left by a killed `up` answers nobody; replace it.
         let _ = std::fs::remove_file(&path);
         let listener = UnixListener::bind(&path)?;
-        let host = Arc::new(host);
+        let identity = Arc::new(identity);
         std::thread::Builder::new().name("control".into()).spawn(move || {
             for stream in listener.incoming().flatten() {
-                let (tree, host) = (tree.clone(), host.clone());
-                let _ = std::thread::Builder::new().name("control-conn".into()).spawn(move || serve_connection(stream, &tree, &host));
+                let (tree, identity) = (tree.clone(), identity.clone());
+                let _ = std::thread::Builder::new().name("control-conn".into()).spawn(move || serve_connection(stream, &tree, &identity));
             }
         })?;
         Ok(Self { path })
@@ -80,7 +92,7 @@ impl Drop for LocalControl {
     }
 }
 
-fn serve_connection(stream: UnixStream, tree: &SupervisorHandle, host: &str) {
+fn serve_connection(stream: UnixStream, tree: &SupervisorHandle, identity: &HostIdentity) {
     let mut line = String::new();
     let Ok(read_half) = stream.try_clone() else { return };
     if BufReader::new(read_half).read_line(&mut line).is_err() {
@@ -109,7 +121,7 @@ fn serve_connection(stream: UnixStream, tree: &SupervisorHandle, host: &str) {
         }
         return;
     }
-    let _ = write_reply(&mut out, &answer(&request, tree, host));
+    let _ = write_reply(&mut out, &answer(&request, tree, identity));
 }
 
 fn write_reply(out: &mut UnixStream, reply: &Reply) -> std::io::Result<()> {
@@ -122,9 +134,9 @@ fn write_reply(out: &mut UnixStream, reply: &Reply) -> std::io::Result<()> {
 pub fn serve_remote(
     session: &RemoteSession,
     tree: SupervisorHandle,
-    host: String,
+    identity: HostIdentity,
 ) -> Result<zenoh::query::Queryable<()>, zenoh::Error> {
-    let key = super::control_key(&host);
+    let key = super::control_key(&identity.host);
     let reply_key = key.clone();
     session
         .zenoh()
@@ -142,7 +154,7 @@ pub fn serve_remote(
                         std::thread::spawn(move || tree.shutdown());
                         Reply::Done
                     } else {
-                        answer(&request, &tree, &host)
+                        answer(&request, &tree, &identity)
                     }
                 }
                 Err(message) => Reply::Error { message },
