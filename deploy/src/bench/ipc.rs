@@ -28,16 +28,24 @@ pub struct Args {
 }
 
 const WARMUP: usize = 200;
+const PASSES: usize = 4;
 const STOP: u64 = u64::MAX;
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let prefix = format!("benchipc{}", std::process::id());
     let deployment = Deployment::new(&prefix)?;
     let rounds = args.rounds.max(10);
-    let flotilla = flotilla_topic(&deployment, rounds).context("flotilla topic")?;
-    let iceoryx2 = raw_iceoryx2(&deployment, rounds).context("raw iceoryx2")?;
-    let zenoh = zenoh_tcp((rounds / 4).max(10)).context("zenoh")?;
-    let udp = udp_loopback(rounds).context("udp")?;
+    // The two shared-memory cases alternate in passes, so neither alone pays for a cold start or
+    // a burst of load on the shared machine.
+    let (mut flotilla, mut iceoryx2) = (Vec::new(), Vec::new());
+    for _ in 0..PASSES {
+        flotilla.extend(flotilla_topic(&deployment, rounds / PASSES).context("flotilla topic")?);
+        iceoryx2.extend(raw_iceoryx2(&deployment, rounds / PASSES).context("raw iceoryx2")?);
+    }
+    let flotilla = summarize(flotilla)?;
+    let iceoryx2 = summarize(iceoryx2)?;
+    let zenoh = summarize(zenoh_tcp((rounds / 4).max(10)).context("zenoh")?)?;
+    let udp = summarize(udp_loopback(rounds).context("udp")?)?;
     let _ = deployment.remove_files();
 
     let ratio = |a: u64, b: u64| a as f64 / b.max(1) as f64;
@@ -79,7 +87,7 @@ fn tick(seq: u64) -> Tick {
     Tick { seq, sent_ns: now_ns(), publisher_pid: 0, _pad: 0 }
 }
 
-fn flotilla_topic(deployment: &Deployment, rounds: usize) -> anyhow::Result<Percentiles> {
+fn flotilla_topic(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<u64>> {
     let ping = Topic::<Tick>::new(format!("flotilla/bench/{}/ping", deployment.prefix()), TopicLimits::STATE);
     let pong = Topic::<Tick>::new(format!("flotilla/bench/{}/pong", deployment.prefix()), TopicLimits::STATE);
     let echo_deployment = deployment.clone();
@@ -123,7 +131,7 @@ fn flotilla_topic(deployment: &Deployment, rounds: usize) -> anyhow::Result<Perc
     }
     outbox.send(tick(STOP)).map_err(|e| anyhow::anyhow!("{e}"))?;
     echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
-    summarize(samples)
+    Ok(samples)
 }
 
 /// One side of the raw iceoryx2 ping-pong: what it sends on and what it waits on.
@@ -165,7 +173,7 @@ impl RawPorts {
     }
 }
 
-fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Percentiles> {
+fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<u64>> {
     let ping = format!("raw/bench/{}/ping", deployment.prefix());
     let pong = format!("raw/bench/{}/pong", deployment.prefix());
     let config = deployment.iceoryx2_config().clone();
@@ -205,10 +213,10 @@ fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Percen
     }
     ports.send(tick(STOP))?;
     echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
-    summarize(samples)
+    Ok(samples)
 }
 
-fn zenoh_tcp(rounds: usize) -> anyhow::Result<Percentiles> {
+fn zenoh_tcp(rounds: usize) -> anyhow::Result<Vec<u64>> {
     let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let server = RemoteSession::open(&LinkConfig { role: LinkRole::Peer, listen: vec![endpoint.clone()], connect: vec![] })?;
@@ -254,10 +262,10 @@ fn zenoh_tcp(rounds: usize) -> anyhow::Result<Percentiles> {
     }
     client_out.put(&STOP.to_le_bytes())?;
     echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
-    summarize(samples)
+    Ok(samples)
 }
 
-fn udp_loopback(rounds: usize) -> anyhow::Result<Percentiles> {
+fn udp_loopback(rounds: usize) -> anyhow::Result<Vec<u64>> {
     let server = UdpSocket::bind("127.0.0.1:0")?;
     let client = UdpSocket::bind("127.0.0.1:0")?;
     client.connect(server.local_addr()?)?;
@@ -286,5 +294,5 @@ fn udp_loopback(rounds: usize) -> anyhow::Result<Percentiles> {
     }
     client.send(&STOP.to_le_bytes())?;
     echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
-    summarize(samples)
+    Ok(samples)
 }
