@@ -44,6 +44,8 @@ pub enum AssignmentError {
 }
 
 const NONE: usize = usize::MAX;
+/// Steps of augmenting row reduction per free row and pass.
+const ROW_REDUCTION_STEPS: usize = 4;
 
 /// Minimum total cost. All costs must be finite.
 pub fn solve_sum(costs: Costs<'_>) -> Result<Assignment, AssignmentError> {
@@ -147,23 +149,28 @@ fn lapjv(n: usize, c: &[f64]) -> Option<Vec<usize>> {
     let mut x = vec![NONE; n];
     let mut y = vec![NONE; n];
     let mut matches = vec![0u32; n];
-    // Column reduction, last column first.
-    for j in (0..n).rev() {
-        let (mut best, mut best_row) = (c[j], 0);
-        for i in 1..n {
-            if c[i * n + j] < best {
-                best = c[i * n + j];
-                best_row = i;
+    // Column reduction (row by row, to read the matrix in order), last column first on ties.
+    let mut best = vec![f64::INFINITY; n];
+    let mut best_row = vec![0usize; n];
+    for i in 0..n {
+        let row = &c[i * n..(i + 1) * n];
+        for j in 0..n {
+            if row[j] < best[j] {
+                best[j] = row[j];
+                best_row[j] = i;
             }
         }
-        if !best.is_finite() {
+    }
+    for j in (0..n).rev() {
+        if !best[j].is_finite() {
             return None;
         }
-        v[j] = best;
-        matches[best_row] += 1;
-        if matches[best_row] == 1 {
-            x[best_row] = j;
-            y[j] = best_row;
+        v[j] = best[j];
+        let i = best_row[j];
+        matches[i] += 1;
+        if matches[i] == 1 {
+            x[i] = j;
+            y[j] = i;
         }
     }
     // Reduction transfer from rows assigned once.
@@ -185,11 +192,19 @@ fn lapjv(n: usize, c: &[f64]) -> Option<Vec<usize>> {
             _ => {}
         }
     }
-    // Augmenting row reduction, twice.
+    // Augmenting row reduction, twice. It is an auction without a minimum bid, so rows can
+    // outbid each other by tiny amounts for a long time: cap its steps and leave the rest to
+    // the augmentation, which is exact.
     for _ in 0..2 {
         let mut current = std::mem::take(&mut free);
         let mut k = 0;
+        let mut budget = ROW_REDUCTION_STEPS * current.len();
         while k < current.len() {
+            if budget == 0 {
+                free.extend_from_slice(&current[k..]);
+                break;
+            }
+            budget -= 1;
             let i = current[k];
             k += 1;
             let row = &c[i * n..(i + 1) * n];

@@ -35,6 +35,9 @@ pub struct BestSeed {
     pub proven_best: bool,
 }
 
+/// Seeds [`BestSeedOptions::default`] plans at most.
+pub const DEFAULT_MAX_SEEDS: usize = 100;
+
 /// How hard [`best_seed_with`] tries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BestSeedOptions {
@@ -43,9 +46,11 @@ pub struct BestSeedOptions {
 }
 
 impl Default for BestSeedOptions {
-    /// Up to 128 seeds: every seed of a small blueprint, well under a second at 14,500 sites.
+    /// Up to 100 seeds: every seed of a small blueprint, under a second at 14,500 sites.
     fn default() -> Self {
-        BestSeedOptions { max_seeds: Some(128) }
+        BestSeedOptions {
+            max_seeds: Some(DEFAULT_MAX_SEEDS),
+        }
     }
 }
 
@@ -59,7 +64,10 @@ pub fn best_seed(blueprint: &Blueprint) -> Result<BestSeed, PlanError> {
 }
 
 /// As [`best_seed`], with the planner's search limits and the given options.
-pub fn best_seed_with(planner: &Planner<'_>, options: BestSeedOptions) -> Result<BestSeed, PlanError> {
+pub fn best_seed_with(
+    planner: &Planner<'_>,
+    options: BestSeedOptions,
+) -> Result<BestSeed, PlanError> {
     planner.hopeless()?;
     let blueprint = planner.blueprint();
     let topology = planner.topology();

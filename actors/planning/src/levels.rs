@@ -18,20 +18,28 @@ pub(crate) enum Filled {
     TooHigh,
 }
 
-/// Fills the blueprint from `growth` (the seed already filled at round 0). Each site's step is
-/// its round. Stops early once some chain from the seed is longer than `max_height`. With
-/// `patient`, sites wait a round for full support on the side facing the seed's row.
-pub(crate) fn fill_by_rounds(growth: &mut Growth<'_>, seed: SiteId, max_height: usize, patient: bool) -> Filled {
+/// Fills the rest of the blueprint from `growth` (the seed and possibly more already filled,
+/// with steps below the number filled). Each new site's step is its round. Stops early once some
+/// chain from the seed is longer than `max_height` (chains counted from the first round on).
+/// With `patient`, sites wait a round for full support on the side facing the seed's row.
+pub(crate) fn fill_by_rounds(
+    growth: &mut Growth<'_>,
+    seed: SiteId,
+    max_height: usize,
+    patient: bool,
+) -> Filled {
     let sites = growth.blueprint.sites().len();
     let mut level = vec![0usize; sites];
     let mut candidates = Vec::new();
-    growth.affected_by(seed, &mut candidates);
+    for site in (0..sites).filter(|&site| growth.is_filled(site)) {
+        growth.affected_by(site, &mut candidates);
+    }
     let mut next = Vec::new();
     let mut accepted = Vec::new();
     let mut examined_in = vec![0u32; sites];
     let mut waited = vec![!patient; sites];
     let seed_row = growth.blueprint.sites()[seed].row;
-    let mut round = 1u32;
+    let mut round = growth.filled_count as u32;
     while growth.filled_count < sites {
         if candidates.is_empty() {
             return Filled::Stalled;

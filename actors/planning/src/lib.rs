@@ -20,13 +20,13 @@ mod levels;
 pub mod plan;
 mod rules;
 pub mod schedule;
-pub mod search;
+mod search;
 pub mod trajectory;
 pub mod validity;
 pub mod visibility;
 
 pub use assignment::{solve_bottleneck, solve_sum, Assignment, AssignmentError, Costs};
-pub use best_seed::{best_seed, best_seed_with, BestSeed, BestSeedOptions};
+pub use best_seed::{best_seed, best_seed_with, BestSeed, BestSeedOptions, DEFAULT_MAX_SEEDS};
 pub use blueprint::{Blueprint, Cell, ModuleSize, ParseError, Place, Position, SiteId};
 pub use geometry::{ConvexPolygon, Point, PolygonError};
 pub use plan::{plan, Plan, PlanError, Planner};

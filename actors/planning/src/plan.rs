@@ -1,8 +1,8 @@
 //! Assembly plans (paper V-A): a DAG over the sites rooted at the seed, valid for every order of
 //! filling consistent with it.
 //!
-//! The plan is built by the level builder ([`crate::levels`]) and, where it stalls, by the
-//! backtracking search ([`crate::search`]). Both give every site a step (a round, or a position in
+//! The plan is built by the greedy level builder and, where it stalls, by a backtracking
+//! search. Both give every site a step (a round, or a position in
 //! one order); the DAG then orders every pair of interacting sites (long-side or end neighbours)
 //! filled at different steps, so every linear extension sees, at each site, exactly the
 //! neighbours the builder saw. Pairs filled in the same round stay unordered: the builder only
@@ -245,28 +245,37 @@ impl<'a> Planner<'a> {
         // Patient growth usually gives lower plans; the eager one wins on some shapes and may
         // get through where the patient one stalls. Keep the lower complete one.
         let mut best: Option<(Growth<'_>, Vec<usize>, usize)> = None;
-        let mut too_high = false;
+        let mut too_high = Vec::new();
         for patient in [true, false] {
-            let limit = best.as_ref().map_or(max_height, |(_, _, height)| height.saturating_sub(1));
+            let limit = best
+                .as_ref()
+                .map_or(max_height, |(_, _, height)| height.saturating_sub(1));
             let mut attempt = growth.clone();
             match levels::fill_by_rounds(&mut attempt, seed, limit, patient) {
                 Filled::Complete(level) => {
                     let height = level.iter().copied().max().unwrap_or(0);
                     best = Some((attempt, level, height));
                 }
-                Filled::TooHigh => too_high = true,
+                Filled::TooHigh => too_high.push(patient),
                 Filled::Stalled => {}
             }
         }
         if let Some((filled, level, _)) = best {
             return Ok(Some(self.assemble(&filled, seed, Some(level))));
         }
-        if too_high {
-            return Ok(None);
+        // A builder stopped for height would end higher than the limit if it completes; only if
+        // it would stall too does the search decide (as it does without a limit).
+        for patient in too_high {
+            let mut attempt = growth.clone();
+            if let Filled::Complete(_) =
+                levels::fill_by_rounds(&mut attempt, seed, usize::MAX, patient)
+            {
+                return Ok(None);
+            }
         }
         let priority = eccentricity::distances(self.blueprint, &self.topology, seed);
         match search::search(&mut growth, seed, &priority, self.limits) {
-            Outcome::Found(_) => Ok(Some(self.assemble(&growth, seed, None))),
+            Outcome::Found => Ok(Some(self.assemble(&growth, seed, None))),
             Outcome::GaveUp { states } => Err(PlanError::GaveUp { seed, states }),
             Outcome::Exhausted { deepest, stuck } => {
                 let stuck = stuck

@@ -102,7 +102,8 @@ pub fn schedule(
     let mut interacting: Vec<Vec<usize>> = vec![Vec::new(); n];
     for a in 0..n {
         for b in a + 1..n {
-            if !overlap(&boxes[a], &boxes[b]) {
+            // Boats whose paths never come within the safety distance cannot meet.
+            if !overlap(&boxes[a], &boxes[b]) || paths_apart(&paths[a], &paths[b], d) {
                 continue;
             }
             interacting[a].push(b);
@@ -276,6 +277,36 @@ fn point_segment_distance(p: Point, a: Point, b: Point) -> f64 {
         (((p.x - a.x) * dx + (p.y - a.y) * dy) / length_squared).clamp(0.0, 1.0)
     };
     p.distance(Point::new(a.x + s * dx, a.y + s * dy))
+}
+
+/// Whether every point of one path is at least `d` from every point of the other.
+fn paths_apart(a: &[Point], b: &[Point], d: f64) -> bool {
+    let segments = |path: &[Point]| -> Vec<(Point, Point)> {
+        if path.len() == 1 {
+            vec![(path[0], path[0])]
+        } else {
+            path.windows(2).map(|w| (w[0], w[1])).collect()
+        }
+    };
+    let (sa, sb) = (segments(a), segments(b));
+    sa.iter()
+        .all(|&(p, q)| sb.iter().all(|&(r, s)| segment_distance(p, q, r, s) >= d))
+}
+
+/// Distance between segments `p`-`q` and `r`-`s`.
+fn segment_distance(p: Point, q: Point, r: Point, s: Point) -> f64 {
+    let orientation =
+        |a: Point, b: Point, c: Point| (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+    let straddles = |u: f64, v: f64| (u > 0.0 && v < 0.0) || (u < 0.0 && v > 0.0);
+    if straddles(orientation(p, q, r), orientation(p, q, s))
+        && straddles(orientation(r, s, p), orientation(r, s, q))
+    {
+        return 0.0;
+    }
+    point_segment_distance(p, r, s)
+        .min(point_segment_distance(q, r, s))
+        .min(point_segment_distance(r, p, q))
+        .min(point_segment_distance(s, p, q))
 }
 
 /// Whether `path` passes within `d` of `point`, not counting a path that is just that point.

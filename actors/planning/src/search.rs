@@ -1,10 +1,13 @@
 //! Backtracking search for a fill order, for blueprints where the level builder stalls (holes:
 //! two growth fronts around a basin must meet in a way the rules allow). Depth first over one
-//! site at a time, nearest the seed first, never visiting the same filled set twice.
+//! site at a time, nearest the seed first, never visiting the same filled set twice; from every
+//! partial structure it first tries to finish with the level builder, so usually only the few
+//! early choices that decide how the fronts meet are searched.
 
 use std::collections::HashSet;
 
 use crate::blueprint::SiteId;
+use crate::levels::{self, Filled};
 use crate::rules::{Growth, Refusal};
 
 /// How much work the search may do before it gives up.
@@ -16,17 +19,15 @@ pub struct SearchLimits {
 
 impl Default for SearchLimits {
     fn default() -> Self {
-        SearchLimits {
-            max_states: 200_000,
-        }
+        SearchLimits { max_states: 20_000 }
     }
 }
 
 /// What the search found.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) enum Outcome {
-    /// A valid order, seed first.
-    Found(Vec<SiteId>),
+    /// `growth` is complete: a prefix found by search, the rest by rounds.
+    Found,
     /// Every order fails; the largest partial structure reached and why its open sites refuse.
     Exhausted {
         deepest: Vec<SiteId>,
@@ -37,8 +38,8 @@ pub(crate) enum Outcome {
 }
 
 /// Searches from `growth`, in which exactly the seed is filled (step 0). `priority` orders
-/// candidates (smaller first, e.g. distance from the seed). Leaves `growth` fully filled in the
-/// order found, with each site's step its position in the order, or as it was.
+/// candidates (smaller first, e.g. distance from the seed). Leaves `growth` fully filled (steps
+/// increasing along a valid order, sites of one round unordered), or as it was.
 pub(crate) fn search(
     growth: &mut Growth<'_>,
     seed: SiteId,
@@ -55,8 +56,9 @@ pub(crate) fn search(
     let mut deepest = order.clone();
     let mut states = 1;
     while let Some((options, next)) = frames.last_mut() {
-        if order.len() == sites {
-            return Outcome::Found(order);
+        // The root is where the level builder already stalled.
+        if *next == 0 && order.len() > 1 && finish_by_rounds(growth, seed) {
+            return Outcome::Found;
         }
         if *next == options.len() {
             frames.pop();
@@ -107,6 +109,20 @@ pub(crate) fn search(
         .collect();
     rewind(growth, &mut deepest.clone());
     Outcome::Exhausted { deepest, stuck }
+}
+
+/// Whether the level builder (patient, then eager) completes `growth` from here; if so
+/// `growth` is the completed fill.
+fn finish_by_rounds(growth: &mut Growth<'_>, seed: SiteId) -> bool {
+    for patient in [true, false] {
+        let mut attempt = growth.clone();
+        if let Filled::Complete(_) = levels::fill_by_rounds(&mut attempt, seed, usize::MAX, patient)
+        {
+            *growth = attempt;
+            return true;
+        }
+    }
+    false
 }
 
 /// Unfills everything but the seed.

@@ -4,12 +4,14 @@
 //! are the corners of the inflated obstacles that lie in free water; a path from a point to a
 //! point is either the straight segment or goes through those corners (Dijkstra).
 
-use crate::geometry::{ConvexPolygon, Point};
+use crate::geometry::{ConvexPolygon, Point, EPSILON};
 
 /// Inflated obstacles and the visibility between their free corners.
 #[derive(Clone, Debug)]
 pub struct VisibilityGraph {
     obstacles: Vec<ConvexPolygon>,
+    /// The inflated obstacles as inner half-planes, for the many segment tests.
+    clips: Vec<Clip>,
     bounds: Vec<(Point, Point)>,
     nodes: Vec<Point>,
     /// Row-major node-to-node distances, `INFINITY` where not visible.
@@ -21,8 +23,10 @@ impl VisibilityGraph {
     pub fn new(obstacles: &[ConvexPolygon], radius: f64) -> VisibilityGraph {
         let inflated: Vec<ConvexPolygon> = obstacles.iter().map(|o| o.inflate(radius)).collect();
         let bounds = inflated.iter().map(bounding_box).collect();
+        let clips = inflated.iter().map(Clip::new).collect();
         let mut graph = VisibilityGraph {
             obstacles: inflated,
+            clips,
             bounds,
             nodes: Vec::new(),
             edges: Vec::new(),
@@ -61,10 +65,10 @@ impl VisibilityGraph {
             Point::new(from.x.min(to.x), from.y.min(to.y)),
             Point::new(from.x.max(to.x), from.y.max(to.y)),
         );
-        self.obstacles
+        self.clips
             .iter()
             .zip(&self.bounds)
-            .all(|(o, b)| !boxes_overlap(b, &segment) || !o.blocks(from, to))
+            .all(|(clip, b)| !boxes_overlap(b, &segment) || !clip.blocks(from, to))
     }
 
     /// Shortest path lengths from every start to every goal, row-major (`INFINITY` if none).
@@ -74,16 +78,16 @@ impl VisibilityGraph {
         for &start in starts {
             let (distance, _) = self.dijkstra(start);
             for (g, &goal) in goals.iter().enumerate() {
-                let around = goal_views[g]
-                    .iter()
-                    .map(|&(node, d)| distance[node] + d)
-                    .fold(f64::INFINITY, f64::min);
-                let direct = if self.visible(start, goal) {
+                // The straight segment is the shortest of all when it is clear.
+                let length = if self.visible(start, goal) {
                     start.distance(goal)
                 } else {
-                    f64::INFINITY
+                    goal_views[g]
+                        .iter()
+                        .map(|&(node, d)| distance[node] + d)
+                        .fold(f64::INFINITY, f64::min)
                 };
-                lengths.push(direct.min(around));
+                lengths.push(length);
             }
         }
         lengths
@@ -144,6 +148,55 @@ impl VisibilityGraph {
             }
         }
         (distance, previous)
+    }
+}
+
+/// A convex polygon as the intersection of inner half-planes `nx * x + ny * y >= offset`
+/// (unit normals), so a segment test needs no square roots.
+#[derive(Clone, Debug)]
+struct Clip {
+    planes: Vec<(f64, f64, f64)>,
+}
+
+impl Clip {
+    fn new(polygon: &ConvexPolygon) -> Clip {
+        let v = polygon.vertices();
+        let planes = (0..v.len())
+            .map(|i| {
+                let (a, b) = (v[i], v[(i + 1) % v.len()]);
+                let length = a.distance(b);
+                // Counter-clockwise polygon: the interior is to the left of each edge.
+                let (nx, ny) = (-(b.y - a.y) / length, (b.x - a.x) / length);
+                (nx, ny, nx * a.x + ny * a.y)
+            })
+            .collect();
+        Clip { planes }
+    }
+
+    /// Same test as [`ConvexPolygon::blocks`].
+    fn blocks(&self, from: Point, to: Point) -> bool {
+        let (dx, dy) = (to.x - from.x, to.y - from.y);
+        let (mut low, mut high) = (0.0f64, 1.0f64);
+        for &(nx, ny, offset) in &self.planes {
+            let inside = nx * from.x + ny * from.y - offset - EPSILON;
+            let rate = nx * dx + ny * dy;
+            if rate.abs() < 1e-15 {
+                if inside <= 0.0 {
+                    return false;
+                }
+            } else {
+                let t = -inside / rate;
+                if rate > 0.0 {
+                    low = low.max(t);
+                } else {
+                    high = high.min(t);
+                }
+            }
+            if low >= high {
+                return false;
+            }
+        }
+        (high - low) * dx.hypot(dy) > EPSILON
     }
 }
 

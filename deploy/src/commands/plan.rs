@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::{bail, Context};
 use flotilla_planning::{
     best_seed_with, BestSeed, BestSeedOptions, Blueprint, ModuleSize, Plan, Planner,
+    DEFAULT_MAX_SEEDS,
 };
 use serde_json::json;
 
@@ -21,7 +22,7 @@ pub struct Args {
     json: bool,
     /// With `--seed auto`: plan at most this many seeds (in increasing eccentricity); 0 plans
     /// until the best is proven.
-    #[arg(long, default_value_t = 128)]
+    #[arg(long, default_value_t = DEFAULT_MAX_SEEDS)]
     max_seeds: usize,
 }
 
@@ -61,11 +62,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn to_json(
-    blueprint: &Blueprint,
-    plan: &Plan,
-    best: Option<&BestSeed>,
-) -> serde_json::Value {
+fn to_json(blueprint: &Blueprint, plan: &Plan, best: Option<&BestSeed>) -> serde_json::Value {
     let positions = blueprint.positions(ModuleSize::default());
     let sites: Vec<_> = blueprint
         .sites()
