@@ -8,7 +8,11 @@ use clap::Subcommand;
 use flotilla_demo::faults;
 use flotilla_demo::listener::{Listener, ListenerArgs};
 use flotilla_demo::ticker::{Ticker, TickerArgs};
+use flotilla_boat::{BoatActor, BoatArgs};
+use flotilla_coordinator::{Coordinator, CoordinatorArgs};
 use flotilla_gateway::{Gateway, GatewayArgs};
+use flotilla_localizer::{DistributorActor, DistributorArgs, LocalizerActor, LocalizerArgs};
+use flotilla_pool_sim::{CameraActor, CameraArgs, PoolActor, PoolArgs};
 use flotilla_runtime::blocking::{run_blocking, BlockingRunError};
 use flotilla_runtime::{run, ActorEnvironment, RunError, Stopped};
 
@@ -34,6 +38,20 @@ pub enum Kind {
     ClockServer(ClockServerArgs),
     /// Fleet clock client (every other host): estimates offset and drift, publishes the model.
     ClockClient(ClockClientArgs),
+    /// Simulated pool: integrates every hull from the boats' actuations, publishes ground truth.
+    Pool(PoolArgs),
+    /// Simulated overhead camera: detections of the pool's truth in its own frame.
+    Camera(CameraArgs),
+    /// Camera detections to every boat's world pose (Kalman filter per boat).
+    Localizer(LocalizerArgs),
+    /// Splits the fleet's poses and plans into one topic per boat.
+    Distributor(DistributorArgs),
+    /// One boat: tracks its plan from its own poses, drives its thrusters, hooks and winches.
+    Boat(BoatArgs),
+    /// Scenario free10's planner: trajectories from the sensed starts to the ring.
+    Free10Planner(crate::sim::free10_planner::PlannerArgs),
+    /// The central computer's coordinator: assembles a blueprint, journaled so it resumes.
+    Coordinator(CoordinatorArgs),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -64,6 +82,13 @@ pub const KINDS: &[&str] = &[
     "exit-clean",
     "clock-server",
     "clock-client",
+    "pool",
+    "camera",
+    "localizer",
+    "distributor",
+    "boat",
+    "free10-planner",
+    "coordinator",
 ];
 
 pub fn run_kind(kind: Kind) -> ExitCode {
@@ -97,6 +122,13 @@ pub fn run_kind(kind: Kind) -> ExitCode {
                 flotilla_clock::run_client(config, stop).map(drop).map_err(|e| e.to_string())
             })
         })),
+        Kind::Pool(args) => run("pool", |setup| PoolActor::build(setup, &args)),
+        Kind::Camera(args) => run("camera", |setup| CameraActor::build(setup, &args)),
+        Kind::Localizer(args) => run("localizer", |setup| LocalizerActor::build(setup, &args)),
+        Kind::Distributor(args) => run("distributor", |setup| DistributorActor::build(setup, &args)),
+        Kind::Boat(args) => run("boat", |setup| BoatActor::build(setup, &args)),
+        Kind::Free10Planner(args) => run("free10-planner", |setup| crate::sim::free10_planner::Planner::build(setup, &args)),
+        Kind::Coordinator(args) => run("coordinator", |setup| Coordinator::build(setup, &args)),
     };
     exit_code(result)
 }

@@ -4,6 +4,7 @@ mod actors;
 mod bench;
 mod commands;
 mod control;
+mod sim;
 
 use std::process::ExitCode;
 
@@ -43,6 +44,8 @@ enum Command {
     /// Benchmarks; each prints its figures beside its baseline measured in the same run.
     #[command(subcommand)]
     Bench(bench::Command),
+    /// The whole fleet simulated on this machine as supervised actor processes.
+    Sim(sim::Args),
 }
 
 fn main() -> ExitCode {
@@ -62,6 +65,7 @@ fn main() -> ExitCode {
         Command::Assign(args) => commands::assign::run(args),
         Command::Clock(command) => commands::clock::run(command),
         Command::Bench(command) => bench::run(command),
+        Command::Sim(args) => sim::run(args),
     };
     match result {
         Ok(code) => code,

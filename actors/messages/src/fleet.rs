@@ -91,3 +91,18 @@ pub struct BoatActuation {
 pub fn boat_actuation_topic(boat: u32) -> EncodedTopic<BoatActuation> {
     EncodedTopic::new(format!("flotilla/boat/{boat}/actuation"), TopicLimits::STATE, BOAT_MESSAGE_LEN)
 }
+
+/// How far the assembly has come (coordinator → launcher, dashboard). `done` once every site is
+/// filled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AssemblyProgress {
+    pub sites: u32,
+    pub filled: u32,
+    pub dock_attempts: u64,
+    pub dock_failures: u64,
+    pub done: bool,
+}
+
+pub fn progress_topic() -> EncodedTopic<AssemblyProgress> {
+    EncodedTopic::new("flotilla/fleet/progress", TopicLimits::STATE, BOAT_MESSAGE_LEN)
+}

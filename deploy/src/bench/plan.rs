@@ -9,7 +9,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
-use flotilla_planning::{best_seed, Blueprint, Planner};
+use flotilla_planning::{best_seed, Blueprint, Planner, DEFAULT_MAX_SEEDS};
 use serde_json::json;
 
 #[derive(clap::Args)]
@@ -63,7 +63,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }));
     }
     println!(
-        "plan: median of {PLAN_REPEATS} from the middle site; best seed: at most 128 seeds in increasing \
+        "plan: median of {PLAN_REPEATS} from the middle site; best seed: at most {DEFAULT_MAX_SEEDS} seeds in increasing \
          eccentricity (proven: the eccentricity bound ruled out every other seed)"
     );
     if let Some(case) = cases.iter().find(|c| c["sites"] == 10_000) {

@@ -1,0 +1,202 @@
+//! The boat's decisions: poses and plans in, actuator commands out through its hardware.
+
+use flotilla_control::staleness::PolicyError;
+use flotilla_control::tracking::TrackingError;
+use flotilla_control::{Pilot, PilotOutput, Staleness, StalenessPolicy, Tracker, Trajectory};
+use flotilla_messages::fleet::{BoatPlan, BoatPose};
+use flotilla_physics::{BoatCommand, MechanismCommand};
+
+use crate::hardware::{HardwareError, HardwareInterface};
+
+#[derive(Debug, thiserror::Error)]
+pub enum HelmError {
+    #[error("controller failed: {0}")]
+    Tracking(#[from] TrackingError),
+    #[error(transparent)]
+    Hardware(#[from] HardwareError),
+}
+
+pub struct Helm<H> {
+    boat: u32,
+    pilot: Pilot,
+    mechanism: MechanismCommand,
+    plan_seq: Option<u64>,
+    hardware: H,
+}
+
+impl<H: HardwareInterface> Helm<H> {
+    /// Boat `boat` with the module's tracker, going stale after `policy`.
+    pub fn new(boat: u32, hardware: H, policy: StalenessPolicy) -> Result<Self, PolicyError> {
+        let pilot = Pilot::new(Tracker::for_module(), Staleness::new(policy)?);
+        Ok(Self {
+            boat,
+            pilot,
+            mechanism: MechanismCommand::default(),
+            plan_seq: None,
+            hardware,
+        })
+    }
+
+    pub fn hardware(&self) -> &H {
+        &self.hardware
+    }
+
+    /// Its own pose, received at fleet time `now_s`; poses of other boats are ignored.
+    pub fn pose(&mut self, now_s: f64, pose: &BoatPose) {
+        if pose.pose.boat == self.boat {
+            let estimate = pose.pose.estimate;
+            self.pilot.pose(now_s, estimate.pose, estimate.velocity);
+        }
+    }
+
+    /// A plan received at `now_s`: a newer `seq` replaces the trajectory, the same one keeps it
+    /// fresh, an older one is ignored.
+    pub fn plan(&mut self, now_s: f64, plan: &BoatPlan) {
+        if plan.boat != self.boat {
+            return;
+        }
+        match self.plan_seq {
+            Some(seq) if plan.seq == seq => return self.pilot.command_heartbeat(now_s),
+            Some(seq) if plan.seq < seq => return,
+            _ => {}
+        }
+        match Trajectory::new(plan.trajectory.clone()) {
+            Ok(trajectory) => {
+                self.pilot.command(now_s, trajectory);
+                self.mechanism = plan.mechanism;
+                self.plan_seq = Some(plan.seq);
+            }
+            Err(e) => {
+                tracing::warn!(target: "flotilla::boat", boat = self.boat, seq = plan.seq, error = %e, "plan rejected")
+            }
+        }
+    }
+
+    /// One control step at fleet time `now_s`: decides the jets and drives the hardware.
+    pub fn step(&mut self, now_s: f64) -> Result<PilotOutput, HelmError> {
+        let output = self.pilot.step(now_s)?;
+        let command = BoatCommand {
+            thrust_n: output.thrust_n,
+            mechanism: self.mechanism,
+        };
+        self.hardware.drive(now_s, &command)?;
+        Ok(output)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use flotilla_control::{Mode, Waypoint};
+    use flotilla_estimation::{Estimate, WorldPose};
+    use flotilla_physics::{HookCommand, Pose2, Twist2};
+
+    use super::*;
+
+    /// Records what the boat asked of its actuators.
+    #[derive(Default)]
+    struct RecordingHardware {
+        driven: Vec<(f64, BoatCommand)>,
+    }
+
+    impl HardwareInterface for RecordingHardware {
+        fn drive(&mut self, time_s: f64, command: &BoatCommand) -> Result<(), HardwareError> {
+            self.driven.push((time_s, *command));
+            Ok(())
+        }
+    }
+
+    fn pose_of(boat: u32, x: f64, time_s: f64) -> BoatPose {
+        let estimate = Estimate {
+            time_s,
+            pose: Pose2::new(x, 0.0, 0.0),
+            velocity: Twist2::default(),
+            position_sigma_m: 0.01,
+            heading_sigma_rad: 0.01,
+        };
+        BoatPose {
+            time_s,
+            pose: WorldPose {
+                boat,
+                estimate,
+                last_update_s: time_s,
+                coasting: false,
+            },
+        }
+    }
+
+    fn plan_to(boat: u32, seq: u64, x: f64) -> BoatPlan {
+        let mechanism = MechanismCommand {
+            hooks: [HookCommand::Sweep; 2],
+            ..MechanismCommand::default()
+        };
+        BoatPlan {
+            boat,
+            seq,
+            issued_s: 0.0,
+            trajectory: vec![
+                Waypoint {
+                    time_s: 0.0,
+                    pose: Pose2::new(0.0, 0.0, 0.0),
+                },
+                Waypoint {
+                    time_s: 10.0,
+                    pose: Pose2::new(x, 0.0, 0.0),
+                },
+            ],
+            mechanism,
+        }
+    }
+
+    fn helm() -> Helm<RecordingHardware> {
+        Helm::new(3, RecordingHardware::default(), StalenessPolicy::default()).unwrap()
+    }
+
+    #[test]
+    fn a_boat_with_a_plan_and_a_pose_drives_its_jets_towards_the_plan_and_sets_its_hooks() {
+        let mut helm = helm();
+        helm.plan(0.0, &plan_to(3, 1, 1.0));
+        helm.pose(1.0, &pose_of(3, 0.0, 1.0));
+        let output = helm.step(1.0).unwrap();
+        assert_eq!(output.mode, Mode::Track);
+        let (time, command) = helm.hardware().driven[0];
+        assert_eq!(time, 1.0);
+        // Behind the reference (0.1 m ahead): the jets push forwards, the hooks sweep as planned.
+        assert!(command.thrust_n.iter().sum::<f64>() > 0.0, "{command:?}");
+        assert_eq!(command.mechanism.hooks, [HookCommand::Sweep; 2]);
+    }
+
+    #[test]
+    fn without_a_plan_or_with_stale_poses_the_jets_are_off() {
+        let mut helm = helm();
+        helm.pose(0.0, &pose_of(3, 0.0, 0.0));
+        assert_eq!(helm.step(0.0).unwrap().thrust_n, [0.0; 4]);
+        helm.plan(0.0, &plan_to(3, 1, 1.0));
+        let policy = StalenessPolicy::default();
+        let later = policy.pose_off_after_s + 0.5;
+        helm.plan(later, &plan_to(3, 1, 1.0));
+        let output = helm.step(later).unwrap();
+        assert_eq!((output.mode, output.thrust_n), (Mode::Off, [0.0; 4]));
+        assert_eq!(
+            helm.hardware().driven.len(),
+            2,
+            "every step drives the hardware, off or not"
+        );
+    }
+
+    #[test]
+    fn other_boats_inputs_and_older_plans_are_ignored() {
+        let mut helm = helm();
+        helm.plan(0.0, &plan_to(4, 1, 1.0));
+        helm.pose(0.0, &pose_of(4, 0.0, 0.0));
+        assert_eq!(helm.step(0.0).unwrap().mode, Mode::Off);
+        helm.plan(0.0, &plan_to(3, 2, 1.0));
+        helm.plan(0.0, &plan_to(3, 1, -1.0));
+        helm.pose(5.0, &pose_of(3, 0.5, 5.0));
+        let output = helm.step(5.0).unwrap();
+        let reference = output.reference.unwrap();
+        assert!(
+            (reference.pose.x - 0.5).abs() < 1e-9,
+            "still the plan of seq 2: {reference:?}"
+        );
+    }
+}

@@ -1,0 +1,159 @@
+//! The coordinator actor: pose batches in, boat plans and assembly progress out, every decision
+//! journaled first. Restarted by its supervisor with the same arguments, it resumes from the
+//! journal.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use flotilla_messages::fleet::{
+    plans_topic, poses_topic, progress_topic, AssemblyProgress, BoatPlan, PoseBatch,
+};
+use flotilla_planning::{Blueprint, Point};
+use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
+use flotilla_transports::{EncodedPublisher, EncodedReceiveError, EncodedSubscriber};
+
+use crate::assembly::{choose_seed, Assembly, SeedChoice};
+use crate::journal::Genesis;
+use crate::machine::MachineConfig;
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct CoordinatorArgs {
+    /// The blueprint to assemble.
+    #[arg(long)]
+    pub blueprint: PathBuf,
+    /// The journal (redb file); created if missing, resumed if it exists.
+    #[arg(long)]
+    pub journal: PathBuf,
+    /// Boats in the fleet, ids 0..N; boat 0 starts docked at the seed site.
+    #[arg(long)]
+    pub boats: u32,
+    /// The seed site: `auto` (least plan height) or a site id.
+    #[arg(long, default_value = "auto")]
+    pub seed_site: SeedChoice,
+    /// Where the seed site lies in the pool frame (m).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub seed_x: f64,
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub seed_y: f64,
+    /// Machine and docking parameters (TOML; missing keys take the defaults).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+pub struct Coordinator {
+    assembly: Assembly,
+    poses: EncodedSubscriber<PoseBatch>,
+    plans: EncodedPublisher<BoatPlan>,
+    progress: EncodedPublisher<AssemblyProgress>,
+    repeat: flotilla_runtime::TimerId,
+    reported: Option<AssemblyProgress>,
+}
+
+/// Boats' commands go stale after a second without one; plans are repeated faster.
+const REPEAT_PERIOD: Duration = Duration::from_millis(500);
+
+impl Coordinator {
+    pub fn build(setup: &mut Setup<'_>, args: &CoordinatorArgs) -> Result<Self, ActorError> {
+        let text = std::fs::read_to_string(&args.blueprint).map_err(|e| {
+            ActorError::failed(format!(
+                "cannot read blueprint {}: {e}",
+                args.blueprint.display()
+            ))
+        })?;
+        let config = match &args.config {
+            None => MachineConfig::default(),
+            Some(path) => {
+                let raw = std::fs::read_to_string(path).map_err(|e| {
+                    ActorError::failed(format!("cannot read config {}: {e}", path.display()))
+                })?;
+                toml::from_str(&raw)
+                    .map_err(|e| ActorError::failed(format!("config {}: {e}", path.display())))?
+            }
+        };
+        let blueprint = Blueprint::parse(&text).map_err(|e| {
+            ActorError::failed(format!("blueprint {}: {e}", args.blueprint.display()))
+        })?;
+        let seed = choose_seed(&blueprint, args.seed_site).map_err(ActorError::failed)?;
+        let genesis = Genesis {
+            blueprint: text,
+            seed,
+            seed_location: Point::new(args.seed_x, args.seed_y),
+            boats: args.boats,
+        };
+        let assembly =
+            Assembly::open(&args.journal, genesis, config).map_err(ActorError::failed)?;
+        let progress = assembly.progress();
+        tracing::info!(
+            target: "flotilla::coordinator",
+            seed,
+            sites = progress.sites,
+            filled = progress.filled,
+            journal = %args.journal.display(),
+            "coordinator ready"
+        );
+        let repeat = setup.every(REPEAT_PERIOD);
+        Ok(Coordinator {
+            assembly,
+            poses: setup.subscribe_encoded(&poses_topic())?,
+            plans: setup.publish_encoded(&plans_topic())?,
+            progress: setup.publish_encoded(&progress_topic())?,
+            repeat,
+            reported: None,
+        })
+    }
+
+    fn send(plans: &mut EncodedPublisher<BoatPlan>, plan: &BoatPlan) {
+        if let Err(e) = plans.send(plan) {
+            tracing::warn!(target: "flotilla::coordinator", boat = plan.boat, error = ?e, "plan not sent");
+        }
+    }
+
+    fn report(&mut self, always: bool) {
+        let progress = self.assembly.progress();
+        if always || self.reported != Some(progress) {
+            if self.reported.is_none_or(|r| r.filled != progress.filled) {
+                tracing::info!(target: "flotilla::coordinator", filled = progress.filled, sites = progress.sites,
+                    attempts = progress.dock_attempts, failures = progress.dock_failures, "progress");
+            }
+            if let Err(e) = self.progress.send(&progress) {
+                tracing::warn!(target: "flotilla::coordinator", error = ?e, "progress not sent");
+            }
+            self.reported = Some(progress);
+        }
+    }
+}
+
+impl Actor for Coordinator {
+    fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
+        if wake == Wake::Timer(self.repeat) {
+            for plan in self.assembly.current_plans() {
+                Self::send(&mut self.plans, plan);
+            }
+            self.report(true);
+            return Ok(Flow::Continue);
+        }
+        loop {
+            let batch = match self.poses.try_recv() {
+                Ok(Some(batch)) => batch,
+                Ok(None) => break,
+                Err(e @ EncodedReceiveError::Malformed { .. }) => {
+                    tracing::warn!(target: "flotilla::coordinator", error = %e, "pose batch dropped");
+                    continue;
+                }
+                Err(e) => return Err(ActorError::failed(e)),
+            };
+            let poses = batch.poses.iter().map(|p| (p.boat, p.estimate.pose));
+            // A journal that cannot be written is fatal: acting on an unrecorded decision could
+            // fill a site twice after a restart.
+            let plans = self
+                .assembly
+                .update(batch.time_s, poses)
+                .map_err(ActorError::failed)?;
+            for plan in &plans {
+                Self::send(&mut self.plans, plan);
+            }
+        }
+        self.report(false);
+        Ok(Flow::Continue)
+    }
+}

@@ -1,0 +1,20 @@
+//! The central computer's coordinator (paper VI-A): the model of boats, dock sites and obstacles
+//! ([`state`]), the event-based state machine with REPLAN ([`machine`]), the docking routine
+//! ([`docking`]), the durable journal ([`journal`]), an assembly run tying them together
+//! ([`assembly`]) and the actor that wires it to the fleet's topics ([`actor`]).
+//!
+//! Everything but [`actor`] is pure: no processes, no transport.
+
+pub mod actor;
+pub mod assembly;
+pub mod docking;
+pub mod journal;
+pub mod machine;
+pub mod state;
+
+pub use actor::{Coordinator, CoordinatorArgs};
+pub use assembly::{choose_seed, site_locations, Assembly, AssemblyError, SeedChoice, SEED_BOAT};
+pub use docking::{DockingConfig, Stage};
+pub use journal::{Genesis, Journal, JournalError, Replay};
+pub use machine::{Machine, MachineConfig};
+pub use state::{BoatState, Change, SiteState, State};

@@ -1,0 +1,306 @@
+//! The coordinator in a pure closed loop: the simulated pool (`flotilla_physics::World`) with
+//! ideal poses, one pilot per boat as the boat actors run it, and the coordinator's assembly with
+//! its journal on disk. No processes.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use flotilla_control::{Pilot, Staleness, StalenessPolicy, Tracker, Trajectory};
+use flotilla_coordinator::{
+    choose_seed, site_locations, Assembly, BoatState, Change, Genesis, Journal, JournalError,
+    MachineConfig, SeedChoice, State,
+};
+use flotilla_physics::{BoatCommand, BodyId, DisturbanceParams, Pose2, World, WorldConfig};
+use flotilla_planning::{Blueprint, Cell, Point};
+
+const ISLAND: &str = include_str!("../../../deploy/blueprints/island6.txt");
+
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Scratch {
+        let dir = std::env::temp_dir().join(format!(
+            "flotilla-coordinator-{name}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
+    }
+
+    fn file(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The island of six with boat 0 at the seed and five free boats along the south of the pool.
+fn island() -> (Genesis, World) {
+    let blueprint = Blueprint::parse(ISLAND).unwrap();
+    let seed = choose_seed(&blueprint, SeedChoice::Auto).unwrap();
+    let seed_location = Point::new(0.0, 0.6);
+    let mut world = World::new(WorldConfig {
+        disturbances: DisturbanceParams::calm(),
+        // Twice the default substep: keeps the closed loop quick in a debug build.
+        step_s: 0.02,
+        ..WorldConfig::default()
+    })
+    .unwrap();
+    world
+        .add_boat(Pose2::new(seed_location.x, seed_location.y, 0.0))
+        .unwrap();
+    for k in 0..5 {
+        world
+            .add_boat(Pose2::new(-2.0 + k as f64, -1.2, 0.0))
+            .unwrap();
+    }
+    let genesis = Genesis {
+        blueprint: ISLAND.to_owned(),
+        seed,
+        seed_location,
+        boats: 6,
+    };
+    (genesis, world)
+}
+
+/// Runs the loop until the structure is complete or `limit_s` passes. `after_commit` sees the
+/// assembly after every step that committed something and may replace it (a restart).
+fn assemble(
+    genesis: &Genesis,
+    world: &mut World,
+    journal: &Path,
+    limit_s: f64,
+    mut after_commit: impl FnMut(Assembly, usize) -> Assembly,
+) -> Assembly {
+    let config = MachineConfig::default();
+    let mut assembly = Assembly::open(journal, genesis.clone(), config).unwrap();
+    let boats = world.boat_count();
+    let mut pilots: Vec<Pilot> = (0..boats)
+        .map(|_| {
+            Pilot::new(
+                Tracker::for_module(),
+                Staleness::new(StalenessPolicy::default()).unwrap(),
+            )
+        })
+        .collect();
+    let mut commands = vec![BoatCommand::default(); boats];
+    let dt = 0.05;
+    let mut commits = 0;
+    for step in 0..(limit_s / dt) as usize {
+        let t = step as f64 * dt;
+        let truth = world.ground_truth();
+        let plans = assembly
+            .update(t, truth.iter().map(|g| (g.boat, g.pose)))
+            .unwrap();
+        if !plans.is_empty() {
+            commits += 1;
+            assembly = after_commit(assembly, commits);
+        }
+        for plan in plans {
+            let b = plan.boat as usize;
+            pilots[b].command(t, Trajectory::new(plan.trajectory).unwrap());
+            commands[b].mechanism = plan.mechanism;
+        }
+        if assembly.progress().done {
+            return assembly;
+        }
+        for (b, pilot) in pilots.iter_mut().enumerate() {
+            if step % 10 == 0 {
+                pilot.command_heartbeat(t);
+            }
+            pilot.pose(t, truth[b].pose, truth[b].velocity);
+            commands[b].thrust_n = pilot.step(t).unwrap().thrust_n;
+        }
+        world.step(dt, &commands).unwrap();
+    }
+    assembly
+}
+
+/// The journaled part of a state (poses are not journaled).
+fn durable(state: &State) -> State {
+    let mut state = state.clone();
+    state.boats.iter_mut().for_each(|b| b.pose = None);
+    state
+}
+
+fn assert_assembled_as_blueprint(assembly: &Assembly, world: &World, journal: &Path) {
+    let state = assembly.state();
+    let progress = assembly.progress();
+    assert!(progress.done, "not assembled: {progress:?}");
+    let blueprint = Blueprint::parse(ISLAND).unwrap();
+    // Every site filled by its own boat, each docked boat where the blueprint puts its module
+    // relative to the seed boat.
+    let boat_at: Vec<u32> = (0..state.sites.len())
+        .map(|s| state.boat_at(s).unwrap())
+        .collect();
+    let mut distinct = boat_at.clone();
+    distinct.sort();
+    distinct.dedup();
+    assert_eq!(
+        distinct.len(),
+        boat_at.len(),
+        "a boat fills two sites: {boat_at:?}"
+    );
+    let locations = site_locations(&blueprint, 0, Point::new(0.0, 0.0));
+    let origin = world.boat(boat_at[0]).unwrap().pose;
+    for (site, &boat) in boat_at.iter().enumerate() {
+        assert_eq!(state.boats[boat as usize].state, BoatState::Docked { site });
+        let pose = world.boat(boat).unwrap().pose;
+        // In the seed boat's frame: the whole structure may turn a little as it holds station.
+        let (wx, wy) = (pose.x - origin.x, pose.y - origin.y);
+        let (sin, cos) = origin.heading.sin_cos();
+        let (dx, dy) = (cos * wx + sin * wy, -sin * wx + cos * wy);
+        let (ex, ey) = (
+            locations[site].x - locations[0].x,
+            locations[site].y - locations[0].y,
+        );
+        assert!(
+            (dx - ex).hypot(dy - ey) < 0.04 && (pose.heading - origin.heading).abs() < 0.1,
+            "site {site}: boat {boat} at offset ({dx:.3}, {dy:.3}) from site 0, expected ({ex:.3}, {ey:.3})"
+        );
+    }
+    // Every pair of long-side neighbours is joined hook to loop in the pool.
+    for site in 0..state.sites.len() {
+        for cell in blueprint.north(site) {
+            if let Cell::Site(other) = cell {
+                let (a, b) = (BodyId::Boat(boat_at[site]), BodyId::Boat(boat_at[other]));
+                assert!(
+                    world.connected(a, b),
+                    "sites {site} and {other} are not connected"
+                );
+            }
+        }
+    }
+    // The journal shows each site filled exactly once.
+    drop_journal_check(journal, state.sites.len());
+}
+
+fn drop_journal_check(journal: &Path, sites: usize) {
+    let copy = journal.with_extension("check");
+    std::fs::copy(journal, &copy).unwrap();
+    let (_journal, replay) = Journal::open(&copy).unwrap();
+    let mut fills: BTreeMap<usize, usize> = BTreeMap::new();
+    for change in replay.steps.iter().flatten() {
+        if let Change::Site {
+            site,
+            state: flotilla_coordinator::SiteState::Filled { .. },
+        } = change
+        {
+            *fills.entry(*site).or_default() += 1;
+        }
+    }
+    assert_eq!(fills.len(), sites, "filled sites in the journal: {fills:?}");
+    assert!(
+        fills.values().all(|&n| n == 1),
+        "a site was filled twice: {fills:?}"
+    );
+}
+
+#[test]
+fn the_island_of_six_assembles_in_a_closed_loop_with_every_site_filled_once_as_the_blueprint() {
+    let scratch = Scratch::new("island");
+    let journal = scratch.file("journal.redb");
+    let (genesis, mut world) = island();
+    let assembly = assemble(&genesis, &mut world, &journal, 600.0, |a, _| a);
+    let p = assembly.progress();
+    eprintln!("assembled at {:.1} s: {p:?}", world.time_s());
+    assert_assembled_as_blueprint(&assembly, &world, &journal);
+}
+
+#[test]
+fn a_coordinator_dropped_after_any_commit_replays_to_the_same_state_and_still_completes() {
+    let scratch = Scratch::new("crash");
+    let journal = scratch.file("journal.redb");
+    let (genesis, mut world) = island();
+    let mut crashes = 0;
+    let assembly = assemble(&genesis, &mut world, &journal, 900.0, |assembly, commit| {
+        // After every commit: what a restarted coordinator would replay equals what it had.
+        let copy = scratch.file(&format!("copy-{commit}.redb"));
+        std::fs::copy(&journal, &copy).unwrap();
+        let reopened = Assembly::open(&copy, genesis.clone(), MachineConfig::default()).unwrap();
+        assert_eq!(
+            durable(reopened.state()),
+            durable(assembly.state()),
+            "replay differs after commit {commit}"
+        );
+        drop(reopened);
+        std::fs::remove_file(&copy).unwrap();
+        // Every 4th commit the live coordinator really dies and resumes from its journal.
+        if commit % 4 == 0 {
+            crashes += 1;
+            drop(assembly);
+            Assembly::open(&journal, genesis.clone(), MachineConfig::default()).unwrap()
+        } else {
+            assembly
+        }
+    });
+    assert!(crashes > 0);
+    eprintln!(
+        "assembled at {:.1} s after {crashes} restarts: {:?}",
+        world.time_s(),
+        assembly.progress()
+    );
+    assert_assembled_as_blueprint(&assembly, &world, &journal);
+}
+
+#[test]
+fn a_garbage_or_torn_journal_is_a_clear_error_and_another_assemblys_journal_is_refused() {
+    let scratch = Scratch::new("garbage");
+    let garbage = scratch.file("garbage.redb");
+    std::fs::write(
+        &garbage,
+        b"this is not a journal, just some bytes that happen to be here".repeat(100),
+    )
+    .unwrap();
+    let (genesis, _) = island();
+    let error = Assembly::open(&garbage, genesis.clone(), MachineConfig::default())
+        .err()
+        .unwrap();
+    let message = error.to_string();
+    assert!(
+        message.contains("garbage.redb") && message.contains("cannot open"),
+        "{message}"
+    );
+
+    let journal = scratch.file("journal.redb");
+    drop(Assembly::open(&journal, genesis.clone(), MachineConfig::default()).unwrap());
+    let length = std::fs::metadata(&journal).unwrap().len();
+    let torn = scratch.file("torn.redb");
+    std::fs::copy(&journal, &torn).unwrap();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&torn)
+        .unwrap()
+        .set_len(length / 3)
+        .unwrap();
+    // A torn file either recovers to a committed prefix or is refused; it never panics.
+    match Journal::open(&torn) {
+        Ok((_, replay)) => {
+            assert!(replay.genesis.is_none() || replay.genesis == Some(genesis.clone()))
+        }
+        Err(error) => assert!(error.to_string().contains("torn.redb"), "{error}"),
+    }
+
+    let other = Genesis {
+        boats: 7,
+        ..genesis
+    };
+    let error = Assembly::open(&journal, other, MachineConfig::default())
+        .err()
+        .unwrap();
+    assert!(
+        matches!(
+            error,
+            flotilla_coordinator::AssemblyError::Journal(JournalError::Mismatch {
+                what: "the number of boats",
+                ..
+            })
+        ),
+        "{error}"
+    );
+}

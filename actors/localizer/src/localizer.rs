@@ -1,0 +1,115 @@
+//! The localizer actor: fuses the four cameras' detections per boat and publishes every boat's
+//! world pose at the camera rate, stamped with the latest capture time it has seen.
+
+use flotilla_estimation::{Calibration, Localizer, LocalizerConfig};
+use flotilla_messages::fleet::{camera_topic, poses_topic, PoseBatch};
+use flotilla_physics::camera::{paper_rig, Frame};
+use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
+use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct LocalizerArgs {
+    /// Pose batches per simulated second.
+    #[arg(long, default_value_t = 25.0)]
+    pub rate_hz: f64,
+    /// Run the paper's ad hoc low-pass filter instead of the Kalman filter.
+    #[arg(long)]
+    pub low_pass: bool,
+}
+
+pub struct LocalizerActor {
+    localizer: Localizer,
+    cameras: Vec<EncodedSubscriber<Frame>>,
+    poses: EncodedPublisher<PoseBatch>,
+    period_s: f64,
+    latest_capture_s: f64,
+    last_batch_s: f64,
+    batches: u64,
+}
+
+/// The rig's calibration as the localizer knows it (the cameras' real mounts may be off it).
+pub fn rig_calibration() -> Calibration {
+    // The rig's ids are distinct and its poses finite, so this cannot fail.
+    Calibration::new(paper_rig(false).into_iter().map(|p| (p.id, p.calibration)))
+        .unwrap_or_default()
+}
+
+impl LocalizerActor {
+    pub fn build(setup: &mut Setup<'_>, args: &LocalizerArgs) -> Result<Self, ActorError> {
+        if !(args.rate_hz.is_finite() && args.rate_hz > 0.0) {
+            return Err(ActorError::failed(format!(
+                "--rate-hz {} must be positive",
+                args.rate_hz
+            )));
+        }
+        let config = if args.low_pass {
+            LocalizerConfig::low_pass()
+        } else {
+            LocalizerConfig::default()
+        };
+        let localizer = Localizer::new(rig_calibration(), config).map_err(ActorError::failed)?;
+        let mut cameras = Vec::new();
+        for params in paper_rig(false) {
+            cameras.push(setup.subscribe_encoded(&camera_topic(params.id))?);
+        }
+        Ok(Self {
+            localizer,
+            cameras,
+            poses: setup.publish_encoded(&poses_topic())?,
+            period_s: 1.0 / args.rate_hz,
+            latest_capture_s: f64::NEG_INFINITY,
+            last_batch_s: f64::NEG_INFINITY,
+            batches: 0,
+        })
+    }
+
+    fn ingest(&mut self, frame: &Frame) {
+        self.latest_capture_s = self.latest_capture_s.max(frame.capture_time_s);
+        for detection in &frame.detections {
+            if let Err(e) = self.localizer.ingest(detection) {
+                tracing::warn!(target: "flotilla::localizer", error = %e, "detection dropped");
+            }
+        }
+    }
+}
+
+impl Actor for LocalizerActor {
+    fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
+        for k in 0..self.cameras.len() {
+            loop {
+                match self.cameras[k].try_recv() {
+                    Ok(Some(frame)) => self.ingest(&frame),
+                    Ok(None) => break,
+                    Err(e) => {
+                        tracing::warn!(target: "flotilla::localizer", camera = k, error = %e, "frame dropped")
+                    }
+                }
+            }
+        }
+        if self.latest_capture_s - self.last_batch_s < self.period_s {
+            return Ok(Flow::Continue);
+        }
+        self.last_batch_s = self.latest_capture_s;
+        let batch = PoseBatch {
+            time_s: self.latest_capture_s,
+            poses: self.localizer.poses_at(self.latest_capture_s),
+        };
+        if let Err(e) = self.poses.send(&batch) {
+            tracing::warn!(target: "flotilla::localizer", error = %e, "pose batch not sent");
+        }
+        self.batches += 1;
+        if self.batches % 250 == 1 {
+            let stats = self.localizer.stats();
+            tracing::info!(
+                target: "flotilla::localizer",
+                time_s = batch.time_s,
+                boats = batch.poses.len(),
+                accepted = stats.accepted,
+                rejected = stats.rejected,
+                too_old = stats.too_old,
+                "localizing"
+            );
+        }
+        Ok(Flow::Continue)
+    }
+}

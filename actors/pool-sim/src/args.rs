@@ -1,0 +1,97 @@
+//! Command-line values of the pool: poses and rectangles written as comma-separated numbers.
+
+use flotilla_physics::{Pose2, Rect};
+use thiserror::Error;
+
+#[derive(Debug, Error, PartialEq)]
+pub enum ParseArgError {
+    #[error("`{text}`: expected {expected} comma-separated numbers")]
+    Count { text: String, expected: usize },
+    #[error("`{text}`: `{field}` is not a finite number")]
+    Number { text: String, field: String },
+    #[error("`{text}`: width and height must be positive")]
+    Empty { text: String },
+}
+
+fn numbers<const N: usize>(text: &str) -> Result<[f64; N], ParseArgError> {
+    let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+    if fields.len() != N {
+        return Err(ParseArgError::Count {
+            text: text.to_owned(),
+            expected: N,
+        });
+    }
+    let mut values = [0.0; N];
+    for (value, field) in values.iter_mut().zip(fields) {
+        *value = field
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| ParseArgError::Number {
+                text: text.to_owned(),
+                field: field.to_owned(),
+            })?;
+    }
+    Ok(values)
+}
+
+/// `x,y,heading` in metres and radians.
+pub fn parse_pose(text: &str) -> Result<Pose2, ParseArgError> {
+    let [x, y, heading] = numbers::<3>(text)?;
+    Ok(Pose2::new(x, y, heading))
+}
+
+/// `centre_x,centre_y,width,height` in metres (an axis-aligned rectangle).
+pub fn parse_rect(text: &str) -> Result<Rect, ParseArgError> {
+    let [x, y, width, height] = numbers::<4>(text)?;
+    if width <= 0.0 || height <= 0.0 {
+        return Err(ParseArgError::Empty {
+            text: text.to_owned(),
+        });
+    }
+    Ok(Rect::centred(x, y, width, height))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pose_reads_as_x_y_heading() {
+        assert_eq!(
+            parse_pose("-5.5, 1.25,0.3"),
+            Ok(Pose2::new(-5.5, 1.25, 0.3))
+        );
+    }
+
+    #[test]
+    fn a_rect_reads_as_centre_and_size() {
+        let rect = parse_rect("1,2,4,2").unwrap();
+        assert_eq!(
+            (rect.min_x, rect.min_y, rect.max_x, rect.max_y),
+            (-1.0, 1.0, 3.0, 3.0)
+        );
+    }
+
+    #[test]
+    fn malformed_values_are_rejected_with_what_was_wrong() {
+        assert_eq!(
+            parse_pose("1,2"),
+            Err(ParseArgError::Count {
+                text: "1,2".into(),
+                expected: 3
+            })
+        );
+        assert!(
+            matches!(parse_pose("1,x,2"), Err(ParseArgError::Number { field, .. }) if field == "x")
+        );
+        assert!(matches!(
+            parse_pose("1,inf,2"),
+            Err(ParseArgError::Number { .. })
+        ));
+        assert!(matches!(
+            parse_rect("0,0,0,1"),
+            Err(ParseArgError::Empty { .. })
+        ));
+    }
+}

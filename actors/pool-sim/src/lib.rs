@@ -1,0 +1,15 @@
+//! The simulated pool's actors (issue 4): the pool world, which integrates every hull from the
+//! boats' actuator commands and publishes ground truth, and the overhead cameras, which turn that
+//! truth into noisy frames in their own local frames. Nothing downstream of the cameras sees truth.
+//!
+//! Both run in pool time (simulation seconds). The pool paces itself against the wall clock at
+//! `--speed` simulation seconds per wall second; lock-step (deterministic) running is not
+//! implemented: the pool advances by the wall time that really elapsed, so two runs differ.
+
+pub mod args;
+pub mod camera;
+pub mod pacer;
+pub mod pool;
+
+pub use camera::{CameraActor, CameraArgs};
+pub use pool::{PoolActor, PoolArgs};

@@ -1,0 +1,174 @@
+//! The run's figures, computed from the pool's truth: separation, collisions, tracking error and
+//! localization error.
+
+use std::collections::VecDeque;
+
+use flotilla_physics::{BodyId, GroundTruth, Pose2, WorldEvent};
+
+/// Root mean square of position errors.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Rmse {
+    sum_sq: f64,
+    count: u64,
+}
+
+impl Rmse {
+    pub fn add(&mut self, error_m: f64) {
+        self.sum_sq += error_m * error_m;
+        self.count += 1;
+    }
+
+    pub fn value(&self) -> Option<f64> {
+        (self.count > 0).then(|| (self.sum_sq / self.count as f64).sqrt())
+    }
+
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+}
+
+/// Least centre-to-centre distance between any two boats.
+pub fn min_separation(boats: &[GroundTruth]) -> Option<f64> {
+    let mut least: Option<f64> = None;
+    for (i, a) in boats.iter().enumerate() {
+        for b in &boats[i + 1..] {
+            let d = (a.pose.x - b.pose.x).hypot(a.pose.y - b.pose.y);
+            least = Some(least.map_or(d, |l| l.min(d)));
+        }
+    }
+    least
+}
+
+/// Boat-to-boat contacts that began (touching hulls not joined by a dock).
+pub fn collisions(events: &[WorldEvent]) -> usize {
+    events
+        .iter()
+        .filter(|e| {
+            matches!(
+                e,
+                WorldEvent::ContactBegan {
+                    a: BodyId::Boat(_),
+                    b: BodyId::Boat(_)
+                }
+            )
+        })
+        .count()
+}
+
+/// The last few seconds of truth, to compare estimates stamped a little earlier.
+#[derive(Debug, Clone, Default)]
+pub struct TruthHistory {
+    frames: VecDeque<(f64, Vec<GroundTruth>)>,
+    keep_s: f64,
+}
+
+impl TruthHistory {
+    pub fn new(keep_s: f64) -> Self {
+        Self {
+            frames: VecDeque::new(),
+            keep_s,
+        }
+    }
+
+    pub fn push(&mut self, time_s: f64, boats: Vec<GroundTruth>) {
+        self.frames.push_back((time_s, boats));
+        while self
+            .frames
+            .front()
+            .is_some_and(|(t, _)| time_s - t > self.keep_s)
+        {
+            self.frames.pop_front();
+        }
+    }
+
+    /// Where `boat` was at `time_s`: the nearest frame, moved on by its velocity.
+    pub fn position_at(&self, boat: u32, time_s: f64) -> Option<(f64, f64)> {
+        let (t, boats) = self
+            .frames
+            .iter()
+            .min_by(|a, b| (a.0 - time_s).abs().total_cmp(&(b.0 - time_s).abs()))?;
+        let truth = boats.iter().find(|g| g.boat == boat)?;
+        let dt = time_s - t;
+        Some((
+            truth.pose.x + truth.velocity.x * dt,
+            truth.pose.y + truth.velocity.y * dt,
+        ))
+    }
+}
+
+pub fn distance(pose: &Pose2, (x, y): (f64, f64)) -> f64 {
+    (pose.x - x).hypot(pose.y - y)
+}
+
+#[cfg(test)]
+mod tests {
+    use flotilla_physics::Twist2;
+
+    use super::*;
+
+    fn at(boat: u32, x: f64, y: f64, vx: f64) -> GroundTruth {
+        GroundTruth {
+            boat,
+            time_s: 0.0,
+            pose: Pose2::new(x, y, 0.0),
+            velocity: Twist2 {
+                x: vx,
+                y: 0.0,
+                yaw: 0.0,
+            },
+        }
+    }
+
+    #[test]
+    fn rmse_is_the_root_of_the_mean_square() {
+        let mut rmse = Rmse::default();
+        assert_eq!(rmse.value(), None);
+        rmse.add(3.0);
+        rmse.add(4.0);
+        assert!((rmse.value().unwrap() - 12.5f64.sqrt()).abs() < 1e-12);
+        assert_eq!(rmse.count(), 2);
+    }
+
+    #[test]
+    fn the_least_separation_is_over_every_pair() {
+        let boats = [
+            at(0, 0.0, 0.0, 0.0),
+            at(1, 3.0, 0.0, 0.0),
+            at(2, 3.0, 0.5, 0.0),
+        ];
+        assert_eq!(min_separation(&boats), Some(0.5));
+        assert_eq!(min_separation(&boats[..1]), None);
+    }
+
+    #[test]
+    fn only_contacts_between_two_boats_are_collisions() {
+        let events = [
+            WorldEvent::ContactBegan {
+                a: BodyId::Boat(0),
+                b: BodyId::Boat(1),
+            },
+            WorldEvent::ContactBegan {
+                a: BodyId::Boat(0),
+                b: BodyId::Anchored(0),
+            },
+            WorldEvent::WallContact { boat: 2 },
+        ];
+        assert_eq!(collisions(&events), 1);
+    }
+
+    #[test]
+    fn truth_between_frames_is_the_nearest_frame_moved_by_its_velocity() {
+        let mut history = TruthHistory::new(1.0);
+        history.push(0.0, vec![at(0, 0.0, 0.0, 1.0)]);
+        history.push(0.1, vec![at(0, 0.1, 0.0, 1.0)]);
+        let (x, _) = history.position_at(0, 0.12).unwrap();
+        assert!((x - 0.12).abs() < 1e-12);
+        assert_eq!(history.position_at(1, 0.1), None);
+        history.push(5.0, vec![at(0, 5.0, 0.0, 0.0)]);
+        assert_eq!(
+            history.position_at(0, 0.0),
+            Some((5.0, 0.0)),
+            "frames older than keep_s are gone"
+        );
+    }
+}

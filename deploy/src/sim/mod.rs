@@ -1,0 +1,359 @@
+//! `flotilla sim`: the whole fleet on this machine, as supervised actor processes.
+//!
+//! Every simulated host is a supervision tree started in this process from a generated manifest
+//! (written to the results folder, so `flotilla up` can run the same files): a central host
+//! (zenoh router, gateway, pool, four cameras, localizer, distributor and the scenario's actors)
+//! and one host per boat (a client gateway that dials central, and the boat actor). The launcher
+//! watches the run from an iceoryx2 node of its own on the central host, shows progress on stderr,
+//! stops at the scenario's end or the timeout, shuts every tree down (boats first, central last,
+//! each in reverse start order), removes every host's iceoryx2 files and writes the results:
+//! `summary.json`, the manifests, the actors' logs and `paths.svg`.
+
+pub mod assembly;
+pub mod free10;
+pub mod free10_planner;
+mod hosts;
+mod metrics;
+mod monitor;
+mod scenario;
+mod svg;
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Receiver;
+use std::sync::Arc;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::Context as _;
+use flotilla_physics::WorldConfig;
+use flotilla_runtime::launch::{supervisor_spec, DeadNodeCleanup};
+use flotilla_runtime::manifest::Manifest;
+use flotilla_supervisor::{Supervisor, SupervisorEvent, SupervisorHandle, SupervisorOptions};
+use flotilla_transports::Deployment;
+use serde_json::{json, Value};
+
+use hosts::Fleet;
+use monitor::Monitor;
+use scenario::Scenario;
+
+/// How often the launcher reads the topics it watches.
+const POLL: Duration = Duration::from_millis(10);
+const PROGRESS_EVERY: Duration = Duration::from_millis(500);
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ScenarioName {
+    /// Concurrent free manoeuvres (paper VIII-1, Fig. 15): left to a ring on the right.
+    Free10,
+    /// The coordinator assembles a blueprint (default: the island of six) and holds it on station.
+    Assembly,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[arg(long, value_enum, default_value = "free10")]
+    scenario: ScenarioName,
+    #[arg(long, default_value_t = 10)]
+    boats: usize,
+    /// Scenario assembly: the blueprint to assemble (default: the island of six).
+    #[arg(long)]
+    blueprint: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Simulation seconds per wall second.
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Give up after this many wall seconds.
+    #[arg(long, default_value_t = 900.0)]
+    timeout: f64,
+    /// Mount camera 1 off its calibration, as in the paper (jumps at x = -3 m and 0 m).
+    #[arg(long)]
+    calibration_error: bool,
+    /// Print the summary as one JSON object on the last line of stdout.
+    #[arg(long)]
+    json: bool,
+    /// Results folder (default results/sim-<unix time>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+struct Host {
+    name: String,
+    tree: SupervisorHandle,
+    events: Receiver<SupervisorEvent>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        args.speed.is_finite() && args.speed > 0.0,
+        "--speed {} must be positive",
+        args.speed
+    );
+    anyhow::ensure!(
+        args.timeout.is_finite() && args.timeout > 0.0,
+        "--timeout {} must be positive",
+        args.timeout
+    );
+    let scenario: Box<dyn Scenario> = match args.scenario {
+        ScenarioName::Free10 => Box::new(free10::Free10::new(args.boats, args.seed)?),
+        ScenarioName::Assembly => Box::new(assembly::Assembly::new(
+            args.boats,
+            args.blueprint.as_deref(),
+            &std::env::temp_dir().join(format!("flotilla-assembly-{}", std::process::id())),
+        )?),
+    };
+    let out = args.out.clone().unwrap_or_else(default_out);
+    std::fs::create_dir_all(out.join("manifests"))
+        .with_context(|| format!("cannot create {}", out.display()))?;
+    let fleet = Fleet {
+        run: format!("sim{}", std::process::id()),
+        port: free_port()?,
+        speed: args.speed,
+        seed: args.seed,
+        calibration_error: args.calibration_error,
+        starts: scenario.start_poses().to_vec(),
+        obstacles: scenario.obstacles(),
+        extra: scenario.central_actors(),
+    };
+    let mut manifests = vec![write_manifest(&out, "central", &fleet.central_manifest())?];
+    for boat in 0..fleet.starts.len() {
+        manifests.push(write_manifest(
+            &out,
+            &format!("boat-{boat}"),
+            &fleet.boat_manifest(boat),
+        )?);
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, stop.clone()).context("cannot handle signals")?;
+    }
+    let central = Deployment::new(&fleet.central_host())?;
+    let mut monitor = Monitor::open(&central)?;
+    let program = std::env::current_exe().context("cannot find the flotilla executable")?;
+    let started = Instant::now();
+    let mut hosts = Vec::with_capacity(manifests.len());
+    let mut outcome = Ok(());
+    for manifest in &manifests {
+        match start_host(manifest, &program, &out) {
+            Ok(host) => hosts.push(host),
+            Err(e) => {
+                outcome = Err(e);
+                break;
+            }
+        }
+    }
+
+    let timeout = Duration::from_secs_f64(args.timeout);
+    let mut restarts = 0u64;
+    let mut last_progress = Instant::now();
+    let mut finished = false;
+    while outcome.is_ok() && !stop.load(Ordering::Relaxed) && started.elapsed() < timeout {
+        std::thread::sleep(POLL);
+        monitor.poll();
+        restarts += hosts
+            .iter()
+            .map(|h| {
+                h.events
+                    .try_iter()
+                    .filter(|e| matches!(e, SupervisorEvent::Restarted { .. }))
+                    .count() as u64
+            })
+            .sum::<u64>();
+        if let Some(down) = hosts
+            .iter()
+            .find(|h| h.tree.wait_timeout(Duration::ZERO).is_some())
+        {
+            outcome = Err(anyhow::anyhow!(
+                "host {} stopped: its supervisor gave up",
+                down.name
+            ));
+            break;
+        }
+        if last_progress.elapsed() >= PROGRESS_EVERY {
+            last_progress = Instant::now();
+            progress(scenario.as_ref(), &monitor, started.elapsed(), restarts);
+        }
+        if scenario.done(&monitor.observed) {
+            finished = true;
+            break;
+        }
+    }
+    let wall_seconds = started.elapsed().as_secs_f64();
+    eprintln!();
+    for host in hosts.iter().rev() {
+        host.tree.shutdown();
+        restarts += host
+            .events
+            .try_iter()
+            .filter(|e| matches!(e, SupervisorEvent::Restarted { .. }))
+            .count() as u64;
+    }
+    let observed = &monitor.observed;
+    let summary = summary(
+        scenario.as_ref(),
+        observed,
+        &args,
+        finished,
+        restarts,
+        wall_seconds,
+    );
+    let pool = WorldConfig::default().pool;
+    let written =
+        std::fs::write(out.join("summary.json"), format!("{summary:#}\n")).and_then(|()| {
+            std::fs::write(
+                out.join("paths.svg"),
+                svg::render(&pool, &observed.sensed, &scenario.marks()),
+            )
+        });
+    drop(monitor);
+    for host in &hosts {
+        remove_files(&host.name);
+    }
+    if hosts.len() < manifests.len() {
+        remove_files(&fleet.central_host());
+    }
+    outcome?;
+    written.with_context(|| format!("cannot write the results to {}", out.display()))?;
+    print_summary(&summary, &out);
+    if args.json {
+        println!("{summary}");
+    }
+    Ok(if finished {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn default_out() -> PathBuf {
+    let secs = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    PathBuf::from("results").join(format!("sim-{secs}"))
+}
+
+fn free_port() -> anyhow::Result<u16> {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0")
+        .context("no free loopback port for the central router")?;
+    Ok(listener.local_addr()?.port())
+}
+
+fn write_manifest(out: &Path, name: &str, text: &str) -> anyhow::Result<Manifest> {
+    let path = out.join("manifests").join(format!("{name}.toml"));
+    std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    let manifest = Manifest::load(&path)?;
+    manifest.check_kinds(crate::actors::KINDS)?;
+    Ok(manifest)
+}
+
+fn start_host(manifest: &Manifest, program: &Path, out: &Path) -> anyhow::Result<Host> {
+    let deployment = Deployment::new(&manifest.prefix)?;
+    let options = SupervisorOptions::new(out.join("logs").join(&manifest.host))
+        .hooks(Arc::new(DeadNodeCleanup::new(deployment)));
+    let tree = Supervisor::start(supervisor_spec(manifest, program), options)
+        .with_context(|| format!("cannot start host {}", manifest.host))?;
+    let events = tree.events();
+    Ok(Host {
+        name: manifest.host.clone(),
+        tree,
+        events,
+    })
+}
+
+fn remove_files(prefix: &str) {
+    match Deployment::new(prefix).map(|d| d.remove_files()) {
+        Ok(Ok(_)) => {}
+        Ok(Err(e)) => {
+            tracing::warn!(prefix, error = %e, "could not remove the host's iceoryx2 files")
+        }
+        Err(e) => tracing::warn!(prefix, error = %e, "could not open the host's deployment"),
+    }
+}
+
+fn progress(scenario: &dyn Scenario, monitor: &Monitor, wall: Duration, restarts: u64) {
+    let o = &monitor.observed;
+    let wall = wall.as_secs_f64();
+    let line = format!(
+        "\rsim {:7.1} s  wall {:6.1} s  x{:4.2}  reached {}/{}  min sep {:.2} m  collisions {}  restarts {}   ",
+        o.time_s,
+        wall,
+        o.time_s / wall.max(1e-9),
+        scenario.reached(o),
+        scenario.start_poses().len(),
+        o.min_separation_m.unwrap_or(f64::NAN),
+        o.collisions,
+        restarts
+    );
+    let mut stderr = std::io::stderr();
+    let _ = stderr.write_all(line.as_bytes());
+    let _ = stderr.flush();
+}
+
+fn summary(
+    scenario: &dyn Scenario,
+    o: &monitor::Observed,
+    args: &Args,
+    finished: bool,
+    restarts: u64,
+    wall_seconds: f64,
+) -> Value {
+    let mut summary = json!({
+        "scenario": format!("{:?}", args.scenario).to_lowercase(),
+        "complete": finished,
+        "boats": scenario.start_poses().len(),
+        "reached": scenario.reached(o),
+        "collisions": o.collisions,
+        "min_separation_m": o.min_separation_m,
+        "max_tracking_error_m": o.max_tracking_error_m,
+        "localization_rmse_m": o.kalman.value(),
+        "lowpass_rmse_m": o.low_pass.value(),
+        "localization_samples": o.kalman.count(),
+        "sim_seconds": o.time_s,
+        "wall_seconds": wall_seconds,
+        "speed": args.speed,
+        "achieved_speed": o.time_s / wall_seconds.max(1e-9),
+        "restarts": restarts,
+        "seed": args.seed,
+        "calibration_error": args.calibration_error,
+    });
+    if let Value::Object(map) = &mut summary {
+        map.extend(scenario.summary(o));
+    }
+    summary
+}
+
+fn print_summary(summary: &Value, out: &Path) {
+    let f = |key: &str| {
+        summary[key]
+            .as_f64()
+            .map_or("-".to_owned(), |v| format!("{v:.3}"))
+    };
+    println!(
+        "{}: {} of {} boats reached, {} collisions, min separation {} m, max tracking error {} m",
+        if summary["complete"] == true {
+            "complete"
+        } else {
+            "incomplete"
+        },
+        summary["reached"],
+        summary["boats"],
+        summary["collisions"],
+        f("min_separation_m"),
+        f("max_tracking_error_m")
+    );
+    println!(
+        "localization RMSE: Kalman {} m, low-pass {} m",
+        f("localization_rmse_m"),
+        f("lowpass_rmse_m")
+    );
+    println!(
+        "simulated {} s in {} s wall (x{}), {} restarts; results in {}",
+        f("sim_seconds"),
+        f("wall_seconds"),
+        f("achieved_speed"),
+        summary["restarts"],
+        out.display()
+    );
+}

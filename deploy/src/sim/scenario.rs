@@ -1,0 +1,55 @@
+//! What a scenario adds to the common simulated pool and how its run is judged.
+//!
+//! Every run has the same central actors (gateway, pool, four cameras, localizer, distributor)
+//! and one host per boat. A scenario says where the boats start, which actors of its own run on
+//! central (planners, a coordinator), when the run is done and what it adds to the summary. To add
+//! one: implement [`Scenario`], give it a file of its own beside `free10.rs`, and name it in
+//! `ScenarioName` in `mod.rs`.
+
+use flotilla_physics::{Pose2, Rect};
+use serde_json::{Map, Value};
+
+use super::monitor::Observed;
+
+/// A central child the scenario adds: `name` in the tree, started as `flotilla actor <kind> <args>`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActorLine {
+    pub name: String,
+    pub kind: String,
+    pub args: Vec<String>,
+}
+
+/// Things the SVG draws besides the paths: goals and virtual (planning-only) obstacles.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Marks {
+    pub goals: Vec<(f64, f64)>,
+    pub virtual_obstacles: Vec<Rect>,
+}
+
+pub trait Scenario {
+    /// The boats' start poses, by boat id; their number is the fleet's size.
+    fn start_poses(&self) -> &[Pose2];
+
+    /// Physical obstacles the pool holds.
+    fn obstacles(&self) -> Vec<Rect> {
+        Vec::new()
+    }
+
+    /// The scenario's own central actors, started after the common ones.
+    fn central_actors(&self) -> Vec<ActorLine>;
+
+    /// Whether the run has reached its end, from what the launcher has observed.
+    fn done(&self, observed: &Observed) -> bool;
+
+    /// Boats that reached their goals (the summary's `reached`).
+    fn reached(&self, observed: &Observed) -> usize;
+
+    /// Fields the scenario adds to the summary.
+    fn summary(&self, _observed: &Observed) -> Map<String, Value> {
+        Map::new()
+    }
+
+    fn marks(&self) -> Marks {
+        Marks::default()
+    }
+}
