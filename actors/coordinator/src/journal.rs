@@ -47,11 +47,13 @@ pub enum JournalError {
         key: u64,
         reason: String,
     },
-    #[error("journal {path}: record {key} follows record {previous}; records are missing")]
+    #[error(
+        "journal {path}: found record {key} where record {expected} belongs; records are missing"
+    )]
     Gap {
         path: PathBuf,
         key: u64,
-        previous: u64,
+        expected: u64,
     },
     #[error("journal {path} has steps but no genesis record")]
     NoGenesis { path: PathBuf },

@@ -66,10 +66,6 @@ impl Machine {
         }
     }
 
-    pub fn config(&self) -> &MachineConfig {
-        &self.config
-    }
-
     /// The seed boat registered docked at the seed site, then the first REPLAN.
     pub fn genesis(&self, state: &State, seed: SiteId, seed_boat: u32, time_s: f64) -> Vec<Change> {
         let mut changes = Vec::new();

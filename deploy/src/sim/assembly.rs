@@ -40,13 +40,14 @@ pub struct Assembly {
 impl Assembly {
     /// Lays out `boats` boats for `blueprint` (the island of six if none) and writes the
     /// coordinator's blueprint and a fresh journal path under `work`.
-    pub fn new(boats: usize, blueprint: Option<&Path>, work: &Path) -> anyhow::Result<Self> {
+    pub fn new(boats: Option<usize>, blueprint: Option<&Path>, work: &Path) -> anyhow::Result<Self> {
         let text = match blueprint {
             Some(path) => std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read blueprint {}", path.display()))?,
             None => ISLAND.to_owned(),
         };
         let parsed = Blueprint::parse(&text).context("blueprint")?;
+        let boats = boats.unwrap_or_else(|| parsed.sites().len().min(MAX_FREE + 1));
         anyhow::ensure!(
             (1..=MAX_FREE + 1).contains(&boats),
             "assembly runs with 1 to {} boats, not {boats}",
@@ -197,7 +198,7 @@ mod tests {
     {
         let work =
             std::env::temp_dir().join(format!("flotilla-assembly-layout-{}", std::process::id()));
-        let scenario = Assembly::new(6, None, &work).unwrap();
+        let scenario = Assembly::new(None, None, &work).unwrap();
         let seed = scenario.sites[scenario.seed];
         assert!(
             (scenario.starts[0].x - seed.x).abs() < 1e-9
@@ -210,7 +211,7 @@ mod tests {
                 .all(|s| (s.x - start.x).hypot(s.y - start.y) > 1.0));
         }
         assert_eq!(scenario.central_actors()[0].kind, "coordinator");
-        assert!(Assembly::new(MAX_FREE + 2, None, &work).is_err());
+        assert!(Assembly::new(Some(MAX_FREE + 2), None, &work).is_err());
         let _ = std::fs::remove_dir_all(&work);
     }
 }

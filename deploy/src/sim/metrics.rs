@@ -1,7 +1,7 @@
 //! The run's figures, computed from the pool's truth: separation, collisions, tracking error and
 //! localization error.
 
-use std::collections::VecDeque;
+use std::collections::{HashSet, VecDeque};
 
 use flotilla_physics::{BodyId, GroundTruth, Pose2, WorldEvent};
 
@@ -39,20 +39,47 @@ pub fn min_separation(boats: &[GroundTruth]) -> Option<f64> {
     least
 }
 
-/// Boat-to-boat contacts that began (touching hulls not joined by a dock).
-pub fn collisions(events: &[WorldEvent]) -> usize {
-    events
-        .iter()
-        .filter(|e| {
-            matches!(
-                e,
-                WorldEvent::ContactBegan {
-                    a: BodyId::Boat(_),
-                    b: BodyId::Boat(_)
+/// Boat-to-boat collisions: each pair of boats that touched counts once, unless the two docked
+/// to each other or both were already part of the structure when they touched (modules that
+/// share a row sit end to end, and a docking boat meets its neighbours).
+#[derive(Debug, Clone, Default)]
+pub struct Collisions {
+    in_structure: HashSet<u32>,
+    docked_pairs: HashSet<(u32, u32)>,
+    touched_pairs: HashSet<(u32, u32)>,
+}
+
+fn pair(a: u32, b: u32) -> (u32, u32) {
+    (a.min(b), a.max(b))
+}
+
+impl Collisions {
+    pub fn observe(&mut self, events: &[WorldEvent]) {
+        for event in events {
+            match *event {
+                WorldEvent::Captured { male, female, .. } | WorldEvent::Docked { male, female } => {
+                    for body in [male, female] {
+                        if let BodyId::Boat(boat) = body {
+                            self.in_structure.insert(boat);
+                        }
+                    }
+                    if let (BodyId::Boat(a), BodyId::Boat(b)) = (male, female) {
+                        self.docked_pairs.insert(pair(a, b));
+                    }
                 }
-            )
-        })
-        .count()
+                WorldEvent::ContactBegan { a: BodyId::Boat(a), b: BodyId::Boat(b) } => {
+                    if !(self.in_structure.contains(&a) && self.in_structure.contains(&b)) {
+                        self.touched_pairs.insert(pair(a, b));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    pub fn count(&self) -> usize {
+        self.touched_pairs.iter().filter(|p| !self.docked_pairs.contains(p)).count()
+    }
 }
 
 /// The last few seconds of truth, to compare estimates stamped a little earlier.
@@ -141,19 +168,28 @@ mod tests {
     }
 
     #[test]
-    fn only_contacts_between_two_boats_are_collisions() {
-        let events = [
-            WorldEvent::ContactBegan {
-                a: BodyId::Boat(0),
-                b: BodyId::Boat(1),
-            },
-            WorldEvent::ContactBegan {
-                a: BodyId::Boat(0),
-                b: BodyId::Anchored(0),
-            },
+    fn only_contacts_between_two_boats_are_collisions_and_each_pair_counts_once() {
+        let touch = |a, b| WorldEvent::ContactBegan { a: BodyId::Boat(a), b: BodyId::Boat(b) };
+        let mut collisions = Collisions::default();
+        collisions.observe(&[
+            touch(0, 1),
+            touch(1, 0),
+            WorldEvent::ContactBegan { a: BodyId::Boat(0), b: BodyId::Anchored(0) },
             WorldEvent::WallContact { boat: 2 },
-        ];
-        assert_eq!(collisions(&events), 1);
+        ]);
+        assert_eq!(collisions.count(), 1);
+    }
+
+    #[test]
+    fn boats_that_dock_together_or_already_belong_to_the_structure_do_not_collide() {
+        let touch = |a, b| WorldEvent::ContactBegan { a: BodyId::Boat(a), b: BodyId::Boat(b) };
+        let dock = |a, b| WorldEvent::Docked { male: BodyId::Boat(a), female: BodyId::Boat(b) };
+        let mut collisions = Collisions::default();
+        collisions.observe(&[touch(0, 1)]);
+        collisions.observe(&[dock(1, 0), dock(2, 0)]);
+        // 1 and 2 share a row: both in the structure, touching end to end.
+        collisions.observe(&[touch(1, 2), touch(3, 0)]);
+        assert_eq!(collisions.count(), 1, "only the free boat 3 hitting the structure");
     }
 
     #[test]

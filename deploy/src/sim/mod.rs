@@ -52,10 +52,11 @@ pub enum ScenarioName {
 
 #[derive(clap::Args)]
 pub struct Args {
-    #[arg(long, value_enum, default_value = "free10")]
+    #[arg(long, value_enum, default_value = "assembly")]
     scenario: ScenarioName,
-    #[arg(long, default_value_t = 10)]
-    boats: usize,
+    /// Boats in the pool (free10: 10; assembly: one per site of the blueprint).
+    #[arg(long)]
+    boats: Option<usize>,
     /// Scenario assembly: the blueprint to assemble (default: the island of six).
     #[arg(long)]
     blueprint: Option<PathBuf>,
@@ -96,7 +97,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         args.timeout
     );
     let scenario: Box<dyn Scenario> = match args.scenario {
-        ScenarioName::Free10 => Box::new(free10::Free10::new(args.boats, args.seed)?),
+        ScenarioName::Free10 => Box::new(free10::Free10::new(args.boats.unwrap_or(10), args.seed)?),
         ScenarioName::Assembly => Box::new(assembly::Assembly::new(
             args.boats,
             args.blueprint.as_deref(),

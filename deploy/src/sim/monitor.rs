@@ -19,7 +19,7 @@ use flotilla_physics::camera::{paper_rig, Frame};
 use flotilla_physics::GroundTruth;
 use flotilla_transports::{Deployment, EncodedSubscriber, LocalNode};
 
-use super::metrics::{collisions, distance, min_separation, Rmse, TruthHistory};
+use super::metrics::{distance, min_separation, Collisions, Rmse, TruthHistory};
 
 /// Sensed paths keep a point every this many metres.
 const PATH_STEP_M: f64 = 0.03;
@@ -48,6 +48,7 @@ pub struct Monitor {
     cameras: Vec<EncodedSubscriber<Frame>>,
     low_pass: Localizer,
     history: TruthHistory,
+    collisions: Collisions,
     pub observed: Observed,
     // Dropped last: the ports above belong to it.
     _node: LocalNode,
@@ -70,6 +71,7 @@ impl Monitor {
             cameras,
             low_pass: Localizer::new(rig_calibration(), LocalizerConfig::low_pass())?,
             history: TruthHistory::new(2.0),
+            collisions: Collisions::default(),
             observed: Observed::default(),
             _node: node,
         })
@@ -105,7 +107,8 @@ impl Monitor {
     fn on_truth(&mut self, frame: TruthFrame) {
         let observed = &mut self.observed;
         observed.time_s = frame.time_s;
-        observed.collisions += collisions(&frame.events);
+        self.collisions.observe(&frame.events);
+        observed.collisions = self.collisions.count();
         if let Some(least) = min_separation(&frame.boats) {
             observed.min_separation_m =
                 Some(observed.min_separation_m.map_or(least, |m| m.min(least)));
