@@ -40,3 +40,18 @@ fn default_sim_assembles_the_island_of_six_with_each_site_filled_once() {
         assert!(summary[key].is_number(), "summary has {key}: {summary}");
     }
 }
+
+#[test]
+fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once() {
+    let (ok, summary, stderr) = sim(&["--chaos", "kill-every=2"]);
+    assert!(ok, "sim failed under chaos: {summary}\nstderr:\n{stderr}");
+    assert_eq!(summary["assembled"], true, "{summary}");
+    assert_eq!(summary["filled"], 6, "{summary}");
+    let fills = summary["journal_fills_per_site"].as_array().expect("per-site fills from the journal");
+    assert!(fills.iter().all(|n| n == 1), "each site filled exactly once under chaos: {summary}");
+    let by_kind = &summary["chaos_kills_by_kind"];
+    for kind in ["coordinator", "localizer", "distributor", "camera", "gateway", "boat"] {
+        assert!(by_kind[kind].as_u64().is_some_and(|n| n >= 1), "{kind} was killed at least once: {summary}");
+    }
+    assert!(summary["restarts"].as_u64().is_some_and(|n| n >= 6), "{summary}");
+}

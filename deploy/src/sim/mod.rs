@@ -10,6 +10,7 @@
 //! `summary.json`, the manifests, the actors' logs and `paths.svg`.
 
 pub mod assembly;
+mod chaos;
 pub mod free10;
 pub mod free10_planner;
 mod hosts;
@@ -71,6 +72,10 @@ pub struct Args {
     /// Mount camera 1 off its calibration, as in the paper (jumps at x = -3 m and 0 m).
     #[arg(long)]
     calibration_error: bool,
+    /// Fault injection: `kill-every=SECONDS[,actors=KIND,...]` SIGKILLs a random actor at that
+    /// period (kinds: coordinator, free10-planner, localizer, distributor, camera, gateway, boat).
+    #[arg(long)]
+    chaos: Option<chaos::ChaosSpec>,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -146,6 +151,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
 
+    let mut chaos = args.chaos.clone().map(|spec| chaos::Chaos::new(spec, &manifests, args.seed));
     let timeout = Duration::from_secs_f64(args.timeout);
     let mut restarts = 0u64;
     let mut last_progress = Instant::now();
@@ -172,6 +178,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             ));
             break;
         }
+        if let Some(chaos) = chaos.as_mut() {
+            let trees: Vec<&SupervisorHandle> = hosts.iter().map(|h| &h.tree).collect();
+            chaos.tick(&trees);
+        }
         if last_progress.elapsed() >= PROGRESS_EVERY {
             last_progress = Instant::now();
             progress(scenario.as_ref(), &monitor, started.elapsed(), restarts);
@@ -192,7 +202,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .count() as u64;
     }
     let observed = &monitor.observed;
-    let summary = summary(
+    let mut summary = summary(
         scenario.as_ref(),
         observed,
         &args,
@@ -200,6 +210,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         restarts,
         wall_seconds,
     );
+    if let Some(chaos) = &chaos {
+        summary["chaos_kills"] = json!(chaos.kills().values().sum::<u64>());
+        summary["chaos_kills_by_kind"] = json!(chaos.kills());
+    }
     let pool = WorldConfig::default().pool;
     let written =
         std::fs::write(out.join("summary.json"), format!("{summary:#}\n")).and_then(|()| {
