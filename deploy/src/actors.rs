@@ -100,7 +100,7 @@ pub fn run_kind(kind: Kind) -> ExitCode {
         Kind::HangAfterInit(args) => run("hang-after-init", |setup| faults::HangAfterInit::build(setup, &args)),
         Kind::IgnoreSigterm => {
             let env = ActorEnvironment::from_process("ignore-sigterm");
-            flotilla_runtime::telemetry::install(&env.host, &env.actor_name);
+            flotilla_runtime::telemetry::install(&env.host, &env.prefix, &env.actor_name);
             faults::ignore_sigterm(&env)
         }
         Kind::CrashLoop(args) => run("crash-loop", |setup| faults::CrashLoop::build(setup, &args)),

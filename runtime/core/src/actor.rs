@@ -10,6 +10,8 @@ use flotilla_transports::{
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
+use flotilla_clock::{FleetClock, FleetTime, NotSynced};
+
 use crate::environment::ActorEnvironment;
 
 /// An actor's own failure; the process exits non-zero with it and the supervisor decides.
@@ -58,9 +60,19 @@ pub trait Actor {
 pub struct Context<'a> {
     pub(crate) env: &'a ActorEnvironment,
     pub(crate) node: &'a LocalNode,
+    pub(crate) clock: Option<&'a FleetClock>,
 }
 
 impl Context<'_> {
+    /// Fleet time with its bound, read from the host's clock model in shared memory; an error
+    /// says why there is none yet (no clock client, or not synced) rather than guessing.
+    pub fn fleet_time(&self) -> Result<FleetTime, NotSynced> {
+        match self.clock {
+            Some(clock) => clock.now(),
+            None => Err(NotSynced::NoModel(std::path::PathBuf::new())),
+        }
+    }
+
     pub fn env(&self) -> &ActorEnvironment {
         self.env
     }

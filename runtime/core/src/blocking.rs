@@ -28,7 +28,7 @@ pub fn run_blocking(
     work: impl FnOnce(&ActorEnvironment, &AtomicBool) -> Result<(), String> + Send + 'static,
 ) -> Result<(), BlockingRunError> {
     let env = ActorEnvironment::from_process(kind);
-    telemetry::install(&env.host, &env.actor_name);
+    telemetry::install(&env.host, &env.prefix, &env.actor_name);
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [libc::SIGTERM, libc::SIGINT] {
         signal_hook::flag::register(signal, stop.clone()).map_err(BlockingRunError::Signals)?;

@@ -44,7 +44,7 @@ pub fn run<A: Actor>(
     build: impl FnOnce(&mut Setup<'_>) -> Result<A, ActorError>,
 ) -> Result<Stopped, RunError> {
     let env = ActorEnvironment::from_process(kind);
-    let queue = telemetry::install(&env.host, &env.actor_name);
+    let queue = telemetry::install(&env.host, &env.prefix, &env.actor_name);
     let deployment = flotilla_transports::Deployment::new(&env.prefix)?;
     let node = deployment.node(&env.actor_name)?;
     let heartbeat = Heartbeat::new(env.heartbeat_fd);
@@ -76,7 +76,8 @@ pub fn run<A: Actor>(
     let heartbeat_guard = waitset.attach_interval(env.heartbeat_interval).map_err(attach_failed)?;
 
     tracing::info!(target: "flotilla::runtime", actor = %env.actor_name, kind, "running");
-    let mut ctx = Context { env: &env, node: &node };
+    let clock = flotilla_clock::FleetClock::open(&env.prefix).ok();
+    let mut ctx = Context { env: &env, node: &node, clock: clock.as_ref() };
     let mut failure = None;
     let mut finished = false;
     let stopped = loop {

@@ -7,6 +7,7 @@ use std::fmt::Write as _;
 use std::sync::{Arc, Mutex};
 use std::time::{SystemTime, UNIX_EPOCH};
 
+use flotilla_clock::{FleetClock, FleetTime};
 use flotilla_transports::{EncodedPublisher, EncodedTopic, LocalNode, TopicLimits};
 use serde::{Deserialize, Serialize};
 use tracing::field::{Field, Visit};
@@ -33,6 +34,8 @@ pub struct LogRecord {
     /// The message and its fields, `key=value` after the message.
     pub text: String,
     pub unix_ns: u64,
+    /// Fleet time and its uncertainty bound, once the host's fleet clock is synced.
+    pub fleet: Option<FleetTime>,
 }
 
 /// Records the tracing layer produced, waiting for the event loop to publish them.
@@ -60,9 +63,10 @@ impl TelemetryQueue {
 
 /// Installs the process-wide tracing subscriber of an actor (`RUST_LOG` filters, `info` by
 /// default). Returns the queue the event loop drains into the telemetry topic.
-pub fn install(host: &str, actor: &str) -> TelemetryQueue {
+pub fn install(host: &str, prefix: &str, actor: &str) -> TelemetryQueue {
     let queue = TelemetryQueue::default();
-    let layer = TelemetryLayer { queue: queue.clone(), host: host.to_owned(), actor: actor.to_owned() };
+    let clock = FleetClock::open(prefix).ok();
+    let layer = TelemetryLayer { queue: queue.clone(), host: host.to_owned(), actor: actor.to_owned(), clock };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
     let stderr = tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_ansi(false).with_target(false);
     // A second install in one process (tests) keeps the first subscriber; that is fine.
@@ -74,6 +78,7 @@ struct TelemetryLayer {
     queue: TelemetryQueue,
     host: String,
     actor: String,
+    clock: Option<FleetClock>,
 }
 
 impl<S: tracing::Subscriber> Layer<S> for TelemetryLayer {
@@ -93,6 +98,7 @@ impl<S: tracing::Subscriber> Layer<S> for TelemetryLayer {
             target: metadata.target().to_owned(),
             text: text.finish(),
             unix_ns,
+            fleet: self.clock.as_ref().and_then(|clock| clock.now().ok()),
         });
     }
 }
