@@ -101,17 +101,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "--timeout {} must be positive",
         args.timeout
     );
+    let out = args.out.clone().unwrap_or_else(default_out);
+    std::fs::create_dir_all(out.join("manifests"))
+        .with_context(|| format!("cannot create {}", out.display()))?;
     let scenario: Box<dyn Scenario> = match args.scenario {
         ScenarioName::Free10 => Box::new(free10::Free10::new(args.boats.unwrap_or(10), args.seed)?),
         ScenarioName::Assembly => Box::new(assembly::Assembly::new(
             args.boats,
             args.blueprint.as_deref(),
-            &std::env::temp_dir().join(format!("flotilla-assembly-{}", std::process::id())),
+            &out.join("journal"),
         )?),
     };
-    let out = args.out.clone().unwrap_or_else(default_out);
-    std::fs::create_dir_all(out.join("manifests"))
-        .with_context(|| format!("cannot create {}", out.display()))?;
     let fleet = Fleet {
         run: format!("sim{}", std::process::id()),
         port: free_port()?,
