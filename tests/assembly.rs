@@ -7,7 +7,11 @@ use std::process::{Command, Stdio};
 
 use serde_json::Value;
 
+/// One fleet at a time: two at once would not keep up on a 2-core machine.
+static ONE_FLEET: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn sim(extra: &[&str]) -> (bool, Value, String) {
+    let _fleet = ONE_FLEET.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let out = std::env::temp_dir().join(support::unique("assembly-"));
     let run = Command::new(support::FLOTILLA)
         .args(["sim", "--speed", "4", "--timeout", "240", "--json", "--out"])
