@@ -4,7 +4,7 @@
 //! are the corners of the inflated obstacles that lie in free water; a path from a point to a
 //! point is either the straight segment or goes through those corners (Dijkstra).
 
-use crate::geometry::{ConvexPolygon, Point, EPSILON};
+use crate::geometry::{half_planes, segment_crosses, ConvexPolygon, Point};
 
 /// Inflated obstacles and the visibility between their free corners.
 #[derive(Clone, Debug)]
@@ -160,43 +160,12 @@ struct Clip {
 
 impl Clip {
     fn new(polygon: &ConvexPolygon) -> Clip {
-        let v = polygon.vertices();
-        let planes = (0..v.len())
-            .map(|i| {
-                let (a, b) = (v[i], v[(i + 1) % v.len()]);
-                let length = a.distance(b);
-                // Counter-clockwise polygon: the interior is to the left of each edge.
-                let (nx, ny) = (-(b.y - a.y) / length, (b.x - a.x) / length);
-                (nx, ny, nx * a.x + ny * a.y)
-            })
-            .collect();
-        Clip { planes }
+        Clip { planes: half_planes(polygon.vertices()).collect() }
     }
 
-    /// Same test as [`ConvexPolygon::blocks`].
+    /// Same test as [`ConvexPolygon::blocks`], on planes computed once.
     fn blocks(&self, from: Point, to: Point) -> bool {
-        let (dx, dy) = (to.x - from.x, to.y - from.y);
-        let (mut low, mut high) = (0.0f64, 1.0f64);
-        for &(nx, ny, offset) in &self.planes {
-            let inside = nx * from.x + ny * from.y - offset - EPSILON;
-            let rate = nx * dx + ny * dy;
-            if rate.abs() < 1e-15 {
-                if inside <= 0.0 {
-                    return false;
-                }
-            } else {
-                let t = -inside / rate;
-                if rate > 0.0 {
-                    low = low.max(t);
-                } else {
-                    high = high.min(t);
-                }
-            }
-            if low >= high {
-                return false;
-            }
-        }
-        (high - low) * dx.hypot(dy) > EPSILON
+        segment_crosses(self.planes.iter().copied(), from, to)
     }
 }
 
