@@ -117,6 +117,20 @@ impl<M: DeserializeOwned> EncodedSubscriber<M> {
         }
     }
 
+    /// The next well-formed message, if one is waiting. A malformed one is logged and skipped, so
+    /// a bad publisher cannot stall its readers; only a failure of the port itself is an error.
+    pub fn next(&self) -> Result<Option<M>, ReceiveError> {
+        loop {
+            match self.try_recv() {
+                Ok(message) => return Ok(message),
+                Err(EncodedReceiveError::Receive(e)) => return Err(e),
+                Err(e @ EncodedReceiveError::Malformed { .. }) => {
+                    tracing::warn!(target: "flotilla::transports", error = %e, "malformed message dropped");
+                }
+            }
+        }
+    }
+
     pub fn wakeup(&self) -> &Wakeup {
         &self.bytes.wakeup
     }

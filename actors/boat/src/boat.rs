@@ -55,40 +55,25 @@ impl BoatActor {
         })
     }
 
-    fn take_inputs(&mut self) {
+    fn take_inputs(&mut self) -> Result<(), ActorError> {
         let now = Instant::now();
-        loop {
-            match self.poses.try_recv() {
-                Ok(Some(pose)) => {
-                    self.clock.stamp(pose.time_s, now);
-                    let time = self.clock.at(now).unwrap_or(pose.time_s);
-                    self.helm.pose(time, &pose);
-                }
-                Ok(None) => break,
-                Err(e) => {
-                    tracing::warn!(target: "flotilla::boat", boat = self.id, error = %e, "pose dropped")
-                }
-            }
+        while let Some(pose) = self.poses.next().map_err(ActorError::failed)? {
+            self.clock.stamp(pose.time_s, now);
+            let time = self.clock.at(now).unwrap_or(pose.time_s);
+            self.helm.pose(time, &pose);
         }
-        loop {
-            match self.plans.try_recv() {
-                Ok(Some(plan)) => {
-                    self.clock.stamp(plan.issued_s, now);
-                    let time = self.clock.at(now).unwrap_or(plan.issued_s);
-                    self.helm.plan(time, &plan);
-                }
-                Ok(None) => break,
-                Err(e) => {
-                    tracing::warn!(target: "flotilla::boat", boat = self.id, error = %e, "plan dropped")
-                }
-            }
+        while let Some(plan) = self.plans.next().map_err(ActorError::failed)? {
+            self.clock.stamp(plan.issued_s, now);
+            let time = self.clock.at(now).unwrap_or(plan.issued_s);
+            self.helm.plan(time, &plan);
         }
+        Ok(())
     }
 }
 
 impl Actor for BoatActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
-        self.take_inputs();
+        self.take_inputs()?;
         let Wake::Timer(_) = wake else {
             return Ok(Flow::Continue);
         };

@@ -10,7 +10,7 @@ use flotilla_messages::fleet::{
 };
 use flotilla_planning::{Blueprint, Point};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
-use flotilla_transports::{EncodedPublisher, EncodedReceiveError, EncodedSubscriber};
+use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
 use crate::assembly::{choose_seed, Assembly, SeedChoice};
 use crate::journal::Genesis;
@@ -132,16 +132,7 @@ impl Actor for Coordinator {
             self.report(true);
             return Ok(Flow::Continue);
         }
-        loop {
-            let batch = match self.poses.try_recv() {
-                Ok(Some(batch)) => batch,
-                Ok(None) => break,
-                Err(e @ EncodedReceiveError::Malformed { .. }) => {
-                    tracing::warn!(target: "flotilla::coordinator", error = %e, "pose batch dropped");
-                    continue;
-                }
-                Err(e) => return Err(ActorError::failed(e)),
-            };
+        while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
             let poses = batch.poses.iter().map(|p| (p.boat, p.estimate.pose));
             // A journal that cannot be written is fatal: acting on an unrecorded decision could
             // fill a site twice after a restart.

@@ -46,15 +46,11 @@ impl Actor for Listener {
             }
         }
         if let Some(reports) = &self.reports {
-            loop {
-                match reports.try_recv() {
-                    Ok(Some(report)) => tracing::info!(
-                        target: "flotilla::listener",
-                        host = %report.host, seq = report.seq, pid = report.publisher_pid, "report"
-                    ),
-                    Ok(None) => break,
-                    Err(e) => tracing::warn!(target: "flotilla::listener", error = %e, "dropped a report"),
-                }
+            while let Some(report) = reports.next().map_err(ActorError::failed)? {
+                tracing::info!(
+                    target: "flotilla::listener",
+                    host = %report.host, seq = report.seq, pid = report.publisher_pid, "report"
+                );
             }
         }
         Ok(Flow::Continue)

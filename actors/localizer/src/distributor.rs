@@ -122,23 +122,11 @@ impl DistributorActor {
 
 impl Actor for DistributorActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        loop {
-            match self.plans.try_recv() {
-                Ok(Some(plan)) => self.distribute_plan(&plan),
-                Ok(None) => break,
-                Err(e) => {
-                    tracing::warn!(target: "flotilla::distributor", error = %e, "plan dropped")
-                }
-            }
+        while let Some(plan) = self.plans.next().map_err(ActorError::failed)? {
+            self.distribute_plan(&plan);
         }
-        loop {
-            match self.poses.try_recv() {
-                Ok(Some(batch)) => self.distribute_poses(&batch),
-                Ok(None) => break,
-                Err(e) => {
-                    tracing::warn!(target: "flotilla::distributor", error = %e, "pose batch dropped")
-                }
-            }
+        while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
+            self.distribute_poses(&batch);
         }
         Ok(Flow::Continue)
     }

@@ -76,14 +76,8 @@ impl LocalizerActor {
 impl Actor for LocalizerActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
         for k in 0..self.cameras.len() {
-            loop {
-                match self.cameras[k].try_recv() {
-                    Ok(Some(frame)) => self.ingest(&frame),
-                    Ok(None) => break,
-                    Err(e) => {
-                        tracing::warn!(target: "flotilla::localizer", camera = k, error = %e, "frame dropped")
-                    }
-                }
+            while let Some(frame) = self.cameras[k].next().map_err(ActorError::failed)? {
+                self.ingest(&frame);
             }
         }
         if self.latest_capture_s - self.last_batch_s < self.period_s {

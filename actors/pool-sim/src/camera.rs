@@ -46,15 +46,7 @@ impl CameraActor {
 
 impl Actor for CameraActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        loop {
-            let truth = match self.truth.try_recv() {
-                Ok(Some(truth)) => truth,
-                Ok(None) => break,
-                Err(e) => {
-                    tracing::warn!(target: "flotilla::camera", error = %e, "truth frame dropped");
-                    continue;
-                }
-            };
+        while let Some(truth) = self.truth.next().map_err(ActorError::failed)? {
             let Some(frame) = self.camera.observe(truth.time_s, &truth.boats) else {
                 continue;
             };

@@ -135,25 +135,19 @@ impl PoolActor {
         })
     }
 
-    fn take_actuations(&mut self) {
+    fn take_actuations(&mut self) -> Result<(), ActorError> {
         let now = self.world.time_s();
         for (boat, input) in self.inputs.iter_mut().enumerate() {
-            loop {
-                match input.actuation.try_recv() {
-                    Ok(Some(actuation)) if actuation.boat as usize == boat => {
-                        input.command = actuation.command;
-                        input.received_s = now;
-                    }
-                    Ok(Some(actuation)) => {
-                        tracing::warn!(target: "flotilla::pool", boat, from = actuation.boat, "actuation on another boat's topic dropped");
-                    }
-                    Ok(None) => break,
-                    Err(e) => {
-                        tracing::warn!(target: "flotilla::pool", boat, error = %e, "actuation dropped");
-                    }
+            while let Some(actuation) = input.actuation.next().map_err(ActorError::failed)? {
+                if actuation.boat as usize == boat {
+                    input.command = actuation.command;
+                    input.received_s = now;
+                } else {
+                    tracing::warn!(target: "flotilla::pool", boat, from = actuation.boat, "actuation on another boat's topic dropped");
                 }
             }
         }
+        Ok(())
     }
 
     fn tick(&mut self) -> Result<(), ActorError> {
@@ -200,7 +194,7 @@ impl PoolActor {
 
 impl Actor for PoolActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
-        self.take_actuations();
+        self.take_actuations()?;
         if let Wake::Timer(_) = wake {
             self.tick()?;
         }

@@ -142,14 +142,8 @@ impl Planner {
 
 impl Actor for Planner {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        loop {
-            match self.poses.try_recv() {
-                Ok(Some(batch)) => self.on_batch(&batch)?,
-                Ok(None) => break,
-                Err(e) => {
-                    tracing::warn!(target: "flotilla::free10", error = %e, "pose batch dropped")
-                }
-            }
+        while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
+            self.on_batch(&batch)?;
         }
         Ok(Flow::Continue)
     }

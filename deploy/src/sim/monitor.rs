@@ -148,10 +148,8 @@ impl Monitor {
 }
 
 fn take<M: serde::de::DeserializeOwned>(subscriber: &EncodedSubscriber<M>) -> Option<M> {
-    loop {
-        match subscriber.try_recv() {
-            Ok(message) => return message,
-            Err(e) => tracing::warn!(topic = subscriber.topic(), error = %e, "message dropped"),
-        }
-    }
+    subscriber.next().unwrap_or_else(|e| {
+        tracing::warn!(topic = subscriber.topic(), error = %e, "cannot receive");
+        None
+    })
 }
