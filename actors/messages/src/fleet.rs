@@ -12,6 +12,7 @@ use flotilla_control::trajectory::Waypoint;
 use flotilla_estimation::localizer::WorldPose;
 use flotilla_physics::camera::Frame;
 use flotilla_physics::world::{BoatCommand, GroundTruth, WorldEvent};
+use flotilla_physics::Pose2;
 use flotilla_transports::{EncodedTopic, TopicLimits};
 use serde::{Deserialize, Serialize};
 
@@ -26,6 +27,9 @@ pub struct TruthFrame {
     pub boats: Vec<GroundTruth>,
     /// What happened during the steps since the previous frame (docks, contacts).
     pub events: Vec<WorldEvent>,
+    /// Passive modules (recycled into the structure), by module id. They carry no fiducial the
+    /// localizer tracks; the launcher judges the structure with them.
+    pub modules: Vec<Pose2>,
 }
 
 pub fn truth_topic() -> EncodedTopic<TruthFrame> {
@@ -90,6 +94,24 @@ pub struct BoatActuation {
 
 pub fn boat_actuation_topic(boat: u32) -> EncodedTopic<BoatActuation> {
     EncodedTopic::new(format!("flotilla/boat/{boat}/actuation"), TopicLimits::STATE, BOAT_MESSAGE_LEN)
+}
+
+/// The operator's hands in the paper's bridge experiment (VIII-3): docked motile boat `boat`,
+/// floating at `at`, is replaced there by a passive module that keeps its connections, and the
+/// boat itself is put back at `to` with its connectors released (coordinator → pool).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Recycle {
+    pub boat: u32,
+    pub at: Pose2,
+    pub to: Pose2,
+}
+
+/// The pool swaps a boat only while it floats within this distance of the request's `at`, so a
+/// request repeated until the swap is seen does it once.
+pub const RECYCLE_REACH_M: f64 = 0.1;
+
+pub fn recycle_topic() -> EncodedTopic<Recycle> {
+    EncodedTopic::new("flotilla/pool/recycle", TopicLimits::FAN_IN, BOAT_MESSAGE_LEN)
 }
 
 /// How far the assembly has come (coordinator → launcher, dashboard). `done` once every site is

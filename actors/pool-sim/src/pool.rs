@@ -180,6 +180,7 @@ impl PoolActor {
             time_s: self.world.time_s(),
             boats: self.world.ground_truth(),
             events: std::mem::take(&mut self.events),
+            modules: Vec::new(),
         };
         match self.truth.send(&frame) {
             Ok(()) => self.frames += 1,
