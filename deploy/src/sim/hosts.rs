@@ -24,6 +24,8 @@ pub struct Fleet {
     pub calibration_error: bool,
     pub starts: Vec<Pose2>,
     pub obstacles: Vec<Rect>,
+    /// Land-anchored pieces (the blueprint's fixed `##` ramps), module-sized, heading given.
+    pub anchored: Vec<Pose2>,
     pub extra: Vec<ActorLine>,
 }
 
@@ -62,6 +64,9 @@ impl Fleet {
                 r.max_x - r.min_x,
                 r.max_y - r.min_y
             ));
+        }
+        for piece in &self.anchored {
+            pool.push(format!("--anchored={},{},{}", piece.x, piece.y, piece.heading));
         }
         child(&mut toml, "pool", "pool", &pool);
         for camera in paper_rig(false) {
@@ -150,6 +155,7 @@ mod tests {
             calibration_error: true,
             starts: vec![Pose2::new(-5.0, 1.0, 0.5), Pose2::new(-4.0, -1.0, -0.5)],
             obstacles: vec![Rect::centred(0.0, 0.0, 1.0, 1.0)],
+            anchored: vec![Pose2::new(3.0, 1.0, 0.0)],
             extra: vec![ActorLine {
                 name: "planner".into(),
                 kind: "free10-planner".into(),
@@ -188,6 +194,11 @@ mod tests {
         );
         assert!(
             pool.args.iter().any(|a| a == "--obstacle=0,0,1,1"),
+            "{:?}",
+            pool.args
+        );
+        assert!(
+            pool.args.iter().any(|a| a == "--anchored=3,1,0"),
             "{:?}",
             pool.args
         );

@@ -120,6 +120,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         calibration_error: args.calibration_error,
         starts: scenario.start_poses().to_vec(),
         obstacles: scenario.obstacles(),
+        anchored: scenario.anchored(),
         extra: scenario.central_actors(),
     };
     let mut manifests = vec![write_manifest(&out, "central", &fleet.central_manifest())?];

@@ -35,6 +35,11 @@ pub trait Scenario {
         Vec::new()
     }
 
+    /// Land-anchored pieces the pool holds (a blueprint's fixed ramps).
+    fn anchored(&self) -> Vec<Pose2> {
+        Vec::new()
+    }
+
     /// The scenario's own central actors, started after the common ones.
     fn central_actors(&self) -> Vec<ActorLine>;
 
