@@ -139,12 +139,11 @@ impl HullParams {
     /// The footprint's corners in the world, counter-clockwise.
     pub fn corners(&self, pose: &Pose2) -> [Vector2<f64>; 4] {
         let (a, b) = (self.length_m / 2.0, self.width_m / 2.0);
-        [
-            pose.transform_point(Vector2::new(-a, -b)),
-            pose.transform_point(Vector2::new(a, -b)),
-            pose.transform_point(Vector2::new(a, b)),
-            pose.transform_point(Vector2::new(-a, b)),
-        ]
+        // `Pose2::transform_point` with the rotation computed once (the world does this for
+        // every hull every substep).
+        let (s, c) = pose.heading.sin_cos();
+        let at = |x: f64, y: f64| pose.position() + Vector2::new(c * x - s * y, s * x + c * y);
+        [at(-a, -b), at(a, -b), at(a, b), at(-a, b)]
     }
 }
 
@@ -201,6 +200,23 @@ impl HullState {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn corners_are_the_footprint_corners_carried_by_the_pose_counter_clockwise() {
+        let params = HullParams::default();
+        let (a, b) = (params.length_m / 2.0, params.width_m / 2.0);
+        for k in 0..16 {
+            let pose = Pose2::new(
+                0.3 * f64::from(k) - 2.0,
+                1.0 - 0.1 * f64::from(k),
+                f64::from(k),
+            );
+            let corners = params.corners(&pose);
+            let expected = [(-a, -b), (a, -b), (a, b), (-a, b)]
+                .map(|(x, y)| pose.transform_point(Vector2::new(x, y)));
+            assert_eq!(corners, expected);
+        }
+    }
 
     fn terminal_body_velocity(wrench: Wrench2) -> Twist2 {
         let params = HullParams::default();

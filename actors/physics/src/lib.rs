@@ -4,6 +4,7 @@
 //!
 //! No processes, no I/O: the pool, boat and camera actors wrap these types.
 
+mod broad_phase;
 pub mod camera;
 pub mod disturbance;
 pub mod docking;
@@ -24,4 +25,4 @@ pub use hull::{HullParams, HullState};
 /// The planar vector type of the public API.
 pub use nalgebra::Vector2;
 pub use thrusters::ThrusterLayout;
-pub use world::{BoatCommand, BodyId, GroundTruth, World, WorldConfig, WorldEvent};
+pub use world::{BoatCommand, BodyId, GroundTruth, RecycleError, World, WorldConfig, WorldEvent};

@@ -4,15 +4,17 @@
 //! `WorldConfig::step_s`, so a given sequence of steps and commands reproduces the same run for the
 //! same seed. Contact between hulls, with the pool walls and with obstacles is a penalty
 //! spring-damper on the separating-axis overlap. Land-anchored pieces are module-sized bodies that
-//! never move; their connectors are passive: hooks always swept, and each loop's winch closes to
-//! full tension as soon as a hook catches it.
+//! never move; passive modules (`World::recycle`, the paper's bridge VIII-3) float like a boat's
+//! hull but have no thrusters. The connectors of both are passive: hooks always swept, and each
+//! loop's winch closes to full tension as soon as a hook catches it.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::broad_phase::BroadPhase;
 use crate::disturbance::{DisturbanceError, DisturbanceParams, Disturbances};
 use crate::docking::{
     DockingError, DockingModel, DockingParams, HookCommand, HookContact, HookState, Mechanism,
@@ -27,6 +29,8 @@ use crate::thrusters::ThrusterLayout;
 pub enum BodyId {
     Boat(u32),
     Anchored(u32),
+    /// A passive module, created by `World::recycle`.
+    Module(u32),
 }
 
 /// What one boat's actuators are told for the next step.
@@ -53,12 +57,21 @@ pub enum WorldEvent {
     Released { male: BodyId, female: BodyId },
     /// A swept hook started striking another hull, pushing the two apart.
     HookStruck { male: BodyId, struck: BodyId },
-    /// Two hulls not joined by a connection started touching.
-    ContactBegan { a: BodyId, b: BodyId },
+    /// Two hulls not joined by a connection started touching, `a < b`.
+    ContactBegan {
+        a: BodyId,
+        b: BodyId,
+        /// How fast the hulls approached along the contact normal, at the contact point, in the
+        /// substep they first overlapped (>= 0).
+        closing_speed_m_s: f64,
+    },
     /// A boat started touching the pool wall.
     WallContact { boat: u32 },
     /// A boat started touching a fixed obstacle.
     ObstacleContact { boat: u32, obstacle: u32 },
+    /// `World::recycle` replaced boat `boat` by passive module `module`; reported with the next
+    /// step's events.
+    Recycled { boat: u32, module: u32 },
 }
 
 /// Ground truth of one boat: for the cameras only.
@@ -147,6 +160,23 @@ pub enum PlaceError {
 }
 
 #[derive(Debug, Error, PartialEq)]
+pub enum RecycleError {
+    #[error("there is no boat {0} to recycle")]
+    UnknownBoat(u32),
+    #[error("recycled boat's new pose {0:?} is not finite")]
+    NonFinite(Pose2),
+    #[error("recycled boat's hull at ({x}, {y}) would not lie wholly inside the pool")]
+    OutsidePool { x: f64, y: f64 },
+    /// `body` is the boat itself when `to` overlaps its current place, where the module goes.
+    #[error("recycled boat's hull at ({x}, {y}) would overlap {body:?}")]
+    OverlapsBody { x: f64, y: f64, body: BodyId },
+    #[error("recycled boat's hull at ({x}, {y}) would overlap obstacle {obstacle}")]
+    OverlapsObstacle { x: f64, y: f64, obstacle: u32 },
+    #[error("the world already holds {0} modules")]
+    TooMany(usize),
+}
+
+#[derive(Debug, Error, PartialEq)]
 pub enum StepError {
     #[error("step {0} s must be finite and positive")]
     BadDuration(f64),
@@ -174,8 +204,54 @@ struct Body {
     id: BodyId,
     state: HullState,
     mechanism: Mechanism,
-    /// Land-anchored: never moves, passive connectors.
+    /// Land-anchored: never moves.
     fixed: bool,
+}
+
+/// Body index of each boat, anchored piece and module, by id.
+#[derive(Debug, Clone, Default)]
+struct BodyIndex {
+    boats: Vec<usize>,
+    anchored: Vec<usize>,
+    modules: Vec<usize>,
+}
+
+impl BodyIndex {
+    fn of(&self, id: BodyId) -> Option<usize> {
+        let (list, i) = match id {
+            BodyId::Boat(i) => (&self.boats, i),
+            BodyId::Anchored(i) => (&self.anchored, i),
+            BodyId::Module(i) => (&self.modules, i),
+        };
+        list.get(i as usize).copied()
+    }
+}
+
+/// Passive connectors: hooks always swept, a held loop's winch closed to full tension.
+fn passive_command(connections: &[Connection], body: BodyId) -> MechanismCommand {
+    let winch = |l: u8| {
+        if connections
+            .iter()
+            .any(|c| c.female == body && c.loop_index == l)
+        {
+            WinchCommand::Close { tension: 1.0 }
+        } else {
+            WinchCommand::Extend
+        }
+    };
+    MechanismCommand {
+        hooks: [HookCommand::Sweep; 2],
+        winches: [winch(0), winch(1)],
+    }
+}
+
+/// `id` with `from` renamed to `to`.
+fn renamed(id: BodyId, from: BodyId, to: BodyId) -> BodyId {
+    if id == from {
+        to
+    } else {
+        id
+    }
 }
 
 /// The simulated pool.
@@ -186,27 +262,20 @@ pub struct World {
     disturbances: Disturbances,
     time_s: f64,
     bodies: Vec<Body>,
-    /// Body index of each boat and each anchored piece, by id.
-    boats: Vec<usize>,
-    anchored: Vec<usize>,
+    index: BodyIndex,
     obstacles: Vec<(ConvexPolygon, Rect)>,
     connections: Vec<Connection>,
     touching: BTreeSet<(BodyId, BodyId)>,
     walls: BTreeSet<u32>,
     obstacle_contacts: BTreeSet<(u32, u32)>,
     struck: BTreeSet<(BodyId, u8, BodyId)>,
+    /// Events of calls between steps, reported with the next step's.
+    pending: Vec<WorldEvent>,
     // Per-substep scratch, kept to avoid allocating every step.
     wrenches: Vec<Wrench2>,
     corners: Vec<[Vector2<f64>; 4]>,
     boxes: Vec<Rect>,
-    order: Vec<usize>,
-}
-
-fn index_of(boats: &[usize], anchored: &[usize], id: BodyId) -> Option<usize> {
-    match id {
-        BodyId::Boat(i) => boats.get(i as usize).copied(),
-        BodyId::Anchored(i) => anchored.get(i as usize).copied(),
-    }
+    broad_phase: BroadPhase,
 }
 
 /// How far beyond its hull a body's connectors reach, for the broad phase.
@@ -239,18 +308,18 @@ impl World {
             disturbances,
             time_s: 0.0,
             bodies: Vec::new(),
-            boats: Vec::new(),
-            anchored: Vec::new(),
+            index: BodyIndex::default(),
             obstacles: Vec::new(),
             connections: Vec::new(),
             touching: BTreeSet::new(),
             walls: BTreeSet::new(),
             obstacle_contacts: BTreeSet::new(),
             struck: BTreeSet::new(),
+            pending: Vec::new(),
             wrenches: Vec::new(),
             corners: Vec::new(),
             boxes: Vec::new(),
-            order: Vec::new(),
+            broad_phase: BroadPhase::default(),
         })
     }
 
@@ -270,9 +339,9 @@ impl World {
     /// Adds a boat at rest; its id is the number of boats added before it.
     pub fn add_boat(&mut self, pose: Pose2) -> Result<u32, PlaceError> {
         self.check_place(&pose)?;
-        let id =
-            u32::try_from(self.boats.len()).map_err(|_| PlaceError::TooMany(self.boats.len()))?;
-        self.boats.push(self.bodies.len());
+        let boats = self.index.boats.len();
+        let id = u32::try_from(boats).map_err(|_| PlaceError::TooMany(boats))?;
+        self.index.boats.push(self.bodies.len());
         self.bodies.push(Body {
             id: BodyId::Boat(id),
             state: HullState::at_rest(pose),
@@ -285,9 +354,9 @@ impl World {
     /// Adds a land-anchored, module-sized piece (a ramp or pier end boats can dock to).
     pub fn add_anchored(&mut self, pose: Pose2) -> Result<u32, PlaceError> {
         self.check_place(&pose)?;
-        let id = u32::try_from(self.anchored.len())
-            .map_err(|_| PlaceError::TooMany(self.anchored.len()))?;
-        self.anchored.push(self.bodies.len());
+        let anchored = self.index.anchored.len();
+        let id = u32::try_from(anchored).map_err(|_| PlaceError::TooMany(anchored))?;
+        self.index.anchored.push(self.bodies.len());
         let mut mechanism = Mechanism::new(&self.config.docking);
         mechanism.hooks = [HookState::Swept; 2];
         self.bodies.push(Body {
@@ -319,17 +388,120 @@ impl World {
     }
 
     pub fn boat_count(&self) -> usize {
-        self.boats.len()
+        self.index.boats.len()
     }
 
     pub fn boat(&self, boat: u32) -> Option<&HullState> {
-        let index = *self.boats.get(boat as usize)?;
+        let index = self.index.of(BodyId::Boat(boat))?;
         Some(&self.bodies[index].state)
     }
 
     pub fn mechanism(&self, body: BodyId) -> Option<&Mechanism> {
-        let index = index_of(&self.boats, &self.anchored, body)?;
+        let index = self.index.of(body)?;
         Some(&self.bodies[index].mechanism)
+    }
+
+    /// Every passive module's pose, by module id.
+    pub fn modules(&self) -> Vec<Pose2> {
+        self.index
+            .modules
+            .iter()
+            .map(|&index| self.bodies[index].state.pose)
+            .collect()
+    }
+
+    /// The paper's bridge operator (VIII-3): replaces boat `boat` by a passive module where it
+    /// floats and reuses the boat.
+    ///
+    /// The module takes the boat's pose, velocity, connector state and every connection (and
+    /// contact) the boat had, so the structure feels no swap: no `Released`, `Docked` or
+    /// `ContactBegan` for them. The boat is then put at `to`, at rest, hooks retracted and winches
+    /// extended; its commands from the next step on act on it there. Returns the module's id and
+    /// reports `WorldEvent::Recycled` with the next step's events. `to` must put the whole hull
+    /// inside the pool, clear of every obstacle and every other hull, the new module's included;
+    /// on error nothing changes.
+    pub fn recycle(&mut self, boat: u32, to: Pose2) -> Result<u32, RecycleError> {
+        let boat_id = BodyId::Boat(boat);
+        let index = self
+            .index
+            .of(boat_id)
+            .ok_or(RecycleError::UnknownBoat(boat))?;
+        self.check_recycle_place(&to)?;
+        let modules = self.index.modules.len();
+        let module = u32::try_from(modules).map_err(|_| RecycleError::TooMany(modules))?;
+        let module_id = BodyId::Module(module);
+
+        let old = &self.bodies[index];
+        let (state, mechanism) = (old.state, old.mechanism);
+        self.index.modules.push(self.bodies.len());
+        self.bodies.push(Body {
+            id: module_id,
+            state,
+            mechanism,
+            fixed: false,
+        });
+        for c in &mut self.connections {
+            c.male = renamed(c.male, boat_id, module_id);
+            c.female = renamed(c.female, boat_id, module_id);
+        }
+        self.touching = std::mem::take(&mut self.touching)
+            .into_iter()
+            .map(|(a, b)| {
+                let (a, b) = (
+                    renamed(a, boat_id, module_id),
+                    renamed(b, boat_id, module_id),
+                );
+                (a.min(b), a.max(b))
+            })
+            .collect();
+        self.struck = std::mem::take(&mut self.struck)
+            .into_iter()
+            .map(|(male, hook, struck)| {
+                (
+                    renamed(male, boat_id, module_id),
+                    hook,
+                    renamed(struck, boat_id, module_id),
+                )
+            })
+            .collect();
+        // Wall and obstacle contacts are reported for boats only, and the boat leaves its own.
+        self.walls.remove(&boat);
+        self.obstacle_contacts.retain(|&(b, _)| b != boat);
+
+        let body = &mut self.bodies[index];
+        body.state = HullState::at_rest(to);
+        body.mechanism = Mechanism::new(&self.config.docking);
+        self.pending.push(WorldEvent::Recycled { boat, module });
+        Ok(module)
+    }
+
+    fn check_recycle_place(&self, to: &Pose2) -> Result<(), RecycleError> {
+        if !to.is_finite() {
+            return Err(RecycleError::NonFinite(*to));
+        }
+        let (x, y) = (to.x, to.y);
+        let corners = self.config.hull.corners(to);
+        let pool = self.config.pool;
+        if !corners.iter().all(|c| pool.contains(c.x, c.y)) {
+            return Err(RecycleError::OutsidePool { x, y });
+        }
+        // Every body still sits where it is, so the boat's own place is where the module goes.
+        for body in &self.bodies {
+            if penetration(&corners, &self.config.hull.corners(&body.state.pose)).is_some() {
+                return Err(RecycleError::OverlapsBody {
+                    x,
+                    y,
+                    body: body.id,
+                });
+            }
+        }
+        for (o, (polygon, _)) in self.obstacles.iter().enumerate() {
+            if penetration(&corners, polygon.vertices()).is_some() {
+                let obstacle = u32::try_from(o).unwrap_or(u32::MAX);
+                return Err(RecycleError::OverlapsObstacle { x, y, obstacle });
+            }
+        }
+        Ok(())
     }
 
     pub fn connections(&self) -> &[Connection] {
@@ -345,7 +517,8 @@ impl World {
 
     /// Every boat's ground truth, by boat id.
     pub fn ground_truth(&self) -> Vec<GroundTruth> {
-        self.boats
+        self.index
+            .boats
             .iter()
             .enumerate()
             .map(|(id, &index)| {
@@ -369,9 +542,9 @@ impl World {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(StepError::BadDuration(dt));
         }
-        if commands.len() != self.boats.len() {
+        if commands.len() != self.index.boats.len() {
             return Err(StepError::CommandCount {
-                expected: self.boats.len(),
+                expected: self.index.boats.len(),
                 got: commands.len(),
             });
         }
@@ -390,7 +563,7 @@ impl World {
         }
         let substeps = (dt / self.config.step_s).ceil().max(1.0) as usize;
         let h = dt / substeps as f64;
-        let mut events = Vec::new();
+        let mut events = std::mem::take(&mut self.pending);
         for _ in 0..substeps {
             self.substep(h, commands, &mut events);
         }
@@ -411,7 +584,7 @@ impl World {
             self.corners.push(corners);
         }
 
-        for (boat, &index) in self.boats.iter().enumerate() {
+        for (boat, &index) in self.index.boats.iter().enumerate() {
             let body = &self.bodies[index];
             let thrust = self
                 .config
@@ -419,36 +592,27 @@ impl World {
                 .wrench(&self.config.thrusters.saturate(&commands[boat].thrust_n));
             let force = body.state.pose.rotate(thrust.force());
             self.wrenches[index] += Wrench2::new(force.x, force.y, thrust.yaw);
-            self.wrenches[index] += self.disturbances.wrench_on(&body.state.pose);
         }
-
-        let mut touching = BTreeSet::new();
-        let mut struck = BTreeSet::new();
-        let mut compliant = vec![[false; 2]; n];
-        // Sweep and prune along x.
-        self.order.clear();
-        self.order.extend(0..n);
-        let boxes = &self.boxes;
-        self.order
-            .sort_by(|&a, &b| boxes[a].min_x.total_cmp(&boxes[b].min_x).then(a.cmp(&b)));
-        let order = std::mem::take(&mut self.order);
-        for (k, &i) in order.iter().enumerate() {
-            for &j in &order[k + 1..] {
-                if self.boxes[j].min_x > self.boxes[i].max_x {
-                    break;
-                }
-                if !self.boxes[i].overlaps(&self.boxes[j])
-                    || (self.bodies[i].fixed && self.bodies[j].fixed)
-                {
-                    continue;
-                }
-                let (a, b) = if i < j { (i, j) } else { (j, i) };
-                self.hull_contact(a, b, &mut touching);
-                self.hooks(a, b, &mut struck, &mut compliant, events);
-                self.hooks(b, a, &mut struck, &mut compliant, events);
+        for (body, wrench) in self.bodies.iter().zip(&mut self.wrenches) {
+            if !body.fixed {
+                *wrench += self.disturbances.wrench_on(&body.state.pose);
             }
         }
-        self.order = order;
+
+        // Pairs in contact this substep, with the speed at which each pair is closing.
+        let mut touching = BTreeMap::new();
+        let mut struck = BTreeSet::new();
+        let mut compliant = vec![[false; 2]; n];
+        let mut broad_phase = std::mem::take(&mut self.broad_phase);
+        for &(a, b) in broad_phase.overlapping_pairs(&self.boxes) {
+            if self.bodies[a].fixed && self.bodies[b].fixed {
+                continue;
+            }
+            self.hull_contact(a, b, &mut touching);
+            self.hooks(a, b, &mut struck, &mut compliant, events);
+            self.hooks(b, a, &mut struck, &mut compliant, events);
+        }
+        self.broad_phase = broad_phase;
         for (body, flags) in self.bodies.iter_mut().zip(&compliant) {
             for (hook, &blocked) in body.mechanism.hooks.iter_mut().zip(flags) {
                 if *hook != HookState::Retracted {
@@ -463,13 +627,16 @@ impl World {
         self.walls_and_obstacles(events);
         self.connection_forces();
 
-        for pair in touching.difference(&self.touching) {
-            events.push(WorldEvent::ContactBegan {
-                a: pair.0,
-                b: pair.1,
-            });
+        for (&(a, b), &closing_speed_m_s) in &touching {
+            if !self.touching.contains(&(a, b)) {
+                events.push(WorldEvent::ContactBegan {
+                    a,
+                    b,
+                    closing_speed_m_s,
+                });
+            }
         }
-        self.touching = touching;
+        self.touching = touching.into_keys().collect();
         for key in struck.difference(&self.struck) {
             events.push(WorldEvent::HookStruck {
                 male: key.0,
@@ -498,29 +665,14 @@ impl World {
         for index in 0..self.bodies.len() {
             let command = match self.bodies[index].id {
                 BodyId::Boat(id) => commands[id as usize].mechanism,
-                anchored @ BodyId::Anchored(_) => {
-                    let held = |l: u8| {
-                        self.connections
-                            .iter()
-                            .any(|c| c.female == anchored && c.loop_index == l)
-                    };
-                    let winch = |l: u8| {
-                        if held(l) {
-                            WinchCommand::Close { tension: 1.0 }
-                        } else {
-                            WinchCommand::Extend
-                        }
-                    };
-                    MechanismCommand {
-                        hooks: [HookCommand::Sweep; 2],
-                        winches: [winch(0), winch(1)],
-                    }
+                passive @ (BodyId::Anchored(_) | BodyId::Module(_)) => {
+                    passive_command(&self.connections, passive)
                 }
             };
             self.bodies[index].mechanism.apply(&params, &command, h);
         }
-        let (bodies, boats, anchored) = (&self.bodies, &self.boats, &self.anchored);
-        let mechanism_of = |id: BodyId| index_of(boats, anchored, id).map(|i| bodies[i].mechanism);
+        let (bodies, index) = (&self.bodies, &self.index);
+        let mechanism_of = |id: BodyId| index.of(id).map(|i| bodies[i].mechanism);
         self.connections.retain(|c| {
             let held = mechanism_of(c.male).is_some_and(|m| m.hook_ready(c.hook as usize));
             if !held {
@@ -550,7 +702,14 @@ impl World {
         self.wrenches[index] += Wrench2::from_force_at(force, lever);
     }
 
-    fn hull_contact(&mut self, a: usize, b: usize, touching: &mut BTreeSet<(BodyId, BodyId)>) {
+    fn hull_contact(&mut self, a: usize, b: usize, touching: &mut BTreeMap<(BodyId, BodyId), f64>) {
+        // Hulls farther apart than a diagonal cannot overlap: spare the separating-axis test.
+        let hull = &self.config.hull;
+        let diagonal_squared = hull.length_m * hull.length_m + hull.width_m * hull.width_m;
+        let apart = self.bodies[b].state.pose.position() - self.bodies[a].state.pose.position();
+        if apart.norm_squared() > diagonal_squared {
+            return;
+        }
         let Some(overlap) = penetration(&self.corners[a], &self.corners[b]) else {
             return;
         };
@@ -576,7 +735,8 @@ impl World {
         self.push(a, -normal * magnitude, at);
         let (ida, idb) = (self.bodies[a].id, self.bodies[b].id);
         if !self.connected(ida, idb) {
-            touching.insert((ida.min(idb), ida.max(idb)));
+            // `closing` is the separation rate: negative while the hulls approach.
+            touching.insert((ida.min(idb), ida.max(idb)), (-closing).max(0.0));
         }
     }
 
@@ -589,6 +749,10 @@ impl World {
         compliant: &mut [[bool; 2]],
         events: &mut Vec<WorldEvent>,
     ) {
+        let mechanism = &self.bodies[male].mechanism;
+        if !(mechanism.hook_ready(0) || mechanism.hook_ready(1)) {
+            return;
+        }
         let relative = self.bodies[female]
             .state
             .pose
@@ -664,9 +828,15 @@ impl World {
         let pool = self.config.pool;
         let mut walls = BTreeSet::new();
         let mut obstacle_contacts = BTreeSet::new();
-        for boat in 0..self.boats.len() {
-            let index = self.boats[boat];
-            let boat = boat as u32;
+        for index in 0..self.bodies.len() {
+            if self.bodies[index].fixed {
+                continue;
+            }
+            // Modules feel walls and obstacles too; the events are about boats.
+            let boat = match self.bodies[index].id {
+                BodyId::Boat(boat) => Some(boat),
+                _ => None,
+            };
             for k in 0..4 {
                 let corner = self.corners[index][k];
                 let outside = Vector2::new(
@@ -681,7 +851,7 @@ impl World {
                 let closing = self.bodies[index].state.point_velocity(corner).dot(&normal);
                 let magnitude = (c.stiffness_n_m * depth - c.damping_n_s_m * closing).max(0.0);
                 self.push(index, normal * magnitude, corner);
-                walls.insert(boat);
+                walls.extend(boat);
             }
             for o in 0..self.obstacles.len() {
                 if !self.obstacles[o].1.overlaps(&self.boxes[index]) {
@@ -702,7 +872,7 @@ impl World {
                 let magnitude =
                     (c.stiffness_n_m * overlap.depth + c.damping_n_s_m * closing).max(0.0);
                 self.push(index, normal * magnitude, at);
-                obstacle_contacts.insert((boat, o as u32));
+                obstacle_contacts.extend(boat.map(|boat| (boat, o as u32)));
             }
         }
         for &boat in walls.difference(&self.walls) {
@@ -719,7 +889,7 @@ impl World {
         let params = *self.docking.params();
         for k in 0..self.connections.len() {
             let connection = self.connections[k];
-            let find = |id: BodyId| index_of(&self.boats, &self.anchored, id);
+            let find = |id: BodyId| self.index.of(id);
             let (Some(m), Some(f)) = (find(connection.male), find(connection.female)) else {
                 continue;
             };
@@ -1037,5 +1207,229 @@ mod tests {
             world.add_boat(Pose2::new(9.0, 0.0, 0.0)),
             Err(PlaceError::OutsidePool { x: 9.0, y: 0.0 })
         );
+    }
+
+    fn with_mechanism(thrust: f64, of: BoatCommand) -> BoatCommand {
+        BoatCommand {
+            thrust_n: [thrust; 4],
+            mechanism: of.mechanism,
+        }
+    }
+
+    #[test]
+    fn a_recycled_boat_leaves_a_module_that_holds_its_connection_and_the_boat_docks_again_elsewhere(
+    ) {
+        // Pool disturbances throughout.
+        let mut world = World::new(WorldConfig::default()).unwrap();
+        world.add_boat(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        let nominal = world.docking().docked_pose(1, 0);
+        let in_reach = Pose2::new(nominal.x, nominal.y + 0.05, 0.0);
+        world.add_boat(in_reach).unwrap();
+        let elsewhere = Pose2::new(-4.0, 0.0, 0.0);
+        world.add_boat(elsewhere).unwrap();
+        let [sweep, close] = hooks_out_winch_closing(true);
+        let idle = BoatCommand::default();
+        world.step(0.01, &[sweep, idle, idle]).unwrap();
+        let mut docked = false;
+        for _ in 0..300 {
+            let events = world.step(0.01, &[sweep, close, idle]).unwrap();
+            docked |= events.contains(&WorldEvent::Docked {
+                male: BodyId::Boat(0),
+                female: BodyId::Boat(1),
+            });
+        }
+        assert!(docked);
+
+        // Put boat 1 where boat 2's hook reaches its loop.
+        let to = elsewhere.compose(&in_reach);
+        assert_eq!(world.recycle(1, to), Ok(0));
+        assert_eq!(world.boat(1), Some(&HullState::at_rest(to)));
+        assert_eq!(
+            world.mechanism(BodyId::Boat(1)),
+            Some(&Mechanism::new(&world.config().docking))
+        );
+        assert!(
+            world.connected(BodyId::Boat(0), BodyId::Module(0))
+                && !world.connected(BodyId::Boat(0), BodyId::Boat(1))
+        );
+
+        // 10 s: boat 0 drags the module through the disturbances while boat 1 docks to boat 2.
+        let mut events = world
+            .step(0.01, &[with_mechanism(0.2, sweep), idle, sweep])
+            .unwrap();
+        for _ in 0..1000 {
+            events.extend(
+                world
+                    .step(0.01, &[with_mechanism(0.2, sweep), close, sweep])
+                    .unwrap(),
+            );
+        }
+        assert!(events.contains(&WorldEvent::Recycled { boat: 1, module: 0 }));
+        assert!(events.contains(&WorldEvent::Docked {
+            male: BodyId::Boat(2),
+            female: BodyId::Boat(1),
+        }));
+        let touches_the_old_pair = |e: &&WorldEvent| match **e {
+            WorldEvent::Captured { male, female, .. }
+            | WorldEvent::Docked { male, female }
+            | WorldEvent::Released { male, female } => {
+                male == BodyId::Boat(0) || female == BodyId::Module(0)
+            }
+            _ => false,
+        };
+        assert_eq!(events.iter().find(touches_the_old_pair), None);
+        let boat = world.boat(0).unwrap().pose;
+        assert!(boat.x > 0.5, "boat 0 should have moved, at {boat:?}");
+        let relative = world.modules()[0].relative_to(&boat);
+        assert!(
+            (relative.x - nominal.x).abs() < 0.01
+                && (relative.y - nominal.y).abs() < 0.01
+                && relative.heading.abs() < 0.02,
+            "module at {relative:?} from boat 0"
+        );
+    }
+
+    #[test]
+    fn a_free_boat_docks_to_a_passive_module_as_male_and_as_female() {
+        let mut world = calm_world();
+        world.add_boat(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        let module = world.recycle(0, Pose2::new(-4.0, 0.0, 0.0)).unwrap();
+        let nominal = world.docking().docked_pose(1, 0);
+        // Boat 1 north of the module (the module's hooks catch its loop), boat 2 south of it.
+        world
+            .add_boat(Pose2::new(nominal.x, nominal.y + 0.05, 0.0))
+            .unwrap();
+        world
+            .add_boat(Pose2::new(-nominal.x, -nominal.y - 0.05, 0.0))
+            .unwrap();
+        let [sweep, close] = hooks_out_winch_closing(true);
+        let idle = BoatCommand::default();
+        let mut events = world.step(0.01, &[idle, idle, sweep]).unwrap();
+        for _ in 0..300 {
+            events.extend(world.step(0.01, &[idle, close, sweep]).unwrap());
+        }
+        let module = BodyId::Module(module);
+        for (male, female) in [(module, BodyId::Boat(1)), (BodyId::Boat(2), module)] {
+            assert!(
+                events.contains(&WorldEvent::Docked { male, female }),
+                "{male:?} and {female:?} should dock: {events:?}"
+            );
+        }
+        let module_pose = world.modules()[0];
+        for (boat, expected) in [(1, nominal), (2, nominal.inverse())] {
+            let relative = world.boat(boat).unwrap().pose.relative_to(&module_pose);
+            assert!(
+                (relative.x - expected.x).abs() < 0.01 && (relative.y - expected.y).abs() < 0.01,
+                "boat {boat} at {relative:?} from the module"
+            );
+        }
+    }
+
+    #[test]
+    fn recycling_with_bad_input_is_refused_and_changes_nothing() {
+        let mut world = calm_world();
+        world.add_boat(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        world.add_boat(Pose2::new(2.0, 0.0, 0.0)).unwrap();
+        world.add_obstacle(
+            ConvexPolygon::rectangle(0.4, 0.4)
+                .unwrap()
+                .transformed(&Pose2::new(-2.0, 0.0, 0.0)),
+        );
+        let commands = [forward(0.2), forward(-0.1)];
+        for _ in 0..20 {
+            world.step(0.01, &commands).unwrap();
+        }
+        let pristine = world.clone();
+        let here = world.boat(0).unwrap().pose;
+        let edge = world.config().pool.max_x - 0.1;
+        let refused = [
+            (7, Pose2::new(3.0, 1.0, 0.0), RecycleError::UnknownBoat(7)),
+            (
+                0,
+                Pose2::new(f64::NAN, 1.0, 0.0),
+                RecycleError::NonFinite(Pose2::new(f64::NAN, 1.0, 0.0)),
+            ),
+            (
+                0,
+                Pose2::new(edge, 1.0, 0.0),
+                RecycleError::OutsidePool { x: edge, y: 1.0 },
+            ),
+            (
+                0,
+                Pose2::new(here.x + 0.3, here.y, here.heading),
+                RecycleError::OverlapsBody {
+                    x: here.x + 0.3,
+                    y: here.y,
+                    body: BodyId::Boat(0),
+                },
+            ),
+            (
+                0,
+                Pose2::new(2.0, 0.1, 0.0),
+                RecycleError::OverlapsBody {
+                    x: 2.0,
+                    y: 0.1,
+                    body: BodyId::Boat(1),
+                },
+            ),
+            (
+                1,
+                Pose2::new(-2.2, 0.1, 0.5),
+                RecycleError::OverlapsObstacle {
+                    x: -2.2,
+                    y: 0.1,
+                    obstacle: 0,
+                },
+            ),
+        ];
+        for (boat, to, error) in refused {
+            match world.recycle(boat, to) {
+                // NaN is not equal to itself: compare the variant.
+                Err(RecycleError::NonFinite(_)) if matches!(error, RecycleError::NonFinite(_)) => {}
+                result => assert_eq!(result, Err(error)),
+            }
+        }
+        assert!(world.modules().is_empty());
+        let mut twin = pristine;
+        for _ in 0..100 {
+            assert_eq!(
+                world.step(0.01, &commands).unwrap(),
+                twin.step(0.01, &commands).unwrap()
+            );
+        }
+        assert_eq!(world.ground_truth(), twin.ground_truth());
+    }
+
+    #[test]
+    fn a_contact_reports_the_speed_at_which_the_hulls_closed() {
+        let impact = |thrust: f64| {
+            let mut world = calm_world();
+            world.add_boat(Pose2::new(-0.8, 0.0, 0.0)).unwrap();
+            world.add_boat(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+            let mut speed_before = 0.0;
+            for _ in 0..2000 {
+                let events = world
+                    .step(0.01, &[forward(thrust), BoatCommand::default()])
+                    .unwrap();
+                if let Some(&WorldEvent::ContactBegan {
+                    a,
+                    b,
+                    closing_speed_m_s,
+                }) = events.first()
+                {
+                    assert_eq!((a, b), (BodyId::Boat(0), BodyId::Boat(1)));
+                    return (closing_speed_m_s, speed_before);
+                }
+                speed_before = world.boat(0).unwrap().velocity.x;
+            }
+            panic!("the boats never touched");
+        };
+        let (slow, slow_before) = impact(0.05);
+        let (fast, fast_before) = impact(0.4);
+        // The hull behind is at rest: the closing speed is the driven hull's speed at impact.
+        for (closing, before) in [(slow, slow_before), (fast, fast_before)] {
+            assert!((closing - before).abs() < 1e-3, "{closing} vs {before}");
+        }
+        assert!(slow > 0.04 && fast > 2.0 * slow, "slow {slow}, fast {fast}");
     }
 }
