@@ -1,19 +1,21 @@
-//! The coordinator actor: pose batches in, boat plans and assembly progress out, every decision
-//! journaled first. Restarted by its supervisor with the same arguments, it resumes from the
-//! journal.
+//! The coordinator actor: pose batches in, boat plans, recycle requests and assembly progress
+//! out, every decision journaled first. Restarted by its supervisor with the same arguments, it
+//! resumes from the journal (and repeats the recycle requests of boats still returning).
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use flotilla_messages::fleet::{
-    plans_topic, poses_topic, progress_topic, AssemblyProgress, BoatPlan, PoseBatch,
+    plans_topic, poses_topic, progress_topic, recycle_topic, AssemblyProgress, BoatPlan, PoseBatch,
+    Recycle,
 };
+use flotilla_physics::Pose2;
 use flotilla_planning::{Blueprint, Point};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
 use crate::assembly::{choose_seed, Assembly, SeedChoice};
-use crate::journal::Genesis;
+use crate::journal::{Genesis, Seeding};
 use crate::machine::MachineConfig;
 
 #[derive(Debug, Clone, clap::Args)]
@@ -24,10 +26,12 @@ pub struct CoordinatorArgs {
     /// The journal (redb file); created if missing, resumed if it exists.
     #[arg(long)]
     pub journal: PathBuf,
-    /// Boats in the fleet, ids 0..N; boat 0 starts docked at the seed site.
+    /// Boats in the fleet, ids 0..N; boat 0 starts docked at the seed site unless it is
+    /// `fixed`.
     #[arg(long)]
     pub boats: u32,
-    /// The seed site: `auto` (least plan height) or a site id.
+    /// The seed site: `auto` (least plan height), `fixed` (beside the fixed pieces at one end;
+    /// no boat starts docked) or a site id.
     #[arg(long, default_value = "auto")]
     pub seed_site: SeedChoice,
     /// Where the seed site lies in the pool frame (m).
@@ -38,12 +42,31 @@ pub struct CoordinatorArgs {
     /// Machine and docking parameters (TOML; missing keys take the defaults).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// A boat's home `x,y,heading` (m, m, rad), where it returns when recycled; once per boat
+    /// in boat-id order. Needed when there are fewer boats than sites.
+    #[arg(long = "home", value_parser = parse_home, allow_hyphen_values = true)]
+    pub homes: Vec<Pose2>,
+}
+
+fn parse_home(text: &str) -> Result<Pose2, String> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("home must be `x,y,heading`, got {text:?}: {e}"))?;
+    match values[..] {
+        [x, y, heading] if values.iter().all(|v| v.is_finite()) => Ok(Pose2::new(x, y, heading)),
+        _ => Err(format!(
+            "home must be three finite numbers `x,y,heading`, got {text:?}"
+        )),
+    }
 }
 
 pub struct Coordinator {
     assembly: Assembly,
     poses: EncodedSubscriber<PoseBatch>,
     plans: EncodedPublisher<BoatPlan>,
+    recycles: EncodedPublisher<Recycle>,
     progress: EncodedPublisher<AssemblyProgress>,
     repeat: flotilla_runtime::TimerId,
     reported: Option<AssemblyProgress>,
@@ -79,6 +102,11 @@ impl Coordinator {
             seed,
             seed_location: Point::new(args.seed_x, args.seed_y),
             boats: args.boats,
+            seeding: match args.seed_site {
+                SeedChoice::Fixed => Seeding::FixedEnd,
+                SeedChoice::Auto | SeedChoice::Site(_) => Seeding::SeedBoat,
+            },
+            homes: args.homes.clone(),
         };
         let assembly =
             Assembly::open(&args.journal, genesis, config).map_err(ActorError::failed)?;
@@ -96,6 +124,7 @@ impl Coordinator {
             assembly,
             poses: setup.subscribe_encoded(&poses_topic())?,
             plans: setup.publish_encoded(&plans_topic())?,
+            recycles: setup.publish_encoded(&recycle_topic())?,
             progress: setup.publish_encoded(&progress_topic())?,
             repeat,
             reported: None,
@@ -105,6 +134,16 @@ impl Coordinator {
     fn send(plans: &mut EncodedPublisher<BoatPlan>, plan: &BoatPlan) {
         if let Err(e) = plans.send(plan) {
             tracing::warn!(target: "flotilla::coordinator", boat = plan.boat, error = ?e, "plan not sent");
+        }
+    }
+
+    /// Recycle requests go out before the plans that send the boats home, so the pool swaps a
+    /// boat while it still lies at its site.
+    fn send_recycles(&mut self) {
+        for request in self.assembly.recycles() {
+            if let Err(e) = self.recycles.send(&request) {
+                tracing::warn!(target: "flotilla::coordinator", boat = request.boat, error = ?e, "recycle request not sent");
+            }
         }
     }
 
@@ -126,6 +165,7 @@ impl Coordinator {
 impl Actor for Coordinator {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
         if wake == Wake::Timer(self.repeat) {
+            self.send_recycles();
             for plan in self.assembly.current_plans() {
                 Self::send(&mut self.plans, plan);
             }
@@ -140,11 +180,27 @@ impl Actor for Coordinator {
                 .assembly
                 .update(batch.time_s, poses)
                 .map_err(ActorError::failed)?;
+            if !plans.is_empty() {
+                self.send_recycles();
+            }
             for plan in &plans {
                 Self::send(&mut self.plans, plan);
             }
         }
         self.report(false);
         Ok(Flow::Continue)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_home_is_three_finite_comma_separated_numbers() {
+        assert_eq!(parse_home("-5.8,-1.2,0"), Ok(Pose2::new(-5.8, -1.2, 0.0)));
+        for bad in ["1,2", "1,2,3,4", "1,x,3", "1,2,inf", ""] {
+            assert!(parse_home(bad).is_err(), "{bad:?} was accepted");
+        }
     }
 }

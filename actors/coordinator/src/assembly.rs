@@ -3,19 +3,23 @@
 
 use std::path::Path;
 
-use flotilla_messages::fleet::{AssemblyProgress, BoatPlan};
+use flotilla_messages::fleet::{AssemblyProgress, BoatPlan, Recycle};
 use flotilla_physics::Pose2;
-use flotilla_planning::{best_seed, plan, Blueprint, ParseError, PlanError, Point, SiteId};
+use flotilla_planning::{
+    best_seed, plan, Blueprint, Cell, ModuleSize, ParseError, PlanError, Point, SiteId,
+};
 use thiserror::Error;
 
-use crate::journal::{Genesis, Journal, JournalError};
+use crate::journal::{Genesis, Journal, JournalError, Seeding};
 use crate::machine::{Machine, MachineConfig};
-use crate::state::{Change, State};
+use crate::state::{BoatState, Change, State};
 
-/// The seed site: the plan of least height, or a given site.
+/// The seed site: the plan of least height, a given site, or (`Fixed`) the site of least plan
+/// height beside the fixed pieces at one end of the blueprint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SeedChoice {
     Auto,
+    Fixed,
     Site(SiteId),
 }
 
@@ -24,10 +28,11 @@ impl std::str::FromStr for SeedChoice {
     fn from_str(text: &str) -> Result<Self, String> {
         match text {
             "auto" => Ok(SeedChoice::Auto),
+            "fixed" => Ok(SeedChoice::Fixed),
             id => id
                 .parse()
                 .map(SeedChoice::Site)
-                .map_err(|_| format!("seed site must be `auto` or a site id, got {id:?}")),
+                .map_err(|_| format!("seed site must be `auto`, `fixed` or a site id, got {id:?}")),
         }
     }
 }
@@ -38,13 +43,22 @@ pub enum AssemblyError {
     Blueprint(#[from] ParseError),
     #[error("assembly plan: {0}")]
     Plan(#[from] PlanError),
-    #[error("an assembly needs at least one boat (the seed boat)")]
+    #[error("an assembly needs at least one boat")]
     NoBoats,
+    #[error("a seed fixed at one end needs a site sharing a long side with the blueprint's first fixed piece `##` or the pieces it touches; this blueprint has none")]
+    NoFixedSeed,
+    #[error("{homes} home poses given for {boats} boats: give one per boat (in boat-id order), or none when there are at least as many boats as the {sites} sites")]
+    Homes {
+        homes: usize,
+        boats: u32,
+        sites: usize,
+    },
     #[error(transparent)]
     Journal(#[from] JournalError),
 }
 
-/// The boat registered docked at the seed site.
+/// The boat registered docked at the seed site (unless the structure is seeded from a fixed
+/// end).
 pub const SEED_BOAT: u32 = 0;
 
 pub struct Assembly {
@@ -56,8 +70,8 @@ pub struct Assembly {
 }
 
 impl Assembly {
-    /// Opens the journal at `journal`: resumes the assembly it holds, or begins `genesis` (with
-    /// the seed boat docked at the seed) if it is new.
+    /// Opens the journal at `journal`: resumes the assembly it holds, or begins `genesis` if it
+    /// is new.
     pub fn open(
         journal: &Path,
         genesis: Genesis,
@@ -67,6 +81,16 @@ impl Assembly {
             return Err(AssemblyError::NoBoats);
         }
         let blueprint = Blueprint::parse(&genesis.blueprint)?;
+        let sites = blueprint.sites().len();
+        let homes = genesis.homes.len();
+        let recycles = (genesis.boats as usize) < sites;
+        if (homes != 0 || recycles) && homes != genesis.boats as usize {
+            return Err(AssemblyError::Homes {
+                homes,
+                boats: genesis.boats,
+                sites,
+            });
+        }
         let plan = plan(&blueprint, genesis.seed)?;
         let (mut journal, replay) = Journal::open(journal)?;
         let mut state = State::new(
@@ -74,6 +98,7 @@ impl Assembly {
             genesis.seed,
             genesis.seed_location,
             genesis.boats,
+            &genesis.homes,
         );
         let machine = Machine::new(blueprint, &plan, config);
         match &replay.genesis {
@@ -87,6 +112,10 @@ impl Assembly {
                     Some("the number of boats")
                 } else if held.seed_location != genesis.seed_location {
                     Some("the seed location")
+                } else if held.seeding != genesis.seeding {
+                    Some("the seeding")
+                } else if held.homes != genesis.homes {
+                    Some("the boats' homes")
                 } else {
                     None
                 };
@@ -105,7 +134,11 @@ impl Assembly {
             }
         }
         if replay.steps.is_empty() {
-            let changes = machine.genesis(&state, genesis.seed, SEED_BOAT, 0.0);
+            let seed_boat = match genesis.seeding {
+                Seeding::SeedBoat => Some(SEED_BOAT),
+                Seeding::FixedEnd => None,
+            };
+            let changes = machine.genesis(&state, genesis.seed, seed_boat, 0.0);
             journal.commit(&changes)?;
             changes.iter().for_each(|c| state.apply(c));
         }
@@ -155,6 +188,26 @@ impl Assembly {
         self.state.boats.iter().filter_map(|b| b.plan.as_ref())
     }
 
+    /// A recycle request for every boat returning home: the pool swaps it for a passive module
+    /// at its site and puts it at its home (repeated until the boat is seen there).
+    pub fn recycles(&self) -> impl Iterator<Item = Recycle> + '_ {
+        self.state
+            .boats
+            .iter()
+            .enumerate()
+            .filter_map(|(boat, b)| match b.state {
+                BoatState::Returning { site, home } => {
+                    let at = self.state.sites.get(site)?.location;
+                    Some(Recycle {
+                        boat: boat as u32,
+                        at: Pose2::new(at.x, at.y, 0.0),
+                        to: home,
+                    })
+                }
+                _ => None,
+            })
+    }
+
     pub fn progress(&self) -> AssemblyProgress {
         AssemblyProgress {
             sites: self.state.sites.len() as u32,
@@ -171,16 +224,63 @@ pub fn choose_seed(blueprint: &Blueprint, choice: SeedChoice) -> Result<SiteId, 
     match choice {
         SeedChoice::Auto => Ok(best_seed(blueprint)?.plan.seed),
         SeedChoice::Site(site) => Ok(plan(blueprint, site)?.seed),
+        SeedChoice::Fixed => fixed_seed(blueprint),
     }
+}
+
+/// Among the sites sharing a long side with the land of fixed piece 0 (the first `##` and
+/// the pieces it touches, also end to end), the one whose plan has least height; the lowest id
+/// on a tie.
+fn fixed_seed(blueprint: &Blueprint) -> Result<SiteId, AssemblyError> {
+    let land = land_of_first_fixed_piece(blueprint);
+    let beside = |site: SiteId| {
+        blueprint
+            .north(site)
+            .chain(blueprint.south(site))
+            .any(|cell| matches!(cell, Cell::Fixed(piece) if land.contains(&piece)))
+    };
+    let mut best: Option<(usize, SiteId)> = None;
+    for site in (0..blueprint.sites().len()).filter(|&s| beside(s)) {
+        let height = plan(blueprint, site)?.height;
+        if best.is_none_or(|(h, _)| height < h) {
+            best = Some((height, site));
+        }
+    }
+    best.map(|(_, site)| site).ok_or(AssemblyError::NoFixedSeed)
+}
+
+/// Fixed piece 0 and every fixed piece joined to it through touching fixed pieces.
+fn land_of_first_fixed_piece(blueprint: &Blueprint) -> Vec<usize> {
+    let pieces = blueprint.fixed_pieces();
+    if pieces.is_empty() {
+        return Vec::new();
+    }
+    let touch = |a: usize, b: usize| {
+        let (p, q) = (pieces[a], pieces[b]);
+        let rows = p.row.abs_diff(q.row);
+        let cols = p.col.abs_diff(q.col);
+        (rows == 0 && cols == 2) || (rows == 1 && cols <= 1)
+    };
+    let mut land = vec![0];
+    let mut k = 0;
+    while let Some(&piece) = land.get(k) {
+        for other in 0..pieces.len() {
+            if !land.contains(&other) && touch(piece, other) {
+                land.push(other);
+            }
+        }
+        k += 1;
+    }
+    land
 }
 
 /// Where the launcher must place each site's module, seed at `seed_location`.
 pub fn site_locations(blueprint: &Blueprint, seed: SiteId, seed_location: Point) -> Vec<Point> {
-    crate::state::site_locations(
-        blueprint,
-        seed,
-        seed_location,
-        flotilla_planning::ModuleSize::POOL,
-    )
-    .0
+    crate::state::site_locations(blueprint, seed, seed_location, ModuleSize::POOL).0
+}
+
+/// The pool-frame centre of every fixed piece, seed at `seed_location` (where the launcher
+/// anchors them).
+pub fn fixed_locations(blueprint: &Blueprint, seed: SiteId, seed_location: Point) -> Vec<Point> {
+    crate::state::site_locations(blueprint, seed, seed_location, ModuleSize::POOL).1
 }

@@ -2,7 +2,9 @@
 //! (2) stabilise and extend hooks and winches on both boats, (3) approach the dock-site centroid
 //! and close, (4) judge the final relative offset against a distance and an angle tolerance. On
 //! failure the boat retries from a standoff point moved along an outward spiral. A boat joining
-//! two neighbours closes on the first, then on the second at zero distance.
+//! two neighbours closes on the first, then on the second at zero distance. A closing site, with
+//! pieces on both long sides, is entered along its row from an open end: the standoff point
+//! lies on the row's axis and retries move it outwards along that axis.
 //!
 //! The paper tuned these parameters in the water and does not publish their values; the defaults
 //! here suit the simulated 1:12 pool boats (`flotilla_physics::DockingParams::default`).
@@ -10,6 +12,8 @@
 use flotilla_physics::{wrap_angle, Pose2};
 use flotilla_planning::Point;
 use serde::{Deserialize, Serialize};
+
+use crate::state::Approach;
 
 /// Where a docking boat is in the routine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -35,6 +39,14 @@ pub enum Stage {
 pub struct DockingConfig {
     /// Standoff point: this far from the site centre, on the side away from the neighbours.
     pub standoff_distance_m: f64,
+    /// Standoff point of a boat sliding into a site along its row: this far from the site
+    /// centre on the row's axis, so the boat waits clear of the site (more than a module
+    /// length).
+    pub row_standoff_distance_m: f64,
+    /// A boat sliding in along a row over pieces whose hooks are always out (ramps, passive
+    /// modules) aims this far south of the row's axis, so it leans on them at zero distance,
+    /// where their hooks fold back, rather than being pushed off into a strike.
+    pub row_press_m: f64,
     /// A free boat has reached its target point within this distance.
     pub arrival_tolerance_m: f64,
     /// The boat has reached the standoff point within this distance.
@@ -66,6 +78,8 @@ impl Default for DockingConfig {
     fn default() -> Self {
         DockingConfig {
             standoff_distance_m: 0.3,
+            row_standoff_distance_m: 0.6,
+            row_press_m: 0.03,
             arrival_tolerance_m: 0.08,
             standoff_tolerance_m: 0.04,
             centroid_tolerance_m: 0.02,
@@ -92,19 +106,24 @@ pub fn spiral_offset(attempt: u32, config: &DockingConfig) -> Point {
     Point::new(radius * angle.cos(), radius * angle.sin())
 }
 
-/// The standoff point of attempt `attempt` for a site at `centroid` approached from the south
-/// (`from_south`) or the north.
+/// The standoff point of attempt `attempt` for a site at `centroid` approached from
+/// `approach`. Along a row the spiral would push the boat into the pieces on either side, so
+/// retries step outwards along the row's axis instead.
 pub fn standoff_point(
     centroid: Point,
-    from_south: bool,
+    approach: Approach,
     attempt: u32,
     config: &DockingConfig,
 ) -> Point {
-    let side = if from_south { -1.0 } else { 1.0 };
+    let out = approach.outward();
+    if approach.along_row() {
+        let distance = config.row_standoff_distance_m + config.spiral_step_m * attempt as f64;
+        return Point::new(centroid.x + out.x * distance, centroid.y);
+    }
     let spiral = spiral_offset(attempt, config);
     Point::new(
         centroid.x + spiral.x,
-        centroid.y + side * config.standoff_distance_m + spiral.y,
+        centroid.y + out.y * config.standoff_distance_m + spiral.y,
     )
 }
 
@@ -257,12 +276,12 @@ mod tests {
         assert_eq!(d.judged, Some(false));
 
         let centroid = Point::new(1.0, 2.0);
-        let nominal = standoff_point(centroid, true, 0, &config);
+        let nominal = standoff_point(centroid, Approach::FromSouth, 0, &config);
         assert_eq!(nominal, Point::new(1.0, 2.0 - config.standoff_distance_m));
         let mut last_radius = 0.0;
         let mut seen = vec![nominal];
         for attempt in 1..=8 {
-            let point = standoff_point(centroid, true, attempt, &config);
+            let point = standoff_point(centroid, Approach::FromSouth, attempt, &config);
             let radius = point.distance(nominal);
             assert!(
                 radius > last_radius,

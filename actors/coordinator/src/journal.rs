@@ -8,6 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
+use flotilla_physics::Pose2;
 use flotilla_planning::{Point, SiteId};
 use redb::{Database, ReadableTable, TableDefinition};
 use serde::{Deserialize, Serialize};
@@ -18,6 +19,15 @@ use crate::state::Change;
 const STEPS: TableDefinition<u64, &[u8]> = TableDefinition::new("steps");
 const GENESIS_KEY: u64 = 0;
 
+/// How the structure is begun.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Seeding {
+    /// Boat [`crate::SEED_BOAT`] is registered docked at the seed site.
+    SeedBoat,
+    /// No boat is pre-docked: the first boat docks to the fixed pieces beside the seed site.
+    FixedEnd,
+}
+
 /// What the journal assembles: a restarted coordinator must be given the same.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Genesis {
@@ -25,6 +35,10 @@ pub struct Genesis {
     pub seed: SiteId,
     pub seed_location: Point,
     pub boats: u32,
+    pub seeding: Seeding,
+    /// Where each boat (by id) returns when it is recycled; empty if there is nothing to
+    /// recycle (at least as many boats as sites).
+    pub homes: Vec<Pose2>,
 }
 
 #[derive(Debug, Error)]

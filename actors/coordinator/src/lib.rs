@@ -13,8 +13,10 @@ pub mod machine;
 pub mod state;
 
 pub use actor::{Coordinator, CoordinatorArgs};
-pub use assembly::{choose_seed, site_locations, Assembly, AssemblyError, SeedChoice, SEED_BOAT};
+pub use assembly::{
+    choose_seed, fixed_locations, site_locations, Assembly, AssemblyError, SeedChoice, SEED_BOAT,
+};
 pub use docking::{DockingConfig, Stage};
-pub use journal::{Genesis, Journal, JournalError, Replay};
-pub use machine::{Machine, MachineConfig};
-pub use state::{BoatState, Change, SiteState, State};
+pub use journal::{Genesis, Journal, JournalError, Replay, Seeding};
+pub use machine::{Machine, MachineConfig, HOME_TOLERANCE_M};
+pub use state::{Approach, BoatState, Change, Holder, Neighbour, SiteState, State};

@@ -3,20 +3,42 @@
 //! [`Machine::step`] takes the state with fresh poses at one instant and returns the changes to
 //! journal: boats reaching their targets enter docking, the docking routine advances, docked
 //! boats fill their sites. Whenever anything changed, REPLAN follows: sites whose plan parents
-//! are all filled become active with a target point (the first unblocked of four candidates
-//! around the site) and their docked neighbours; free boats, obstacles and targets go to the
+//! are all filled become active with an approach side, a target point and the neighbours to
+//! join (boats, passive modules or fixed pieces); free boats, obstacles and targets go to the
 //! trajectory planner; every boat whose trajectory or docking mechanism changed gets a new plan.
+//!
+//! A closing site, with pieces on both long sides, is entered along its row from an open end.
+//! Two sites are never active at once where one lies in the other's approach lane.
+//!
+//! With fewer boats than sites the assembly runs in phases (paper VIII-3): once every boat is
+//! docked and sites remain, each is replaced by a passive module and returns home, where it is
+//! free again.
 
 use flotilla_control::Waypoint;
 use flotilla_messages::fleet::BoatPlan;
 use flotilla_physics::{HookCommand, MechanismCommand, Pose2, WinchCommand};
 use flotilla_planning::{
-    plan_trajectories, Blueprint, Plan, Point, SiteId, TrajectoryParams, VisibilityGraph,
+    plan_trajectories, Blueprint, Cell, ConvexPolygon, Plan, Point, SiteId, TrajectoryParams,
+    VisibilityGraph,
 };
 use serde::{Deserialize, Serialize};
 
 use crate::docking::{self, DockView, DockingConfig, Next, Stage};
-use crate::state::{long_side_sites, BoatState, Change, SiteState, State};
+use crate::state::{
+    long_side_cells, Approach, BoatState, Change, Holder, Neighbour, SiteState, State,
+};
+
+/// A returning boat seen this close to its home is free again.
+pub const HOME_TOLERANCE_M: f64 = 0.15;
+/// A boat waiting at a standoff point keeps this far from every piece.
+const STANDOFF_CLEARANCE_M: f64 = 0.02;
+/// A target point from which a boat cannot see its standoff point is searched along the
+/// standoff point's line in these steps, up to `ROW_TARGET_SEARCH_M` each way.
+const STANDOFF_LINE_STEP_M: f64 = 0.1;
+/// A closing site's target point is searched outwards along the row's axis in these steps...
+const ROW_TARGET_STEP_M: f64 = 0.05;
+/// ...at most this far beyond the first candidate.
+const ROW_TARGET_SEARCH_M: f64 = 2.0;
 
 /// Everything the machine can be tuned with (a TOML file; missing keys take the defaults).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -66,28 +88,41 @@ impl Machine {
         }
     }
 
-    /// The seed boat registered docked at the seed site, then the first REPLAN.
-    pub fn genesis(&self, state: &State, seed: SiteId, seed_boat: u32, time_s: f64) -> Vec<Change> {
+    /// The first changes of an assembly: `seed_boat` (if any) registered docked at the seed
+    /// site, the sites that are open then activated (without a seed boat: the seed, whose
+    /// neighbours are fixed pieces) and the first REPLAN.
+    pub fn genesis(
+        &self,
+        state: &State,
+        seed: SiteId,
+        seed_boat: Option<u32>,
+        time_s: f64,
+    ) -> Vec<Change> {
         let mut changes = Vec::new();
         let mut next = state.clone();
-        push(
-            &mut next,
-            &mut changes,
-            Change::Boat {
-                boat: seed_boat,
-                state: BoatState::Docked { site: seed },
-            },
-        );
-        push(
-            &mut next,
-            &mut changes,
-            Change::Site {
-                site: seed,
-                state: SiteState::Filled { boat: seed_boat },
-            },
-        );
+        if let Some(boat) = seed_boat {
+            push(
+                &mut next,
+                &mut changes,
+                Change::Boat {
+                    boat,
+                    state: BoatState::Docked { site: seed },
+                },
+            );
+            push(
+                &mut next,
+                &mut changes,
+                Change::Site {
+                    site: seed,
+                    state: SiteState::Filled {
+                        by: Holder::Boat(boat),
+                    },
+                },
+            );
+        }
         self.activate_open_sites(&mut next, &mut changes);
-        self.replan(&mut next, &mut changes, time_s, &[seed_boat]);
+        let moved: Vec<u32> = seed_boat.into_iter().collect();
+        self.replan(&mut next, &mut changes, time_s, &moved);
         changes
     }
 
@@ -102,6 +137,7 @@ impl Machine {
                 moved.push(boat);
             }
         }
+        moved.extend(self.recycle_if_phase_is_over(&mut next, &mut changes));
         let waiting = self.needs_replan(&next, time_s);
         if force_replan {
             moved = (0..next.boats.len() as u32).collect();
@@ -122,6 +158,7 @@ impl Machine {
             BoatState::Free { site: Some(site) } => {
                 let SiteState::Active {
                     target,
+                    approach,
                     neighbours,
                     docking: None,
                 } = next.sites[site].state.clone()
@@ -147,6 +184,7 @@ impl Machine {
                 );
                 let active = SiteState::Active {
                     target,
+                    approach,
                     neighbours,
                     docking: Some(boat),
                 };
@@ -201,7 +239,9 @@ impl Machine {
                             changes,
                             Change::Site {
                                 site,
-                                state: SiteState::Filled { boat },
+                                state: SiteState::Filled {
+                                    by: Holder::Boat(boat),
+                                },
                             },
                         );
                         BoatState::Docked { site }
@@ -213,8 +253,70 @@ impl Machine {
                 }
                 true
             }
+            BoatState::Returning { home, .. } => {
+                if (pose.x - home.x).hypot(pose.y - home.y) > HOME_TOLERANCE_M {
+                    return false;
+                }
+                let free = BoatState::Free { site: None };
+                push(next, changes, Change::Boat { boat, state: free });
+                true
+            }
             BoatState::Free { site: None } | BoatState::Docked { .. } => false,
         }
+    }
+
+    /// The end of a phase: when every boat is docked and sites remain, each docked boat is
+    /// replaced by a passive module and sent home, and the open sites' neighbour lists name the
+    /// modules instead. Returns the recycled boats.
+    fn recycle_if_phase_is_over(&self, next: &mut State, changes: &mut Vec<Change>) -> Vec<u32> {
+        let docked: Vec<(u32, SiteId)> = next
+            .boats
+            .iter()
+            .enumerate()
+            .filter_map(|(b, boat)| match boat.state {
+                BoatState::Docked { site } => Some((b as u32, site)),
+                _ => None,
+            })
+            .collect();
+        if docked.is_empty() || docked.len() < next.boats.len() || next.is_complete() {
+            return Vec::new();
+        }
+        if next.boats.iter().any(|b| b.home.is_none()) {
+            tracing::warn!(target: "flotilla::coordinator", "every boat is docked but not every boat has a home to return to; the assembly cannot go on");
+            return Vec::new();
+        }
+        for &(boat, site) in &docked {
+            push(next, changes, Change::Recycled { boat, site });
+        }
+        let module_of = |n: Neighbour| match n {
+            Neighbour::Boat(boat) => docked
+                .iter()
+                .find(|&&(b, _)| b == boat)
+                .map_or(n, |&(_, site)| Neighbour::Module(site)),
+            other => other,
+        };
+        for site in 0..next.sites.len() {
+            let SiteState::Active {
+                target,
+                approach,
+                neighbours,
+                docking,
+            } = next.sites[site].state.clone()
+            else {
+                continue;
+            };
+            let renamed: Vec<Neighbour> = neighbours.iter().map(|&n| module_of(n)).collect();
+            if renamed != neighbours {
+                let state = SiteState::Active {
+                    target,
+                    approach,
+                    neighbours: renamed,
+                    docking,
+                };
+                push(next, changes, Change::Site { site, state });
+            }
+        }
+        docked.into_iter().map(|(boat, _)| boat).collect()
     }
 
     fn dock_view(
@@ -224,53 +326,168 @@ impl Machine {
         attempt: u32,
         pose: Pose2,
     ) -> Option<DockView> {
-        let SiteState::Active { neighbours, .. } = &state.sites[site].state else {
+        let SiteState::Active {
+            neighbours,
+            approach,
+            ..
+        } = &state.sites[site].state
+        else {
             return None;
         };
         let centroid = state.sites[site].location;
         let mut views = Vec::new();
         for &n in neighbours {
-            let BoatState::Docked { site: at } = state.boats.get(n as usize)?.state else {
-                return None;
-            };
-            let there = state.sites[at].location;
-            views.push((
-                state.boats[n as usize].pose?,
-                Point::new(there.x - centroid.x, there.y - centroid.y),
-            ));
+            let (there, pose) = state.neighbour_pose(n)?;
+            views.push((pose, Point::new(there.x - centroid.x, there.y - centroid.y)));
         }
-        let from_south = self.neighbours_north(state, site);
         Some(DockView {
             pose,
             centroid,
-            standoff: docking::standoff_point(centroid, from_south, attempt, &self.config.docking),
+            standoff: docking::standoff_point(centroid, *approach, attempt, &self.config.docking),
             neighbours: views,
         })
     }
 
-    /// Whether the filled neighbours of `site` are on its north side (so it is approached from
-    /// the south).
-    fn neighbours_north(&self, state: &State, site: SiteId) -> bool {
-        long_side_sites(&self.blueprint, site).any(|(s, north)| north && state.boat_at(s).is_some())
+    /// The side `site` is docked from as things stand: along the row from an open end if
+    /// pieces are on both long sides; otherwise across the free long side (from the south if
+    /// pieces are on the north side only), unless a boat could not wait at the standoff point
+    /// there (a piece in the way, as beside a ramp), when it too slides in along the row.
+    fn approach_for(&self, state: &State, site: SiteId) -> Approach {
+        let filled = |cell: Cell| state.neighbour_at(cell).is_some();
+        let north = self.blueprint.north(site).any(filled);
+        let south = self.blueprint.south(site).any(filled);
+        let across = match (north, south) {
+            (true, true) => {
+                return self.open_end(state, site).unwrap_or_else(|| {
+                    tracing::warn!(target: "flotilla::coordinator", site, "closing site with no open end; approaching from the south");
+                    Approach::FromSouth
+                })
+            }
+            (true, false) => Approach::FromSouth,
+            (false, _) => Approach::FromNorth,
+        };
+        if self.standoff_clear(state, site, across) {
+            across
+        } else {
+            self.open_end(state, site).unwrap_or(across)
+        }
     }
 
-    /// Inactive sites whose plan parents are all filled become active.
+    /// Whether a boat at the nominal standoff point of `site` from `approach` keeps clear of
+    /// every piece and docking boat.
+    fn standoff_clear(&self, state: &State, site: SiteId, approach: Approach) -> bool {
+        let centroid = state.sites[site].location;
+        let p = docking::standoff_point(centroid, approach, 0, &self.config.docking);
+        let (length, width) = (state.module.length, state.module.width);
+        state.occupied().iter().all(|q| {
+            (q.x - p.x).abs() >= length + STANDOFF_CLEARANCE_M
+                || (q.y - p.y).abs() >= width + STANDOFF_CLEARANCE_M
+        })
+    }
+
+    /// The end of `site`'s row to slide in from: the one with open water nearest (fewest empty
+    /// sites to cross before the row ends); east on a tie. `None` if both ends are blocked.
+    fn open_end(&self, state: &State, site: SiteId) -> Option<Approach> {
+        let crossed = |approach: Approach| {
+            let (sites, open) = self.along_row(state, site, approach);
+            open.then_some(sites.len())
+        };
+        match (crossed(Approach::FromWest), crossed(Approach::FromEast)) {
+            (Some(west), Some(east)) if west < east => Some(Approach::FromWest),
+            (_, Some(_)) => Some(Approach::FromEast),
+            (Some(_), None) => Some(Approach::FromWest),
+            (None, None) => None,
+        }
+    }
+
+    /// Walking `site`'s row towards the end an along-row `approach` comes from: the empty sites
+    /// passed, and whether the walk reaches open water (rather than a filled site or a fixed
+    /// piece).
+    fn along_row(&self, state: &State, site: SiteId, approach: Approach) -> (Vec<SiteId>, bool) {
+        let towards = |site: SiteId| {
+            let (west, east) = self.blueprint.ends(site);
+            if approach == Approach::FromWest {
+                west
+            } else {
+                east
+            }
+        };
+        let mut crossed = Vec::new();
+        let mut cell = towards(site);
+        loop {
+            match cell {
+                None => return (crossed, true),
+                Some(Cell::Site(s)) if !state.is_filled(s) && !crossed.contains(&s) => {
+                    crossed.push(s);
+                    cell = towards(s);
+                }
+                Some(_) => return (crossed, false),
+            }
+        }
+    }
+
+    /// The empty sites a boat docking into `site` from `approach` passes through: the sites
+    /// across the approach side, or along the row up to its open end.
+    fn lane(&self, state: &State, site: SiteId, approach: Approach) -> Vec<SiteId> {
+        let across: Vec<Cell> = match approach {
+            Approach::FromSouth => self.blueprint.south(site).collect(),
+            Approach::FromNorth => self.blueprint.north(site).collect(),
+            Approach::FromWest | Approach::FromEast => {
+                return self.along_row(state, site, approach).0
+            }
+        };
+        across
+            .into_iter()
+            .filter_map(|c| match c {
+                Cell::Site(s) => Some(s),
+                Cell::Fixed(_) => None,
+            })
+            .collect()
+    }
+
+    /// The pieces a boat docking into `site` from `approach` joins: along a row the first on
+    /// each long side (north first), otherwise up to two on the long sides.
+    fn neighbours_for(&self, state: &State, site: SiteId, approach: Approach) -> Vec<Neighbour> {
+        let on = |north: bool| {
+            long_side_cells(&self.blueprint, site)
+                .filter(move |&(_, is_north)| is_north == north)
+                .filter_map(|(cell, _)| state.neighbour_at(cell))
+        };
+        if approach.along_row() {
+            on(true).take(1).chain(on(false).take(1)).collect()
+        } else {
+            on(true).chain(on(false)).take(2).collect()
+        }
+    }
+
+    /// Inactive sites whose plan parents are all filled become active, unless an active site
+    /// lies in their approach lane or they lie in an active site's.
     fn activate_open_sites(&self, next: &mut State, changes: &mut Vec<Change>) {
         let obstacles = next.obstacles();
         let graph = VisibilityGraph::new(&obstacles, self.config.trajectory.boat_radius);
         for site in 0..next.sites.len() {
             let open = next.sites[site].state == SiteState::Inactive
-                && self.parents[site]
-                    .iter()
-                    .all(|&p| next.boat_at(p).is_some());
+                && self.parents[site].iter().all(|&p| next.is_filled(p));
             if !open {
                 continue;
             }
-            let neighbours: Vec<u32> = long_side_sites(&self.blueprint, site)
-                .filter_map(|(s, _)| next.boat_at(s))
-                .take(2)
-                .collect();
-            let target = self.target_for(next, site, &graph);
+            let approach = self.approach_for(next, site);
+            let lane = self.lane(next, site, approach);
+            let crossing = next
+                .sites
+                .iter()
+                .enumerate()
+                .any(|(other, s)| match s.state {
+                    SiteState::Active { approach: a, .. } => {
+                        lane.contains(&other) || self.lane(next, other, a).contains(&site)
+                    }
+                    _ => false,
+                });
+            if crossing {
+                continue;
+            }
+            let neighbours = self.neighbours_for(next, site, approach);
+            let target = self.target_for(next, site, approach, &graph, &obstacles);
             push(
                 next,
                 changes,
@@ -278,6 +495,7 @@ impl Machine {
                     site,
                     state: SiteState::Active {
                         target,
+                        approach,
                         neighbours,
                         docking: None,
                     },
@@ -286,26 +504,59 @@ impl Machine {
         }
     }
 
-    /// The first of the candidates NE, NW, SE, SW that is not blocked and keeps the safety
-    /// distance from the other active sites' targets: the approach side first, and on it the
-    /// end facing away from the middle of the structure.
-    fn target_for(&self, state: &State, site: SiteId, graph: &VisibilityGraph) -> Point {
+    /// Along a row: the first point on the row's axis beyond the standoff point that a boat can
+    /// reach, short of any piece in the row. Otherwise a point a boat can reach and drive
+    /// straight to the standoff point from: first of the two candidates on the approach side
+    /// (the end facing away from the middle of the structure first), preferring one that keeps
+    /// the safety distance from the other active sites' targets; then along the standoff
+    /// point's line (a channel beside a ramp is entered from its end); then the far side.
+    fn target_for(
+        &self,
+        state: &State,
+        site: SiteId,
+        approach: Approach,
+        graph: &VisibilityGraph,
+        obstacles: &[ConvexPolygon],
+    ) -> Point {
         let c = state.sites[site].location;
+        let out = approach.outward();
+        if approach.along_row() {
+            let first = self.config.docking.row_standoff_distance_m + self.config.target_dx_m;
+            let at = |d: f64| Point::new(c.x + out.x * d, c.y);
+            let steps = (ROW_TARGET_SEARCH_M / ROW_TARGET_STEP_M) as usize;
+            return (0..=steps)
+                .map(|k| at(first + k as f64 * ROW_TARGET_STEP_M))
+                .take_while(|&p| !obstacles.iter().any(|o| o.blocks(c, p)))
+                .find(|&p| graph.is_free(p))
+                .unwrap_or_else(|| at(first));
+        }
         let middle =
             state.sites.iter().map(|s| s.location.x).sum::<f64>() / state.sites.len().max(1) as f64;
         let outward = if c.x < middle { -1.0 } else { 1.0 };
-        let (dx, dy) = (outward * self.config.target_dx_m, self.config.target_dy_m);
-        let approach = if self.neighbours_north(state, site) {
-            -1.0
-        } else {
-            1.0
-        };
+        let (dx, dy) = (
+            outward * self.config.target_dx_m,
+            out.y * self.config.target_dy_m,
+        );
         let candidates = [
-            Point::new(c.x + dx, c.y + approach * dy),
-            Point::new(c.x - dx, c.y + approach * dy),
-            Point::new(c.x + dx, c.y - approach * dy),
-            Point::new(c.x - dx, c.y - approach * dy),
+            Point::new(c.x + dx, c.y + dy),
+            Point::new(c.x - dx, c.y + dy),
+            Point::new(c.x + dx, c.y - dy),
+            Point::new(c.x - dx, c.y - dy),
         ];
+        // From the target the boat drives straight to the standoff point: that line must keep
+        // half a module's width off every piece.
+        let standoff = docking::standoff_point(c, approach, 0, &self.config.docking);
+        let corridor: Vec<ConvexPolygon> = obstacles
+            .iter()
+            .map(|o| o.inflate(state.module.width / 2.0 + STANDOFF_CLEARANCE_M / 2.0))
+            .collect();
+        let reaches =
+            |p: Point| graph.is_free(p) && !corridor.iter().any(|o| o.blocks(p, standoff));
+        let steps = (ROW_TARGET_SEARCH_M / STANDOFF_LINE_STEP_M) as usize;
+        let along_standoff_line = [outward, -outward].into_iter().flat_map(|side| {
+            (1..=steps)
+                .map(move |k| Point::new(c.x + side * k as f64 * STANDOFF_LINE_STEP_M, standoff.y))
+        });
         let others: Vec<Point> = state
             .sites
             .iter()
@@ -319,9 +570,12 @@ impl Machine {
                 .iter()
                 .all(|o| o.distance(p) >= self.config.trajectory.safety_distance)
         };
-        candidates
-            .into_iter()
-            .find(|&p| graph.is_free(p) && spaced(p))
+        let near_side = || candidates.into_iter().take(2);
+        near_side()
+            .find(|&p| reaches(p) && spaced(p))
+            .or_else(|| near_side().find(|&p| reaches(p)))
+            .or_else(|| along_standoff_line.clone().find(|&p| reaches(p)))
+            .or_else(|| candidates.into_iter().find(|&p| reaches(p)))
             .or_else(|| candidates.into_iter().find(|&p| graph.is_free(p)))
             .unwrap_or(candidates[0])
     }
@@ -387,18 +641,25 @@ impl Machine {
         }
     }
 
+    /// Free boats to the open sites' targets. The trajectory planner needs its boats to start
+    /// the safety distance apart, so it gets a spaced set of them, nearest the targets first;
+    /// the others hold station and are obstacles to it.
     fn plan_free_boats(&self, next: &mut State, changes: &mut Vec<Change>, now: f64) {
-        let obstacles = next.obstacles();
-        let graph = VisibilityGraph::new(&obstacles, self.config.trajectory.boat_radius);
+        let radius = self.config.trajectory.boat_radius;
+        let mut obstacles = next.obstacles();
+        let structure = VisibilityGraph::new(&obstacles, radius);
         let free: Vec<(u32, Point)> = next
             .boats
             .iter()
             .enumerate()
             .filter(|(_, b)| matches!(b.state, BoatState::Free { .. }))
             .filter_map(|(i, b)| b.pose.map(|p| (i as u32, Point::new(p.x, p.y))))
-            .filter(|&(_, p)| graph.is_free(p))
+            .filter(|&(_, p)| structure.is_free(p))
             .collect();
-        let goals: Vec<(SiteId, Point)> = next
+        if free.is_empty() {
+            return;
+        }
+        let open: Vec<(SiteId, Point)> = next
             .sites
             .iter()
             .enumerate()
@@ -407,28 +668,55 @@ impl Machine {
                     target,
                     docking: None,
                     ..
-                } if graph.is_free(target) => Some((k, target)),
+                } => Some((k, target)),
                 _ => None,
             })
             .collect();
-        if free.is_empty() {
-            return;
+        let moving = self.spaced(&free, &open);
+        obstacles.extend(
+            free.iter()
+                .filter(|(boat, _)| !moving.contains(boat))
+                .filter_map(|&(_, p)| next.footprint(p)),
+        );
+        let graph = VisibilityGraph::new(&obstacles, radius);
+        let planned_boats: Vec<(u32, Point)> = free
+            .iter()
+            .copied()
+            .filter(|(boat, p)| moving.contains(boat) && graph.is_free(*p))
+            .collect();
+        // The planner also needs the goals the safety distance apart: the others wait for a
+        // later REPLAN.
+        let mut goals: Vec<(SiteId, Point)> = Vec::new();
+        for (site, target) in open {
+            let spaced = goals
+                .iter()
+                .all(|&(_, g)| g.distance(target) >= self.config.trajectory.safety_distance);
+            if spaced && graph.is_free(target) {
+                goals.push((site, target));
+            }
         }
-        let starts: Vec<Point> = free.iter().map(|f| f.1).collect();
-        let targets: Vec<Point> = goals.iter().map(|g| g.1).collect();
-        let planned = if targets.is_empty() {
-            None
-        } else {
+        let starts: Vec<Point> = planned_boats.iter().map(|f| f.1).collect();
+        let mut planned = None;
+        // Fewer goals until the planner finds a schedule (a boat that stays may sit too close
+        // to a goal, or two boats may block each other).
+        while !goals.is_empty() && !starts.is_empty() {
+            let targets: Vec<Point> = goals.iter().map(|g| g.1).collect();
             match plan_trajectories(&starts, &targets, &obstacles, self.config.trajectory) {
-                Ok(plan) => Some(plan),
+                Ok(plan) => {
+                    planned = Some(plan);
+                    break;
+                }
                 Err(error) => {
-                    tracing::warn!(target: "flotilla::coordinator", %error, "trajectory planning failed; free boats hold");
-                    None
+                    tracing::warn!(target: "flotilla::coordinator", %error, goals = goals.len(), "trajectory planning failed; planning for one goal fewer");
+                    goals.pop();
                 }
             }
-        };
-        for (k, &(boat, start)) in free.iter().enumerate() {
-            let assigned = planned.as_ref().and_then(|p| p.boats.get(k));
+        }
+        for &(boat, start) in &free {
+            let assigned = planned_boats
+                .iter()
+                .position(|&(b, _)| b == boat)
+                .and_then(|k| planned.as_ref()?.boats.get(k));
             let site = assigned.and_then(|a| a.goal).map(|g| goals[g].0);
             let trajectory = match assigned {
                 Some(a) if site.is_some() => timed(&a.trajectory.waypoints, now),
@@ -455,7 +743,30 @@ impl Machine {
         }
     }
 
-    /// The trajectory of a docking or docked boat for its current stage, starting now.
+    /// The boats of `free` that start at least the safety distance from each other, taken
+    /// greedily by their distance to the nearest target.
+    fn spaced(&self, free: &[(u32, Point)], open: &[(SiteId, Point)]) -> Vec<u32> {
+        let nearest = |p: Point| {
+            open.iter()
+                .map(|&(_, t)| t.distance(p))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut order: Vec<(u32, Point)> = free.to_vec();
+        order.sort_by(|a, b| nearest(a.1).total_cmp(&nearest(b.1)).then(a.0.cmp(&b.0)));
+        let mut chosen: Vec<(u32, Point)> = Vec::new();
+        for (boat, p) in order {
+            if chosen
+                .iter()
+                .all(|&(_, q)| q.distance(p) >= self.config.trajectory.safety_distance)
+            {
+                chosen.push((boat, p));
+            }
+        }
+        chosen.into_iter().map(|(boat, _)| boat).collect()
+    }
+
+    /// The trajectory of a docking, docked or returning boat for its current stage, starting
+    /// now.
     fn docking_trajectory(&self, state: &State, boat: u32, now: f64) -> Vec<Waypoint> {
         let b = &state.boats[boat as usize];
         let Some(pose) = b.pose else {
@@ -465,22 +776,31 @@ impl Machine {
         let speed = self.config.docking.approach_speed_m_s;
         match b.state {
             BoatState::Docked { site } => vec![station(state.sites[site].location, now)],
+            // Until the pool has swapped it for a module it holds its site, connectors closed,
+            // whenever this plan reaches it: it must not leave the structure first.
+            BoatState::Returning { site, .. } => vec![station(state.sites[site].location, now)],
             BoatState::Docking {
                 site,
                 attempt,
                 stage,
                 ..
             } => {
+                let SiteState::Active { approach, .. } = state.sites[site].state else {
+                    return Vec::new();
+                };
                 let centroid = state.sites[site].location;
-                let standoff = docking::standoff_point(
-                    centroid,
-                    self.neighbours_north(state, site),
-                    attempt,
-                    &self.config.docking,
-                );
+                let standoff =
+                    docking::standoff_point(centroid, approach, attempt, &self.config.docking);
                 match stage {
                     Stage::Standoff => straight(here, standoff, now, speed),
                     Stage::Stabilise => vec![station(standoff, now)],
+                    Stage::Approach
+                        if approach.along_row() && self.leans_south(state, standoff) =>
+                    {
+                        let pressed =
+                            Point::new(centroid.x, centroid.y - self.config.docking.row_press_m);
+                        straight(here, pressed, now, speed)
+                    }
                     Stage::Approach => straight(here, centroid, now, speed),
                     Stage::Capture | Stage::Close | Stage::ZeroDistance => {
                         vec![station(centroid, now)]
@@ -491,51 +811,105 @@ impl Machine {
         }
     }
 
-    /// Hooks swept once a boat is stabilising or docked; a winch closed where its loop joins a
-    /// docked boat, or the docking boat that is closing on it.
+    /// Whether a boat waiting at the row standoff point `standoff` already lies along a piece on
+    /// its south side: it then slides in leaning on that row of pieces. Without one there, it
+    /// would meet the first piece's corner low.
+    fn leans_south(&self, state: &State, standoff: Point) -> bool {
+        let (length, width) = (state.module.length, state.module.width);
+        state.occupied().iter().any(|q| {
+            (q.y - (standoff.y - width)).abs() < STANDOFF_CLEARANCE_M
+                && (q.x - standoff.x).abs() < length
+        })
+    }
+
+    /// Hooks swept once a boat is stabilising or docked; a winch closed where its loop faces a
+    /// piece it is joined to (a docked boat, a module, a fixed piece) or the docking boat that
+    /// is closing on it. A boat sliding in along a row keeps its hooks in and its loops drawn
+    /// in until it holds at the centroid: out, they would strike or be caught by the pieces it
+    /// slides past. A boat docking from the south keeps its loops drawn in throughout.
     fn mechanism_for(&self, state: &State, boat: u32) -> MechanismCommand {
         let mut command = MechanismCommand::default();
         let b = &state.boats[boat as usize];
-        let site = match b.state {
+        let (site, stage) = match b.state {
             BoatState::Free { .. } => return command,
-            BoatState::Docking {
-                stage: Stage::Standoff,
-                ..
-            } => return command,
-            BoatState::Docking { site, .. } | BoatState::Docked { site } => site,
+            BoatState::Docking { site, stage, .. } => (site, Some(stage)),
+            BoatState::Docked { site } | BoatState::Returning { site, .. } => (site, None),
         };
-        command.hooks = [HookCommand::Sweep; 2];
         let close = WinchCommand::Close {
             tension: self.config.docking.winch_tension,
         };
-        for (other_site, other_is_north) in long_side_sites(&self.blueprint, site) {
+        let approach = match state.sites[site].state {
+            SiteState::Active { approach, .. } if stage.is_some() => Some(approach),
+            _ => None,
+        };
+        let sliding = approach.is_some_and(Approach::along_row)
+            && matches!(
+                stage,
+                Some(Stage::Standoff | Stage::Stabilise | Stage::Approach)
+            );
+        if sliding {
+            command.winches = [close; 2];
+            return command;
+        }
+        if approach == Some(Approach::FromSouth) {
+            // Its loops face away from the structure: drawn in, nothing (a ramp's hooks) can
+            // catch them on the way.
+            command.winches = [close; 2];
+        }
+        if stage == Some(Stage::Standoff) {
+            return command;
+        }
+        command.hooks = [HookCommand::Sweep; 2];
+        let here = state.sites[site].location;
+        for (cell, is_north) in long_side_cells(&self.blueprint, site) {
             // This boat's loops are on its south side.
-            if other_is_north {
+            if is_north {
                 continue;
             }
-            let Some(other) = self.boat_joining(state, other_site) else {
+            let Some((other, there)) = self.joining(state, cell) else {
                 continue;
             };
-            if self.pair_closed(state, boat, other) {
-                let west = state.sites[site].location.x < state.sites[other_site].location.x;
-                command.winches[if west { 1 } else { 0 }] = close;
+            if !self.pair_closed(state, boat, other) {
+                continue;
+            }
+            // The loop under the piece: west, east, or both for a piece right below.
+            let dx = there.x - here.x;
+            if dx.abs() < state.module.length / 4.0 {
+                command.winches = [close; 2];
+            } else {
+                command.winches[if dx > 0.0 { 1 } else { 0 }] = close;
             }
         }
         command
     }
 
-    /// The boat that is at (docked) or docking into `site`.
-    fn boat_joining(&self, state: &State, site: SiteId) -> Option<u32> {
-        match &state.sites[site].state {
-            SiteState::Filled { boat } => Some(*boat),
-            SiteState::Active { docking, .. } => *docking,
-            SiteState::Inactive => None,
+    /// The piece at `cell` (a boat docked or docking there, a module, a fixed piece) and where
+    /// it is meant to sit.
+    fn joining(&self, state: &State, cell: Cell) -> Option<(Neighbour, Point)> {
+        match cell {
+            Cell::Fixed(piece) => Some((Neighbour::Fixed(piece), *state.fixed.get(piece)?)),
+            Cell::Site(site) => {
+                let s = state.sites.get(site)?;
+                let piece = match s.state {
+                    SiteState::Filled {
+                        by: Holder::Boat(boat),
+                    } => Neighbour::Boat(boat),
+                    SiteState::Filled { by: Holder::Module } => Neighbour::Module(site),
+                    SiteState::Active {
+                        docking: Some(boat),
+                        ..
+                    } => Neighbour::Boat(boat),
+                    _ => return None,
+                };
+                Some((piece, s.location))
+            }
         }
     }
 
-    /// Whether the connection between boats `a` and `b` is to be closed.
-    fn pair_closed(&self, state: &State, a: u32, b: u32) -> bool {
-        let closing = |docking: u32, other: u32| {
+    /// Whether the connection between boat `a` and the piece `b` is to be closed: both in the
+    /// structure, or one docking boat closing on the other.
+    fn pair_closed(&self, state: &State, a: u32, b: Neighbour) -> bool {
+        let closing = |docking: u32, other: Neighbour| {
             let BoatState::Docking { site, stage, .. } = state.boats[docking as usize].state else {
                 return false;
             };
@@ -548,8 +922,18 @@ impl Machine {
                 _ => false,
             }
         };
-        let docked = |x: u32| matches!(state.boats[x as usize].state, BoatState::Docked { .. });
-        (docked(a) && docked(b)) || closing(a, b) || closing(b, a)
+        let docked = |x: u32| {
+            matches!(
+                state.boats[x as usize].state,
+                BoatState::Docked { .. } | BoatState::Returning { .. }
+            )
+        };
+        match b {
+            Neighbour::Boat(other) => {
+                (docked(a) && docked(other)) || closing(a, b) || closing(other, Neighbour::Boat(a))
+            }
+            Neighbour::Fixed(_) | Neighbour::Module(_) => docked(a) || closing(a, b),
+        }
     }
 }
 
@@ -589,4 +973,104 @@ fn timed(points: &[flotilla_planning::TimedPoint], now: f64) -> Vec<Waypoint> {
         out.push(station(p.point, time_s));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use flotilla_planning::plan;
+
+    use super::*;
+
+    const BRIDGE: &str = include_str!("../../../deploy/blueprints/bridge33.txt");
+
+    /// The bridge with every site filled but the last row (sites 30, 31, 32): the structure
+    /// to its north, the far ramp to its south.
+    fn last_row_open() -> (Machine, State) {
+        let blueprint = Blueprint::parse(BRIDGE).unwrap();
+        let plan = plan(&blueprint, 2).unwrap();
+        let mut state = State::new(&blueprint, 2, Point::new(2.7, 1.59), 33, &[]);
+        for site in 0..30 {
+            state.sites[site].state = SiteState::Filled {
+                by: Holder::Boat(site as u32),
+            };
+            state.boats[site].state = BoatState::Docked { site };
+        }
+        (
+            Machine::new(blueprint, &plan, MachineConfig::default()),
+            state,
+        )
+    }
+
+    fn activate(machine: &Machine, state: &mut State) {
+        let mut changes = Vec::new();
+        machine.activate_open_sites(state, &mut changes);
+    }
+
+    fn assert_on_row_axis(machine: &Machine, state: &State, site: SiteId, approach: Approach) {
+        let SiteState::Active {
+            target,
+            approach: active,
+            ref neighbours,
+            ..
+        } = state.sites[site].state
+        else {
+            panic!("site {site} is not active: {:?}", state.sites[site].state);
+        };
+        assert_eq!(active, approach, "site {site}");
+        let centre = state.sites[site].location;
+        let standoff = docking::standoff_point(centre, approach, 0, &machine.config.docking);
+        let out = approach.outward().x;
+        for (what, p) in [("standoff", standoff), ("target", target)] {
+            assert!(
+                (p.y - centre.y).abs() < 1e-9,
+                "site {site}: {what} {p:?} is off the row's axis"
+            );
+            assert!(
+                (p.x - centre.x) * out > state.module.length,
+                "site {site}: {what} {p:?} is not beyond the {approach:?} end"
+            );
+        }
+        assert!((target.x - centre.x).abs() > (standoff.x - centre.x).abs());
+        // One piece on each long side: the structure's north, the ramp's south.
+        assert!(matches!(
+            neighbours[..],
+            [Neighbour::Boat(_), Neighbour::Fixed(_)]
+        ));
+    }
+
+    #[test]
+    fn a_closing_site_is_approached_along_its_row_from_an_open_end_with_standoff_and_target_on_its_axis(
+    ) {
+        let (machine, mut state) = last_row_open();
+        activate(&machine, &mut state);
+        // Site 31 has open water past one empty site either way (east on the tie); site 32
+        // lies in its lane, so it waits, and site 30 is not open before 31.
+        assert_on_row_axis(&machine, &state, 31, Approach::FromEast);
+        assert_eq!(state.sites[32].state, SiteState::Inactive);
+        assert_eq!(state.sites[30].state, SiteState::Inactive);
+
+        state.sites[31].state = SiteState::Filled {
+            by: Holder::Boat(31),
+        };
+        activate(&machine, &mut state);
+        // Now each end site has only one open end.
+        assert_on_row_axis(&machine, &state, 30, Approach::FromWest);
+        assert_on_row_axis(&machine, &state, 32, Approach::FromEast);
+    }
+
+    #[test]
+    fn a_site_whose_standoff_point_would_lie_on_the_ramp_slides_in_along_its_row() {
+        let (machine, mut state) = last_row_open();
+        for site in 24..30 {
+            state.sites[site].state = SiteState::Inactive;
+            state.boats[site].state = BoatState::Free { site: None };
+        }
+        // Row 9 has open water down to the ramp: docked from the south.
+        assert_eq!(machine.approach_for(&state, 26), Approach::FromSouth);
+        state.sites[26].state = SiteState::Filled {
+            by: Holder::Boat(26),
+        };
+        // Site 29 below it is one row above the ramp: no room south of it to wait in.
+        assert_eq!(machine.approach_for(&state, 29), Approach::FromEast);
+    }
 }

@@ -25,6 +25,10 @@ pub enum BoatState {
     },
     /// In the structure, holding its site.
     Docked { site: SiteId },
+    /// To be replaced at `site` by a passive module and put back at `home` (by the pool, as the
+    /// paper's operator did by hand); it holds its site until then, and is free once seen at
+    /// home.
+    Returning { site: SiteId, home: Pose2 },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -34,21 +38,70 @@ pub struct Boat {
     pub pose: Option<Pose2>,
     /// The last plan issued to it.
     pub plan: Option<BoatPlan>,
+    /// Where it goes back to when recycled (from the genesis; `None` if not given).
+    pub home: Option<Pose2>,
+}
+
+/// What holds a filled site.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Holder {
+    Boat(u32),
+    /// A passive module (no thrusters) that replaced a recycled boat.
+    Module,
+}
+
+/// A piece in the structure that a docking boat joins.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Neighbour {
+    Boat(u32),
+    /// A fixed piece `##`, by index into [`Blueprint::fixed_pieces`].
+    Fixed(usize),
+    /// The passive module at this site.
+    Module(SiteId),
+}
+
+/// The side a docking boat comes from: across a long side, or along the row from an end (a
+/// closing site, with pieces on both long sides, or a site with no room to wait across its
+/// free side).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Approach {
+    FromSouth,
+    FromNorth,
+    FromWest,
+    FromEast,
+}
+
+impl Approach {
+    /// Whether the boat slides in along its row.
+    pub fn along_row(self) -> bool {
+        matches!(self, Approach::FromWest | Approach::FromEast)
+    }
+
+    /// Unit vector from the site centre towards the side the boat comes from.
+    pub fn outward(self) -> Point {
+        match self {
+            Approach::FromSouth => Point::new(0.0, -1.0),
+            Approach::FromNorth => Point::new(0.0, 1.0),
+            Approach::FromWest => Point::new(-1.0, 0.0),
+            Approach::FromEast => Point::new(1.0, 0.0),
+        }
+    }
 }
 
 /// A dock site's state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum SiteState {
     Inactive,
-    /// Open for occupancy: where a free boat is sent and the docked neighbours it must join
-    /// (one or two; the second is joined at zero distance).
+    /// Open for occupancy: where a free boat is sent, the side it docks from and the neighbours
+    /// it must join (one or two; the second is joined at zero distance).
     Active {
         target: Point,
-        neighbours: Vec<u32>,
+        approach: Approach,
+        neighbours: Vec<Neighbour>,
         docking: Option<u32>,
     },
     Filled {
-        boat: u32,
+        by: Holder,
     },
 }
 
@@ -85,6 +138,12 @@ pub enum Change {
     },
     /// A REPLAN result or docking command: this plan is issued to its boat.
     Planned(BoatPlan),
+    /// The docked `boat` is replaced at `site` by a passive module and returns to its home
+    /// (a phase of the assembly is over).
+    Recycled {
+        boat: u32,
+        site: SiteId,
+    },
 }
 
 /// Boats, sites and what was issued.
@@ -101,16 +160,23 @@ pub struct State {
 
 impl State {
     /// Every site inactive and every boat free, with site locations placing `seed` at
-    /// `seed_location`.
-    pub fn new(blueprint: &Blueprint, seed: SiteId, seed_location: Point, boats: u32) -> State {
+    /// `seed_location`; `homes` (one per boat, or none) are where recycled boats return.
+    pub fn new(
+        blueprint: &Blueprint,
+        seed: SiteId,
+        seed_location: Point,
+        boats: u32,
+        homes: &[Pose2],
+    ) -> State {
         let module = ModuleSize::POOL;
         let (sites, fixed) = site_locations(blueprint, seed, seed_location, module);
         State {
-            boats: (0..boats)
-                .map(|_| Boat {
+            boats: (0..boats as usize)
+                .map(|b| Boat {
                     state: BoatState::Free { site: None },
                     pose: None,
                     plan: None,
+                    home: homes.get(b).copied(),
                 })
                 .collect(),
             sites: sites
@@ -151,6 +217,16 @@ impl State {
                     b.plan = Some(plan.clone());
                 }
             }
+            Change::Recycled { boat, site } => {
+                if let Some(s) = self.sites.get_mut(*site) {
+                    s.state = SiteState::Filled { by: Holder::Module };
+                }
+                if let Some(b) = self.boats.get_mut(*boat as usize) {
+                    if let Some(home) = b.home {
+                        b.state = BoatState::Returning { site: *site, home };
+                    }
+                }
+            }
         }
     }
 
@@ -168,8 +244,49 @@ impl State {
     /// The boat filling `site`, if any.
     pub fn boat_at(&self, site: SiteId) -> Option<u32> {
         match self.sites.get(site)?.state {
-            SiteState::Filled { boat } => Some(boat),
+            SiteState::Filled {
+                by: Holder::Boat(boat),
+            } => Some(boat),
             _ => None,
+        }
+    }
+
+    /// Whether `site` holds a boat or a module.
+    pub fn is_filled(&self, site: SiteId) -> bool {
+        self.sites
+            .get(site)
+            .is_some_and(|s| matches!(s.state, SiteState::Filled { .. }))
+    }
+
+    /// `cell` as a piece in the structure, if it is one now.
+    pub fn neighbour_at(&self, cell: Cell) -> Option<Neighbour> {
+        match cell {
+            Cell::Fixed(piece) => Some(Neighbour::Fixed(piece)),
+            Cell::Site(site) => match self.sites.get(site)?.state {
+                SiteState::Filled {
+                    by: Holder::Boat(boat),
+                } => Some(Neighbour::Boat(boat)),
+                SiteState::Filled { by: Holder::Module } => Some(Neighbour::Module(site)),
+                _ => None,
+            },
+        }
+    }
+
+    /// Where `neighbour` is meant to sit, and its pose for judging a dock against it: a boat's
+    /// latest estimate; a fixed piece's or a module's nominal place (modules carry no tracked
+    /// fiducial).
+    pub fn neighbour_pose(&self, neighbour: Neighbour) -> Option<(Point, Pose2)> {
+        let at_rest = |p: Point| Some((p, Pose2::new(p.x, p.y, 0.0)));
+        match neighbour {
+            Neighbour::Fixed(piece) => at_rest(*self.fixed.get(piece)?),
+            Neighbour::Module(site) => at_rest(self.sites.get(site)?.location),
+            Neighbour::Boat(boat) => {
+                let b = self.boats.get(boat as usize)?;
+                let BoatState::Docked { site } = b.state else {
+                    return None;
+                };
+                Some((self.sites.get(site)?.location, b.pose?))
+            }
         }
     }
 
@@ -183,26 +300,38 @@ impl State {
         .ok()
     }
 
-    /// Areas free boats may not enter (paper: every non-free boat and the cluster): the sites
-    /// of docked and docking boats, docking boats where they are, and the fixed pieces.
+    /// Areas free boats may not enter (paper: every non-free boat and the cluster): filled
+    /// sites (boats or modules), the sites of docking boats and those boats where they are, and
+    /// the fixed pieces.
     pub fn obstacles(&self) -> Vec<ConvexPolygon> {
+        self.occupied()
+            .into_iter()
+            .filter_map(|c| self.footprint(c))
+            .collect()
+    }
+
+    /// The centres of the obstacles' footprints (see [`State::obstacles`]).
+    pub fn occupied(&self) -> Vec<Point> {
         let mut centres: Vec<Point> = self.fixed.clone();
-        for boat in &self.boats {
-            match boat.state {
-                BoatState::Free { .. } => {}
-                BoatState::Docked { site } => {
-                    centres.extend(self.sites.get(site).map(|s| s.location))
-                }
-                BoatState::Docking { site, .. } => {
-                    centres.extend(self.sites.get(site).map(|s| s.location));
-                    centres.extend(boat.pose.map(|p| Point::new(p.x, p.y)));
+        for site in &self.sites {
+            match site.state {
+                SiteState::Inactive | SiteState::Active { docking: None, .. } => {}
+                SiteState::Filled { .. } => centres.push(site.location),
+                SiteState::Active {
+                    docking: Some(boat),
+                    ..
+                } => {
+                    centres.push(site.location);
+                    centres.extend(
+                        self.boats
+                            .get(boat as usize)
+                            .and_then(|b| b.pose)
+                            .map(|p| Point::new(p.x, p.y)),
+                    );
                 }
             }
         }
         centres
-            .into_iter()
-            .filter_map(|c| self.footprint(c))
-            .collect()
     }
 }
 
@@ -234,18 +363,13 @@ pub fn site_locations(
     (sites, fixed)
 }
 
-/// The sites that share a long side with `site` (north side first), as sites; fixed pieces left
-/// out.
-pub fn long_side_sites(
+/// The cells (sites and fixed pieces) that share a long side with `site`, north side first,
+/// each with whether it is on the north side.
+pub fn long_side_cells(
     blueprint: &Blueprint,
     site: SiteId,
-) -> impl Iterator<Item = (SiteId, bool)> + '_ {
+) -> impl Iterator<Item = (Cell, bool)> + '_ {
     let north = blueprint.north(site).map(|c| (c, true));
     let south = blueprint.south(site).map(|c| (c, false));
-    north
-        .chain(south)
-        .filter_map(|(cell, is_north)| match cell {
-            Cell::Site(s) => Some((s, is_north)),
-            Cell::Fixed(_) => None,
-        })
+    north.chain(south)
 }

@@ -7,13 +7,15 @@ use std::path::{Path, PathBuf};
 
 use flotilla_control::{Pilot, Staleness, StalenessPolicy, Tracker, Trajectory};
 use flotilla_coordinator::{
-    choose_seed, site_locations, Assembly, BoatState, Change, Genesis, Journal, JournalError,
-    MachineConfig, SeedChoice, State,
+    choose_seed, fixed_locations, site_locations, Assembly, BoatState, Change, Genesis, Holder,
+    Journal, JournalError, MachineConfig, SeedChoice, Seeding, SiteState, State,
 };
+use flotilla_messages::fleet::RECYCLE_REACH_M;
 use flotilla_physics::{BoatCommand, BodyId, DisturbanceParams, Pose2, World, WorldConfig};
-use flotilla_planning::{Blueprint, Cell, Point};
+use flotilla_planning::{Blueprint, Cell, ModuleSize, Point};
 
 const ISLAND: &str = include_str!("../../../deploy/blueprints/island6.txt");
+const BRIDGE: &str = include_str!("../../../deploy/blueprints/bridge33.txt");
 
 struct Scratch(PathBuf);
 
@@ -39,18 +41,22 @@ impl Drop for Scratch {
     }
 }
 
+/// Calm water, twice the default substep: keeps the closed loop quick in a debug build.
+fn calm_pool() -> World {
+    World::new(WorldConfig {
+        disturbances: DisturbanceParams::calm(),
+        step_s: 0.02,
+        ..WorldConfig::default()
+    })
+    .unwrap()
+}
+
 /// The island of six with boat 0 at the seed and five free boats along the south of the pool.
 fn island() -> (Genesis, World) {
     let blueprint = Blueprint::parse(ISLAND).unwrap();
     let seed = choose_seed(&blueprint, SeedChoice::Auto).unwrap();
     let seed_location = Point::new(0.0, 0.6);
-    let mut world = World::new(WorldConfig {
-        disturbances: DisturbanceParams::calm(),
-        // Twice the default substep: keeps the closed loop quick in a debug build.
-        step_s: 0.02,
-        ..WorldConfig::default()
-    })
-    .unwrap();
+    let mut world = calm_pool();
     world
         .add_boat(Pose2::new(seed_location.x, seed_location.y, 0.0))
         .unwrap();
@@ -64,6 +70,38 @@ fn island() -> (Genesis, World) {
         seed,
         seed_location,
         boats: 6,
+        seeding: Seeding::SeedBoat,
+        homes: Vec::new(),
+    };
+    (genesis, world)
+}
+
+/// The bridge of 33 between its two ramps, seeded from the north ramp, with `boats` free boats
+/// in rows along the south and west of the pool (their homes). The blueprint's south-west
+/// corner lies at (1.5, -0.4), so the north ramp runs along the north wall.
+fn bridge(boats: usize) -> (Genesis, World) {
+    let blueprint = Blueprint::parse(BRIDGE).unwrap();
+    let seed = choose_seed(&blueprint, SeedChoice::Fixed).unwrap();
+    let at = blueprint.positions(ModuleSize::POOL)[seed];
+    let seed_location = Point::new(1.5 + at.x, -0.4 + at.y);
+    let mut world = calm_pool();
+    for p in fixed_locations(&blueprint, seed, seed_location) {
+        world.add_anchored(Pose2::new(p.x, p.y, 0.0)).unwrap();
+    }
+    let rows = [-1.2, -1.6, 0.4];
+    let homes: Vec<Pose2> = (0..boats)
+        .map(|k| Pose2::new(-5.8 + (k % 12) as f64 * 0.9, rows[k / 12], 0.0))
+        .collect();
+    for &home in &homes {
+        world.add_boat(home).unwrap();
+    }
+    let genesis = Genesis {
+        blueprint: BRIDGE.to_owned(),
+        seed,
+        seed_location,
+        boats: boats as u32,
+        seeding: Seeding::FixedEnd,
+        homes,
     };
     (genesis, world)
 }
@@ -101,6 +139,14 @@ fn assemble(
             commits += 1;
             assembly = after_commit(assembly, commits);
         }
+        // The bridge operator: a returning boat still at its site is swapped for a module.
+        for request in assembly.recycles() {
+            let pose = world.boat(request.boat).unwrap().pose;
+            if (pose.x - request.at.x).hypot(pose.y - request.at.y) <= RECYCLE_REACH_M {
+                world.recycle(request.boat, request.to).unwrap();
+            }
+        }
+        let truth = world.ground_truth();
         for plan in plans {
             let b = plan.boat as usize;
             pilots[b].command(t, Trajectory::new(plan.trajectory).unwrap());
@@ -180,6 +226,72 @@ fn assert_assembled_as_blueprint(assembly: &Assembly, world: &World, journal: &P
     drop_journal_check(journal, state.sites.len());
 }
 
+/// The bridge in the pool's truth: every site held by one boat docked there or one passive
+/// module, each within 4 cm and 0.1 rad of its site, every long-side pair of pieces (the ramps
+/// included) joined, and the journal showing each site filled once.
+fn assert_bridge_as_blueprint(assembly: &Assembly, world: &World, journal: &Path) {
+    let state = assembly.state();
+    let progress = assembly.progress();
+    assert!(progress.done, "not assembled: {progress:?}");
+    let blueprint = Blueprint::parse(BRIDGE).unwrap();
+    let modules = world.modules();
+    let near = |pose: Pose2, site: Point| {
+        (pose.x - site.x).hypot(pose.y - site.y) < 0.04 && pose.heading.abs() < 0.1
+    };
+    let mut bodies: Vec<BodyId> = Vec::new();
+    for (site, s) in state.sites.iter().enumerate() {
+        let body = match s.state {
+            SiteState::Filled {
+                by: Holder::Boat(boat),
+            } => {
+                assert_eq!(state.boats[boat as usize].state, BoatState::Docked { site });
+                let pose = world.boat(boat).unwrap().pose;
+                assert!(
+                    near(pose, s.location),
+                    "site {site}: boat {boat} at {pose:?}, site at {:?}",
+                    s.location
+                );
+                BodyId::Boat(boat)
+            }
+            SiteState::Filled { by: Holder::Module } => {
+                let found = modules.iter().position(|&m| near(m, s.location));
+                let module = found.unwrap_or_else(|| {
+                    panic!(
+                        "site {site}: no module within tolerance of {:?}",
+                        s.location
+                    )
+                });
+                BodyId::Module(module as u32)
+            }
+            ref other => panic!("site {site} is {other:?}"),
+        };
+        assert!(!bodies.contains(&body), "{body:?} holds two sites");
+        bodies.push(body);
+    }
+    assert_eq!(
+        modules.len(),
+        bodies
+            .iter()
+            .filter(|b| matches!(b, BodyId::Module(_)))
+            .count(),
+        "modules outside the structure"
+    );
+    for site in 0..state.sites.len() {
+        for cell in blueprint.north(site).chain(blueprint.south(site)) {
+            let other = match cell {
+                Cell::Site(other) => bodies[other],
+                Cell::Fixed(piece) => BodyId::Anchored(piece as u32),
+            };
+            assert!(
+                world.connected(bodies[site], other),
+                "site {site} ({:?}) is not joined to {cell:?} ({other:?})",
+                bodies[site]
+            );
+        }
+    }
+    drop_journal_check(journal, state.sites.len());
+}
+
 fn drop_journal_check(journal: &Path, sites: usize) {
     let copy = journal.with_extension("check");
     std::fs::copy(journal, &copy).unwrap();
@@ -188,7 +300,7 @@ fn drop_journal_check(journal: &Path, sites: usize) {
     for change in replay.steps.iter().flatten() {
         if let Change::Site {
             site,
-            state: flotilla_coordinator::SiteState::Filled { .. },
+            state: SiteState::Filled { .. },
         } = change
         {
             *fills.entry(*site).or_default() += 1;
@@ -210,6 +322,92 @@ fn the_island_of_six_assembles_in_a_closed_loop_with_every_site_filled_once_as_t
     let p = assembly.progress();
     eprintln!("assembled at {:.1} s: {p:?}", world.time_s());
     assert_assembled_as_blueprint(&assembly, &world, &journal);
+}
+
+#[test]
+fn bridge_seeded_from_a_fixed_ramp_assembles_with_all_boats_motile() {
+    let scratch = Scratch::new("bridge-motile");
+    let journal = scratch.file("journal.redb");
+    let (genesis, mut world) = bridge(33);
+    let assembly = assemble(&genesis, &mut world, &journal, 3000.0, |a, _| a);
+    eprintln!(
+        "assembled at {:.1} s: {:?}",
+        world.time_s(),
+        assembly.progress()
+    );
+    assert!(world.modules().is_empty(), "a boat was recycled");
+    assert_bridge_as_blueprint(&assembly, &world, &journal);
+}
+
+#[test]
+fn bridge_in_phases_of_six_recycled_boats_assembles() {
+    let scratch = Scratch::new("bridge-phases");
+    let journal = scratch.file("journal.redb");
+    let (genesis, mut world) = bridge(6);
+    let assembly = assemble(&genesis, &mut world, &journal, 4000.0, |a, _| a);
+    eprintln!(
+        "assembled at {:.1} s with {} modules: {:?}",
+        world.time_s(),
+        world.modules().len(),
+        assembly.progress()
+    );
+    assert_eq!(
+        world.modules().len(),
+        30,
+        "six boats hold the last phase's sites"
+    );
+    assert_bridge_as_blueprint(&assembly, &world, &journal);
+}
+
+/// Replaying the whole journal at every one of a bridge run's thousands of commits is
+/// quadratic; the coordinator is dropped and reopened at every commit that leaves a boat
+/// returning home (the end of each phase: its recycle requests must be repeated by the new
+/// coordinator) and at every 20th commit otherwise.
+#[test]
+fn a_bridge_coordinator_dropped_and_reopened_across_its_phases_still_completes() {
+    let scratch = Scratch::new("bridge-crash");
+    let journal = scratch.file("journal.redb");
+    let (genesis, mut world) = bridge(6);
+    let (mut restarts, mut phase_restarts) = (0, 0);
+    let assembly = assemble(
+        &genesis,
+        &mut world,
+        &journal,
+        4000.0,
+        |assembly, commit| {
+            let returning = assembly
+                .state()
+                .boats
+                .iter()
+                .any(|b| matches!(b.state, BoatState::Returning { .. }));
+            if !returning && commit % 20 != 0 {
+                return assembly;
+            }
+            let before = durable(assembly.state());
+            drop(assembly);
+            restarts += 1;
+            phase_restarts += usize::from(returning);
+            let reopened =
+                Assembly::open(&journal, genesis.clone(), MachineConfig::default()).unwrap();
+            assert_eq!(
+                durable(reopened.state()),
+                before,
+                "replay differs after a restart"
+            );
+            reopened
+        },
+    );
+    eprintln!(
+        "assembled at {:.1} s after {restarts} restarts ({phase_restarts} with boats returning): {:?}",
+        world.time_s(),
+        assembly.progress()
+    );
+    assert!(
+        phase_restarts >= 5,
+        "restarted in {phase_restarts} phase changes"
+    );
+    assert_eq!(world.modules().len(), 30);
+    assert_bridge_as_blueprint(&assembly, &world, &journal);
 }
 
 #[test]
@@ -300,6 +498,46 @@ fn a_garbage_or_torn_journal_is_a_clear_error_and_another_assemblys_journal_is_r
                 what: "the number of boats",
                 ..
             })
+        ),
+        "{error}"
+    );
+}
+
+#[test]
+fn a_fixed_seed_needs_fixed_pieces_and_phases_need_a_home_for_every_boat() {
+    let island = Blueprint::parse(ISLAND).unwrap();
+    assert!(matches!(
+        choose_seed(&island, SeedChoice::Fixed),
+        Err(flotilla_coordinator::AssemblyError::NoFixedSeed)
+    ));
+    // The bridge's seed lies under the north ramp, the land of fixed piece 0 (pieces 0 to 2).
+    let bridge_blueprint = Blueprint::parse(BRIDGE).unwrap();
+    let seed = choose_seed(&bridge_blueprint, SeedChoice::Fixed).unwrap();
+    assert!(bridge_blueprint
+        .north(seed)
+        .all(|cell| matches!(cell, Cell::Fixed(piece) if piece < 3)));
+
+    let scratch = Scratch::new("homes");
+    let (genesis, _) = bridge(6);
+    let homeless = Genesis {
+        homes: genesis.homes[..5].to_vec(),
+        ..genesis
+    };
+    let error = Assembly::open(
+        &scratch.file("journal.redb"),
+        homeless,
+        MachineConfig::default(),
+    )
+    .err()
+    .unwrap();
+    assert!(
+        matches!(
+            error,
+            flotilla_coordinator::AssemblyError::Homes {
+                homes: 5,
+                boats: 6,
+                ..
+            }
         ),
         "{error}"
     );
