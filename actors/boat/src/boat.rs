@@ -1,4 +1,9 @@
 //! The boat actor: its own pose and plan topics in, a control step at its control rate.
+//!
+//! In lock step it steps once per pose instead, on the pose's time, and stamps its actuation with
+//! that time; a repeated pose gets the same actuation again. Plans then take effect a fixed
+//! simulated delay after their issue ([`crate::delay`]). Until its first pose it greets the pool,
+//! which starts the run only once every boat is up.
 
 use std::time::{Duration, Instant};
 
@@ -8,8 +13,12 @@ use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::EncodedSubscriber;
 
 use crate::clock::FleetTime;
+use crate::delay::PlanDelay;
 use crate::hardware::SimHardware;
 use crate::helm::Helm;
+
+/// Wall time between a lock-step boat's greetings before its first pose.
+const GREET_EVERY: Duration = Duration::from_millis(250);
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct BoatArgs {
@@ -21,6 +30,15 @@ pub struct BoatArgs {
     /// Fleet seconds per local second (the simulation's speed; 1 on a real boat).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
+    /// Step once per pose, on its time (lock-step simulation).
+    #[arg(long)]
+    pub lockstep: bool,
+}
+
+/// A lock-step boat's state: where it is in the rounds and the plans not yet due.
+struct Lockstep {
+    last_step_s: Option<f64>,
+    plans: PlanDelay,
 }
 
 pub struct BoatActor {
@@ -30,6 +48,7 @@ pub struct BoatActor {
     poses: EncodedSubscriber<BoatPose>,
     plans: EncodedSubscriber<BoatPlan>,
     mode: Mode,
+    lockstep: Option<Lockstep>,
 }
 
 impl BoatActor {
@@ -44,7 +63,16 @@ impl BoatActor {
         let hardware = SimHardware::open(setup, args.id)?;
         let helm =
             Helm::new(args.id, hardware, StalenessPolicy::default()).map_err(ActorError::failed)?;
-        setup.every(Duration::from_secs_f64(1.0 / rate));
+        let lockstep = if args.lockstep {
+            setup.every(GREET_EVERY);
+            Some(Lockstep {
+                last_step_s: None,
+                plans: PlanDelay::new(),
+            })
+        } else {
+            setup.every(Duration::from_secs_f64(1.0 / rate));
+            None
+        };
         Ok(Self {
             id: args.id,
             helm,
@@ -52,6 +80,7 @@ impl BoatActor {
             poses: setup.subscribe_encoded(&boat_pose_topic(args.id))?,
             plans: setup.subscribe_encoded(&boat_plan_topic(args.id))?,
             mode: Mode::Off,
+            lockstep,
         })
     }
 
@@ -69,22 +98,12 @@ impl BoatActor {
         }
         Ok(())
     }
-}
 
-impl Actor for BoatActor {
-    fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
-        self.take_inputs()?;
-        let Wake::Timer(_) = wake else {
-            return Ok(Flow::Continue);
-        };
-        // Until the first stamp the boat has no time, hence no inputs: its jets stay off.
-        let Some(now) = self.clock.at(Instant::now()) else {
-            return Ok(Flow::Continue);
-        };
-        match self.helm.step(now) {
+    fn step(&mut self, now_s: f64) {
+        match self.helm.step(now_s) {
             Ok(output) => {
                 if output.mode != self.mode {
-                    tracing::info!(target: "flotilla::boat", boat = self.id, time_s = now, from = ?self.mode, to = ?output.mode, "mode");
+                    tracing::info!(target: "flotilla::boat", boat = self.id, time_s = now_s, from = ?self.mode, to = ?output.mode, "mode");
                     self.mode = output.mode;
                 }
             }
@@ -94,6 +113,65 @@ impl Actor for BoatActor {
                 tracing::warn!(target: "flotilla::boat", boat = self.id, error = %e, "control step failed")
             }
         }
+    }
+
+    fn lockstep(&mut self, wake: Wake) -> Result<(), ActorError> {
+        let Some(lockstep) = self.lockstep.as_mut() else {
+            return Ok(());
+        };
+        while let Some(plan) = self.plans.next().map_err(ActorError::failed)? {
+            let late = lockstep.plans.late();
+            lockstep.plans.push(plan);
+            if lockstep.plans.late() > late {
+                tracing::warn!(target: "flotilla::boat", boat = self.id, late = lockstep.plans.late(), "plan arrived after it was due; the run is no longer deterministic");
+            }
+        }
+        if matches!(wake, Wake::Timer(_)) && lockstep.last_step_s.is_none() {
+            if let Err(e) = self.helm.greet() {
+                tracing::warn!(target: "flotilla::boat", boat = self.id, error = %e, "greeting not sent");
+            }
+        }
+        while let Some(pose) = self.poses.next().map_err(ActorError::failed)? {
+            let Some(lockstep) = self.lockstep.as_mut() else {
+                break;
+            };
+            let time = pose.time_s;
+            match lockstep.last_step_s {
+                Some(last) if time == last => {
+                    if let Err(e) = self.helm.drive_again() {
+                        tracing::warn!(target: "flotilla::boat", boat = self.id, error = %e, "actuation not sent again");
+                    }
+                    continue;
+                }
+                Some(last) if time < last => continue,
+                _ => {}
+            }
+            lockstep.last_step_s = Some(time);
+            for plan in lockstep.plans.due(time) {
+                self.helm.plan(time, &plan);
+            }
+            self.helm.pose(time, &pose);
+            self.step(time);
+        }
+        Ok(())
+    }
+}
+
+impl Actor for BoatActor {
+    fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
+        if self.lockstep.is_some() {
+            self.lockstep(wake)?;
+            return Ok(Flow::Continue);
+        }
+        self.take_inputs()?;
+        let Wake::Timer(_) = wake else {
+            return Ok(Flow::Continue);
+        };
+        // Until the first stamp the boat has no time, hence no inputs: its jets stay off.
+        let Some(now) = self.clock.at(Instant::now()) else {
+            return Ok(Flow::Continue);
+        };
+        self.step(now);
         Ok(Flow::Continue)
     }
 }

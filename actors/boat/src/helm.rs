@@ -21,6 +21,8 @@ pub struct Helm<H> {
     pilot: Pilot,
     mechanism: MechanismCommand,
     plan_seq: Option<u64>,
+    /// The last command driven and its time, to drive again when a round repeats.
+    last_driven: Option<(f64, BoatCommand)>,
     hardware: H,
 }
 
@@ -33,6 +35,7 @@ impl<H: HardwareInterface> Helm<H> {
             pilot,
             mechanism: MechanismCommand::default(),
             plan_seq: None,
+            last_driven: None,
             hardware,
         })
     }
@@ -80,7 +83,22 @@ impl<H: HardwareInterface> Helm<H> {
             mechanism: self.mechanism,
         };
         self.hardware.drive(now_s, &command)?;
+        self.last_driven = Some((now_s, command));
         Ok(output)
+    }
+
+    /// Drives the last step's command again, with its time (a repeated lock-step round).
+    pub fn drive_again(&mut self) -> Result<(), HardwareError> {
+        match self.last_driven {
+            Some((time_s, command)) => self.hardware.drive(time_s, &command),
+            None => Ok(()),
+        }
+    }
+
+    /// Tells the actuators' other end the boat is up: jets off, with no time.
+    pub fn greet(&mut self) -> Result<(), HardwareError> {
+        self.hardware
+            .drive(f64::NEG_INFINITY, &BoatCommand::default())
     }
 }
 
@@ -181,6 +199,20 @@ mod tests {
             2,
             "every step drives the hardware, off or not"
         );
+    }
+
+    #[test]
+    fn driving_again_repeats_the_last_step_and_its_time() {
+        let mut helm = helm();
+        helm.drive_again().unwrap();
+        assert!(helm.hardware().driven.is_empty(), "nothing to repeat yet");
+        helm.plan(0.0, &plan_to(3, 1, 1.0));
+        helm.pose(1.0, &pose_of(3, 0.0, 1.0));
+        helm.step(1.0).unwrap();
+        helm.drive_again().unwrap();
+        let driven = &helm.hardware().driven;
+        assert_eq!(driven.len(), 2);
+        assert_eq!(driven[0], driven[1]);
     }
 
     #[test]

@@ -6,6 +6,7 @@
 
 pub mod boat;
 pub mod clock;
+pub mod delay;
 pub mod hardware;
 pub mod helm;
 

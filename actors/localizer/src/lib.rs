@@ -3,6 +3,7 @@
 //! plans into one topic per boat, so a boat receives only what is its own (what crosses the WiFi).
 
 pub mod distributor;
+pub mod gather;
 pub mod localizer;
 pub mod traffic;
 

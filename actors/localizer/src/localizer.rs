@@ -1,11 +1,16 @@
 //! The localizer actor: fuses the four cameras' detections per boat and publishes every boat's
 //! world pose at the camera rate, stamped with the latest capture time it has seen.
+//!
+//! In lock step it fuses a capture time only once all four cameras have answered it (see
+//! [`crate::gather`]) and publishes one batch per capture time, again when the round repeats.
 
 use flotilla_estimation::{Calibration, Localizer, LocalizerConfig};
 use flotilla_messages::fleet::{camera_topic, poses_topic, PoseBatch};
 use flotilla_physics::camera::{paper_rig, Frame};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
+
+use crate::gather::{Gather, Gathered};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct LocalizerArgs {
@@ -15,6 +20,9 @@ pub struct LocalizerArgs {
     /// Run the paper's ad hoc low-pass filter instead of the Kalman filter.
     #[arg(long)]
     pub low_pass: bool,
+    /// One batch per truth frame, from every camera's frame of it (lock-step simulation).
+    #[arg(long)]
+    pub lockstep: bool,
 }
 
 pub struct LocalizerActor {
@@ -25,6 +33,14 @@ pub struct LocalizerActor {
     latest_capture_s: f64,
     last_batch_s: f64,
     batches: u64,
+    lockstep: Option<Rounds>,
+}
+
+/// In lock step: the frames waiting for their capture time to complete, and the last batch, to
+/// send again when its round repeats.
+struct Rounds {
+    gather: Gather,
+    last: Option<PoseBatch>,
 }
 
 /// The rig's calibration as the localizer knows it (the cameras' real mounts may be off it).
@@ -49,8 +65,9 @@ impl LocalizerActor {
         };
         let localizer = Localizer::new(rig_calibration(), config).map_err(ActorError::failed)?;
         let mut cameras = Vec::new();
-        for params in paper_rig(false) {
-            cameras.push(setup.subscribe_encoded(&camera_topic(params.id))?);
+        let rig: Vec<u32> = paper_rig(false).iter().map(|p| p.id).collect();
+        for &camera in &rig {
+            cameras.push(setup.subscribe_encoded(&camera_topic(camera))?);
         }
         Ok(Self {
             localizer,
@@ -60,6 +77,10 @@ impl LocalizerActor {
             latest_capture_s: f64::NEG_INFINITY,
             last_batch_s: f64::NEG_INFINITY,
             batches: 0,
+            lockstep: args.lockstep.then(|| Rounds {
+                gather: Gather::new(rig),
+                last: None,
+            }),
         })
     }
 
@@ -73,22 +94,9 @@ impl LocalizerActor {
     }
 }
 
-impl Actor for LocalizerActor {
-    fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        for k in 0..self.cameras.len() {
-            while let Some(frame) = self.cameras[k].next().map_err(ActorError::failed)? {
-                self.ingest(&frame);
-            }
-        }
-        if self.latest_capture_s - self.last_batch_s < self.period_s {
-            return Ok(Flow::Continue);
-        }
-        self.last_batch_s = self.latest_capture_s;
-        let batch = PoseBatch {
-            time_s: self.latest_capture_s,
-            poses: self.localizer.poses_at(self.latest_capture_s),
-        };
-        if let Err(e) = self.poses.send(&batch) {
+impl LocalizerActor {
+    fn publish(&mut self, batch: &PoseBatch) {
+        if let Err(e) = self.poses.send(batch) {
             tracing::warn!(target: "flotilla::localizer", error = %e, "pose batch not sent");
         }
         self.batches += 1;
@@ -103,6 +111,69 @@ impl Actor for LocalizerActor {
                 too_old = stats.too_old,
                 "localizing"
             );
+        }
+    }
+
+    /// Paced running: every camera's frames as they come, a batch at the rate.
+    fn free_running(&mut self) -> Result<(), ActorError> {
+        for k in 0..self.cameras.len() {
+            while let Some(frame) = self.cameras[k].next().map_err(ActorError::failed)? {
+                self.ingest(&frame);
+            }
+        }
+        if self.latest_capture_s - self.last_batch_s < self.period_s {
+            return Ok(());
+        }
+        self.last_batch_s = self.latest_capture_s;
+        let batch = PoseBatch {
+            time_s: self.latest_capture_s,
+            poses: self.localizer.poses_at(self.latest_capture_s),
+        };
+        self.publish(&batch);
+        Ok(())
+    }
+
+    fn lockstep(&mut self) -> Result<(), ActorError> {
+        for k in 0..self.cameras.len() {
+            while let Some(frame) = self.cameras[k].next().map_err(ActorError::failed)? {
+                let Some(rounds) = self.lockstep.as_mut() else {
+                    return Ok(());
+                };
+                let batch = match rounds.gather.push(frame) {
+                    Gathered::Waiting => continue,
+                    Gathered::Repeat(time_s) => {
+                        match rounds.last.as_ref().filter(|b| b.time_s == time_s) {
+                            Some(batch) => batch.clone(),
+                            None => continue,
+                        }
+                    }
+                    Gathered::Complete { time_s, frames } => {
+                        for frame in &frames {
+                            self.ingest(frame);
+                        }
+                        let batch = PoseBatch {
+                            time_s,
+                            poses: self.localizer.poses_at(time_s),
+                        };
+                        if let Some(rounds) = self.lockstep.as_mut() {
+                            rounds.last = Some(batch.clone());
+                        }
+                        batch
+                    }
+                };
+                self.publish(&batch);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Actor for LocalizerActor {
+    fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
+        if self.lockstep.is_some() {
+            self.lockstep()?;
+        } else {
+            self.free_running()?;
         }
         Ok(Flow::Continue)
     }

@@ -1,5 +1,7 @@
-//! Command-line values of the pool: poses and rectangles written as comma-separated numbers.
+//! Command-line values of the pool and the cameras: poses, rectangles and occlusions written as
+//! comma-separated numbers.
 
+use flotilla_physics::camera::Occlusion;
 use flotilla_physics::{Pose2, Rect};
 use thiserror::Error;
 
@@ -11,6 +13,8 @@ pub enum ParseArgError {
     Number { text: String, field: String },
     #[error("`{text}`: width and height must be positive")]
     Empty { text: String },
+    #[error("`{text}`: the occlusion must end after it starts")]
+    Window { text: String },
 }
 
 fn numbers<const N: usize>(text: &str) -> Result<[f64; N], ParseArgError> {
@@ -52,6 +56,27 @@ pub fn parse_rect(text: &str) -> Result<Rect, ParseArgError> {
     Ok(Rect::centred(x, y, width, height))
 }
 
+/// `centre_x,centre_y,width,height,from_s,to_s`: a world rectangle the cameras do not see into
+/// from pool time `from_s` until `to_s`.
+pub fn parse_occlusion(text: &str) -> Result<Occlusion, ParseArgError> {
+    let [x, y, width, height, start_s, end_s] = numbers::<6>(text)?;
+    if width <= 0.0 || height <= 0.0 {
+        return Err(ParseArgError::Empty {
+            text: text.to_owned(),
+        });
+    }
+    if end_s <= start_s {
+        return Err(ParseArgError::Window {
+            text: text.to_owned(),
+        });
+    }
+    Ok(Occlusion {
+        region: Rect::centred(x, y, width, height),
+        start_s,
+        end_s,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -74,7 +99,26 @@ mod tests {
     }
 
     #[test]
+    fn an_occlusion_reads_as_a_rect_and_its_window() {
+        let occlusion = parse_occlusion("-2,0.5,1,1,10,30").unwrap();
+        assert_eq!(occlusion.region, Rect::centred(-2.0, 0.5, 1.0, 1.0));
+        assert_eq!((occlusion.start_s, occlusion.end_s), (10.0, 30.0));
+    }
+
+    #[test]
     fn malformed_values_are_rejected_with_what_was_wrong() {
+        assert!(matches!(
+            parse_occlusion("0,0,1,1,5"),
+            Err(ParseArgError::Count { expected: 6, .. })
+        ));
+        assert!(matches!(
+            parse_occlusion("0,0,1,1,5,5"),
+            Err(ParseArgError::Window { .. })
+        ));
+        assert!(matches!(
+            parse_occlusion("0,0,-1,1,0,5"),
+            Err(ParseArgError::Empty { .. })
+        ));
         assert_eq!(
             parse_pose("1,2"),
             Err(ParseArgError::Count {

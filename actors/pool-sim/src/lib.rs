@@ -3,13 +3,16 @@
 //! truth into noisy frames in their own local frames. Nothing downstream of the cameras sees truth.
 //!
 //! Both run in pool time (simulation seconds). The pool paces itself against the wall clock at
-//! `--speed` simulation seconds per wall second; lock-step (deterministic) running is not
-//! implemented: the pool advances by the wall time that really elapsed, so two runs differ.
+//! `--speed` simulation seconds per wall second (two runs differ), or with `--lockstep` advances
+//! only when the whole loop has answered its last truth frame (a seed gives the same run).
 
 pub mod args;
 pub mod camera;
+pub mod lockstep;
 pub mod pacer;
 pub mod pool;
+pub mod recycle;
+pub mod status;
 
 pub use camera::{CameraActor, CameraArgs};
 pub use pool::{PoolActor, PoolArgs};

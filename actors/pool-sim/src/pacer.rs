@@ -30,7 +30,8 @@ impl Pacer {
 
     /// The wall period that advances the world by `sim_period_s`.
     pub fn wall_period(&self, sim_period_s: f64) -> Duration {
-        Duration::from_secs_f64((sim_period_s / self.speed).max(1e-4))
+        // A speed so small that the period overflows waits as long as a period can.
+        Duration::try_from_secs_f64((sim_period_s / self.speed).max(1e-4)).unwrap_or(Duration::MAX)
     }
 
     /// Simulation seconds for `wall` of wall time.

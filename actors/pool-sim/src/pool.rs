@@ -1,9 +1,13 @@
-//! The pool actor: integrates the world at a fixed step from each boat's latest actuation and
-//! publishes the ground truth the cameras observe.
+//! The pool actor: integrates the world from each boat's latest actuation and publishes the
+//! ground truth the cameras observe, either paced by the wall clock or in lock step with the
+//! loop (see [`crate::lockstep`]).
 
 use std::time::{Duration, Instant};
 
-use flotilla_messages::fleet::{boat_actuation_topic, truth_topic, BoatActuation, TruthFrame};
+use flotilla_messages::fleet::{
+    boat_actuation_topic, poses_topic, recycle_topic, truth_topic, BoatActuation, PoseBatch,
+    Recycle, TruthFrame,
+};
 use flotilla_physics::{
     BoatCommand, ConvexPolygon, DisturbanceParams, Pose2, Rect, World, WorldConfig, WorldEvent,
 };
@@ -11,10 +15,15 @@ use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
 use crate::args::{parse_pose, parse_rect};
+use crate::lockstep::{Lockstep, Next};
 use crate::pacer::Pacer;
+use crate::recycle::in_reach;
+use crate::status::{pool_status_topic, PoolStatus};
 
 /// Largest simulated time one tick may advance: a stalled pool slows the run, it does not jump.
 const MAX_TICK_S: f64 = 0.1;
+/// How often a lock-step pool looks for rounds to send again or give up on.
+const LOCKSTEP_CHECK: Duration = Duration::from_millis(20);
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct PoolArgs {
@@ -27,12 +36,19 @@ pub struct PoolArgs {
     /// A fixed obstacle `centre_x,centre_y,width,height`; repeat per obstacle.
     #[arg(long = "obstacle", value_parser = parse_rect, allow_hyphen_values = true)]
     pub obstacles: Vec<Rect>,
-    /// Simulation seconds per wall second.
+    /// Simulation seconds per wall second (in lock step, the most).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
-    /// Simulation seconds between truth frames (faster than the fastest camera).
+    /// Simulation seconds between truth frames (faster than the fastest camera); in lock step,
+    /// the step of every round.
     #[arg(long, default_value_t = 0.02)]
     pub truth_period_s: f64,
+    /// Advance only when every boat has answered the last truth frame's poses (deterministic).
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Stop stepping at this simulated time.
+    #[arg(long)]
+    pub until_s: Option<f64>,
     /// A boat whose last actuation is older than this (simulation seconds) gets its jets cut,
     /// as a real boat's do when its computer dies.
     #[arg(long, default_value_t = 1.0)]
@@ -56,11 +72,26 @@ pub struct PoolActor {
     pacer: Pacer,
     inputs: Vec<BoatInput>,
     commands: Vec<BoatCommand>,
+    recycles: EncodedSubscriber<Recycle>,
     truth: EncodedPublisher<TruthFrame>,
+    status: EncodedPublisher<PoolStatus>,
     events: Vec<WorldEvent>,
     actuation_timeout_s: f64,
+    truth_period_s: f64,
+    until_s: Option<f64>,
     last_tick: Instant,
     frames: u64,
+    lockstep: Option<LockstepPorts>,
+}
+
+/// What only a lock-step pool has: the pose batches it waits on and the frame it may repeat.
+struct LockstepPorts {
+    protocol: Lockstep,
+    poses: EncodedSubscriber<PoseBatch>,
+    last_frame: Option<TruthFrame>,
+    stalls: u64,
+    /// The speed cap: no step before this.
+    due: Instant,
 }
 
 impl PoolActor {
@@ -113,13 +144,30 @@ impl PoolActor {
                 received_s: f64::NEG_INFINITY,
             });
         }
-        setup.every(pacer.wall_period(args.truth_period_s));
+        if args.until_s.is_some_and(|t| !t.is_finite()) {
+            return Err(ActorError::failed("--until-s must be finite"));
+        }
+        let lockstep = if args.lockstep {
+            // Fine enough for the speed cap to step on time.
+            setup.every(LOCKSTEP_CHECK.min(pacer.wall_period(args.truth_period_s) / 4));
+            Some(LockstepPorts {
+                protocol: Lockstep::new(args.boats.len()),
+                poses: setup.subscribe_encoded(&poses_topic())?,
+                last_frame: None,
+                stalls: 0,
+                due: Instant::now(),
+            })
+        } else {
+            setup.every(pacer.wall_period(args.truth_period_s));
+            None
+        };
         tracing::info!(
             target: "flotilla::pool",
             boats = args.boats.len(),
             anchored = args.anchored.len(),
             obstacles = args.obstacles.len(),
             speed = args.speed,
+            lockstep = args.lockstep,
             "pool ready"
         );
         Ok(Self {
@@ -127,34 +175,87 @@ impl PoolActor {
             pacer,
             commands: vec![BoatCommand::default(); inputs.len()],
             inputs,
+            recycles: setup.subscribe_encoded(&recycle_topic())?,
             truth: setup.publish_encoded(&truth_topic())?,
+            status: setup.publish_encoded(&pool_status_topic())?,
             events: Vec::new(),
             actuation_timeout_s: args.actuation_timeout_s,
+            truth_period_s: args.truth_period_s,
+            until_s: args.until_s,
             last_tick: Instant::now(),
             frames: 0,
+            lockstep,
         })
+    }
+
+    fn finished(&self) -> bool {
+        self.until_s
+            .is_some_and(|until| self.world.time_s() >= until)
     }
 
     fn take_actuations(&mut self) -> Result<(), ActorError> {
         let now = self.world.time_s();
         for (boat, input) in self.inputs.iter_mut().enumerate() {
             while let Some(actuation) = input.actuation.next().map_err(ActorError::failed)? {
-                if actuation.boat as usize == boat {
+                if actuation.boat as usize != boat {
+                    tracing::warn!(target: "flotilla::pool", boat, from = actuation.boat, "actuation on another boat's topic dropped");
+                } else if let Some(lockstep) = self.lockstep.as_mut() {
+                    // A boat greets with an unstamped actuation; its stamped ones answer rounds.
+                    lockstep.protocol.greet(actuation.boat);
+                    if actuation.time_s.is_finite() {
+                        lockstep.protocol.answer(
+                            actuation.boat,
+                            actuation.time_s,
+                            actuation.command,
+                        );
+                    }
+                } else {
                     input.command = actuation.command;
                     input.received_s = now;
-                } else {
-                    tracing::warn!(target: "flotilla::pool", boat, from = actuation.boat, "actuation on another boat's topic dropped");
                 }
             }
         }
         Ok(())
     }
 
+    /// Performs the recycle requests whose boat is still where the request saw it.
+    fn take_recycles(&mut self) -> Result<(), ActorError> {
+        while let Some(request) = self.recycles.next().map_err(ActorError::failed)? {
+            let Some(hull) = self.world.boat(request.boat).map(|b| b.pose) else {
+                tracing::warn!(target: "flotilla::pool", boat = request.boat, "recycle of an unknown boat ignored");
+                continue;
+            };
+            if !in_reach(&hull, &request) {
+                continue;
+            }
+            match self.world.recycle(request.boat, request.to) {
+                Ok(module) => {
+                    tracing::info!(target: "flotilla::pool", boat = request.boat, module, time_s = self.world.time_s(), "recycled")
+                }
+                Err(e) => {
+                    tracing::warn!(target: "flotilla::pool", boat = request.boat, error = %e, "recycle failed")
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Paced running: advances by the wall time since the last tick times the speed.
     fn tick(&mut self) -> Result<(), ActorError> {
         let now = Instant::now();
         let wall = now.duration_since(self.last_tick);
         self.last_tick = now;
+        if self.finished() {
+            return Ok(());
+        }
         let dt = self.pacer.advance(wall.max(Duration::from_micros(1)));
+        self.advance(dt)?;
+        self.publish();
+        Ok(())
+    }
+
+    /// Steps the world by `dt` from each boat's command (jets off once its actuation is stale).
+    fn advance(&mut self, dt: f64) -> Result<(), ActorError> {
         let time = self.world.time_s();
         for (command, input) in self.commands.iter_mut().zip(&self.inputs) {
             *command = if time - input.received_s <= self.actuation_timeout_s {
@@ -176,18 +277,96 @@ impl PoolActor {
                 self.events.extend(events);
             }
         }
+        Ok(())
+    }
+
+    /// Publishes the world's truth and the pool's status.
+    fn publish(&mut self) {
         let frame = TruthFrame {
             time_s: self.world.time_s(),
             boats: self.world.ground_truth(),
             events: std::mem::take(&mut self.events),
-            modules: Vec::new(),
+            modules: self.world.modules(),
         };
         match self.truth.send(&frame) {
             Ok(()) => self.frames += 1,
             Err(e) => tracing::warn!(target: "flotilla::pool", error = %e, "truth frame not sent"),
         }
+        let status = PoolStatus {
+            time_s: frame.time_s,
+            lockstep: self.lockstep.is_some(),
+            stalls: self.lockstep.as_ref().map_or(0, |l| l.stalls),
+            until_s: self.until_s,
+        };
+        if let Err(e) = self.status.send(&status) {
+            tracing::warn!(target: "flotilla::pool", error = %e, "status not sent");
+        }
         if self.frames % 500 == 1 {
-            tracing::info!(target: "flotilla::pool", time_s = frame.time_s, speed = self.pacer.speed(), "stepping");
+            tracing::info!(target: "flotilla::pool", time_s = frame.time_s, speed = self.pacer.speed(), stalls = status.stalls, "stepping");
+        }
+        if let Some(lockstep) = self.lockstep.as_mut() {
+            lockstep.protocol.begin(frame.time_s, Instant::now());
+            lockstep.last_frame = Some(frame);
+        }
+    }
+
+    /// Lock-step running: takes the round's pose batches and decides whether to step.
+    fn lockstep(&mut self) -> Result<(), ActorError> {
+        let Some(lockstep) = self.lockstep.as_mut() else {
+            return Ok(());
+        };
+        while let Some(batch) = lockstep.poses.next().map_err(ActorError::failed)? {
+            lockstep
+                .protocol
+                .batch(batch.time_s, batch.poses.iter().map(|p| p.boat));
+        }
+        let now = Instant::now();
+        let next = lockstep.protocol.next(now);
+        match next {
+            Next::Wait => {}
+            Next::Start => {
+                tracing::info!(target: "flotilla::pool", "every boat is up: lock step begins");
+                self.publish();
+            }
+            Next::Resend => {
+                lockstep.protocol.resent(now);
+                if let Some(frame) = &lockstep.last_frame {
+                    if let Err(e) = self.truth.send(frame) {
+                        tracing::warn!(target: "flotilla::pool", error = %e, "truth frame not sent again");
+                    }
+                }
+            }
+            Next::Step { stalled } => {
+                let ended = self
+                    .until_s
+                    .is_some_and(|until| self.world.time_s() >= until);
+                if ended || now < lockstep.due {
+                    return Ok(());
+                }
+                // On schedule, catching up at most one period after a slow round.
+                let period = self.pacer.wall_period(self.truth_period_s);
+                let behind = now.checked_sub(period).unwrap_or(now);
+                lockstep.due = lockstep.due.checked_add(period).unwrap_or(now).max(behind);
+                let time = lockstep.protocol.time_s().unwrap_or(f64::NEG_INFINITY);
+                if stalled {
+                    lockstep.stalls += 1;
+                    let missing = lockstep.protocol.missing();
+                    tracing::warn!(target: "flotilla::pool", time_s = time, ?missing, "boats did not answer: stepped with their jets off; the run is no longer deterministic");
+                    for boat in missing {
+                        if let Some(input) = self.inputs.get_mut(boat as usize) {
+                            input.command = BoatCommand::default();
+                        }
+                    }
+                }
+                for (input, answer) in self.inputs.iter_mut().zip(lockstep.protocol.answers()) {
+                    if let Some(command) = answer {
+                        input.command = *command;
+                        input.received_s = time;
+                    }
+                }
+                self.advance(self.truth_period_s)?;
+                self.publish();
+            }
         }
         Ok(())
     }
@@ -196,7 +375,10 @@ impl PoolActor {
 impl Actor for PoolActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
         self.take_actuations()?;
-        if let Wake::Timer(_) = wake {
+        self.take_recycles()?;
+        if self.lockstep.is_some() {
+            self.lockstep()?;
+        } else if let Wake::Timer(_) = wake {
             self.tick()?;
         }
         Ok(Flow::Continue)
