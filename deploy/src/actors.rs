@@ -50,6 +50,8 @@ pub enum Kind {
     Boat(BoatArgs),
     /// Scenario free10's planner: trajectories from the sensed starts to the ring.
     Free10Planner(crate::sim::free10_planner::PlannerArgs),
+    /// Scenario station's planner: every boat shuttles on its own line.
+    StationPlanner(crate::sim::station::StationPlannerArgs),
     /// The central computer's coordinator: assembles a blueprint, journaled so it resumes.
     Coordinator(CoordinatorArgs),
 }
@@ -88,6 +90,7 @@ pub const KINDS: &[&str] = &[
     "distributor",
     "boat",
     "free10-planner",
+    "station-planner",
     "coordinator",
 ];
 
@@ -128,6 +131,7 @@ pub fn run_kind(kind: Kind) -> ExitCode {
         Kind::Distributor(args) => run("distributor", |setup| DistributorActor::build(setup, &args)),
         Kind::Boat(args) => run("boat", |setup| BoatActor::build(setup, &args)),
         Kind::Free10Planner(args) => run("free10-planner", |setup| crate::sim::free10_planner::Planner::build(setup, &args)),
+        Kind::StationPlanner(args) => run("station-planner", |setup| crate::sim::station::StationPlanner::build(setup, &args)),
         Kind::Coordinator(args) => run("coordinator", |setup| Coordinator::build(setup, &args)),
     };
     exit_code(result)

@@ -15,12 +15,19 @@ static NEXT: AtomicU32 = AtomicU32::new(0);
 
 /// A name unique to this test process and call, usable as host, prefix and file name.
 pub fn unique(stem: &str) -> String {
-    format!("{stem}{}x{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed))
+    format!(
+        "{stem}{}x{}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    )
 }
 
 /// A TCP port on loopback that nothing listens on right now.
 pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port()).expect("a free port")
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
 }
 
 pub struct Tree {
@@ -37,7 +44,11 @@ impl Tree {
         let dir = std::env::temp_dir().join(format!("flotilla-test-{host}"));
         std::fs::create_dir_all(&dir).expect("test dir");
         let manifest = dir.join(format!("{host}.toml"));
-        std::fs::write(&manifest, format!("host = \"{host}\"\nprefix = \"{host}\"\n{body}")).expect("manifest");
+        std::fs::write(
+            &manifest,
+            format!("host = \"{host}\"\nprefix = \"{host}\"\n{body}"),
+        )
+        .expect("manifest");
         let up = Command::new(FLOTILLA)
             .arg("up")
             .arg(&manifest)
@@ -46,9 +57,16 @@ impl Tree {
             .stderr(std::fs::File::create(dir.join("up.stderr")).expect("stderr file"))
             .spawn()
             .expect("flotilla up starts");
-        let tree = Tree { host, dir, manifest, up: Some(up) };
+        let tree = Tree {
+            host,
+            dir,
+            manifest,
+            up: Some(up),
+        };
         let socket = tree.dir.join(format!("{}.sock", tree.host));
-        tree.wait_for(Duration::from_secs(20), "control socket", |t| socket.exists() && t.try_status().is_some());
+        tree.wait_for(Duration::from_secs(20), "control socket", |t| {
+            socket.exists() && t.try_status().is_some()
+        });
         tree
     }
 
@@ -61,12 +79,17 @@ impl Tree {
             .env("FLOTILLA_RUN_DIR", &self.dir)
             .output()
             .expect("flotilla runs");
-        (out.status.success(), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
     }
 
     pub fn try_status(&self) -> Option<Value> {
         let (ok, stdout, _) = self.cli(&["status", "--json"]);
-        ok.then(|| serde_json::from_str(stdout.trim()).ok()).flatten()
+        ok.then(|| serde_json::from_str(stdout.trim()).ok())
+            .flatten()
     }
 
     pub fn status(&self) -> Value {
@@ -75,7 +98,10 @@ impl Tree {
 
     pub fn actor(&self, name: &str) -> Value {
         let status = self.status();
-        status["actors"].as_array().and_then(|a| a.iter().find(|n| n["name"] == name).cloned()).unwrap_or(Value::Null)
+        status["actors"]
+            .as_array()
+            .and_then(|a| a.iter().find(|n| n["name"] == name).cloned())
+            .unwrap_or(Value::Null)
     }
 
     pub fn pid(&self, name: &str) -> Option<u64> {
@@ -89,18 +115,38 @@ impl Tree {
     pub fn kill(&self, name: &str) -> u64 {
         let (ok, stdout, stderr) = self.cli(&["kill", name]);
         assert!(ok, "kill {name}: {stderr}");
-        stdout.split("pid ").nth(1).and_then(|s| s.split(')').next()).and_then(|p| p.parse().ok()).expect("kill prints the pid")
+        stdout
+            .split("pid ")
+            .nth(1)
+            .and_then(|s| s.split(')').next())
+            .and_then(|p| p.parse().ok())
+            .expect("kill prints the pid")
     }
 
     pub fn log(&self, actor: &str) -> String {
-        std::fs::read_to_string(self.dir.join(&self.host).join("logs").join(format!("{actor}.log"))).unwrap_or_default()
+        std::fs::read_to_string(
+            self.dir
+                .join(&self.host)
+                .join("logs")
+                .join(format!("{actor}.log")),
+        )
+        .unwrap_or_default()
     }
 
     /// Polls `condition` every 50 ms until it holds; panics naming `what` after `timeout`.
-    pub fn wait_for(&self, timeout: Duration, what: &str, mut condition: impl FnMut(&Tree) -> bool) {
+    pub fn wait_for(
+        &self,
+        timeout: Duration,
+        what: &str,
+        mut condition: impl FnMut(&Tree) -> bool,
+    ) {
         let start = Instant::now();
         while !condition(self) {
-            assert!(start.elapsed() < timeout, "timed out after {timeout:?} waiting for {what}; up stderr:\n{}", self.up_stderr());
+            assert!(
+                start.elapsed() < timeout,
+                "timed out after {timeout:?} waiting for {what}; up stderr:\n{}",
+                self.up_stderr()
+            );
             std::thread::sleep(Duration::from_millis(50));
         }
     }
@@ -151,7 +197,10 @@ impl Drop for Tree {
 /// Whether a process with this pid exists (and is not a zombie of ours).
 pub fn process_exists(pid: u64) -> bool {
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Ok(stat) => !stat.split(") ").nth(1).is_some_and(|rest| rest.starts_with('Z')),
+        Ok(stat) => !stat
+            .split(") ")
+            .nth(1)
+            .is_some_and(|rest| rest.starts_with('Z')),
         Err(_) => false,
     }
 }

@@ -1,36 +1,57 @@
-//! Scenario assembly (paper VIII-2, Figs. 7 and 16): the coordinator on central assembles a
-//! blueprint (default: the island of six) from boat 0, which starts docked at the seed site, and
-//! free boats along the south of the pool; the structure is then held on station. The run ends
-//! when every site holds a boat on its docked station plan.
+//! Scenario assembly (paper VIII-2 and VIII-3, Figs. 7, 16 and 17): the coordinator on central
+//! assembles a blueprint (default: the island of six) from free boats along the south of the
+//! pool, and the structure is then held on station. The run ends when every site holds a module.
+//!
+//! Two ways to begin, as in the paper:
+//! - a blueprint without fixed pieces (the island): boat 0 starts docked at the seed site of least
+//!   plan height;
+//! - a blueprint with fixed pieces `##` (the bridge between two ramps): the ramps are
+//!   land-anchored in the pool, the blueprint's north edge along the pool's north wall, and the
+//!   first module docks to the ramp at one end ("a seed fixed at one end"). Such a run has six
+//!   motile boats unless `--boats` says otherwise; when all of them are docked and sites remain,
+//!   the coordinator has each replaced by a passive module and the boat put back at its start (the
+//!   paper's phases). `--boats` equal to the number of sites makes every module motile.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use flotilla_coordinator::{
-    choose_seed, site_locations, Change, DockingConfig, Journal, SeedChoice, SiteState,
+    choose_seed, fixed_locations, site_locations, Change, DockingConfig, Holder, Journal,
+    SeedChoice, SiteState,
 };
-use flotilla_physics::Pose2;
-use flotilla_planning::{Blueprint, Point, SiteId};
+use flotilla_physics::{Pose2, WorldConfig};
+use flotilla_planning::{Blueprint, ModuleSize, Point, SiteId};
 use serde_json::{Map, Value};
 
 use super::monitor::Observed;
 use super::scenario::{ActorLine, Marks, Scenario};
 
 const ISLAND: &str = include_str!("../../blueprints/island6.txt");
-/// The seed site's place in the pool: north of the middle, clear of the free boats' row.
-const SEED_LOCATION: Point = Point::new(0.0, 0.6);
-/// Free boats start on this row, this far apart.
-const START_ROW_Y_M: f64 = -1.2;
+/// The island's seed site in the pool: north of the middle, clear of the free boats' row.
+const ISLAND_SEED_LOCATION: Point = Point::new(0.0, 0.6);
+/// A blueprint with fixed pieces has the west edge of its bounding box here, its north edge on
+/// the pool's north wall: the bridge then spans the north-east of the pool with open water east
+/// of its far end, where the closing modules slide in.
+const FIXED_WEST_EDGE_X_M: f64 = 1.5;
+/// The paper's bridge phases: up to six motile modules at a time.
+const PHASE_BOATS: usize = 6;
+/// Free boats start in rows, west to east from this x, this far apart...
+const START_WEST_X_M: f64 = -5.8;
 const START_SPACING_M: f64 = 0.9;
-/// Widest row of free starts that fits the 12.8 m pool.
-const MAX_FREE: usize = 12;
+const ROW_BOATS: usize = 12;
+/// ...on these rows (the third only for a fleet of more than 24, west of the structure).
+const START_ROWS_Y_M: [f64; 3] = [-1.2, -1.6, 0.4];
 /// A module is in place within this distance of its site.
 const SITE_TOLERANCE_M: f64 = 0.05;
 
 pub struct Assembly {
     starts: Vec<Pose2>,
     sites: Vec<Point>,
+    fixed: Vec<Point>,
     seed: SiteId,
+    seed_location: Point,
+    /// Seeded from a fixed piece: no boat starts docked.
+    seeded_from_fixed: bool,
     blueprint: PathBuf,
     journal: PathBuf,
     /// A station plan at a site counts as docked once it is older than a closing stage lasts.
@@ -47,20 +68,46 @@ impl Assembly {
             None => ISLAND.to_owned(),
         };
         let parsed = Blueprint::parse(&text).context("blueprint")?;
-        let boats = boats.unwrap_or_else(|| parsed.sites().len().min(MAX_FREE + 1));
+        let site_count = parsed.sites().len();
+        let seeded_from_fixed = !parsed.fixed_pieces().is_empty();
+        let (seed, seed_location) = if seeded_from_fixed {
+            let seed = choose_seed(&parsed, SeedChoice::Fixed)?;
+            (seed, fixed_seed_location(&parsed, seed))
+        } else {
+            (choose_seed(&parsed, SeedChoice::Auto)?, ISLAND_SEED_LOCATION)
+        };
+        let most = START_ROWS_Y_M.len() * ROW_BOATS + usize::from(!seeded_from_fixed);
+        let boats = boats.unwrap_or(if seeded_from_fixed {
+            PHASE_BOATS.min(site_count)
+        } else {
+            site_count.min(ROW_BOATS + 1)
+        });
         anyhow::ensure!(
-            (1..=MAX_FREE + 1).contains(&boats),
-            "assembly runs with 1 to {} boats, not {boats}",
-            MAX_FREE + 1
+            (1..=most.min(site_count)).contains(&boats),
+            "this assembly runs with 1 to {} boats (no more than its {site_count} sites), not {boats}",
+            most.min(site_count)
         );
-        let seed = choose_seed(&parsed, SeedChoice::Auto)?;
-        let sites = site_locations(&parsed, seed, SEED_LOCATION);
-        let free = boats - 1;
-        let mut starts = vec![Pose2::new(SEED_LOCATION.x, SEED_LOCATION.y, 0.0)];
-        starts.extend((0..free).map(|k| {
-            let x = (k as f64 - (free as f64 - 1.0) / 2.0) * START_SPACING_M;
-            Pose2::new(x, START_ROW_Y_M, 0.0)
-        }));
+        let sites = site_locations(&parsed, seed, seed_location);
+        let fixed = fixed_locations(&parsed, seed, seed_location);
+        let mut starts = Vec::with_capacity(boats);
+        let free = if seeded_from_fixed {
+            boats
+        } else {
+            starts.push(Pose2::new(seed_location.x, seed_location.y, 0.0));
+            boats - 1
+        };
+        if seeded_from_fixed {
+            starts.extend((0..free).map(|k| {
+                let x = START_WEST_X_M + (k % ROW_BOATS) as f64 * START_SPACING_M;
+                Pose2::new(x, START_ROWS_Y_M[k / ROW_BOATS], 0.0)
+            }));
+        } else {
+            // One row centred under the island.
+            starts.extend((0..free).map(|k| {
+                let x = (k as f64 - (free as f64 - 1.0) / 2.0) * START_SPACING_M;
+                Pose2::new(x, START_ROWS_Y_M[0], 0.0)
+            }));
+        }
         std::fs::create_dir_all(work)
             .with_context(|| format!("cannot create {}", work.display()))?;
         let blueprint = work.join("blueprint.txt");
@@ -80,31 +127,51 @@ impl Assembly {
         Ok(Self {
             starts,
             sites,
+            fixed,
             seed,
+            seed_location,
+            seeded_from_fixed,
             blueprint,
             journal,
             settled_s: docking.close_wait_s + 2.0,
         })
     }
 
-    /// Sites holding a boat that sits there on a station plan issued long enough ago.
+    /// Sites holding a passive module, or a boat that sits there on a station plan issued long
+    /// enough ago.
     fn filled(&self, observed: &Observed) -> usize {
+        let near = |pose: &Pose2, site: &Point| {
+            (pose.x - site.x).hypot(pose.y - site.y) <= SITE_TOLERANCE_M
+        };
         self.sites
             .iter()
             .filter(|site| {
-                observed.truth.iter().any(|truth| {
-                    let near =
-                        (truth.pose.x - site.x).hypot(truth.pose.y - site.y) <= SITE_TOLERANCE_M;
-                    near && observed.plans.get(&truth.boat).is_some_and(|plan| {
-                        let hold = plan.final_pose();
-                        plan.waypoints().len() == 1
-                            && (hold.x - site.x).hypot(hold.y - site.y) < 1e-6
-                            && observed.time_s - plan.end_time_s() >= self.settled_s
+                observed.modules.iter().any(|module| near(module, site))
+                    || observed.truth.iter().any(|truth| {
+                        near(&truth.pose, site)
+                            && observed.plans.get(&truth.boat).is_some_and(|plan| {
+                                let hold = plan.final_pose();
+                                plan.waypoints().len() == 1
+                                    && (hold.x - site.x).hypot(hold.y - site.y) < 1e-6
+                                    && observed.time_s - plan.end_time_s() >= self.settled_s
+                            })
                     })
-                })
             })
             .count()
     }
+}
+
+/// Where the seed site goes so that the blueprint's bounding box has its west edge at
+/// `FIXED_WEST_EDGE_X_M` and its north edge on the pool's north wall.
+fn fixed_seed_location(blueprint: &Blueprint, seed: SiteId) -> Point {
+    let module = ModuleSize::POOL;
+    let height = blueprint.rows() as f64 * module.width;
+    let north_wall = WorldConfig::default().pool.max_y;
+    let seed_at = blueprint.positions(module)[seed];
+    Point::new(
+        FIXED_WEST_EDGE_X_M + seed_at.x,
+        north_wall - height + seed_at.y,
+    )
 }
 
 impl Scenario for Assembly {
@@ -112,22 +179,38 @@ impl Scenario for Assembly {
         &self.starts
     }
 
+    fn anchored(&self) -> Vec<Pose2> {
+        self.fixed.iter().map(|p| Pose2::new(p.x, p.y, 0.0)).collect()
+    }
+
     fn central_actors(&self) -> Vec<ActorLine> {
-        let args = [
+        let seed_site = if self.seeded_from_fixed {
+            "fixed".to_owned()
+        } else {
+            self.seed.to_string()
+        };
+        let mut args: Vec<String> = [
             ("--blueprint", self.blueprint.display().to_string()),
             ("--journal", self.journal.display().to_string()),
             ("--boats", self.starts.len().to_string()),
-            ("--seed-site", self.seed.to_string()),
-            ("--seed-x", SEED_LOCATION.x.to_string()),
-            ("--seed-y", SEED_LOCATION.y.to_string()),
-        ];
+            ("--seed-site", seed_site),
+            ("--seed-x", self.seed_location.x.to_string()),
+            ("--seed-y", self.seed_location.y.to_string()),
+        ]
+        .into_iter()
+        .flat_map(|(k, v)| [k.to_owned(), v])
+        .collect();
+        // Recycled boats go back where they started; `=` keeps a leading minus from reading as
+        // a flag.
+        args.extend(
+            self.starts
+                .iter()
+                .map(|p| format!("--home={},{},{}", p.x, p.y, p.heading)),
+        );
         vec![ActorLine {
             name: "coordinator".into(),
             kind: "coordinator".into(),
-            args: args
-                .into_iter()
-                .flat_map(|(k, v)| [k.to_owned(), v])
-                .collect(),
+            args,
         }]
     }
 
@@ -137,6 +220,21 @@ impl Scenario for Assembly {
 
     fn reached(&self, observed: &Observed) -> usize {
         self.filled(observed)
+    }
+
+    fn progress(&self, observed: &Observed) -> String {
+        const WIDTH: usize = 20;
+        let filled = self.filled(observed);
+        let bar = filled * WIDTH / self.sites.len().max(1);
+        let (attempts, failures) = observed
+            .progress
+            .map_or((0, 0), |p| (p.dock_attempts, p.dock_failures));
+        format!(
+            "[{}{}] {filled}/{} sites  docking attempts {attempts} ({failures} failed)",
+            "#".repeat(bar),
+            "-".repeat(WIDTH - bar),
+            self.sites.len()
+        )
     }
 
     fn summary(&self, observed: &Observed) -> Map<String, Value> {
@@ -162,7 +260,7 @@ impl Scenario for Assembly {
                 for change in changes() {
                     if let Change::Site {
                         site,
-                        state: SiteState::Filled { .. },
+                        state: SiteState::Filled { by: Holder::Boat(_) },
                     } = change
                     {
                         if let Some(n) = fills.get_mut(*site) {
@@ -170,7 +268,11 @@ impl Scenario for Assembly {
                         }
                     }
                 }
+                let recycled = changes()
+                    .filter(|c| matches!(c, Change::Recycled { .. }))
+                    .count();
                 map.insert("dock_attempts".into(), Value::from(judged));
+                map.insert("recycled".into(), Value::from(recycled));
                 map.insert("dock_failures".into(), Value::from(failed));
                 map.insert("journal_fills_per_site".into(), Value::from(fills));
             }
@@ -181,10 +283,27 @@ impl Scenario for Assembly {
         map
     }
 
+    fn structure(&self, observed: &Observed) -> Vec<Pose2> {
+        let near_a_site = |pose: &Pose2| {
+            self.sites
+                .iter()
+                .any(|s| (pose.x - s.x).hypot(pose.y - s.y) <= SITE_TOLERANCE_M)
+        };
+        let boats = observed.truth.iter().map(|t| t.pose);
+        observed
+            .modules
+            .iter()
+            .copied()
+            .chain(boats)
+            .filter(near_a_site)
+            .collect()
+    }
+
     fn marks(&self) -> Marks {
         Marks {
             goals: self.sites.iter().map(|s| (s.x, s.y)).collect(),
             virtual_obstacles: Vec::new(),
+            anchored: self.anchored(),
         }
     }
 }
@@ -211,7 +330,50 @@ mod tests {
                 .all(|s| (s.x - start.x).hypot(s.y - start.y) > 1.0));
         }
         assert_eq!(scenario.central_actors()[0].kind, "coordinator");
-        assert!(Assembly::new(Some(MAX_FREE + 2), None, &work).is_err());
+        assert!(scenario.anchored().is_empty());
+        assert!(
+            Assembly::new(Some(7), None, &work).is_err(),
+            "more boats than sites"
+        );
+        let _ = std::fs::remove_dir_all(&work);
+    }
+
+    #[test]
+    fn the_bridge_hangs_from_the_north_wall_inside_the_pool_with_six_motile_boats_clear_of_it() {
+        let work =
+            std::env::temp_dir().join(format!("flotilla-bridge-layout-{}", std::process::id()));
+        let bridge = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/blueprints/bridge33.txt"));
+        let scenario = Assembly::new(None, Some(bridge), &work).unwrap();
+        assert_eq!(scenario.starts.len(), PHASE_BOATS);
+        assert_eq!((scenario.sites.len(), scenario.anchored().len()), (33, 6));
+        let pool = WorldConfig::default().pool;
+        let module = ModuleSize::POOL;
+        let north = scenario
+            .fixed
+            .iter()
+            .map(|p| p.y + module.width / 2.0)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!((north - pool.max_y).abs() < 1e-9, "north ramp on the wall");
+        for p in scenario.sites.iter().chain(&scenario.fixed) {
+            assert!(p.x - module.length / 2.0 >= pool.min_x && p.x + module.length / 2.0 <= pool.max_x);
+            assert!(p.y - module.width / 2.0 >= pool.min_y - 1e-9);
+            for start in &scenario.starts {
+                assert!((p.x - start.x).hypot(p.y - start.y) > 0.5, "{start:?} clear of {p:?}");
+            }
+        }
+        let args = &scenario.central_actors()[0].args;
+        assert!(args.windows(2).any(|w| w[0] == "--seed-site" && w[1] == "fixed"));
+        assert_eq!(args.iter().filter(|a| a.starts_with("--home=")).count(), PHASE_BOATS);
+        let all_motile = Assembly::new(Some(33), Some(bridge), &work).unwrap();
+        for (k, a) in all_motile.starts.iter().enumerate() {
+            for b in &all_motile.starts[k + 1..] {
+                assert!((a.x - b.x).hypot(a.y - b.y) >= 0.4);
+            }
+            for p in all_motile.sites.iter().chain(&all_motile.fixed) {
+                assert!((p.x - a.x).hypot(p.y - a.y) > 0.5, "{a:?} clear of {p:?}");
+            }
+        }
+        assert!(Assembly::new(Some(34), Some(bridge), &work).is_err());
         let _ = std::fs::remove_dir_all(&work);
     }
 }

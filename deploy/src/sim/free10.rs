@@ -1,13 +1,18 @@
 //! Scenario free10 (paper VIII-1, Fig. 15): boats from arbitrary starts on the left of the
 //! 12.8 m x 3.7 m workspace to a ring on the right, around a virtual obstacle at (0, 0), crossing
 //! all four camera regions. The free10 planner actor plans with the trajectory planner; the run
-//! ends when every boat is within [`GOAL_TOLERANCE_M`] of its goal after its plan has ended.
+//! ends when every boat is within [`GOAL_TOLERANCE_M`] of its goal after its plan has ended, or
+//! at the run's simulated time limit.
+//!
+//! As the paper's quadrotor did, a shadow ([`DEFAULT_OCCLUSION`]) hides part of the route from
+//! every camera for a while; the localizer coasts the boats through it.
 //!
 //! Fleets of more than [`MAX_RING`] boats (for load tests) start on a grid on the left and go to a
 //! grid on the right: a ring that size would not fit in the pool.
 
 use std::f64::consts::PI;
 
+use flotilla_physics::camera::Occlusion;
 use flotilla_physics::{Pose2, Rect};
 use flotilla_planning::Point;
 use rand::{Rng, SeedableRng};
@@ -26,6 +31,19 @@ pub const VIRTUAL_OBSTACLE: Rect = Rect {
     max_y: 0.5,
 };
 pub const MAX_RING: usize = 12;
+/// A strip the cameras do not see into for 20 s, across the southern lanes west of the virtual
+/// obstacle while the boats pass there: 0.4 m along the route, so a boat coasts some 3.5 s. (A
+/// 1 m square, 8 s of coasting, drifts boats up to 0.6 m off their paths, into their neighbours.)
+pub const DEFAULT_OCCLUSION: Occlusion = Occlusion {
+    region: Rect {
+        min_x: -2.0,
+        min_y: -1.3,
+        max_x: -1.6,
+        max_y: -0.3,
+    },
+    start_s: 20.0,
+    end_s: 40.0,
+};
 /// Least distance between starts, so a boat turning in place clears its neighbours.
 const START_SEPARATION_M: f64 = 0.9;
 const RING_CENTRE: (f64, f64) = (4.4, 0.0);
@@ -192,7 +210,7 @@ impl Scenario for Free10 {
     }
 
     fn done(&self, observed: &Observed) -> bool {
-        self.arrived(observed) == self.boats
+        self.arrived(observed) == self.boats || observed.pool_ended()
     }
 
     fn reached(&self, observed: &Observed) -> usize {
@@ -215,6 +233,7 @@ impl Scenario for Free10 {
         Marks {
             goals: self.layout.goals.iter().map(|g| (g.x, g.y)).collect(),
             virtual_obstacles: vec![VIRTUAL_OBSTACLE],
+            anchored: Vec::new(),
         }
     }
 }
@@ -271,6 +290,34 @@ mod tests {
                 let crosses = boat.path.windows(2).any(|w| obstacle().blocks(w[0], w[1]));
                 assert!(!crosses, "boat {} crosses the obstacle", boat.boat);
             }
+        }
+    }
+
+    #[test]
+    fn the_default_shadow_lies_on_the_route_of_several_boats_while_it_lasts() {
+        use super::super::free10_planner::plan_fleet;
+        let shadow = DEFAULT_OCCLUSION;
+        for seed in 0..10 {
+            let layout = Layout::new(10, seed).unwrap();
+            let starts: Vec<Point> = layout.starts.iter().map(|p| Point::new(p.x, p.y)).collect();
+            // As the planner does by default: from the batch at 1 s, departures 4 s later.
+            let plans = plan_fleet(&starts, &layout, 0.12, 5.0).unwrap();
+            let crossing = plans
+                .iter()
+                .filter(|plan| {
+                    let trajectory =
+                        flotilla_control::Trajectory::new(plan.trajectory.clone()).unwrap();
+                    let (from, to) = (shadow.start_s as i32, shadow.end_s as i32);
+                    (from..to).any(|t| {
+                        let p = trajectory.sample(f64::from(t)).pose;
+                        shadow.region.contains(p.x, p.y)
+                    })
+                })
+                .count();
+            assert!(
+                crossing >= 2,
+                "seed {seed}: {crossing} boats cross the shadow"
+            );
         }
     }
 

@@ -1,6 +1,10 @@
-//! The free10 planner actor (central): once every boat has been seen, plans their trajectories to
-//! the goals with the trajectory planner, around the virtual obstacle, from where the boats were
-//! sensed; then repeats the plans (same `seq`) to keep the boats' commands fresh.
+//! The free10 planner actor (central): once every boat has been seen (and not before
+//! `--plan-after-s`), plans their trajectories to the goals with the trajectory planner, around
+//! the virtual obstacle, from where the boats were sensed; then repeats the plans (same `seq`) to
+//! keep the boats' commands fresh.
+//!
+//! Planning from a batch at a fixed simulated time rather than the first one this actor happens to
+//! see keeps a lock-step run the same when the planner starts late.
 
 use flotilla_control::Waypoint;
 use flotilla_messages::fleet::{plans_topic, poses_topic, BoatPlan, PoseBatch};
@@ -27,6 +31,9 @@ pub struct PlannerArgs {
     /// Seconds between repeats of the plans.
     #[arg(long, default_value_t = 0.5)]
     pub repeat_s: f64,
+    /// Plan from no pose batch older than this (simulated seconds).
+    #[arg(long, default_value_t = 1.0)]
+    pub plan_after_s: f64,
 }
 
 pub struct Planner {
@@ -97,6 +104,9 @@ impl Planner {
 
     fn on_batch(&mut self, batch: &PoseBatch) -> Result<(), ActorError> {
         if self.issued.is_empty() {
+            if batch.time_s < self.args.plan_after_s {
+                return Ok(());
+            }
             let mut starts = vec![None; self.args.boats];
             for pose in batch.poses.iter().filter(|p| !p.coasting) {
                 if let Some(start) = starts.get_mut(pose.boat as usize) {

@@ -4,14 +4,25 @@
 
 use std::fmt::Write as _;
 
-use flotilla_physics::camera::paper_rig;
+use flotilla_physics::camera::{paper_rig, Occlusion};
 use flotilla_physics::{Pose2, Rect};
 
+use super::free10::DEFAULT_OCCLUSION;
 use super::scenario::ActorLine;
 
 /// Heartbeat deadline of every simulated actor: generous, as dozens of debug-built processes
 /// share two cores.
 const HEARTBEAT_MS: u64 = 10_000;
+/// Simulated seconds per lock-step round: one boat control period.
+const LOCKSTEP_PERIOD_S: f64 = 0.04;
+
+/// `--sim-seconds`: a finite, positive number of simulated seconds.
+pub fn parse_sim_seconds(text: &str) -> Result<f64, String> {
+    text.parse::<f64>()
+        .ok()
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .ok_or_else(|| format!("`{text}` is not a positive number of seconds"))
+}
 
 /// What the manifests are made from.
 #[derive(Debug, Clone)]
@@ -26,7 +37,17 @@ pub struct Fleet {
     pub obstacles: Vec<Rect>,
     /// Land-anchored pieces (the blueprint's fixed `##` ramps), module-sized, heading given.
     pub anchored: Vec<Pose2>,
+    /// Boats per boat host (1: every boat its own computer, as in the pool).
+    pub boats_per_host: usize,
     pub extra: Vec<ActorLine>,
+    /// Lock-step pool, cameras, localizer and boats.
+    pub lockstep: bool,
+    /// The pool stops here (simulated seconds).
+    pub sim_seconds: Option<f64>,
+    /// Camera shadows given on the command line (else the scenario's default) ...
+    pub occlusions: Vec<Occlusion>,
+    /// ... unless there are to be none.
+    pub no_occlusion: bool,
 }
 
 impl Fleet {
@@ -36,6 +57,19 @@ impl Fleet {
 
     pub fn boat_host(&self, boat: usize) -> String {
         format!("{}b{boat}", self.run)
+    }
+
+    /// The shadows every camera gets: those given, else free10's default when its planner runs.
+    pub fn camera_occlusions(&self) -> Vec<Occlusion> {
+        if self.no_occlusion {
+            Vec::new()
+        } else if !self.occlusions.is_empty() {
+            self.occlusions.clone()
+        } else if self.extra.iter().any(|a| a.kind == "free10-planner") {
+            vec![DEFAULT_OCCLUSION]
+        } else {
+            Vec::new()
+        }
     }
 
     fn endpoint(&self) -> String {
@@ -66,8 +100,22 @@ impl Fleet {
             ));
         }
         for piece in &self.anchored {
-            pool.push(format!("--anchored={},{},{}", piece.x, piece.y, piece.heading));
+            pool.push(format!(
+                "--anchored={},{},{}",
+                piece.x, piece.y, piece.heading
+            ));
         }
+        if self.lockstep {
+            pool.extend([
+                "--lockstep".to_owned(),
+                "--truth-period-s".to_owned(),
+                LOCKSTEP_PERIOD_S.to_string(),
+            ]);
+        }
+        if let Some(until) = self.sim_seconds {
+            pool.extend(["--until-s".to_owned(), until.to_string()]);
+        }
+        let occlusions = self.camera_occlusions();
         child(&mut toml, "pool", "pool", &pool);
         for camera in paper_rig(false) {
             let mut args = vec![
@@ -79,9 +127,29 @@ impl Fleet {
             if self.calibration_error {
                 args.push("--calibration-error".to_owned());
             }
+            if self.lockstep {
+                args.push("--lockstep".to_owned());
+            }
+            for o in &occlusions {
+                let r = o.region;
+                args.push(format!(
+                    "--occlusion={},{},{},{},{},{}",
+                    (r.min_x + r.max_x) / 2.0,
+                    (r.min_y + r.max_y) / 2.0,
+                    r.max_x - r.min_x,
+                    r.max_y - r.min_y,
+                    o.start_s,
+                    o.end_s
+                ));
+            }
             child(&mut toml, &format!("camera-{}", camera.id), "camera", &args);
         }
-        child(&mut toml, "localizer", "localizer", &[]);
+        let lockstep: &[String] = if self.lockstep {
+            &["--lockstep".to_owned()]
+        } else {
+            &[]
+        };
+        child(&mut toml, "localizer", "localizer", lockstep);
         child(
             &mut toml,
             "distributor",
@@ -99,23 +167,40 @@ impl Fleet {
         toml
     }
 
-    pub fn boat_manifest(&self, boat: usize) -> String {
-        let mut toml = header(&self.boat_host(boat), "client", "connect", &self.endpoint());
+    /// Boat hosts: one per boat, or one per `boats_per_host` boats.
+    pub fn boat_hosts(&self) -> usize {
+        self.starts.len().div_ceil(self.boats_per_host.max(1))
+    }
+
+    /// The boats on boat host `host`.
+    fn boats_of(&self, host: usize) -> std::ops::Range<usize> {
+        let k = self.boats_per_host.max(1);
+        host * k..((host + 1) * k).min(self.starts.len())
+    }
+
+    pub fn boat_manifest(&self, host: usize) -> String {
+        let mut toml = header(&self.boat_host(host), "client", "connect", &self.endpoint());
         child(&mut toml, "gateway", "gateway", &[]);
-        child(
-            &mut toml,
-            "boat",
-            "boat",
-            &[
+        let boats = self.boats_of(host);
+        let shared = boats.len() > 1;
+        for boat in boats.clone() {
+            let mut args = vec![
                 "--id".to_owned(),
                 boat.to_string(),
                 "--speed".to_owned(),
                 self.speed.to_string(),
-            ],
-        );
-        bridge(&mut toml, &format!("flotilla/boat/{boat}/pose"), "in");
-        bridge(&mut toml, &format!("flotilla/boat/{boat}/plan"), "in");
-        bridge(&mut toml, &format!("flotilla/boat/{boat}/actuation"), "out");
+            ];
+            if self.lockstep {
+                args.push("--lockstep".to_owned());
+            }
+            let name = if shared { format!("boat-{boat}") } else { "boat".to_owned() };
+            child(&mut toml, &name, "boat", &args);
+        }
+        for boat in boats {
+            bridge(&mut toml, &format!("flotilla/boat/{boat}/pose"), "in");
+            bridge(&mut toml, &format!("flotilla/boat/{boat}/plan"), "in");
+            bridge(&mut toml, &format!("flotilla/boat/{boat}/actuation"), "out");
+        }
         toml
     }
 }
@@ -156,12 +241,71 @@ mod tests {
             starts: vec![Pose2::new(-5.0, 1.0, 0.5), Pose2::new(-4.0, -1.0, -0.5)],
             obstacles: vec![Rect::centred(0.0, 0.0, 1.0, 1.0)],
             anchored: vec![Pose2::new(3.0, 1.0, 0.0)],
+            boats_per_host: 1,
             extra: vec![ActorLine {
                 name: "planner".into(),
                 kind: "free10-planner".into(),
                 args: vec!["--boats".into(), "2".into()],
             }],
+            lockstep: true,
+            sim_seconds: Some(12.5),
+            occlusions: vec![Occlusion {
+                region: Rect::centred(-2.0, 0.5, 1.0, 1.0),
+                start_s: 10.0,
+                end_s: 30.0,
+            }],
+            no_occlusion: false,
         }
+    }
+
+    fn args_of<'m>(manifest: &'m Manifest, name: &str) -> &'m [String] {
+        let child = manifest.children.iter().find(|c| c.name == name).unwrap();
+        let ChildKind::Actor(actor) = &child.kind else {
+            panic!("{name} is an actor")
+        };
+        &actor.args
+    }
+
+    #[test]
+    fn lock_step_the_time_limit_and_the_shadows_reach_the_actors_that_need_them() {
+        let fleet = fleet();
+        let central =
+            Manifest::parse(Path::new("central.toml"), &fleet.central_manifest()).unwrap();
+        let pool = args_of(&central, "pool");
+        assert!(
+            pool.windows(2).any(|w| w == ["--until-s", "12.5"]),
+            "{pool:?}"
+        );
+        assert!(pool.iter().any(|a| a == "--lockstep"));
+        for camera in ["camera-0", "camera-3"] {
+            let args = args_of(&central, camera);
+            assert!(args.iter().any(|a| a == "--lockstep"));
+            assert!(
+                args.iter().any(|a| a == "--occlusion=-2,0.5,1,1,10,30"),
+                "{args:?}"
+            );
+        }
+        assert_eq!(args_of(&central, "localizer"), ["--lockstep"]);
+        let boat = Manifest::parse(Path::new("boat.toml"), &fleet.boat_manifest(0)).unwrap();
+        assert!(args_of(&boat, "boat").iter().any(|a| a == "--lockstep"));
+    }
+
+    #[test]
+    fn free10_has_its_default_shadow_unless_shadows_are_given_or_switched_off() {
+        let mut fleet = fleet();
+        fleet.extra[0].kind = "free10-planner".into();
+        let given = fleet.occlusions.clone();
+        assert_eq!(fleet.camera_occlusions(), given);
+        fleet.occlusions.clear();
+        assert_eq!(fleet.camera_occlusions(), [DEFAULT_OCCLUSION]);
+        fleet.no_occlusion = true;
+        assert!(fleet.camera_occlusions().is_empty());
+        fleet.no_occlusion = false;
+        fleet.extra.clear();
+        assert!(
+            fleet.camera_occlusions().is_empty(),
+            "other scenarios have none"
+        );
     }
 
     #[test]
@@ -232,5 +376,21 @@ mod tests {
         assert_eq!(out, ["flotilla/boat/1/actuation"]);
         let link = manifest.link.unwrap();
         assert_eq!(link.connect, ["tcp/127.0.0.1:7999"]);
+    }
+
+    #[test]
+    fn boats_shared_on_a_host_each_run_their_own_process_behind_one_gateway() {
+        let fleet = Fleet {
+            starts: vec![Pose2::new(0.0, 0.0, 0.0); 5],
+            boats_per_host: 2,
+            ..fleet()
+        };
+        assert_eq!(fleet.boat_hosts(), 3);
+        let manifest = Manifest::parse(Path::new("boat.toml"), &fleet.boat_manifest(1)).unwrap();
+        let names: Vec<&str> = manifest.children.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["gateway", "boat-2", "boat-3"]);
+        assert_eq!(manifest.bridges.len(), 6);
+        let last = Manifest::parse(Path::new("boat.toml"), &fleet.boat_manifest(2)).unwrap();
+        assert_eq!(last.children.len(), 2, "the last host holds the one boat left");
     }
 }

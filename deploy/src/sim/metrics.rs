@@ -1,7 +1,7 @@
 //! The run's figures, computed from the pool's truth: separation, collisions, tracking error and
 //! localization error.
 
-use std::collections::{HashSet, VecDeque};
+use std::collections::{HashMap, HashSet, VecDeque};
 
 use flotilla_physics::{BodyId, GroundTruth, Pose2, WorldEvent};
 
@@ -39,37 +39,68 @@ pub fn min_separation(boats: &[GroundTruth]) -> Option<f64> {
     least
 }
 
-/// Boat-to-boat collisions: each pair of boats that touched counts once, unless the two docked
-/// to each other or both were already part of the structure when they touched (modules that
-/// share a row sit end to end, and a docking boat meets its neighbours).
+/// Contacts between a boat and another boat or a passive module: each pair counts once, unless
+/// the two docked to each other or both were already part of the structure when they touched
+/// (modules that share a row sit end to end, and a docking boat meets its neighbours). A contact
+/// that closed faster than [`COLLISION_SPEED_M_S`] is a collision; slower ones are touches
+/// (boats brushing as they pass at station-keeping speed).
 #[derive(Debug, Clone, Default)]
 pub struct Collisions {
-    in_structure: HashSet<u32>,
-    docked_pairs: HashSet<(u32, u32)>,
-    touched_pairs: HashSet<(u32, u32)>,
+    log: Vec<Collision>,
+    in_structure: HashSet<BodyId>,
+    docked_pairs: HashSet<(BodyId, BodyId)>,
+    /// Each touching pair and the fastest closing speed it touched with.
+    touched_pairs: HashMap<(BodyId, BodyId), f64>,
 }
 
-fn pair(a: u32, b: u32) -> (u32, u32) {
+/// One collision: when, between which bodies, how fast they closed.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Collision {
+    pub time_s: f64,
+    pub a: BodyId,
+    pub b: BodyId,
+    pub closing_speed_m_s: f64,
+}
+
+/// Half the boats' typical commanded speed (0.1 m/s).
+pub const COLLISION_SPEED_M_S: f64 = 0.05;
+
+fn pair(a: BodyId, b: BodyId) -> (BodyId, BodyId) {
     (a.min(b), a.max(b))
 }
 
+fn hull(body: BodyId) -> bool {
+    matches!(body, BodyId::Boat(_) | BodyId::Module(_))
+}
+
 impl Collisions {
-    pub fn observe(&mut self, events: &[WorldEvent]) {
+    /// Takes the events of the truth frame at `time_s`.
+    pub fn observe(&mut self, time_s: f64, events: &[WorldEvent]) {
         for event in events {
             match *event {
                 WorldEvent::Captured { male, female, .. } | WorldEvent::Docked { male, female } => {
-                    for body in [male, female] {
-                        if let BodyId::Boat(boat) = body {
-                            self.in_structure.insert(boat);
-                        }
-                    }
-                    if let (BodyId::Boat(a), BodyId::Boat(b)) = (male, female) {
-                        self.docked_pairs.insert(pair(a, b));
-                    }
+                    self.in_structure.extend([male, female]);
+                    self.docked_pairs.insert(pair(male, female));
                 }
-                WorldEvent::ContactBegan { a: BodyId::Boat(a), b: BodyId::Boat(b) } => {
+                WorldEvent::Recycled { boat, module } => {
+                    // The boat is put back outside; its module stays in the structure.
+                    self.in_structure.remove(&BodyId::Boat(boat));
+                    self.in_structure.insert(BodyId::Module(module));
+                }
+                WorldEvent::ContactBegan {
+                    a,
+                    b,
+                    closing_speed_m_s,
+                } if hull(a)
+                    && hull(b)
+                    && matches!((a, b), (BodyId::Boat(_), _) | (_, BodyId::Boat(_))) =>
+                {
                     if !(self.in_structure.contains(&a) && self.in_structure.contains(&b)) {
-                        self.touched_pairs.insert(pair(a, b));
+                        let fastest = self.touched_pairs.entry(pair(a, b)).or_insert(0.0);
+                        if *fastest <= COLLISION_SPEED_M_S && closing_speed_m_s > COLLISION_SPEED_M_S {
+                            self.log.push(Collision { time_s, a, b, closing_speed_m_s });
+                        }
+                        *fastest = fastest.max(closing_speed_m_s);
                     }
                 }
                 _ => {}
@@ -77,8 +108,30 @@ impl Collisions {
         }
     }
 
+    fn undocked(&self) -> impl Iterator<Item = f64> + '_ {
+        self.touched_pairs
+            .iter()
+            .filter(|(p, _)| !self.docked_pairs.contains(p))
+            .map(|(_, &speed)| speed)
+    }
+
+    /// Pairs that hit each other faster than [`COLLISION_SPEED_M_S`].
     pub fn count(&self) -> usize {
-        self.touched_pairs.iter().filter(|p| !self.docked_pairs.contains(p)).count()
+        self.undocked().filter(|&s| s > COLLISION_SPEED_M_S).count()
+    }
+
+    /// Each colliding pair's first collision, in order.
+    pub fn log(&self) -> Vec<Collision> {
+        self.log
+            .iter()
+            .filter(|c| !self.docked_pairs.contains(&pair(c.a, c.b)))
+            .copied()
+            .collect()
+    }
+
+    /// Pairs that touched, at any speed.
+    pub fn touches(&self) -> usize {
+        self.undocked().count()
     }
 }
 
@@ -168,13 +221,21 @@ mod tests {
     }
 
     #[test]
-    fn only_contacts_between_two_boats_are_collisions_and_each_pair_counts_once() {
-        let touch = |a, b| WorldEvent::ContactBegan { a: BodyId::Boat(a), b: BodyId::Boat(b) };
+    fn only_contacts_of_a_boat_with_a_boat_or_module_count_and_each_pair_counts_once() {
+        let touch = |a, b| WorldEvent::ContactBegan {
+            a: BodyId::Boat(a),
+            b: BodyId::Boat(b),
+            closing_speed_m_s: 0.2,
+        };
         let mut collisions = Collisions::default();
-        collisions.observe(&[
+        collisions.observe(0.0, &[
             touch(0, 1),
             touch(1, 0),
-            WorldEvent::ContactBegan { a: BodyId::Boat(0), b: BodyId::Anchored(0) },
+            WorldEvent::ContactBegan {
+                a: BodyId::Boat(0),
+                b: BodyId::Anchored(0),
+                closing_speed_m_s: 0.2,
+            },
             WorldEvent::WallContact { boat: 2 },
         ]);
         assert_eq!(collisions.count(), 1);
@@ -182,14 +243,46 @@ mod tests {
 
     #[test]
     fn boats_that_dock_together_or_already_belong_to_the_structure_do_not_collide() {
-        let touch = |a, b| WorldEvent::ContactBegan { a: BodyId::Boat(a), b: BodyId::Boat(b) };
+        let touch = |a, b| WorldEvent::ContactBegan {
+            a: BodyId::Boat(a),
+            b: BodyId::Boat(b),
+            closing_speed_m_s: 0.2,
+        };
         let dock = |a, b| WorldEvent::Docked { male: BodyId::Boat(a), female: BodyId::Boat(b) };
         let mut collisions = Collisions::default();
-        collisions.observe(&[touch(0, 1)]);
-        collisions.observe(&[dock(1, 0), dock(2, 0)]);
+        collisions.observe(0.0, &[touch(0, 1)]);
+        collisions.observe(0.0, &[dock(1, 0), dock(2, 0)]);
         // 1 and 2 share a row: both in the structure, touching end to end.
-        collisions.observe(&[touch(1, 2), touch(3, 0)]);
+        collisions.observe(0.0, &[touch(1, 2), touch(3, 0)]);
         assert_eq!(collisions.count(), 1, "only the free boat 3 hitting the structure");
+    }
+
+    #[test]
+    fn a_slow_brush_is_a_touch_not_a_collision() {
+        let contact = |a, b, speed| WorldEvent::ContactBegan {
+            a: BodyId::Boat(a),
+            b: BodyId::Boat(b),
+            closing_speed_m_s: speed,
+        };
+        let mut collisions = Collisions::default();
+        collisions.observe(0.0, &[contact(0, 1, 0.01), contact(2, 3, COLLISION_SPEED_M_S * 2.0)]);
+        assert_eq!((collisions.count(), collisions.touches()), (1, 2));
+    }
+
+    #[test]
+    fn a_recycled_boat_leaves_the_structure_and_its_module_stays() {
+        let mut collisions = Collisions::default();
+        collisions.observe(0.0, &[
+            WorldEvent::Docked { male: BodyId::Boat(1), female: BodyId::Anchored(0) },
+            WorldEvent::Recycled { boat: 1, module: 0 },
+            WorldEvent::ContactBegan { a: BodyId::Boat(1), b: BodyId::Module(0), closing_speed_m_s: 0.2 },
+        ]);
+        assert_eq!(collisions.count(), 1, "the boat, back outside, hit the structure");
+        collisions.observe(0.0, &[
+            WorldEvent::Docked { male: BodyId::Module(0), female: BodyId::Boat(2) },
+            WorldEvent::ContactBegan { a: BodyId::Boat(2), b: BodyId::Module(0), closing_speed_m_s: 0.2 },
+        ]);
+        assert_eq!(collisions.count(), 1, "a boat docked to a module touches it");
     }
 
     #[test]

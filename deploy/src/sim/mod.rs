@@ -17,6 +17,7 @@ mod hosts;
 mod metrics;
 mod monitor;
 mod scenario;
+pub mod station;
 mod svg;
 
 use std::io::Write as _;
@@ -49,13 +50,16 @@ pub enum ScenarioName {
     Free10,
     /// The coordinator assembles a blueprint (default: the island of six) and holds it on station.
     Assembly,
+    /// Load test: up to 100 boats on a grid, each shuttling on its own line for a minute.
+    Station,
 }
 
 #[derive(clap::Args)]
 pub struct Args {
     #[arg(long, value_enum, default_value = "assembly")]
     scenario: ScenarioName,
-    /// Boats in the pool (free10: 10; assembly: one per site of the blueprint).
+    /// Boats in the pool (free10: 10; assembly: one per site, or six for a blueprint with fixed
+    /// pieces; station: 10).
     #[arg(long)]
     boats: Option<usize>,
     /// Scenario assembly: the blueprint to assemble (default: the island of six).
@@ -76,6 +80,24 @@ pub struct Args {
     /// period (kinds: coordinator, free10-planner, localizer, distributor, camera, gateway, boat).
     #[arg(long)]
     chaos: Option<chaos::ChaosSpec>,
+    /// Lock step: the pool advances only when every actor of the loop has answered, so the same
+    /// seed gives the same run (see the README).
+    #[arg(long)]
+    lockstep: bool,
+    /// End the run at this simulated time.
+    #[arg(long, value_parser = hosts::parse_sim_seconds)]
+    sim_seconds: Option<f64>,
+    /// A camera shadow `centre_x,centre_y,width,height,from_s,to_s` (m, pool seconds) every camera
+    /// loses its detections in; repeat per shadow. Replaces the scenario's default shadow.
+    #[arg(long = "occlusion", value_parser = flotilla_pool_sim::args::parse_occlusion, allow_hyphen_values = true)]
+    occlusions: Vec<flotilla_physics::camera::Occlusion>,
+    /// No camera shadow, not even the scenario's default.
+    #[arg(long)]
+    no_occlusion: bool,
+    /// Boats per simulated boat computer (default 1: one host, gateway and zenoh session per
+    /// boat). More per host saves a gateway each for load tests.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    boats_per_host: u64,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -111,6 +133,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.blueprint.as_deref(),
             &out.join("journal"),
         )?),
+        ScenarioName::Station => Box::new(station::Station::new(args.boats.unwrap_or(10))?),
     };
     let fleet = Fleet {
         run: format!("sim{}", std::process::id()),
@@ -121,14 +144,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         starts: scenario.start_poses().to_vec(),
         obstacles: scenario.obstacles(),
         anchored: scenario.anchored(),
+        boats_per_host: args.boats_per_host as usize,
         extra: scenario.central_actors(),
+        lockstep: args.lockstep,
+        sim_seconds: args.sim_seconds,
+        occlusions: args.occlusions.clone(),
+        no_occlusion: args.no_occlusion,
     };
     let mut manifests = vec![write_manifest(&out, "central", &fleet.central_manifest())?];
-    for boat in 0..fleet.starts.len() {
+    for host in 0..fleet.boat_hosts() {
         manifests.push(write_manifest(
             &out,
-            &format!("boat-{boat}"),
-            &fleet.boat_manifest(boat),
+            &format!("boat-{host}"),
+            &fleet.boat_manifest(host),
         )?);
     }
 
@@ -191,6 +219,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             finished = true;
             break;
         }
+        // `--sim-seconds` reached: the run ends as far as it got.
+        if monitor.observed.pool_ended() {
+            break;
+        }
     }
     let wall_seconds = started.elapsed().as_secs_f64();
     eprintln!();
@@ -220,7 +252,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         std::fs::write(out.join("summary.json"), format!("{summary:#}\n")).and_then(|()| {
             std::fs::write(
                 out.join("paths.svg"),
-                svg::render(&pool, &observed.sensed, &scenario.marks()),
+                svg::render(
+                    &pool,
+                    &observed.sensed,
+                    &scenario.marks(),
+                    &scenario.structure(observed),
+                ),
             )
         });
     drop(monitor);
@@ -292,14 +329,11 @@ fn progress(scenario: &dyn Scenario, monitor: &Monitor, wall: Duration, restarts
     let o = &monitor.observed;
     let wall = wall.as_secs_f64();
     let line = format!(
-        "\rsim {:7.1} s  wall {:6.1} s  x{:4.2}  reached {}/{}  min sep {:.2} m  collisions {}  restarts {}   ",
+        "\rsim {:7.1} s  wall {:6.1} s  x{:4.2}  {}  restarts {}   ",
         o.time_s,
         wall,
         o.time_s / wall.max(1e-9),
-        scenario.reached(o),
-        scenario.start_poses().len(),
-        o.min_separation_m.unwrap_or(f64::NAN),
-        o.collisions,
+        scenario.progress(o),
         restarts
     );
     let mut stderr = std::io::stderr();
@@ -321,6 +355,8 @@ fn summary(
         "boats": scenario.start_poses().len(),
         "reached": scenario.reached(o),
         "collisions": o.collisions,
+        "touches": o.touches,
+        "collision_log": o.collision_log,
         "min_separation_m": o.min_separation_m,
         "max_tracking_error_m": o.max_tracking_error_m,
         "localization_rmse_m": o.kalman.value(),
@@ -335,7 +371,11 @@ fn summary(
         "calibration_error": args.calibration_error,
     });
     if let Value::Object(map) = &mut summary {
+        map.extend(o.pool_summary());
         map.extend(scenario.summary(o));
+        // A restarted actor or a stalled round changes the run without the digest saying why.
+        let repeatable = map["lockstep"] == true && map["lockstep_stalls"] == 0 && restarts == 0;
+        map.insert("repeatable".into(), json!(repeatable));
     }
     summary
 }

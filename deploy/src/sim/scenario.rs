@@ -19,11 +19,13 @@ pub struct ActorLine {
     pub args: Vec<String>,
 }
 
-/// Things the SVG draws besides the paths: goals and virtual (planning-only) obstacles.
+/// Things the SVG draws besides the paths: goals, virtual (planning-only) obstacles and
+/// land-anchored pieces.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Marks {
     pub goals: Vec<(f64, f64)>,
     pub virtual_obstacles: Vec<Rect>,
+    pub anchored: Vec<Pose2>,
 }
 
 pub trait Scenario {
@@ -49,9 +51,25 @@ pub trait Scenario {
     /// Boats that reached their goals (the summary's `reached`).
     fn reached(&self, observed: &Observed) -> usize;
 
+    /// The scenario's part of the progress line.
+    fn progress(&self, observed: &Observed) -> String {
+        format!(
+            "reached {}/{}  min sep {:.2} m  collisions {}",
+            self.reached(observed),
+            self.start_poses().len(),
+            observed.min_separation_m.unwrap_or(f64::NAN),
+            observed.collisions
+        )
+    }
+
     /// Fields the scenario adds to the summary.
     fn summary(&self, _observed: &Observed) -> Map<String, Value> {
         Map::new()
+    }
+
+    /// Where the modules of the structure ended (drawn in the SVG).
+    fn structure(&self, _observed: &Observed) -> Vec<Pose2> {
+        Vec::new()
     }
 
     fn marks(&self) -> Marks {

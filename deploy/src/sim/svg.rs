@@ -1,11 +1,13 @@
 //! The SVG of a run, like the paper's Fig. 15: the sensed paths over the pool, the cameras'
-//! regions and boundaries, the goals and any virtual obstacles.
+//! regions and boundaries, the goals, any virtual obstacles, and the modules of the final
+//! structure (land-anchored pieces darker).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use flotilla_physics::camera::paper_rig;
-use flotilla_physics::Rect;
+use flotilla_physics::{Pose2, Rect};
+use flotilla_planning::ModuleSize;
 
 use super::scenario::Marks;
 
@@ -16,8 +18,14 @@ const COLOURS: [&str; 10] = [
     "#bcbd22", "#17becf",
 ];
 
-/// The picture of `pool` with `paths` (by boat, world metres) and `marks`.
-pub fn render(pool: &Rect, paths: &BTreeMap<u32, Vec<(f64, f64)>>, marks: &Marks) -> String {
+/// The picture of `pool` with `paths` (by boat, each boat's in pieces; world metres), `marks`
+/// and the module footprints of `structure`.
+pub fn render(
+    pool: &Rect,
+    paths: &BTreeMap<u32, Vec<Vec<(f64, f64)>>>,
+    marks: &Marks,
+    structure: &[Pose2],
+) -> String {
     let width = (pool.max_x - pool.min_x) * PX_PER_M + 2.0 * MARGIN_PX;
     let height = (pool.max_y - pool.min_y) * PX_PER_M + 2.0 * MARGIN_PX;
     // World y points up, SVG y down.
@@ -68,6 +76,27 @@ pub fn render(pool: &Rect, paths: &BTreeMap<u32, Vec<(f64, f64)>>, marks: &Marks
             r##"fill="#f4cccc" stroke="#c00" stroke-dasharray="2 2""##,
         );
     }
+    let module = ModuleSize::POOL;
+    let footprint = |svg: &mut String, pose: &Pose2, style: &str| {
+        // SVG rotates clockwise in its y-down frame: world headings turn the other way.
+        let _ = writeln!(
+            svg,
+            r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" transform="rotate({:.2} {:.1} {:.1})" {style}/>"#,
+            px(pose.x) - module.length * PX_PER_M / 2.0,
+            py(pose.y) - module.width * PX_PER_M / 2.0,
+            module.length * PX_PER_M,
+            module.width * PX_PER_M,
+            -pose.heading.to_degrees(),
+            px(pose.x),
+            py(pose.y)
+        );
+    };
+    for piece in &marks.anchored {
+        footprint(&mut svg, piece, r##"fill="#8a7f70" stroke="#333""##);
+    }
+    for pose in structure {
+        footprint(&mut svg, pose, r##"fill="#d9c9a3" stroke="#6b5a36""##);
+    }
     for &(x, y) in &marks.goals {
         let _ = writeln!(
             svg,
@@ -76,18 +105,20 @@ pub fn render(pool: &Rect, paths: &BTreeMap<u32, Vec<(f64, f64)>>, marks: &Marks
             py(y)
         );
     }
-    for (&boat, path) in paths {
+    for (&boat, pieces) in paths {
         let colour = COLOURS[boat as usize % COLOURS.len()];
-        let points: Vec<String> = path
-            .iter()
-            .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y)))
-            .collect();
-        let _ = writeln!(
-            svg,
-            r#"<polyline fill="none" stroke="{colour}" stroke-width="1.5" points="{}"/>"#,
-            points.join(" ")
-        );
-        if let Some(&(x, y)) = path.first() {
+        for piece in pieces.iter().filter(|p| !p.is_empty()) {
+            let points: Vec<String> = piece
+                .iter()
+                .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y)))
+                .collect();
+            let _ = writeln!(
+                svg,
+                r#"<polyline fill="none" stroke="{colour}" stroke-width="1.5" points="{}"/>"#,
+                points.join(" ")
+            );
+        }
+        if let Some(&(x, y)) = pieces.iter().find_map(|p| p.first()) {
             let _ = writeln!(
                 svg,
                 r#"<text x="{:.1}" y="{:.1}" fill="{colour}">{boat}</text>"#,
@@ -105,19 +136,24 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_path_camera_boundary_and_goal_is_drawn() {
+    fn every_path_camera_boundary_goal_and_module_is_drawn() {
         let pool = Rect::centred(0.0, 0.0, 12.8, 3.7);
-        let paths = BTreeMap::from([(0, vec![(-5.0, 0.0), (5.0, 0.0)]), (1, vec![(-5.0, 1.0)])]);
+        let paths = BTreeMap::from([
+            (0, vec![vec![(-5.0, 0.0), (5.0, 0.0)]]),
+            (1, vec![vec![(-5.0, 1.0)], vec![], vec![(2.0, 1.0), (2.5, 1.0)]]),
+        ]);
         let marks = Marks {
             goals: vec![(4.0, 0.0), (4.0, 1.0)],
             virtual_obstacles: vec![Rect::centred(0.0, 0.0, 1.0, 1.0)],
+            anchored: vec![Pose2::new(2.0, 1.0, 0.0)],
         };
-        let svg = render(&pool, &paths, &marks);
-        assert_eq!(svg.matches("<polyline").count(), 2);
+        let svg = render(&pool, &paths, &marks, &[Pose2::new(1.0, 1.0, 0.3)]);
+        assert_eq!(svg.matches("<polyline").count(), 3, "one per non-empty piece");
         assert_eq!(svg.matches("<circle").count(), 2);
         assert_eq!(svg.matches("<line").count(), 3);
-        // Pool, four cameras, one obstacle.
-        assert_eq!(svg.matches("<rect").count(), 6);
+        // Pool, four cameras, one obstacle, one anchored piece, one module.
+        assert_eq!(svg.matches("<rect").count(), 8);
+        assert_eq!(svg.matches("rotate(").count(), 2);
         // x = -5 m is 1.4 m from the pool's west wall.
         assert!(svg.contains(&format!("{:.1},", MARGIN_PX + 1.4 * PX_PER_M)));
     }
