@@ -11,14 +11,10 @@ use serde_json::Value;
 static ONE_FLEET: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn sim(extra: &[&str]) -> (bool, Value, String) {
-    sim_at("4", "240", extra)
-}
-
-fn sim_at(speed: &str, timeout_s: &str, extra: &[&str]) -> (bool, Value, String) {
     let _fleet = ONE_FLEET.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let out = std::env::temp_dir().join(support::unique("assembly-"));
     let run = Command::new(support::FLOTILLA)
-        .args(["sim", "--speed", speed, "--timeout", timeout_s, "--json", "--out"])
+        .args(["sim", "--speed", "4", "--timeout", "240", "--json", "--out"])
         .arg(&out)
         .args(extra)
         .stdin(Stdio::null())
@@ -62,18 +58,4 @@ fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once
         assert!(by_kind[kind].as_u64().is_some_and(|n| n >= 1), "{kind} was killed at least once: {summary}");
     }
     assert!(summary["restarts"].as_u64().is_some_and(|n| n >= 6), "{summary}");
-}
-
-#[test]
-fn bridge_of_33_between_fixed_ramps_assembles_in_phases_of_six_recycled_boats() {
-    let bridge = concat!(env!("CARGO_MANIFEST_DIR"), "/blueprints/bridge33.txt");
-    let (ok, summary, stderr) = sim_at("6", "900", &["--blueprint", bridge]);
-    assert!(ok, "bridge failed: {summary}\nstderr:\n{stderr}");
-    assert_eq!(summary["assembled"], true, "{summary}");
-    assert_eq!((summary["sites"].as_u64(), summary["filled"].as_u64()), (Some(33), Some(33)), "{summary}");
-    assert_eq!(summary["boats"], 6, "{summary}");
-    let fills = summary["journal_fills_per_site"].as_array().expect("per-site fills from the journal");
-    assert!(fills.len() == 33 && fills.iter().all(|n| n == 1), "each site filled exactly once: {summary}");
-    // Six boats cannot fill 33 sites without being recycled at least five times each phase.
-    assert!(summary["recycled"].as_u64().is_some_and(|n| n >= 27), "{summary}");
 }

@@ -69,10 +69,15 @@ pub struct Coordinator {
     recycles: EncodedPublisher<Recycle>,
     progress: EncodedPublisher<AssemblyProgress>,
     repeat: flotilla_runtime::TimerId,
+    /// Fleet time of the last repeat of the plans.
+    repeated_s: f64,
     reported: Option<AssemblyProgress>,
 }
 
-/// Boats' commands go stale after a second without one; plans are repeated faster.
+/// Boats' commands go stale after a second of fleet time without one, so plans are repeated
+/// every `REPEAT_S` of fleet time (the pose batches' clock: a simulation faster than real time
+/// needs them faster in wall time), and every `REPEAT_PERIOD` of wall time when no poses come.
+const REPEAT_S: f64 = 0.4;
 const REPEAT_PERIOD: Duration = Duration::from_millis(500);
 
 impl Coordinator {
@@ -127,6 +132,7 @@ impl Coordinator {
             recycles: setup.publish_encoded(&recycle_topic())?,
             progress: setup.publish_encoded(&progress_topic())?,
             repeat,
+            repeated_s: f64::NEG_INFINITY,
             reported: None,
         })
     }
@@ -134,6 +140,14 @@ impl Coordinator {
     fn send(plans: &mut EncodedPublisher<BoatPlan>, plan: &BoatPlan) {
         if let Err(e) = plans.send(plan) {
             tracing::warn!(target: "flotilla::coordinator", boat = plan.boat, error = ?e, "plan not sent");
+        }
+    }
+
+    /// Every held plan and pending recycle request again, to keep the boats' commands fresh.
+    fn repeat_plans(&mut self) {
+        self.send_recycles();
+        for plan in self.assembly.current_plans() {
+            Self::send(&mut self.plans, plan);
         }
     }
 
@@ -165,14 +179,15 @@ impl Coordinator {
 impl Actor for Coordinator {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
         if wake == Wake::Timer(self.repeat) {
-            self.send_recycles();
-            for plan in self.assembly.current_plans() {
-                Self::send(&mut self.plans, plan);
-            }
+            self.repeat_plans();
             self.report(true);
             return Ok(Flow::Continue);
         }
         while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
+            if batch.time_s - self.repeated_s >= REPEAT_S {
+                self.repeated_s = batch.time_s;
+                self.repeat_plans();
+            }
             let poses = batch.poses.iter().map(|p| (p.boat, p.estimate.pose));
             // A journal that cannot be written is fatal: acting on an unrecorded decision could
             // fill a site twice after a restart.

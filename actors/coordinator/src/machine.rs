@@ -30,6 +30,8 @@ use crate::state::{
 
 /// A returning boat seen this close to its home is free again.
 pub const HOME_TOLERANCE_M: f64 = 0.15;
+/// A returning boat this far from its site has been swapped for a module by the pool.
+const SWAPPED_M: f64 = 0.5;
 /// A boat waiting at a standoff point keeps this far from every piece.
 const STANDOFF_CLEARANCE_M: f64 = 0.02;
 /// A target point from which a boat cannot see its standoff point is searched along the
@@ -253,8 +255,11 @@ impl Machine {
                 }
                 true
             }
-            BoatState::Returning { home, .. } => {
-                if (pose.x - home.x).hypot(pose.y - home.y) > HOME_TOLERANCE_M {
+            BoatState::Returning { site, home } => {
+                // Seen home, or seen far from its site: the pool has put it back (its plan then
+                // pulls it towards the site until this REPLAN frees it).
+                let home_reached = (pose.x - home.x).hypot(pose.y - home.y) <= HOME_TOLERANCE_M;
+                if !home_reached && distance(pose, next.sites[site].location) < SWAPPED_M {
                     return false;
                 }
                 let free = BoatState::Free { site: None };

@@ -16,6 +16,10 @@ pub enum Gathered {
     Complete { time_s: f64, frames: Vec<Frame> },
 }
 
+/// Incomplete captures kept at most: a camera that stays dead must not grow the backlog without
+/// bound (the oldest are dropped; the run is then not repeatable anyway).
+const MAX_PENDING: usize = 64;
+
 #[derive(Debug, Clone)]
 pub struct Gather {
     cameras: Vec<u32>,
@@ -53,6 +57,9 @@ impl Gather {
         let frames = &mut self.pending[at].1;
         frames[slot] = Some(frame);
         if frames.iter().any(Option::is_none) {
+            if self.pending.len() > MAX_PENDING {
+                self.pending.remove(0);
+            }
             return Gathered::Waiting;
         }
         self.last_fused_s = time_s;

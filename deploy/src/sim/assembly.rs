@@ -76,7 +76,12 @@ impl Assembly {
         } else {
             (choose_seed(&parsed, SeedChoice::Auto)?, ISLAND_SEED_LOCATION)
         };
-        let most = START_ROWS_Y_M.len() * ROW_BOATS + usize::from(!seeded_from_fixed);
+        // Islands start their free boats on one row, fixed-piece blueprints on up to three.
+        let most = if seeded_from_fixed {
+            START_ROWS_Y_M.len() * ROW_BOATS
+        } else {
+            ROW_BOATS + 1
+        };
         let boats = boats.unwrap_or(if seeded_from_fixed {
             PHASE_BOATS.min(site_count)
         } else {
@@ -281,6 +286,11 @@ impl Scenario for Assembly {
             }
         }
         map
+    }
+
+    /// The coordinator's recycle requests reach the pool in wall time.
+    fn repeatable_in_lockstep(&self) -> bool {
+        false
     }
 
     fn structure(&self, observed: &Observed) -> Vec<Pose2> {

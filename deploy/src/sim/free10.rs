@@ -196,6 +196,10 @@ impl Scenario for Free10 {
         &self.layout.starts
     }
 
+    fn occlusions(&self) -> Vec<Occlusion> {
+        vec![DEFAULT_OCCLUSION]
+    }
+
     fn central_actors(&self) -> Vec<ActorLine> {
         vec![ActorLine {
             name: "free10-planner".into(),
@@ -210,7 +214,7 @@ impl Scenario for Free10 {
     }
 
     fn done(&self, observed: &Observed) -> bool {
-        self.arrived(observed) == self.boats || observed.pool_ended()
+        self.arrived(observed) == self.boats
     }
 
     fn reached(&self, observed: &Observed) -> usize {

@@ -7,7 +7,6 @@ use std::fmt::Write as _;
 use flotilla_physics::camera::{paper_rig, Occlusion};
 use flotilla_physics::{Pose2, Rect};
 
-use super::free10::DEFAULT_OCCLUSION;
 use super::scenario::ActorLine;
 
 /// Heartbeat deadline of every simulated actor: generous, as dozens of debug-built processes
@@ -39,13 +38,16 @@ pub struct Fleet {
     pub anchored: Vec<Pose2>,
     /// Boats per boat host (1: every boat its own computer, as in the pool).
     pub boats_per_host: usize,
+    /// Still water: no current, gusts or waves.
+    pub calm: bool,
     pub extra: Vec<ActorLine>,
     /// Lock-step pool, cameras, localizer and boats.
     pub lockstep: bool,
     /// The pool stops here (simulated seconds).
     pub sim_seconds: Option<f64>,
-    /// Camera shadows given on the command line (else the scenario's default) ...
+    /// Camera shadows given on the command line, else the scenario's defaults ...
     pub occlusions: Vec<Occlusion>,
+    pub default_occlusions: Vec<Occlusion>,
     /// ... unless there are to be none.
     pub no_occlusion: bool,
 }
@@ -59,16 +61,14 @@ impl Fleet {
         format!("{}b{boat}", self.run)
     }
 
-    /// The shadows every camera gets: those given, else free10's default when its planner runs.
+    /// The shadows every camera gets: those given, else the scenario's.
     pub fn camera_occlusions(&self) -> Vec<Occlusion> {
         if self.no_occlusion {
             Vec::new()
         } else if !self.occlusions.is_empty() {
             self.occlusions.clone()
-        } else if self.extra.iter().any(|a| a.kind == "free10-planner") {
-            vec![DEFAULT_OCCLUSION]
         } else {
-            Vec::new()
+            self.default_occlusions.clone()
         }
     }
 
@@ -98,6 +98,9 @@ impl Fleet {
                 r.max_x - r.min_x,
                 r.max_y - r.min_y
             ));
+        }
+        if self.calm {
+            pool.push("--calm".to_owned());
         }
         for piece in &self.anchored {
             pool.push(format!(
@@ -229,6 +232,7 @@ mod tests {
 
     use flotilla_runtime::manifest::{ChildKind, Direction, Manifest};
 
+    use super::super::free10::DEFAULT_OCCLUSION;
     use super::*;
 
     fn fleet() -> Fleet {
@@ -242,6 +246,7 @@ mod tests {
             obstacles: vec![Rect::centred(0.0, 0.0, 1.0, 1.0)],
             anchored: vec![Pose2::new(3.0, 1.0, 0.0)],
             boats_per_host: 1,
+            calm: false,
             extra: vec![ActorLine {
                 name: "planner".into(),
                 kind: "free10-planner".into(),
@@ -254,6 +259,7 @@ mod tests {
                 start_s: 10.0,
                 end_s: 30.0,
             }],
+            default_occlusions: Vec::new(),
             no_occlusion: false,
         }
     }
@@ -291,21 +297,15 @@ mod tests {
     }
 
     #[test]
-    fn free10_has_its_default_shadow_unless_shadows_are_given_or_switched_off() {
+    fn the_scenario_shadows_apply_unless_shadows_are_given_or_switched_off() {
         let mut fleet = fleet();
-        fleet.extra[0].kind = "free10-planner".into();
+        fleet.default_occlusions = vec![DEFAULT_OCCLUSION];
         let given = fleet.occlusions.clone();
         assert_eq!(fleet.camera_occlusions(), given);
         fleet.occlusions.clear();
         assert_eq!(fleet.camera_occlusions(), [DEFAULT_OCCLUSION]);
         fleet.no_occlusion = true;
         assert!(fleet.camera_occlusions().is_empty());
-        fleet.no_occlusion = false;
-        fleet.extra.clear();
-        assert!(
-            fleet.camera_occlusions().is_empty(),
-            "other scenarios have none"
-        );
     }
 
     #[test]

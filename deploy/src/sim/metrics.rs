@@ -39,18 +39,19 @@ pub fn min_separation(boats: &[GroundTruth]) -> Option<f64> {
     least
 }
 
-/// Contacts between a boat and another boat or a passive module: each pair counts once, unless
-/// the two docked to each other or both were already part of the structure when they touched
-/// (modules that share a row sit end to end, and a docking boat meets its neighbours). A contact
-/// that closed faster than [`COLLISION_SPEED_M_S`] is a collision; slower ones are touches
-/// (boats brushing as they pass at station-keeping speed).
+/// Contacts between a boat and another boat or a passive module, each pair once. Not counted:
+/// two pieces docked to each other; two pieces both in the structure when they touched (modules
+/// that share a row sit end to end); a boat meeting the structure less than
+/// [`DOCKING_CONTACT_S`] before it is caught there (a docking boat meets its neighbours). Of the
+/// rest, a contact that closed faster than [`COLLISION_SPEED_M_S`] is a collision, a slower one a
+/// touch (boats brushing as they pass).
 #[derive(Debug, Clone, Default)]
 pub struct Collisions {
-    log: Vec<Collision>,
     in_structure: HashSet<BodyId>,
     docked_pairs: HashSet<(BodyId, BodyId)>,
-    /// Each touching pair and the fastest closing speed it touched with.
-    touched_pairs: HashMap<(BodyId, BodyId), f64>,
+    /// When each body was last caught by a hook (or caught a loop).
+    caught_at: HashMap<BodyId, f64>,
+    contacts: Vec<Contact>,
 }
 
 /// One collision: when, between which bodies, how fast they closed.
@@ -62,8 +63,19 @@ pub struct Collision {
     pub closing_speed_m_s: f64,
 }
 
-/// Half the boats' typical commanded speed (0.1 m/s).
+/// A pair's first contact and the fastest it closed.
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    first: Collision,
+    fastest_m_s: f64,
+    /// The boat of the pair that was free when it touched the structure, if that was it.
+    met_structure: Option<BodyId>,
+}
+
+/// Half the boats' typical commanded speed (0.1 m/s); docking approaches run at 0.05 m/s.
 pub const COLLISION_SPEED_M_S: f64 = 0.05;
+/// A boat that meets the structure and is caught there within this long was docking.
+pub const DOCKING_CONTACT_S: f64 = 30.0;
 
 fn pair(a: BodyId, b: BodyId) -> (BodyId, BodyId) {
     (a.min(b), a.max(b))
@@ -81,12 +93,11 @@ impl Collisions {
                 WorldEvent::Captured { male, female, .. } | WorldEvent::Docked { male, female } => {
                     self.in_structure.extend([male, female]);
                     self.docked_pairs.insert(pair(male, female));
+                    for body in [male, female] {
+                        self.caught_at.entry(body).or_insert(time_s);
+                    }
                 }
-                WorldEvent::Recycled { boat, module } => {
-                    // The boat is put back outside; its module stays in the structure.
-                    self.in_structure.remove(&BodyId::Boat(boat));
-                    self.in_structure.insert(BodyId::Module(module));
-                }
+                WorldEvent::Recycled { boat, module } => self.recycle(boat, module),
                 WorldEvent::ContactBegan {
                     a,
                     b,
@@ -95,43 +106,94 @@ impl Collisions {
                     && hull(b)
                     && matches!((a, b), (BodyId::Boat(_), _) | (_, BodyId::Boat(_))) =>
                 {
-                    if !(self.in_structure.contains(&a) && self.in_structure.contains(&b)) {
-                        let fastest = self.touched_pairs.entry(pair(a, b)).or_insert(0.0);
-                        if *fastest <= COLLISION_SPEED_M_S && closing_speed_m_s > COLLISION_SPEED_M_S {
-                            self.log.push(Collision { time_s, a, b, closing_speed_m_s });
-                        }
-                        *fastest = fastest.max(closing_speed_m_s);
-                    }
+                    self.touch(time_s, a, b, closing_speed_m_s)
                 }
                 _ => {}
             }
         }
     }
 
-    fn undocked(&self) -> impl Iterator<Item = f64> + '_ {
-        self.touched_pairs
+    fn touch(&mut self, time_s: f64, a: BodyId, b: BodyId, closing_speed_m_s: f64) {
+        let (a_in, b_in) = (self.in_structure.contains(&a), self.in_structure.contains(&b));
+        if a_in && b_in {
+            return;
+        }
+        let (a, b) = pair(a, b);
+        if let Some(contact) = self.contacts.iter_mut().find(|c| (c.first.a, c.first.b) == (a, b)) {
+            contact.fastest_m_s = contact.fastest_m_s.max(closing_speed_m_s);
+            return;
+        }
+        let met_structure = match (self.in_structure.contains(&a), self.in_structure.contains(&b)) {
+            (true, false) => Some(b),
+            (false, true) => Some(a),
+            _ => None,
+        };
+        self.contacts.push(Contact {
+            first: Collision {
+                time_s,
+                a,
+                b,
+                closing_speed_m_s,
+            },
+            fastest_m_s: closing_speed_m_s,
+            met_structure,
+        });
+    }
+
+    /// `boat` was replaced by `module`: the module takes its place in the structure and its
+    /// connections; the boat, put back outside, starts afresh.
+    fn recycle(&mut self, boat: u32, module: u32) {
+        let (boat, module) = (BodyId::Boat(boat), BodyId::Module(module));
+        self.in_structure.remove(&boat);
+        self.in_structure.insert(module);
+        let moved: Vec<_> = self
+            .docked_pairs
             .iter()
-            .filter(|(p, _)| !self.docked_pairs.contains(p))
-            .map(|(_, &speed)| speed)
+            .filter(|(a, b)| *a == boat || *b == boat)
+            .copied()
+            .collect();
+        for (a, b) in moved {
+            self.docked_pairs.remove(&(a, b));
+            let other = if a == boat { b } else { a };
+            self.docked_pairs.insert(pair(module, other));
+        }
+        if let Some(at) = self.caught_at.remove(&boat) {
+            self.caught_at.insert(module, at);
+        }
+    }
+
+    /// Contacts that count: not between docked pieces, not a docking boat meeting the
+    /// structure it was then caught by.
+    fn counted(&self) -> impl Iterator<Item = &Contact> + '_ {
+        self.contacts.iter().filter(|c| {
+            let docked = self.docked_pairs.contains(&(c.first.a, c.first.b));
+            let docking = c.met_structure.is_some_and(|boat| {
+                self.caught_at
+                    .get(&boat)
+                    .is_some_and(|&at| at >= c.first.time_s && at - c.first.time_s <= DOCKING_CONTACT_S)
+            });
+            !docked && !docking
+        })
     }
 
     /// Pairs that hit each other faster than [`COLLISION_SPEED_M_S`].
     pub fn count(&self) -> usize {
-        self.undocked().filter(|&s| s > COLLISION_SPEED_M_S).count()
+        self.log().len()
     }
 
-    /// Each colliding pair's first collision, in order.
+    /// Each colliding pair's first contact, in order.
     pub fn log(&self) -> Vec<Collision> {
-        self.log
-            .iter()
-            .filter(|c| !self.docked_pairs.contains(&pair(c.a, c.b)))
-            .copied()
+        self.counted()
+            .filter(|c| c.fastest_m_s > COLLISION_SPEED_M_S)
+            .map(|c| c.first)
             .collect()
     }
 
-    /// Pairs that touched, at any speed.
+    /// Pairs that touched, slower than a collision.
     pub fn touches(&self) -> usize {
-        self.undocked().count()
+        self.counted()
+            .filter(|c| c.fastest_m_s <= COLLISION_SPEED_M_S)
+            .count()
     }
 }
 
@@ -266,7 +328,7 @@ mod tests {
         };
         let mut collisions = Collisions::default();
         collisions.observe(0.0, &[contact(0, 1, 0.01), contact(2, 3, COLLISION_SPEED_M_S * 2.0)]);
-        assert_eq!((collisions.count(), collisions.touches()), (1, 2));
+        assert_eq!((collisions.count(), collisions.touches()), (1, 1));
     }
 
     #[test]
@@ -283,6 +345,29 @@ mod tests {
             WorldEvent::ContactBegan { a: BodyId::Boat(2), b: BodyId::Module(0), closing_speed_m_s: 0.2 },
         ]);
         assert_eq!(collisions.count(), 1, "a boat docked to a module touches it");
+    }
+
+    #[test]
+    fn a_boat_that_meets_the_structure_and_is_caught_there_soon_after_was_docking() {
+        let mut collisions = Collisions::default();
+        let hit = |boat| WorldEvent::ContactBegan {
+            a: BodyId::Boat(boat),
+            b: BodyId::Module(0),
+            closing_speed_m_s: 0.08,
+        };
+        collisions.observe(0.0, &[WorldEvent::Recycled { boat: 9, module: 0 }]);
+        collisions.observe(10.0, &[hit(1), hit(2)]);
+        // Caught by the ramp beyond the module it brushed on the way in.
+        let caught = WorldEvent::Captured {
+            male: BodyId::Anchored(0),
+            female: BodyId::Boat(1),
+            hook: 0,
+            loop_index: 0,
+        };
+        collisions.observe(10.0 + DOCKING_CONTACT_S / 2.0, &[caught]);
+        let log = collisions.log();
+        assert_eq!(log.len(), 1, "boat 2 was never caught: {log:?}");
+        assert_eq!(log[0].a, BodyId::Boat(2));
     }
 
     #[test]

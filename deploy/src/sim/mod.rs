@@ -3,7 +3,8 @@
 //! Every simulated host is a supervision tree started in this process from a generated manifest
 //! (written to the results folder, so `flotilla up` can run the same files): a central host
 //! (zenoh router, gateway, pool, four cameras, localizer, distributor and the scenario's actors)
-//! and one host per boat (a client gateway that dials central, and the boat actor). The launcher
+//! and one host per boat (a client gateway that dials central, and the boat actor; with
+//! `--boats-per-host K`, K boat actors behind one gateway). The launcher
 //! watches the run from an iceoryx2 node of its own on the central host, shows progress on stderr,
 //! stops at the scenario's end or the timeout, shuts every tree down (boats first, central last,
 //! each in reverse start order), removes every host's iceoryx2 files and writes the results:
@@ -58,8 +59,8 @@ pub enum ScenarioName {
 pub struct Args {
     #[arg(long, value_enum, default_value = "assembly")]
     scenario: ScenarioName,
-    /// Boats in the pool (free10: 10; assembly: one per site, or six for a blueprint with fixed
-    /// pieces; station: 10).
+    /// Boats in the pool (free10: 10; assembly: one per site up to 13, or six for a blueprint
+    /// with fixed pieces; station: 10).
     #[arg(long)]
     boats: Option<usize>,
     /// Scenario assembly: the blueprint to assemble (default: the island of six).
@@ -98,6 +99,9 @@ pub struct Args {
     /// boat). More per host saves a gateway each for load tests.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     boats_per_host: u64,
+    /// Still water: no current, wind gusts or waves in the pool.
+    #[arg(long)]
+    calm: bool,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -145,10 +149,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         obstacles: scenario.obstacles(),
         anchored: scenario.anchored(),
         boats_per_host: args.boats_per_host as usize,
+        calm: args.calm,
         extra: scenario.central_actors(),
         lockstep: args.lockstep,
         sim_seconds: args.sim_seconds,
         occlusions: args.occlusions.clone(),
+        default_occlusions: scenario.occlusions(),
         no_occlusion: args.no_occlusion,
     };
     let mut manifests = vec![write_manifest(&out, "central", &fleet.central_manifest())?];
@@ -185,6 +191,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut restarts = 0u64;
     let mut last_progress = Instant::now();
     let mut finished = false;
+    // `--sim-seconds` reached: the run was as long as asked, whether or not the scenario is done.
+    let mut at_limit = false;
     while outcome.is_ok() && !stop.load(Ordering::Relaxed) && started.elapsed() < timeout {
         std::thread::sleep(POLL);
         monitor.poll();
@@ -219,8 +227,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             finished = true;
             break;
         }
-        // `--sim-seconds` reached: the run ends as far as it got.
         if monitor.observed.pool_ended() {
+            at_limit = true;
             break;
         }
     }
@@ -273,7 +281,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.json {
         println!("{summary}");
     }
-    Ok(if finished {
+    Ok(if finished || at_limit {
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE
@@ -374,7 +382,10 @@ fn summary(
         map.extend(o.pool_summary());
         map.extend(scenario.summary(o));
         // A restarted actor or a stalled round changes the run without the digest saying why.
-        let repeatable = map["lockstep"] == true && map["lockstep_stalls"] == 0 && restarts == 0;
+        let repeatable = scenario.repeatable_in_lockstep()
+            && map.get("lockstep") == Some(&json!(true))
+            && map.get("lockstep_stalls") == Some(&json!(0))
+            && restarts == 0;
         map.insert("repeatable".into(), json!(repeatable));
     }
     summary

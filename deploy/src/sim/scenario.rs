@@ -6,7 +6,7 @@
 //! one: implement [`Scenario`], give it a file of its own beside `free10.rs`, and name it in
 //! `ScenarioName` in `mod.rs`.
 
-use flotilla_physics::{Pose2, Rect};
+use flotilla_physics::{Occlusion, Pose2, Rect};
 use serde_json::{Map, Value};
 
 use super::monitor::Observed;
@@ -34,6 +34,11 @@ pub trait Scenario {
 
     /// Physical obstacles the pool holds.
     fn obstacles(&self) -> Vec<Rect> {
+        Vec::new()
+    }
+
+    /// Camera shadows when none are given on the command line.
+    fn occlusions(&self) -> Vec<Occlusion> {
         Vec::new()
     }
 
@@ -65,6 +70,12 @@ pub trait Scenario {
     /// Fields the scenario adds to the summary.
     fn summary(&self, _observed: &Observed) -> Map<String, Value> {
         Map::new()
+    }
+
+    /// Whether a lock-step run of it repeats bit for bit: not when an actor of its own acts on
+    /// wall time.
+    fn repeatable_in_lockstep(&self) -> bool {
+        true
     }
 
     /// Where the modules of the structure ended (drawn in the SVG).
