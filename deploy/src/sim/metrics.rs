@@ -181,11 +181,15 @@ impl Collisions {
         self.log().len()
     }
 
-    /// Each colliding pair's first contact, in order.
+    /// Each colliding pair, in order of first contact: when they first touched and the fastest
+    /// they closed.
     pub fn log(&self) -> Vec<Collision> {
         self.counted()
             .filter(|c| c.fastest_m_s > COLLISION_SPEED_M_S)
-            .map(|c| c.first)
+            .map(|c| Collision {
+                closing_speed_m_s: c.fastest_m_s,
+                ..c.first
+            })
             .collect()
     }
 
