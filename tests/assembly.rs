@@ -3,31 +3,16 @@
 
 mod support;
 
-use std::process::{Command, Stdio};
-
 use serde_json::Value;
 
-/// One fleet at a time: two at once would not keep up on a 2-core machine.
-static ONE_FLEET: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 fn sim(extra: &[&str]) -> (bool, Value, String) {
-    let _fleet = ONE_FLEET.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let out = std::env::temp_dir().join(support::unique("assembly-"));
-    let run = Command::new(support::FLOTILLA)
-        .args(["sim", "--speed", "4", "--timeout", "240", "--json", "--out"])
-        .arg(&out)
-        .args(extra)
-        .stdin(Stdio::null())
-        .output()
-        .expect("flotilla sim runs");
-    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
-    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
-    let summary = stdout.lines().last().and_then(|l| serde_json::from_str(l).ok()).unwrap_or_else(|| {
-        panic!("no JSON summary on the last line\nstdout:\n{stdout}\nstderr:\n{stderr}")
-    });
+    let mut args = vec!["--speed", "4", "--timeout", "240"];
+    args.extend_from_slice(extra);
+    let run = support::sim(&args, &out);
     assert!(out.join("summary.json").exists() && out.join("paths.svg").exists(), "results folder written");
     let _ = std::fs::remove_dir_all(&out);
-    (run.status.success(), summary, stderr)
+    (run.ok, run.summary, run.stderr)
 }
 
 #[test]

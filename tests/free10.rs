@@ -6,13 +6,9 @@
 mod support;
 
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
-
-/// One fleet at a time: two at once would not keep up on a 2-core machine.
-static ONE_FLEET: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// The most the ten-boat run may go. It runs in lock step: free-running, the boats' control lags
 /// behind the pool whenever the shared 2-core machine is busy, and boats touch; in lock step the
@@ -22,14 +18,10 @@ const TIMEOUT_S: &str = "150";
 
 #[test]
 fn ten_boats_reach_the_ring_without_collision_and_the_results_are_written() {
-    let _fleet = ONE_FLEET
-        .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner());
     let out = std::env::temp_dir().join(support::unique("free10-"));
     let started = Instant::now();
-    let run = Command::new(support::FLOTILLA)
-        .args([
-            "sim",
+    let run = support::sim(
+        &[
             "--scenario",
             "free10",
             "--boats",
@@ -39,23 +31,15 @@ fn ten_boats_reach_the_ring_without_collision_and_the_results_are_written() {
             SPEED,
             "--timeout",
             TIMEOUT_S,
-            "--json",
-            "--out",
-        ])
-        .arg(&out)
-        .stdin(Stdio::null())
-        .output()
-        .expect("flotilla sim runs");
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    let summary = summary_of(&run);
+        ],
+        &out,
+    );
+    let (stderr, summary) = (&run.stderr, &run.summary);
     assert!(
         started.elapsed() < Duration::from_secs(180),
         "the run overstayed its timeout"
     );
-    assert!(
-        run.status.success(),
-        "sim failed: {summary}\nstderr:\n{stderr}"
-    );
+    assert!(run.ok, "sim failed: {summary}\nstderr:\n{stderr}");
     assert_eq!(summary["boats"], 10);
     assert_eq!(summary["reached"], 10, "{summary}");
     assert_eq!(summary["collisions"], 0, "{summary}");
@@ -98,50 +82,24 @@ fn ten_boats_reach_the_ring_without_collision_and_the_results_are_written() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-fn summary_of(run: &std::process::Output) -> Value {
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    stdout
-        .lines()
-        .last()
-        .and_then(|line| serde_json::from_str(line).ok())
-        .unwrap_or_else(|| {
-            panic!("no JSON summary on the last line\nstdout:\n{stdout}\nstderr:\n{stderr}")
-        })
-}
-
 /// A short free10 run of four boats, seed 3, to `SIM_SECONDS` of pool time.
 fn short_run(out: &Path, extra: &[&str]) -> Value {
-    let _fleet = ONE_FLEET
-        .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner());
-    let run = Command::new(support::FLOTILLA)
-        .args([
-            "sim",
-            "--scenario",
-            "free10",
-            "--boats",
-            "4",
-            "--seed",
-            "3",
-            "--sim-seconds",
-            SIM_SECONDS,
-            "--timeout",
-            "60",
-            "--json",
-        ])
-        .args(extra)
-        .arg("--out")
-        .arg(out)
-        .stdin(Stdio::null())
-        .output()
-        .expect("flotilla sim runs");
-    let summary = summary_of(&run);
-    assert!(
-        run.status.success(),
-        "sim failed: {summary}\nstderr:\n{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let mut args = vec![
+        "--scenario",
+        "free10",
+        "--boats",
+        "4",
+        "--seed",
+        "3",
+        "--sim-seconds",
+        SIM_SECONDS,
+        "--timeout",
+        "60",
+    ];
+    args.extend_from_slice(extra);
+    let run = support::sim(&args, out);
+    let summary = run.summary;
+    assert!(run.ok, "sim failed: {summary}\nstderr:\n{}", run.stderr);
     let _ = std::fs::remove_dir_all(out);
     summary
 }

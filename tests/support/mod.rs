@@ -13,6 +13,47 @@ pub const FLOTILLA: &str = env!("CARGO_BIN_EXE_flotilla");
 
 static NEXT: AtomicU32 = AtomicU32::new(0);
 
+/// One simulated fleet at a time: two at once would not keep up on a 2-core machine.
+static ONE_FLEET: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// What one `flotilla sim ... --json --out <out>` run gave.
+pub struct SimRun {
+    pub ok: bool,
+    /// The JSON summary on the last line of stdout.
+    pub summary: Value,
+    pub stderr: String,
+}
+
+/// Runs `flotilla sim` with `args`, `--json` and `--out out`, one fleet at a time.
+pub fn sim(args: &[&str], out: &Path) -> SimRun {
+    let _fleet = ONE_FLEET
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    let run = Command::new(FLOTILLA)
+        .arg("sim")
+        .args(args)
+        .arg("--json")
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null())
+        .output()
+        .expect("flotilla sim runs");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+    let summary = stdout
+        .lines()
+        .last()
+        .and_then(|line| serde_json::from_str(line).ok())
+        .unwrap_or_else(|| {
+            panic!("no JSON summary on the last line\nstdout:\n{stdout}\nstderr:\n{stderr}")
+        });
+    SimRun {
+        ok: run.status.success(),
+        summary,
+        stderr,
+    }
+}
+
 /// A name unique to this test process and call, usable as host, prefix and file name.
 pub fn unique(stem: &str) -> String {
     format!(

@@ -312,6 +312,7 @@ impl PoolActor {
 
     /// Lock-step running: takes the round's pose batches and decides whether to step.
     fn lockstep(&mut self) -> Result<(), ActorError> {
+        let ended = self.finished();
         let Some(lockstep) = self.lockstep.as_mut() else {
             return Ok(());
         };
@@ -337,9 +338,6 @@ impl PoolActor {
                 }
             }
             Next::Step { stalled } => {
-                let ended = self
-                    .until_s
-                    .is_some_and(|until| self.world.time_s() >= until);
                 if ended || now < lockstep.due {
                     return Ok(());
                 }

@@ -1,5 +1,7 @@
-//! `flotilla bench pool`: the pool world's step cost per boat, and localization RMSE of the
-//! Kalman filter against the paper's low-pass filter on the same noisy detections.
+//! `flotilla bench pool`: the pool world's step cost per boat, on a grid in a pool that grows with
+//! the fleet and packed into the paper's 12.8 m x 3.7 m pool (every hull with neighbours in
+//! reach), and localization RMSE of the Kalman filter against the paper's low-pass filter on the
+//! same noisy detections.
 //!
 //! Baselines measured in the same run: the world step against integrating the same hulls alone
 //! (no contact, docking or disturbances), and the Kalman filter against the low-pass filter.
@@ -33,12 +35,20 @@ pub struct Args {
 }
 
 const FLEETS: [usize; 3] = [10, 100, 1000];
+const DENSE_FLEETS: [usize; 3] = [50, 100, 200];
 const STEP_S: f64 = 0.01;
 
 struct StepCost {
     boats: usize,
     world_ns: f64,
     hulls_only_ns: f64,
+}
+
+impl StepCost {
+    /// Simulated seconds per wall second the world alone could run at.
+    fn realtime(&self) -> f64 {
+        STEP_S * 1e9 / (self.world_ns * self.boats as f64)
+    }
 }
 
 /// Boats on a grid 0.7 m x 0.45 m apart (hulls 0.48 m x 0.17 m), in a pool just big enough.
@@ -60,6 +70,24 @@ fn grid(boats: usize) -> (Rect, Vec<Pose2>) {
     (pool, poses)
 }
 
+/// Rows of boats spread over the paper's pool, at least 0.55 m apart along a row.
+fn packed(boats: usize) -> (Rect, Vec<Pose2>) {
+    let columns = ((boats as f64 * 3.5).sqrt().ceil() as usize).clamp(1, 22);
+    let rows = boats.div_ceil(columns);
+    let (dx, dy) = (12.4 / columns as f64, 3.3 / rows as f64);
+    let poses = (0..boats)
+        .map(|i| {
+            let (c, r) = ((i % columns) as f64, (i / columns) as f64);
+            Pose2::new(
+                (c - (columns as f64 - 1.0) / 2.0) * dx,
+                (r - (rows as f64 - 1.0) / 2.0) * dy,
+                0.05 * ((i * 7) % 5) as f64,
+            )
+        })
+        .collect();
+    (WorldConfig::default().pool, poses)
+}
+
 /// A fixed thrust pattern per boat, so the fleet drifts, turns and now and then touches.
 fn commands(boats: usize) -> Vec<BoatCommand> {
     (0..boats)
@@ -73,8 +101,12 @@ fn commands(boats: usize) -> Vec<BoatCommand> {
         .collect()
 }
 
-fn step_cost(boats: usize, steps: usize, seed: u64) -> anyhow::Result<StepCost> {
-    let (pool, poses) = grid(boats);
+fn step_cost(
+    (pool, poses): (Rect, Vec<Pose2>),
+    steps: usize,
+    seed: u64,
+) -> anyhow::Result<StepCost> {
+    let boats = poses.len();
     let mut world = World::new(WorldConfig {
         pool,
         seed,
@@ -185,34 +217,59 @@ fn localization(seconds: f64, seed: u64) -> anyhow::Result<Rmse> {
     })
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
-    anyhow::ensure!(
-        args.track_seconds.is_finite() && args.track_seconds >= 10.0,
-        "--track-seconds must be at least 10"
-    );
-    let mut costs = Vec::new();
+/// Times each layout and prints a table of their costs under `title`.
+fn print_costs(
+    title: &str,
+    layouts: [(Rect, Vec<Pose2>); 3],
+    args: &Args,
+) -> anyhow::Result<Vec<StepCost>> {
     println!(
-        "pool world step cost (10 ms steps, {} timed per fleet)",
+        "pool world step cost, {title} (10 ms steps, {} timed per fleet)",
         args.steps
     );
     println!(
         "{:>6} {:>14} {:>14} {:>7} {:>12}",
         "boats", "world ns/boat", "hulls ns/boat", "ratio", "x real time"
     );
-    for boats in FLEETS {
-        let cost = step_cost(boats, args.steps, args.seed)?;
-        let realtime = STEP_S * 1e9 / (cost.world_ns * boats as f64);
+    let mut costs = Vec::new();
+    for layout in layouts {
+        let cost = step_cost(layout, args.steps, args.seed)?;
         println!(
             "{:>6} {:>14.0} {:>14.0} {:>7.1} {:>12.1}",
             cost.boats,
             cost.world_ns,
             cost.hulls_only_ns,
             cost.world_ns / cost.hulls_only_ns,
-            realtime
+            cost.realtime()
         );
         costs.push(cost);
     }
+    Ok(costs)
+}
+
+fn costs_json(costs: &[StepCost]) -> Vec<serde_json::Value> {
+    costs
+        .iter()
+        .map(|c| {
+            json!({
+                "boats": c.boats,
+                "world_ns_per_boat_step": c.world_ns,
+                "hulls_only_ns_per_boat_step": c.hulls_only_ns,
+                "ratio": c.world_ns / c.hulls_only_ns,
+                "realtime_factor": c.realtime(),
+            })
+        })
+        .collect()
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
+    anyhow::ensure!(
+        args.track_seconds.is_finite() && args.track_seconds >= 10.0,
+        "--track-seconds must be at least 10"
+    );
+    let costs = print_costs("grid, pool grown with the fleet", FLEETS.map(grid), &args)?;
+    let dense = print_costs("packed into 12.8 m x 3.7 m", DENSE_FLEETS.map(packed), &args)?;
     let rmse = localization(args.track_seconds, args.seed)?;
     let ratio = rmse.lowpass_m / rmse.kalman_m;
     println!(
@@ -220,22 +277,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         rmse.samples, args.track_seconds, rmse.kalman_m, rmse.lowpass_m, ratio
     );
     if args.json {
-        let fleets: Vec<_> = costs
-            .iter()
-            .map(|c| {
-                json!({
-                    "boats": c.boats,
-                    "world_ns_per_boat_step": c.world_ns,
-                    "hulls_only_ns_per_boat_step": c.hulls_only_ns,
-                    "ratio": c.world_ns / c.hulls_only_ns,
-                    "realtime_factor": STEP_S * 1e9 / (c.world_ns * c.boats as f64),
-                })
-            })
-            .collect();
         let summary = json!({
             "step_s": STEP_S,
             "steps": args.steps,
-            "fleets": fleets,
+            "fleets": costs_json(&costs),
+            "dense_fleets": costs_json(&dense),
             "kalman_rmse_m": rmse.kalman_m,
             "lowpass_rmse_m": rmse.lowpass_m,
             "rmse_ratio_lowpass_over_kalman": ratio,
