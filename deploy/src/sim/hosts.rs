@@ -9,6 +9,8 @@ use flotilla_physics::{Pose2, Rect};
 
 use super::scenario::ActorLine;
 
+/// Restart intensity window of every tree (s).
+const INTENSITY_WINDOW_S: u64 = 60;
 /// Heartbeat deadline of every simulated actor: generous, as dozens of debug-built processes
 /// share two cores.
 const HEARTBEAT_MS: u64 = 10_000;
@@ -40,6 +42,8 @@ pub struct Fleet {
     pub boats_per_host: usize,
     /// Still water: no current, gusts or waves.
     pub calm: bool,
+    /// The period of `--chaos` kills, if any.
+    pub chaos_every: Option<std::time::Duration>,
     pub extra: Vec<ActorLine>,
     /// Lock-step pool, cameras, localizer and boats.
     pub lockstep: bool,
@@ -78,7 +82,7 @@ impl Fleet {
 
     pub fn central_manifest(&self) -> String {
         let host = self.central_host();
-        let mut toml = header(&host, "router", "listen", &self.endpoint());
+        let mut toml = header(&host, "router", "listen", &self.endpoint(), self.max_restarts());
         child(&mut toml, "gateway", "gateway", &[]);
         let mut pool = vec![
             "--speed".to_owned(),
@@ -175,6 +179,15 @@ impl Fleet {
         self.starts.len().div_ceil(self.boats_per_host.max(1))
     }
 
+    /// Every tree's restart intensity: twenty restarts a minute of its own, on top of what
+    /// `--chaos` injects (which could otherwise exhaust central's on its own).
+    fn max_restarts(&self) -> u32 {
+        let injected = self.chaos_every.map_or(0.0, |every| {
+            (INTENSITY_WINDOW_S as f64 / every.as_secs_f64().max(1e-3)).ceil()
+        });
+        20 + injected.min(10_000.0) as u32
+    }
+
     /// The boats on boat host `host`.
     fn boats_of(&self, host: usize) -> std::ops::Range<usize> {
         let k = self.boats_per_host.max(1);
@@ -182,7 +195,13 @@ impl Fleet {
     }
 
     pub fn boat_manifest(&self, host: usize) -> String {
-        let mut toml = header(&self.boat_host(host), "client", "connect", &self.endpoint());
+        let mut toml = header(
+            &self.boat_host(host),
+            "client",
+            "connect",
+            &self.endpoint(),
+            self.max_restarts(),
+        );
         child(&mut toml, "gateway", "gateway", &[]);
         let boats = self.boats_of(host);
         let shared = boats.len() > 1;
@@ -208,10 +227,10 @@ impl Fleet {
     }
 }
 
-fn header(host: &str, role: &str, endpoints: &str, endpoint: &str) -> String {
+fn header(host: &str, role: &str, endpoints: &str, endpoint: &str, max_restarts: u32) -> String {
     format!(
         "host = {host:?}\nprefix = {host:?}\n\n[link]\nrole = {role:?}\n{endpoints} = [{endpoint:?}]\n\n\
-         [root]\nstrategy = \"one_for_one\"\nmax_restarts = 20\nwithin_s = 60\n"
+         [root]\nstrategy = \"one_for_one\"\nmax_restarts = {max_restarts}\nwithin_s = {INTENSITY_WINDOW_S}\n"
     )
 }
 
@@ -247,6 +266,7 @@ mod tests {
             anchored: vec![Pose2::new(3.0, 1.0, 0.0)],
             boats_per_host: 1,
             calm: false,
+            chaos_every: None,
             extra: vec![ActorLine {
                 name: "planner".into(),
                 kind: "free10-planner".into(),
@@ -376,6 +396,17 @@ mod tests {
         assert_eq!(out, ["flotilla/boat/1/actuation"]);
         let link = manifest.link.unwrap();
         assert_eq!(link.connect, ["tcp/127.0.0.1:7999"]);
+    }
+
+    #[test]
+    fn chaos_raises_every_tree_restart_intensity_by_the_kills_it_injects_a_minute() {
+        let calm = Manifest::parse(Path::new("central.toml"), &fleet().central_manifest()).unwrap();
+        let chaotic = Fleet {
+            chaos_every: Some(std::time::Duration::from_secs(2)),
+            ..fleet()
+        };
+        let chaotic = Manifest::parse(Path::new("central.toml"), &chaotic.central_manifest()).unwrap();
+        assert_eq!(calm.root.max_restarts + 30, chaotic.root.max_restarts);
     }
 
     #[test]

@@ -150,6 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         anchored: scenario.anchored(),
         boats_per_host: args.boats_per_host as usize,
         calm: args.calm,
+        chaos_every: args.chaos.as_ref().map(|c| c.every),
         extra: scenario.central_actors(),
         lockstep: args.lockstep,
         sim_seconds: args.sim_seconds,
