@@ -15,7 +15,10 @@
 //!   it exactly when the two shapes overlap. Beyond `max_relative_heading_rad` nothing catches.
 //! - A swept hook whose sector overlaps another hull by more than `strike_allowance_m` strikes it
 //!   and pushes the boats apart, unless the two are aligned at zero distance, where the hook's
-//!   constant-force spring lets it retract compliantly (zero-distance docking).
+//!   constant-force spring lets it retract compliantly (zero-distance docking). The hook of a
+//!   passive piece (a ramp, a module without thrusters) has no motor to strike with: it always
+//!   folds back (`World` applies this, as the model does not know who drives a hook), and a loop
+//!   it has caught slides off its end when the boat pulls away along the edge.
 //! - Once caught, the loop's winch pulls the dock points together: a spring-damper whose
 //!   stiffness grows from the rope's to `max_stiffness_n_m` with the winch tension.
 
@@ -377,6 +380,17 @@ impl DockingModel {
             && self
                 .acceptance_area(hook, loop_index, heading)
                 .contains(relative.position())
+    }
+
+    /// Whether loop `loop_index`, caught on the spring-held hook `hook` of a passive piece, has
+    /// slid off it sideways with the female module at `relative`: its dock point has passed the
+    /// hook's end by the loop's whole width. Nothing drives such a hook over the loop to keep it,
+    /// so a boat pulling away along the edge leaves it behind; a tensioned winch holds the boat
+    /// far closer than that.
+    pub fn slips_off_passive_hook(&self, hook: usize, loop_index: usize, relative: &Pose2) -> bool {
+        let loop_point = relative.transform_point(self.loop_anchor(loop_index));
+        let sideways = (loop_point.x - self.hook_anchor(hook).x).abs();
+        sideways > self.params.hook_reach_m / 2.0 + 2.0 * self.params.loop_half_width_m
     }
 
     /// Whether any hook of the male module catches any loop of the female at `relative`.

@@ -671,10 +671,21 @@ impl World {
             };
             self.bodies[index].mechanism.apply(&params, &command, h);
         }
-        let (bodies, index) = (&self.bodies, &self.index);
+        let (bodies, index, docking) = (&self.bodies, &self.index, &self.docking);
         let mechanism_of = |id: BodyId| index.of(id).map(|i| bodies[i].mechanism);
+        let slipped_off_passive = |c: &Connection| {
+            if matches!(c.male, BodyId::Boat(_)) {
+                return false;
+            }
+            let (Some(m), Some(f)) = (index.of(c.male), index.of(c.female)) else {
+                return false;
+            };
+            let relative = bodies[f].state.pose.relative_to(&bodies[m].state.pose);
+            docking.slips_off_passive_hook(c.hook as usize, c.loop_index as usize, &relative)
+        };
         self.connections.retain(|c| {
-            let held = mechanism_of(c.male).is_some_and(|m| m.hook_ready(c.hook as usize));
+            let held = mechanism_of(c.male).is_some_and(|m| m.hook_ready(c.hook as usize))
+                && !slipped_off_passive(c);
             if !held {
                 events.push(WorldEvent::Released {
                     male: c.male,
@@ -765,6 +776,7 @@ impl World {
             return;
         }
         let (male_id, female_id) = (self.bodies[male].id, self.bodies[female].id);
+        let passive = !matches!(male_id, BodyId::Boat(_));
         for hook in 0..2u8 {
             let h = hook as usize;
             if !self.bodies[male].mechanism.hook_ready(h)
@@ -776,7 +788,13 @@ impl World {
                 continue;
             }
             let male_pose = self.bodies[male].state.pose;
-            match self.docking.hook_contact(h, &relative) {
+            let mut contact = self.docking.hook_contact(h, &relative);
+            if passive && matches!(contact, HookContact::Strike { .. }) {
+                // No motor drives a passive piece's hook: only its constant-force spring holds
+                // it out, so a hull pressing on it folds it back rather than being struck.
+                contact = HookContact::Compliant;
+            }
+            match contact {
                 HookContact::Strike { normal, depth } => {
                     let force = male_pose.rotate(normal) * (params.strike_stiffness_n_m * depth);
                     let anchor = male_pose.transform_point(self.docking.hook_anchor(h));
@@ -1138,6 +1156,56 @@ mod tests {
             .any(|e| matches!(e, WorldEvent::Captured { .. })));
         let mechanism = world.mechanism(BodyId::Boat(0)).unwrap();
         assert_eq!(mechanism.hooks[1], HookState::CompliantRetraction);
+    }
+
+    #[test]
+    fn a_passive_piece_folds_its_hook_under_a_hull_too_close_instead_of_striking_it() {
+        let mut world = calm_world();
+        world.add_anchored(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        let nominal = world.docking().docked_pose(1, 0);
+        // In the strike band of a motor-driven hook (see the boat-to-boat strike test).
+        world
+            .add_boat(Pose2::new(nominal.x, nominal.y + 0.015, 0.0))
+            .unwrap();
+        let [_, loops_in] = hooks_out_winch_closing(true);
+        for _ in 0..50 {
+            let events = world.step(0.01, &[loops_in]).unwrap();
+            assert!(!events
+                .iter()
+                .any(|e| matches!(e, WorldEvent::HookStruck { .. })));
+        }
+        let mechanism = world.mechanism(BodyId::Anchored(0)).unwrap();
+        assert_eq!(mechanism.hooks[1], HookState::CompliantRetraction);
+    }
+
+    #[test]
+    fn a_loop_caught_on_a_passive_hook_slides_off_when_its_boat_pulls_away_along_the_edge() {
+        let mut world = calm_world();
+        world.add_anchored(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        let nominal = world.docking().docked_pose(1, 0);
+        world
+            .add_boat(Pose2::new(nominal.x, nominal.y + 0.03, 0.0))
+            .unwrap();
+        let loops_out = BoatCommand::default();
+        let events = world.step(0.01, &[loops_out]).unwrap();
+        assert!(events
+            .iter()
+            .any(|e| matches!(e, WorldEvent::Captured { .. })));
+        let mut released = false;
+        for _ in 0..600 {
+            let events = world.step(0.01, &[with_mechanism(0.3, loops_out)]).unwrap();
+            released |= events.contains(&WorldEvent::Released {
+                male: BodyId::Anchored(0),
+                female: BodyId::Boat(0),
+            });
+        }
+        assert!(released, "the boat stayed hooked");
+        let boat = world.boat(0).unwrap().pose;
+        assert!(
+            boat.x > nominal.x + 0.3 && world.connections().is_empty(),
+            "the boat at {boat:?} with {:?}",
+            world.connections()
+        );
     }
 
     #[test]
