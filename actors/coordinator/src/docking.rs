@@ -53,6 +53,10 @@ pub struct DockingConfig {
     pub standoff_tolerance_m: f64,
     /// The boat has reached the dock-site centroid within this distance.
     pub centroid_tolerance_m: f64,
+    /// An approach that times out this close to the centroid still goes on to capture (a
+    /// neighbour's hull can hold the boat a little short); farther off it is retried, as its
+    /// connectors would meet the wrong ones (a module length apart is one connector along).
+    pub capture_reach_m: f64,
     /// Speed from target to standoff point and from there to the centroid.
     pub approach_speed_m_s: f64,
     /// Station keeping at the standoff point before the approach (stage 2).
@@ -83,6 +87,7 @@ impl Default for DockingConfig {
             arrival_tolerance_m: 0.08,
             standoff_tolerance_m: 0.04,
             centroid_tolerance_m: 0.02,
+            capture_reach_m: 0.05,
             approach_speed_m_s: 0.05,
             stabilise_s: 3.0,
             capture_s: 1.5,
@@ -194,7 +199,10 @@ pub fn decide(stage: Stage, elapsed_s: f64, view: &DockView, config: &DockingCon
         Stage::Stabilise if elapsed_s >= config.stabilise_s => {
             Decision::plain(Next::Enter(Stage::Approach))
         }
-        Stage::Approach if at(view.centroid, config.centroid_tolerance_m) || timed_out => {
+        Stage::Approach
+            if at(view.centroid, config.centroid_tolerance_m)
+                || (timed_out && at(view.centroid, config.capture_reach_m)) =>
+        {
             Decision::plain(Next::Enter(Stage::Capture))
         }
         Stage::Capture if elapsed_s >= config.capture_s => {
@@ -331,5 +339,26 @@ mod tests {
         let v = view(Pose2::new(3.0, 3.0, 0.0), Pose2::new(0.24, 0.17, 0.0));
         assert_eq!(decide(Stage::Standoff, 10.0, &v, &config).next, Next::Stay);
         assert_eq!(decide(Stage::Standoff, 61.0, &v, &config).next, Next::Retry);
+    }
+
+    #[test]
+    fn an_approach_held_short_captures_but_one_stuck_far_off_retries() {
+        let config = DockingConfig::default();
+        let neighbour = Pose2::new(0.24, 0.17, 0.0);
+        let short = view(Pose2::new(0.04, 0.0, 0.0), neighbour);
+        assert_eq!(
+            decide(Stage::Approach, 10.0, &short, &config).next,
+            Next::Stay
+        );
+        assert_eq!(
+            decide(Stage::Approach, 61.0, &short, &config).next,
+            Next::Enter(Stage::Capture)
+        );
+        // A connector spacing short: capturing there would hook the wrong loop.
+        let far = view(Pose2::new(0.23, 0.0, 0.0), neighbour);
+        assert_eq!(
+            decide(Stage::Approach, 61.0, &far, &config).next,
+            Next::Retry
+        );
     }
 }

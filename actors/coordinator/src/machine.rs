@@ -831,14 +831,21 @@ impl Machine {
     /// piece it is joined to (a docked boat, a module, a fixed piece) or the docking boat that
     /// is closing on it. A boat sliding in along a row keeps its hooks in and its loops drawn
     /// in until it holds at the centroid: out, they would strike or be caught by the pieces it
-    /// slides past. A boat docking from the south keeps its loops drawn in throughout.
+    /// slides past. Backing out after an attempt over passive pieces only, its loops are out
+    /// (see `only_passive_pieces_south`). A boat docking from the south keeps its loops drawn in
+    /// throughout.
     fn mechanism_for(&self, state: &State, boat: u32) -> MechanismCommand {
         let mut command = MechanismCommand::default();
         let b = &state.boats[boat as usize];
-        let (site, stage) = match b.state {
+        let (site, stage, attempt) = match b.state {
             BoatState::Free { .. } => return command,
-            BoatState::Docking { site, stage, .. } => (site, Some(stage)),
-            BoatState::Docked { site } | BoatState::Returning { site, .. } => (site, None),
+            BoatState::Docking {
+                site,
+                stage,
+                attempt,
+                ..
+            } => (site, Some(stage), attempt),
+            BoatState::Docked { site } | BoatState::Returning { site, .. } => (site, None, 0),
         };
         let close = WinchCommand::Close {
             tension: self.config.docking.winch_tension,
@@ -853,7 +860,13 @@ impl Machine {
                 Some(Stage::Standoff | Stage::Stabilise | Stage::Approach)
             );
         if sliding {
-            command.winches = [close; 2];
+            // Backing out after an attempt with only passive pieces below, loops out: one that a
+            // ramp's or module's hook caught slides off as the boat pulls away along the row,
+            // where drawing it in would dock the boat there.
+            let backing_out = stage == Some(Stage::Standoff) && attempt > 0;
+            if !(backing_out && self.only_passive_pieces_south(state, site)) {
+                command.winches = [close; 2];
+            }
             return command;
         }
         if approach == Some(Approach::FromSouth) {
@@ -886,6 +899,14 @@ impl Machine {
             }
         }
         command
+    }
+
+    /// Whether every piece on the south side of `site` (facing its loops) is passive: a fixed
+    /// piece or a module, whose hooks let go of a loop pulled away along the row.
+    fn only_passive_pieces_south(&self, state: &State, site: SiteId) -> bool {
+        long_side_cells(&self.blueprint, site)
+            .filter(|&(_, is_north)| !is_north)
+            .all(|(cell, _)| !matches!(self.joining(state, cell), Some((Neighbour::Boat(_), _))))
     }
 
     /// The piece at `cell` (a boat docked or docking there, a module, a fixed piece) and where
@@ -1077,5 +1098,45 @@ mod tests {
         };
         // Site 29 below it is one row above the ramp: no room south of it to wait in.
         assert_eq!(machine.approach_for(&state, 29), Approach::FromEast);
+    }
+
+    #[test]
+    fn a_boat_backing_out_of_a_row_keeps_its_loops_out_only_over_passive_pieces() {
+        let (machine, mut state) = last_row_open();
+        let (site, boat) = (29, 29);
+        state.sites[site].state = SiteState::Active {
+            target: Point::new(6.0, state.sites[site].location.y),
+            approach: Approach::FromEast,
+            neighbours: vec![Neighbour::Boat(26)],
+            docking: Some(boat),
+        };
+        let loops = |state: &mut State, attempt: u32| {
+            state.boats[boat as usize].state = BoatState::Docking {
+                site,
+                attempt,
+                stage: Stage::Standoff,
+                since_s: 0.0,
+            };
+            machine.mechanism_for(state, boat).winches
+        };
+        let closed = [WinchCommand::Close {
+            tension: machine.config.docking.winch_tension,
+        }; 2];
+        let open = [WinchCommand::Extend; 2];
+        // Below site 29 lie sites 31 and 32, here modules: hooks that let a loop slide off.
+        for below in [31, 32] {
+            state.sites[below].state = SiteState::Filled { by: Holder::Module };
+        }
+        assert_eq!(loops(&mut state, 0), closed, "sliding in, loops drawn in");
+        assert_eq!(
+            loops(&mut state, 1),
+            open,
+            "backing out over modules, loops out"
+        );
+        // A docked boat's hooks are driven and would keep a loop: drawn in.
+        state.sites[32].state = SiteState::Filled {
+            by: Holder::Boat(32),
+        };
+        assert_eq!(loops(&mut state, 1), closed);
     }
 }
