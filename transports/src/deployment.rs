@@ -107,8 +107,34 @@ impl Deployment {
         for dir in [Path::new("/dev/shm"), root.as_path()] {
             removed += remove_prefixed(dir, &file_prefix)?;
         }
+        removed += remove_stale_empty_dirs(&root.join("nodes"))?;
         Ok(removed)
     }
+}
+
+/// A node's directory is named by its id, not by the prefix, and killed actors leave it behind
+/// empty. One older than this cannot be a live node's still being filled, whatever its deployment.
+const STALE_NODE_DIR: std::time::Duration = std::time::Duration::from_secs(60);
+
+fn remove_stale_empty_dirs(dir: &Path) -> std::io::Result<usize> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(e),
+    };
+    let mut removed = 0;
+    for entry in entries {
+        let entry = entry?;
+        let stale = entry
+            .metadata()
+            .and_then(|m| m.modified())
+            .is_ok_and(|t| t.elapsed().is_ok_and(|age| age > STALE_NODE_DIR));
+        // `remove_dir` refuses a directory that is not empty: a live node's is left alone.
+        if stale && entry.file_type()?.is_dir() && std::fs::remove_dir(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    Ok(removed)
 }
 
 fn remove_prefixed(dir: &Path, prefix: &str) -> std::io::Result<usize> {
@@ -154,5 +180,34 @@ impl LocalNode {
 impl std::fmt::Debug for LocalNode {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LocalNode").field("name", &self.node.name().as_str()).finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::{Duration, SystemTime};
+
+    use super::*;
+
+    #[test]
+    fn only_old_empty_node_directories_are_removed() {
+        let nodes = std::env::temp_dir().join(format!("flotilla-nodes-test-{}", std::process::id()));
+        let dir = |name: &str, age_s: u64, with_file: bool| {
+            let path = nodes.join(name);
+            std::fs::create_dir_all(&path).unwrap();
+            if with_file {
+                std::fs::write(path.join("x_node"), b"").unwrap();
+            }
+            let then = SystemTime::now() - Duration::from_secs(age_s);
+            std::fs::File::open(&path).unwrap().set_modified(then).unwrap();
+            path
+        };
+        let dead = dir("1", 120, false);
+        let young = dir("2", 0, false);
+        let live = dir("3", 120, true);
+        assert_eq!(remove_stale_empty_dirs(&nodes).unwrap(), 1);
+        assert!(!dead.exists() && young.exists() && live.exists());
+        std::fs::remove_dir_all(&nodes).unwrap();
+        assert_eq!(remove_stale_empty_dirs(&nodes).unwrap(), 0, "a missing directory is no error");
     }
 }
