@@ -44,3 +44,28 @@ fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once
     }
     assert!(summary["restarts"].as_u64().is_some_and(|n| n >= 6), "{summary}");
 }
+
+#[test]
+fn bridge_of_33_spans_its_ramps_in_recycled_phases_with_each_site_filled_once() {
+    let blueprint = concat!(env!("CARGO_MANIFEST_DIR"), "/blueprints/bridge33.txt");
+    let out = std::env::temp_dir().join(support::unique("bridge-"));
+    // About 2,200 s of pool time: some 400 s of wall time at speed 6.
+    let run = support::sim(&["--blueprint", blueprint, "--speed", "6", "--timeout", "1200"], &out);
+    let _ = std::fs::remove_dir_all(&out);
+    let summary = &run.summary;
+    assert!(run.ok, "bridge failed: {summary}\nstderr tail:\n{}", tail(&run.stderr));
+    assert_eq!(summary["assembled"], true, "{summary}");
+    assert_eq!(summary["sites"], 33, "{summary}");
+    assert_eq!(summary["filled"], 33, "{summary}");
+    assert_eq!(summary["boats"], 6, "six motile boats at a time: {summary}");
+    let fills = summary["journal_fills_per_site"].as_array().expect("per-site fills from the journal");
+    assert!(fills.len() == 33 && fills.iter().all(|n| n == 1), "each site filled exactly once: {summary}");
+    // Phase after phase, docked boats go home and passive modules take their sites.
+    assert!(summary["recycled"].as_u64().is_some_and(|n| n >= 27), "boats recycled in phases: {summary}");
+}
+
+fn tail(text: &str) -> &str {
+    let start = text.len().saturating_sub(4000);
+    let start = (start..text.len()).find(|&i| text.is_char_boundary(i)).unwrap_or(text.len());
+    &text[start..]
+}
