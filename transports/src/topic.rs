@@ -26,6 +26,16 @@ impl TopicLimits {
         max_nodes: 64,
     };
 
+    /// Commands for a whole fleet through one stream (a plan per boat in each round): every one
+    /// counts, so a subscriber buffers a round of a few hundred boats.
+    pub const COMMANDS: TopicLimits = TopicLimits {
+        max_publishers: 4,
+        max_subscribers: 4,
+        subscriber_buffer: 256,
+        history: 0,
+        max_nodes: 64,
+    };
+
     /// Many writers into one stream (telemetry, logs): every actor of a host publishes.
     pub const FAN_IN: TopicLimits = TopicLimits {
         max_publishers: 128,

@@ -21,3 +21,23 @@ fn next_skips_malformed_messages_and_returns_the_well_formed_ones() {
     drop((subscriber, publisher, garbage, node));
     deployment.remove_files().unwrap();
 }
+
+#[test]
+fn a_commands_topic_keeps_a_whole_fleets_burst_where_a_state_topic_keeps_its_newest() {
+    let deployment = Deployment::new(&format!("tburst{}", std::process::id())).unwrap();
+    let node = deployment.node("test").unwrap();
+    let received = |name: &str, limits: TopicLimits| {
+        let topic = EncodedTopic::<u32>::new(name, limits, 64);
+        let subscriber = EncodedSubscriber::open(&node, &topic).unwrap();
+        let mut publisher = EncodedPublisher::open(&node, &topic).unwrap();
+        for boat in 0..200u32 {
+            publisher.send(&boat).unwrap();
+        }
+        std::iter::from_fn(|| subscriber.next().unwrap()).collect::<Vec<_>>()
+    };
+    assert_eq!(received("test/commands", TopicLimits::COMMANDS), (0..200).collect::<Vec<_>>());
+    let state = received("test/state", TopicLimits::STATE);
+    assert_eq!(state, (200 - TopicLimits::STATE.subscriber_buffer as u32..200).collect::<Vec<_>>());
+    drop(node);
+    deployment.remove_files().unwrap();
+}

@@ -65,7 +65,9 @@ pub struct BoatPlan {
 
 /// Every plan the coordinator issues (coordinator → distributor).
 pub fn plans_topic() -> EncodedTopic<BoatPlan> {
-    EncodedTopic::new("flotilla/fleet/plans", TopicLimits::STATE, FLEET_MESSAGE_LEN)
+    // The coordinator sends every boat's plan at once: a state buffer would drop all but the
+    // last 16 of them.
+    EncodedTopic::new("flotilla/fleet/plans", TopicLimits::COMMANDS, FLEET_MESSAGE_LEN)
 }
 
 /// One boat's own estimated pose (distributor → that boat, across the link).
