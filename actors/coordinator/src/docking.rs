@@ -54,8 +54,9 @@ pub struct DockingConfig {
     /// The boat has reached the dock-site centroid within this distance.
     pub centroid_tolerance_m: f64,
     /// An approach that times out this close to the centroid still goes on to capture (a
-    /// neighbour's hull can hold the boat a little short); farther off it is retried, as its
-    /// connectors would meet the wrong ones (a module length apart is one connector along).
+    /// neighbour's hull can hold the boat short, and the hooks reach some 9 cm); farther off it
+    /// is retried, as its connectors would meet the wrong ones. The default is a quarter of a
+    /// module's length, half the spacing of its connectors.
     pub capture_reach_m: f64,
     /// Speed from target to standoff point and from there to the centroid.
     pub approach_speed_m_s: f64,
@@ -87,7 +88,7 @@ impl Default for DockingConfig {
             arrival_tolerance_m: 0.08,
             standoff_tolerance_m: 0.04,
             centroid_tolerance_m: 0.02,
-            capture_reach_m: 0.05,
+            capture_reach_m: 0.12,
             approach_speed_m_s: 0.05,
             stabilise_s: 3.0,
             capture_s: 1.5,
@@ -345,7 +346,8 @@ mod tests {
     fn an_approach_held_short_captures_but_one_stuck_far_off_retries() {
         let config = DockingConfig::default();
         let neighbour = Pose2::new(0.24, 0.17, 0.0);
-        let short = view(Pose2::new(0.04, 0.0, 0.0), neighbour);
+        // Held 10 cm short of the neighbours, within the hooks' reach.
+        let short = view(Pose2::new(0.0, -0.10, 0.0), neighbour);
         assert_eq!(
             decide(Stage::Approach, 10.0, &short, &config).next,
             Next::Stay
