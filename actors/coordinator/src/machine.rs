@@ -832,13 +832,20 @@ impl Machine {
     /// is closing on it. A boat sliding in along a row keeps its hooks in and its loops drawn
     /// in until it holds at the centroid: out, they would strike or be caught by the pieces it
     /// slides past. Backing out after an attempt over passive pieces only, its loops are out
-    /// (see `only_passive_pieces_south`). A boat docking from the south keeps its loops drawn in
-    /// throughout.
+    /// (see `only_passive_pieces_south`). In transit (free, or on its way to the standoff
+    /// point) and docking from the south, a boat keeps its loops drawn in: out, a hook it passes
+    /// (a ramp's, a docked boat's) would catch one and hold the boat there.
     fn mechanism_for(&self, state: &State, boat: u32) -> MechanismCommand {
         let mut command = MechanismCommand::default();
+        let close = WinchCommand::Close {
+            tension: self.config.docking.winch_tension,
+        };
         let b = &state.boats[boat as usize];
         let (site, stage, attempt) = match b.state {
-            BoatState::Free { .. } => return command,
+            BoatState::Free { .. } => {
+                command.winches = [close; 2];
+                return command;
+            }
             BoatState::Docking {
                 site,
                 stage,
@@ -846,9 +853,6 @@ impl Machine {
                 ..
             } => (site, Some(stage), attempt),
             BoatState::Docked { site } | BoatState::Returning { site, .. } => (site, None, 0),
-        };
-        let close = WinchCommand::Close {
-            tension: self.config.docking.winch_tension,
         };
         let approach = match state.sites[site].state {
             SiteState::Active { approach, .. } if stage.is_some() => Some(approach),
@@ -869,9 +873,7 @@ impl Machine {
             }
             return command;
         }
-        if approach == Some(Approach::FromSouth) {
-            // Its loops face away from the structure: drawn in, nothing (a ramp's hooks) can
-            // catch them on the way.
+        if approach == Some(Approach::FromSouth) || stage == Some(Stage::Standoff) {
             command.winches = [close; 2];
         }
         if stage == Some(Stage::Standoff) {
@@ -1138,5 +1140,34 @@ mod tests {
             by: Holder::Boat(32),
         };
         assert_eq!(loops(&mut state, 1), closed);
+    }
+
+    #[test]
+    fn a_boat_in_transit_keeps_its_loops_drawn_in_until_it_waits_at_its_standoff_point() {
+        let (machine, mut state) = last_row_open();
+        let closed = [WinchCommand::Close {
+            tension: machine.config.docking.winch_tension,
+        }; 2];
+        assert_eq!(machine.mechanism_for(&state, 31).winches, closed, "free");
+        let site = 31;
+        state.sites[site].state = SiteState::Active {
+            target: Point::new(5.0, -1.0),
+            approach: Approach::FromNorth,
+            neighbours: vec![Neighbour::Fixed(4)],
+            docking: Some(31),
+        };
+        let mut at = |stage: Stage| {
+            state.boats[31].state = BoatState::Docking {
+                site,
+                attempt: 0,
+                stage,
+                since_s: 0.0,
+            };
+            machine.mechanism_for(&state, 31)
+        };
+        assert_eq!(at(Stage::Standoff).winches, closed, "on its way");
+        let waiting = at(Stage::Stabilise);
+        assert_eq!(waiting.winches, [WinchCommand::Extend; 2], "out for the ramp's hooks");
+        assert_eq!(waiting.hooks, [HookCommand::Sweep; 2]);
     }
 }
