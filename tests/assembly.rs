@@ -49,7 +49,7 @@ fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once
 fn bridge_of_33_spans_its_ramps_in_recycled_phases_with_each_site_filled_once() {
     let blueprint = concat!(env!("CARGO_MANIFEST_DIR"), "/blueprints/bridge33.txt");
     let out = std::env::temp_dir().join(support::unique("bridge-"));
-    // About 2,200 s of pool time: some 400 s of wall time at speed 6.
+    // About 1,600 s of pool time, some 300 to 400 s of wall time at speed 6.
     let run = support::sim(&["--blueprint", blueprint, "--speed", "6", "--timeout", "1200"], &out);
     let _ = std::fs::remove_dir_all(&out);
     let summary = &run.summary;
