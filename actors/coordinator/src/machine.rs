@@ -742,7 +742,7 @@ impl Machine {
                 seq: next.next_seq,
                 issued_s: now,
                 trajectory,
-                mechanism: MechanismCommand::default(),
+                mechanism: self.mechanism_for(next, boat),
             };
             push(next, changes, Change::Planned(plan));
         }
