@@ -873,11 +873,12 @@ impl Machine {
             }
             return command;
         }
-        if approach == Some(Approach::FromSouth) || stage == Some(Stage::Standoff) {
-            command.winches = [close; 2];
-        }
         if stage == Some(Stage::Standoff) {
+            command.winches = [close; 2];
             return command;
+        }
+        if approach == Some(Approach::FromSouth) {
+            command.winches = [close; 2];
         }
         command.hooks = [HookCommand::Sweep; 2];
         let here = state.sites[site].location;
