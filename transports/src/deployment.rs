@@ -117,10 +117,8 @@ impl Deployment {
 const STALE_NODE_DIR: std::time::Duration = std::time::Duration::from_secs(60);
 
 fn remove_stale_empty_dirs(dir: &Path) -> std::io::Result<usize> {
-    let entries = match std::fs::read_dir(dir) {
-        Ok(entries) => entries,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
-        Err(e) => return Err(e),
+    let Some(entries) = entries_if_any(dir)? else {
+        return Ok(0);
     };
     let mut removed = 0;
     for entry in entries {
@@ -137,11 +135,18 @@ fn remove_stale_empty_dirs(dir: &Path) -> std::io::Result<usize> {
     Ok(removed)
 }
 
+/// The entries of `dir`, or none if it does not exist.
+fn entries_if_any(dir: &Path) -> std::io::Result<Option<std::fs::ReadDir>> {
+    match std::fs::read_dir(dir) {
+        Ok(entries) => Ok(Some(entries)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
 fn remove_prefixed(dir: &Path, prefix: &str) -> std::io::Result<usize> {
-    let entries = match std::fs::read_dir(dir) {
-        Ok(entries) => entries,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
-        Err(e) => return Err(e),
+    let Some(entries) = entries_if_any(dir)? else {
+        return Ok(0);
     };
     let mut removed = 0;
     for entry in entries {

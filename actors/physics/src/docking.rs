@@ -16,9 +16,9 @@
 //! - A swept hook whose sector overlaps another hull by more than `strike_allowance_m` strikes it
 //!   and pushes the boats apart, unless the two are aligned at zero distance, where the hook's
 //!   constant-force spring lets it retract compliantly (zero-distance docking). The hook of a
-//!   passive piece (a ramp, a module without thrusters) has no motor to strike with: it always
-//!   folds back (`World` applies this, as the model does not know who drives a hook), and a loop
-//!   it has caught slides off its end when the boat pulls away along the edge.
+//!   passive piece (a ramp, a module without thrusters) has no motor to strike with
+//!   (`HookDrive::Spring`): it always folds back, and a loop it has caught slides off its end
+//!   when the boat pulls away along the edge.
 //! - Once caught, the loop's winch pulls the dock points together: a spring-damper whose
 //!   stiffness grows from the rope's to `max_stiffness_n_m` with the winch tension.
 
@@ -237,6 +237,15 @@ impl Mechanism {
     }
 }
 
+/// What holds a hook out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HookDrive {
+    /// A boat's hook, swept by its motor: it strikes a hull too close.
+    Motor,
+    /// A passive piece's hook, held out by its spring alone: it folds back under a hull.
+    Spring,
+}
+
 /// What a swept hook does to a hull near it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum HookContact {
@@ -398,8 +407,9 @@ impl DockingModel {
         (0..2).any(|h| (0..2).any(|l| self.catches(h, l, relative)))
     }
 
-    /// What hook `hook` does to a hull whose pose in the male's frame is `other`.
-    pub fn hook_contact(&self, hook: usize, other: &Pose2) -> HookContact {
+    /// What hook `hook`, held out by `drive`, does to a hull whose pose in the male's frame is
+    /// `other`.
+    pub fn hook_contact(&self, hook: usize, drive: HookDrive, other: &Pose2) -> HookContact {
         let hull = self.footprint.transformed(other);
         let Some(overlap) = self.hook_area(hook).penetration(&hull) else {
             return HookContact::Clear;
@@ -408,9 +418,9 @@ impl DockingModel {
             return HookContact::Clear;
         }
         let gap = other.y - self.params.hull_width_m;
-        if gap.abs() <= self.params.zero_distance_gap_m
-            && wrap_angle(other.heading).abs() <= self.params.zero_distance_heading_rad
-        {
+        let aligned_at_zero_distance = gap.abs() <= self.params.zero_distance_gap_m
+            && wrap_angle(other.heading).abs() <= self.params.zero_distance_heading_rad;
+        if drive == HookDrive::Spring || aligned_at_zero_distance {
             return HookContact::Compliant;
         }
         HookContact::Strike {
@@ -509,10 +519,10 @@ mod tests {
         let w = m.params().hull_width_m;
         let nominal = m.docked_pose(1, 0);
         assert_eq!(
-            m.hook_contact(1, &Pose2::new(nominal.x, w + 0.08, 0.0)),
+            m.hook_contact(1, HookDrive::Motor, &Pose2::new(nominal.x, w + 0.08, 0.0)),
             HookContact::Clear
         );
-        match m.hook_contact(1, &Pose2::new(nominal.x, w + 0.015, 0.0)) {
+        match m.hook_contact(1, HookDrive::Motor, &Pose2::new(nominal.x, w + 0.015, 0.0)) {
             HookContact::Strike { normal, depth } => {
                 assert!(
                     normal.y > 0.9 && depth > 0.0,
@@ -522,12 +532,12 @@ mod tests {
             other => panic!("expected a strike, got {other:?}"),
         }
         assert_eq!(
-            m.hook_contact(1, &Pose2::new(nominal.x, w + 0.002, 0.0)),
+            m.hook_contact(1, HookDrive::Motor, &Pose2::new(nominal.x, w + 0.002, 0.0)),
             HookContact::Compliant
         );
         // Zero distance but twisted: strikes.
         assert!(matches!(
-            m.hook_contact(1, &Pose2::new(nominal.x, w + 0.002, 0.2)),
+            m.hook_contact(1, HookDrive::Motor, &Pose2::new(nominal.x, w + 0.002, 0.2)),
             HookContact::Strike { .. }
         ));
     }

@@ -17,8 +17,8 @@ pub mod world;
 pub use camera::{paper_rig, Camera, CameraNoise, CameraParams, Detection, Frame, Occlusion};
 pub use disturbance::{DisturbanceParams, Disturbances};
 pub use docking::{
-    DockingModel, DockingParams, HookCommand, HookState, Mechanism, MechanismCommand, WinchCommand,
-    WinchState,
+    DockingModel, DockingParams, HookCommand, HookDrive, HookState, Mechanism, MechanismCommand,
+    WinchCommand, WinchState,
 };
 pub use geometry::{wrap_angle, ConvexPolygon, Pose2, Rect, Twist2, Wrench2};
 pub use hull::{HullParams, HullState};

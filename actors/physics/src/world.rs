@@ -17,8 +17,8 @@ use thiserror::Error;
 use crate::broad_phase::BroadPhase;
 use crate::disturbance::{DisturbanceError, DisturbanceParams, Disturbances};
 use crate::docking::{
-    DockingError, DockingModel, DockingParams, HookCommand, HookContact, HookState, Mechanism,
-    MechanismCommand, WinchCommand, WinchState,
+    DockingError, DockingModel, DockingParams, HookCommand, HookContact, HookDrive, HookState,
+    Mechanism, MechanismCommand, WinchCommand, WinchState,
 };
 use crate::geometry::{centroid, cross, penetration, ConvexPolygon, Pose2, Rect, Twist2, Wrench2};
 use crate::hull::{HullParams, HullParamsError, HullState};
@@ -31,6 +31,16 @@ pub enum BodyId {
     Anchored(u32),
     /// A passive module, created by `World::recycle`.
     Module(u32),
+}
+
+impl BodyId {
+    /// Only boats have motors on their hooks; land-anchored pieces and modules have springs.
+    pub fn hook_drive(self) -> HookDrive {
+        match self {
+            BodyId::Boat(_) => HookDrive::Motor,
+            BodyId::Anchored(_) | BodyId::Module(_) => HookDrive::Spring,
+        }
+    }
 }
 
 /// What one boat's actuators are told for the next step.
@@ -674,7 +684,7 @@ impl World {
         let (bodies, index, docking) = (&self.bodies, &self.index, &self.docking);
         let mechanism_of = |id: BodyId| index.of(id).map(|i| bodies[i].mechanism);
         let slipped_off_passive = |c: &Connection| {
-            if matches!(c.male, BodyId::Boat(_)) {
+            if c.male.hook_drive() == HookDrive::Motor {
                 return false;
             }
             let (Some(m), Some(f)) = (index.of(c.male), index.of(c.female)) else {
@@ -776,7 +786,6 @@ impl World {
             return;
         }
         let (male_id, female_id) = (self.bodies[male].id, self.bodies[female].id);
-        let passive = !matches!(male_id, BodyId::Boat(_));
         for hook in 0..2u8 {
             let h = hook as usize;
             if !self.bodies[male].mechanism.hook_ready(h)
@@ -788,13 +797,10 @@ impl World {
                 continue;
             }
             let male_pose = self.bodies[male].state.pose;
-            let mut contact = self.docking.hook_contact(h, &relative);
-            if passive && matches!(contact, HookContact::Strike { .. }) {
-                // No motor drives a passive piece's hook: only its constant-force spring holds
-                // it out, so a hull pressing on it folds it back rather than being struck.
-                contact = HookContact::Compliant;
-            }
-            match contact {
+            match self
+                .docking
+                .hook_contact(h, male_id.hook_drive(), &relative)
+            {
                 HookContact::Strike { normal, depth } => {
                     let force = male_pose.rotate(normal) * (params.strike_stiffness_n_m * depth);
                     let anchor = male_pose.transform_point(self.docking.hook_anchor(h));
