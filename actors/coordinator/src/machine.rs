@@ -41,6 +41,11 @@ const STANDOFF_LINE_STEP_M: f64 = 0.1;
 const ROW_TARGET_STEP_M: f64 = 0.05;
 /// ...at most this far beyond the first candidate.
 const ROW_TARGET_SEARCH_M: f64 = 2.0;
+/// A free boat inside the clearance of the structure or of a held boat backs off to the nearest
+/// free point, searched in rings this far apart...
+const ESCAPE_STEP_M: f64 = 0.05;
+/// ...out to this far (about a module's length and a boat's clearance).
+const ESCAPE_REACH_M: f64 = 1.0;
 
 /// Everything the machine can be tuned with (a TOML file; missing keys take the defaults).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -653,14 +658,19 @@ impl Machine {
         let radius = self.config.trajectory.boat_radius;
         let mut obstacles = next.obstacles();
         let structure = VisibilityGraph::new(&obstacles, radius);
-        let free: Vec<(u32, Point)> = next
+        let (free, trapped): (Vec<(u32, Point)>, Vec<(u32, Point)>) = next
             .boats
             .iter()
             .enumerate()
             .filter(|(_, b)| matches!(b.state, BoatState::Free { .. }))
             .filter_map(|(i, b)| b.pose.map(|p| (i as u32, Point::new(p.x, p.y))))
-            .filter(|&(_, p)| structure.is_free(p))
-            .collect();
+            .partition(|&(_, p)| structure.is_free(p));
+        // A boat the structure grew up to (or a docking boat passed) cannot be planned from where
+        // it is: it backs off to free water, and a later REPLAN takes it from there.
+        for (boat, start) in trapped {
+            let trajectory = self.back_off(&structure, start, now);
+            self.plan_free(next, changes, boat, None, trajectory, now);
+        }
         if free.is_empty() {
             return;
         }
@@ -684,11 +694,12 @@ impl Machine {
                 .filter_map(|&(_, p)| next.footprint(p)),
         );
         let graph = VisibilityGraph::new(&obstacles, radius);
-        let planned_boats: Vec<(u32, Point)> = free
+        // A moving boat that starts inside a held boat's clearance backs off from it first.
+        let (planned_boats, blocked): (Vec<(u32, Point)>, Vec<(u32, Point)>) = free
             .iter()
             .copied()
-            .filter(|(boat, p)| moving.contains(boat) && graph.is_free(*p))
-            .collect();
+            .filter(|(boat, _)| moving.contains(boat))
+            .partition(|&(_, p)| graph.is_free(p));
         // The planner also needs the goals the safety distance apart: the others wait for a
         // later REPLAN.
         let mut goals: Vec<(SiteId, Point)> = Vec::new();
@@ -725,27 +736,50 @@ impl Machine {
             let site = assigned.and_then(|a| a.goal).map(|g| goals[g].0);
             let trajectory = match assigned {
                 Some(a) if site.is_some() => timed(&a.trajectory.waypoints, now),
+                _ if blocked.iter().any(|&(b, _)| b == boat) => self.back_off(&graph, start, now),
                 _ => vec![station(start, now)],
             };
-            if next.boats[boat as usize].state != (BoatState::Free { site }) {
-                push(
-                    next,
-                    changes,
-                    Change::Boat {
-                        boat,
-                        state: BoatState::Free { site },
-                    },
-                );
-            }
-            let plan = BoatPlan {
-                boat,
-                seq: next.next_seq,
-                issued_s: now,
-                trajectory,
-                mechanism: self.mechanism_for(next, boat),
-            };
-            push(next, changes, Change::Planned(plan));
+            self.plan_free(next, changes, boat, site, trajectory, now);
         }
+    }
+
+    /// Straight to the free point of `graph` nearest `start` (a hold at `start` if there is none
+    /// within `ESCAPE_REACH_M`).
+    fn back_off(&self, graph: &VisibilityGraph, start: Point, now: f64) -> Vec<Waypoint> {
+        match graph.nearest_free(start, ESCAPE_STEP_M, ESCAPE_REACH_M) {
+            Some(way_out) => straight(start, way_out, now, self.config.trajectory.speed),
+            None => vec![station(start, now)],
+        }
+    }
+
+    /// Issues a free boat its `trajectory`, sent towards `site`.
+    fn plan_free(
+        &self,
+        next: &mut State,
+        changes: &mut Vec<Change>,
+        boat: u32,
+        site: Option<SiteId>,
+        trajectory: Vec<Waypoint>,
+        now: f64,
+    ) {
+        if next.boats[boat as usize].state != (BoatState::Free { site }) {
+            push(
+                next,
+                changes,
+                Change::Boat {
+                    boat,
+                    state: BoatState::Free { site },
+                },
+            );
+        }
+        let plan = BoatPlan {
+            boat,
+            seq: next.next_seq,
+            issued_s: now,
+            trajectory,
+            mechanism: self.mechanism_for(next, boat),
+        };
+        push(next, changes, Change::Planned(plan));
     }
 
     /// The boats of `free` that start at least the safety distance from each other, taken
@@ -1168,7 +1202,75 @@ mod tests {
         };
         assert_eq!(at(Stage::Standoff).winches, closed, "on its way");
         let waiting = at(Stage::Stabilise);
-        assert_eq!(waiting.winches, [WinchCommand::Extend; 2], "out for the ramp's hooks");
+        assert_eq!(
+            waiting.winches,
+            [WinchCommand::Extend; 2],
+            "out for the ramp's hooks"
+        );
         assert_eq!(waiting.hooks, [HookCommand::Sweep; 2]);
+    }
+
+    #[test]
+    fn a_free_boat_waiting_in_a_held_boats_clearance_backs_off_and_is_then_sent_to_an_open_site() {
+        let (machine, mut state) = last_row_open();
+        activate(&machine, &mut state);
+        let SiteState::Active {
+            target, approach, ..
+        } = state.sites[31].state
+        else {
+            panic!("site 31 is not active");
+        };
+        // Two boats in line beyond the target, nearer each other than a held boat's clearance
+        // reaches: the one nearer the target moves, the other holds beside it.
+        let out = approach.outward();
+        let at = |d: f64| Some(Pose2::new(target.x + d * out.x, target.y + d * out.y, 0.0));
+        state.boats[30].pose = at(1.0);
+        state.boats[31].pose = at(1.45);
+        let mut changes = Vec::new();
+        machine.plan_free_boats(&mut state, &mut changes, 0.0);
+        assert_eq!(state.boats[30].state, BoatState::Free { site: None });
+        let backed_off = state.boats[30]
+            .plan
+            .as_ref()
+            .unwrap()
+            .trajectory
+            .last()
+            .unwrap()
+            .pose;
+        assert!(
+            distance(backed_off, target) < 1.0,
+            "backs off away from the held boat: {backed_off:?}"
+        );
+
+        state.boats[30].pose = Some(backed_off);
+        machine.plan_free_boats(&mut state, &mut changes, 10.0);
+        assert_eq!(state.boats[30].state, BoatState::Free { site: Some(31) });
+        assert_eq!(state.boats[31].state, BoatState::Free { site: None });
+    }
+
+    #[test]
+    fn a_free_boat_inside_the_structures_clearance_backs_off_to_free_water() {
+        let (machine, mut state) = last_row_open();
+        activate(&machine, &mut state);
+        // Boat 30 drifted up to the last filled row, half a module below site 27's centre.
+        let docked = state.sites[27].location;
+        state.boats[30].pose = Some(Pose2::new(docked.x, docked.y - 0.3, 0.0));
+        let mut changes = Vec::new();
+        machine.plan_free_boats(&mut state, &mut changes, 0.0);
+        let plan = state.boats[30]
+            .plan
+            .as_ref()
+            .expect("boat 30 is given a plan");
+        let end = plan.trajectory.last().expect("a trajectory").pose;
+        let structure =
+            VisibilityGraph::new(&state.obstacles(), machine.config.trajectory.boat_radius);
+        assert!(
+            structure.is_free(Point::new(end.x, end.y)),
+            "ends at {end:?}"
+        );
+        assert!(
+            end.y < docked.y - 0.3,
+            "backs off away from the structure: {end:?}"
+        );
     }
 }

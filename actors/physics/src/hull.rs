@@ -42,6 +42,10 @@ pub struct HullParams {
     pub linear_drag: [f64; 3],
     /// Quadratic drag: surge, sway (N s^2/m^2) and yaw (N m s^2/rad^2).
     pub quadratic_drag: [f64; 3],
+    /// How far the padded bumpers round off each corner of the hull, along either side (m).
+    /// Square corners meeting end to end stop each other dead; cut ones turn the push sideways,
+    /// so a hull a little off a slot's axis is guided into it.
+    pub corner_chamfer_m: f64,
 }
 
 impl Default for HullParams {
@@ -57,6 +61,7 @@ impl Default for HullParams {
             added_mass: [0.7, 4.0, 0.05],
             linear_drag: [2.0, 6.0, 0.3],
             quadratic_drag: [10.0, 30.0, 0.2],
+            corner_chamfer_m: 0.015,
         }
     }
 }
@@ -67,6 +72,8 @@ pub enum HullParamsError {
     NotPositive { name: &'static str, value: f64 },
     #[error("hull parameter {name} is {value}, it must be finite and not negative")]
     Negative { name: &'static str, value: f64 },
+    #[error("hull corner chamfer {value} m must be finite, not negative and under half the hull's width")]
+    Chamfer { value: f64 },
 }
 
 impl HullParams {
@@ -92,6 +99,10 @@ impl HullParams {
                     return Err(HullParamsError::Negative { name, value });
                 }
             }
+        }
+        let chamfer = self.corner_chamfer_m;
+        if !(chamfer.is_finite() && chamfer >= 0.0 && chamfer < self.width_m / 2.0) {
+            return Err(HullParamsError::Chamfer { value: chamfer });
         }
         Ok(())
     }
@@ -136,14 +147,28 @@ impl HullParams {
         ConvexPolygon::rectangle(self.length_m, self.width_m)
     }
 
-    /// The footprint's corners in the world, counter-clockwise.
-    pub fn corners(&self, pose: &Pose2) -> [Vector2<f64>; 4] {
-        let (a, b) = (self.length_m / 2.0, self.width_m / 2.0);
+    /// The outline at the waterline in the world, counter-clockwise: the footprint with each
+    /// corner cut by `corner_chamfer_m`, starting on the stern's edge.
+    pub fn corners(&self, pose: &Pose2) -> [Vector2<f64>; 8] {
+        let (a, b, c) = (
+            self.length_m / 2.0,
+            self.width_m / 2.0,
+            self.corner_chamfer_m,
+        );
         // `Pose2::transform_point` with the rotation computed once (the world does this for
         // every hull every substep).
-        let (s, c) = pose.heading.sin_cos();
-        let at = |x: f64, y: f64| pose.position() + Vector2::new(c * x - s * y, s * x + c * y);
-        [at(-a, -b), at(a, -b), at(a, b), at(-a, b)]
+        let (s, cos) = pose.heading.sin_cos();
+        let at = |x: f64, y: f64| pose.position() + Vector2::new(cos * x - s * y, s * x + cos * y);
+        [
+            at(-a + c, -b),
+            at(a - c, -b),
+            at(a, -b + c),
+            at(a, b - c),
+            at(a - c, b),
+            at(-a + c, b),
+            at(-a, b - c),
+            at(-a, -b + c),
+        ]
     }
 }
 
@@ -202,9 +227,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn corners_are_the_footprint_corners_carried_by_the_pose_counter_clockwise() {
+    fn corners_are_the_footprint_with_its_corners_cut_carried_by_the_pose_counter_clockwise() {
         let params = HullParams::default();
-        let (a, b) = (params.length_m / 2.0, params.width_m / 2.0);
+        let (a, b, c) = (
+            params.length_m / 2.0,
+            params.width_m / 2.0,
+            params.corner_chamfer_m,
+        );
         for k in 0..16 {
             let pose = Pose2::new(
                 0.3 * f64::from(k) - 2.0,
@@ -212,8 +241,17 @@ mod tests {
                 f64::from(k),
             );
             let corners = params.corners(&pose);
-            let expected = [(-a, -b), (a, -b), (a, b), (-a, b)]
-                .map(|(x, y)| pose.transform_point(Vector2::new(x, y)));
+            let expected = [
+                (-a + c, -b),
+                (a - c, -b),
+                (a, -b + c),
+                (a, b - c),
+                (a - c, b),
+                (-a + c, b),
+                (-a, b - c),
+                (-a, -b + c),
+            ]
+            .map(|(x, y)| pose.transform_point(Vector2::new(x, y)));
             assert_eq!(corners, expected);
         }
     }
@@ -287,5 +325,13 @@ mod tests {
             })
         ));
         assert_eq!(HullParams::default().validate(), Ok(()));
+        let square_beyond_its_width = HullParams {
+            corner_chamfer_m: 0.1,
+            ..HullParams::default()
+        };
+        assert_eq!(
+            square_beyond_its_width.validate(),
+            Err(HullParamsError::Chamfer { value: 0.1 })
+        );
     }
 }

@@ -283,7 +283,7 @@ pub struct World {
     pending: Vec<WorldEvent>,
     // Per-substep scratch, kept to avoid allocating every step.
     wrenches: Vec<Wrench2>,
-    corners: Vec<[Vector2<f64>; 4]>,
+    corners: Vec<[Vector2<f64>; 8]>,
     boxes: Vec<Rect>,
     broad_phase: BroadPhase,
 }
@@ -861,7 +861,7 @@ impl World {
                 BodyId::Boat(boat) => Some(boat),
                 _ => None,
             };
-            for k in 0..4 {
+            for k in 0..self.corners[index].len() {
                 let corner = self.corners[index][k];
                 let outside = Vector2::new(
                     (pool.min_x - corner.x).max(0.0) - (corner.x - pool.max_x).max(0.0),
@@ -1182,6 +1182,41 @@ mod tests {
         }
         let mechanism = world.mechanism(BodyId::Anchored(0)).unwrap();
         assert_eq!(mechanism.hooks[1], HookState::CompliantRetraction);
+    }
+
+    #[test]
+    fn a_hull_sliding_into_a_slot_one_module_wide_is_guided_in_by_its_bumpers_from_off_its_axis() {
+        // Two pieces a module apart whose ends line up: the last site of a bridge row, between
+        // the row above and the ramp below, entered along the row.
+        let mut world = calm_world();
+        let hull = world.config().hull;
+        for side in [1.0, -1.0] {
+            let centre = Pose2::new(hull.length_m / 2.0, side * hull.width_m, 0.0);
+            world.add_anchored(centre).unwrap();
+        }
+        // Holding 1.5 cm south of the slot's axis with a sway spring like the tracker's.
+        let (lateral_m, sway_n_m, yaw_n_m_rad) = (-0.015, 7.0, 2.0);
+        world.add_boat(Pose2::new(-0.4, lateral_m, 0.0)).unwrap();
+        let layout = ThrusterLayout::default();
+        let loops_in = hooks_out_winch_closing(true)[1].mechanism;
+        for _ in 0..3000 {
+            let state = *world.boat(0).unwrap();
+            let wrench = Wrench2::new(
+                0.3,
+                sway_n_m * (lateral_m - state.pose.y) - 10.0 * state.velocity.y,
+                -yaw_n_m_rad * state.pose.heading - 1.0 * state.velocity.yaw,
+            );
+            let command = BoatCommand {
+                thrust_n: layout.allocate(&wrench).unwrap(),
+                mechanism: loops_in,
+            };
+            world.step(0.01, &[command]).unwrap();
+        }
+        let pose = world.boat(0).unwrap().pose;
+        assert!(
+            pose.x > hull.length_m / 2.0,
+            "held at the slot's mouth: {pose:?}"
+        );
     }
 
     #[test]

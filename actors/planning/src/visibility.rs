@@ -59,6 +59,28 @@ impl VisibilityGraph {
             .all(|(o, b)| !inside_box(b, point) || !o.contains_strictly(point))
     }
 
+    /// The free point nearest `from`, searched on rings `step` apart out to `reach` (`from`
+    /// itself if it is free); `None` if there is none that near.
+    pub fn nearest_free(&self, from: Point, step: f64, reach: f64) -> Option<Point> {
+        const DIRECTIONS: usize = 32;
+        if self.is_free(from) {
+            return Some(from);
+        }
+        if step.is_nan() || step <= 0.0 {
+            return None;
+        }
+        let rings = (reach / step).floor() as usize;
+        (1..=rings).find_map(|ring| {
+            let r = ring as f64 * step;
+            (0..DIRECTIONS)
+                .map(|k| {
+                    let angle = std::f64::consts::TAU * k as f64 / DIRECTIONS as f64;
+                    Point::new(from.x + r * angle.cos(), from.y + r * angle.sin())
+                })
+                .find(|&p| self.is_free(p))
+        })
+    }
+
     /// Whether a boat can travel straight from `from` to `to`.
     pub fn visible(&self, from: Point, to: Point) -> bool {
         let segment = (
@@ -195,6 +217,22 @@ fn boxes_overlap(a: &(Point, Point), b: &(Point, Point)) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_nearest_free_point_to_one_inside_an_inflated_obstacle_lies_just_past_its_nearest_edge() {
+        let block = ConvexPolygon::rectangle(Point::new(-1.0, -0.2), Point::new(1.0, 0.2)).unwrap();
+        let graph = VisibilityGraph::new(&[block], 0.3);
+        let inside = Point::new(0.2, 0.4);
+        let out = graph.nearest_free(inside, 0.05, 1.0).unwrap();
+        assert!(graph.is_free(out));
+        assert!(
+            (out.x - 0.2).abs() < 1e-9 && (out.y - 0.5).abs() < 1e-9,
+            "{out:?}"
+        );
+        let clear = Point::new(3.0, 3.0);
+        assert_eq!(graph.nearest_free(clear, 0.05, 1.0), Some(clear));
+        assert_eq!(graph.nearest_free(Point::new(0.0, 0.0), 0.05, 0.3), None);
+    }
 
     #[test]
     fn paths_go_around_an_obstacle_and_straight_where_clear() {
