@@ -15,16 +15,21 @@ fn sim(extra: &[&str]) -> (bool, Value, String) {
     (run.ok, run.summary, run.stderr)
 }
 
+/// The structure is complete and the journal shows each of its `sites` filled exactly once.
+fn assert_assembled_with_each_site_filled_once(summary: &Value, sites: usize) {
+    assert_eq!(summary["assembled"], true, "{summary}");
+    assert_eq!(summary["filled"], sites, "{summary}");
+    let fills = summary["journal_fills_per_site"].as_array().expect("per-site fills from the journal");
+    assert!(fills.len() == sites && fills.iter().all(|n| n == 1), "each site filled exactly once: {summary}");
+}
+
 #[test]
 fn default_sim_assembles_the_island_of_six_with_each_site_filled_once() {
     let (ok, summary, stderr) = sim(&[]);
     assert!(ok, "sim failed: {summary}\nstderr:\n{stderr}");
-    assert_eq!(summary["assembled"], true, "{summary}");
     assert_eq!(summary["sites"], 6, "{summary}");
-    assert_eq!(summary["filled"], 6, "{summary}");
+    assert_assembled_with_each_site_filled_once(&summary, 6);
     assert!(summary["dock_attempts"].as_u64().is_some_and(|n| n >= 5), "{summary}");
-    let fills = summary["journal_fills_per_site"].as_array().expect("per-site fills from the journal");
-    assert!(fills.len() == 6 && fills.iter().all(|n| n == 1), "each site filled exactly once: {summary}");
     for key in ["dock_failures", "restarts", "sim_seconds", "wall_seconds"] {
         assert!(summary[key].is_number(), "summary has {key}: {summary}");
     }
@@ -34,10 +39,7 @@ fn default_sim_assembles_the_island_of_six_with_each_site_filled_once() {
 fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once() {
     let (ok, summary, stderr) = sim(&["--chaos", "kill-every=2"]);
     assert!(ok, "sim failed under chaos: {summary}\nstderr:\n{stderr}");
-    assert_eq!(summary["assembled"], true, "{summary}");
-    assert_eq!(summary["filled"], 6, "{summary}");
-    let fills = summary["journal_fills_per_site"].as_array().expect("per-site fills from the journal");
-    assert!(fills.iter().all(|n| n == 1), "each site filled exactly once under chaos: {summary}");
+    assert_assembled_with_each_site_filled_once(&summary, 6);
     let by_kind = &summary["chaos_kills_by_kind"];
     for kind in ["coordinator", "localizer", "distributor", "camera", "gateway", "boat"] {
         assert!(by_kind[kind].as_u64().is_some_and(|n| n >= 1), "{kind} was killed at least once: {summary}");
@@ -45,23 +47,39 @@ fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once
     assert!(summary["restarts"].as_u64().is_some_and(|n| n >= 6), "{summary}");
 }
 
-#[test]
-fn bridge_of_33_spans_its_ramps_in_recycled_phases_with_each_site_filled_once() {
+/// The bridge of 33 at speed 6 with `extra` options; its summary, once it has assembled.
+fn bridge(extra: &[&str]) -> Value {
     let blueprint = concat!(env!("CARGO_MANIFEST_DIR"), "/blueprints/bridge33.txt");
     let out = std::env::temp_dir().join(support::unique("bridge-"));
-    // About 1,600 s of pool time, some 300 to 400 s of wall time at speed 6.
-    let run = support::sim(&["--blueprint", blueprint, "--speed", "6", "--timeout", "1200"], &out);
+    let mut args = vec!["--blueprint", blueprint, "--speed", "6", "--timeout", "1200"];
+    args.extend_from_slice(extra);
+    let run = support::sim(&args, &out);
     let _ = std::fs::remove_dir_all(&out);
-    let summary = &run.summary;
+    let summary = run.summary;
     assert!(run.ok, "bridge failed: {summary}\nstderr tail:\n{}", tail(&run.stderr));
-    assert_eq!(summary["assembled"], true, "{summary}");
     assert_eq!(summary["sites"], 33, "{summary}");
-    assert_eq!(summary["filled"], 33, "{summary}");
+    assert_assembled_with_each_site_filled_once(&summary, 33);
+    summary
+}
+
+#[test]
+fn bridge_of_33_spans_its_ramps_in_recycled_phases_with_each_site_filled_once() {
+    // About 1,600 s of pool time, some 300 to 400 s of wall time.
+    let summary = bridge(&[]);
     assert_eq!(summary["boats"], 6, "six motile boats at a time: {summary}");
-    let fills = summary["journal_fills_per_site"].as_array().expect("per-site fills from the journal");
-    assert!(fills.len() == 33 && fills.iter().all(|n| n == 1), "each site filled exactly once: {summary}");
     // Phase after phase, docked boats go home and passive modules take their sites.
     assert!(summary["recycled"].as_u64().is_some_and(|n| n >= 27), "boats recycled in phases: {summary}");
+}
+
+/// A debug build of 33 boat trees falls behind `--speed 6` here and its dockings suffer, so this
+/// one runs on demand, optimised: `cargo test --release -p flotilla --test assembly -- --ignored`.
+#[test]
+#[ignore = "33 boat trees need a release build: run with --release -- --ignored"]
+fn bridge_of_33_with_every_module_motile_spans_its_ramps_with_each_site_filled_once() {
+    // About 1,250 s of pool time, with 33 boat trees on three boat hosts.
+    let summary = bridge(&["--boats", "33", "--boats-per-host", "11"]);
+    assert_eq!(summary["boats"], 33, "{summary}");
+    assert_eq!(summary["recycled"], 0, "nothing to recycle: {summary}");
 }
 
 fn tail(text: &str) -> &str {

@@ -658,6 +658,7 @@ impl Machine {
         let radius = self.config.trajectory.boat_radius;
         let mut obstacles = next.obstacles();
         let structure = VisibilityGraph::new(&obstacles, radius);
+        self.retarget_blocked_sites(next, changes, &structure, &obstacles);
         let (free, trapped): (Vec<(u32, Point)>, Vec<(u32, Point)>) = next
             .boats
             .iter()
@@ -740,6 +741,43 @@ impl Machine {
                 _ => vec![station(start, now)],
             };
             self.plan_free(next, changes, boat, site, trajectory, now);
+        }
+    }
+
+    /// An open site's target chosen before a neighbouring piece docked may now lie inside that
+    /// piece's clearance, where no boat can be sent: it is chosen again.
+    fn retarget_blocked_sites(
+        &self,
+        next: &mut State,
+        changes: &mut Vec<Change>,
+        structure: &VisibilityGraph,
+        obstacles: &[ConvexPolygon],
+    ) {
+        for site in 0..next.sites.len() {
+            let SiteState::Active {
+                target,
+                approach,
+                ref neighbours,
+                docking: None,
+            } = next.sites[site].state
+            else {
+                continue;
+            };
+            if structure.is_free(target) {
+                continue;
+            }
+            let neighbours = neighbours.clone();
+            let retarget = self.target_for(next, site, approach, structure, obstacles);
+            if retarget == target {
+                continue;
+            }
+            let state = SiteState::Active {
+                target: retarget,
+                approach,
+                neighbours,
+                docking: None,
+            };
+            push(next, changes, Change::Site { site, state });
         }
     }
 
@@ -1272,5 +1310,37 @@ mod tests {
             end.y < docked.y - 0.3,
             "backs off away from the structure: {end:?}"
         );
+    }
+
+    #[test]
+    fn an_open_sites_target_left_inside_a_newly_docked_pieces_clearance_is_chosen_again() {
+        let (machine, mut state) = last_row_open();
+        // Where its target lay before site 27, in the row above, was filled.
+        let row = state.sites[31].location;
+        let blocked = Point::new(row.x - 0.9, row.y);
+        state.sites[31].state = SiteState::Active {
+            target: blocked,
+            approach: Approach::FromWest,
+            neighbours: vec![Neighbour::Boat(26), Neighbour::Fixed(3)],
+            docking: None,
+        };
+        let radius = machine.config.trajectory.boat_radius;
+        let structure = VisibilityGraph::new(&state.obstacles(), radius);
+        assert!(
+            !structure.is_free(blocked),
+            "site 27's boat covers the old target"
+        );
+        state.boats[31].pose = Some(Pose2::new(-5.0, -1.0, 0.0));
+        let mut changes = Vec::new();
+        machine.plan_free_boats(&mut state, &mut changes, 0.0);
+        let SiteState::Active { target, .. } = state.sites[31].state else {
+            panic!("site 31 is still open");
+        };
+        assert!(structure.is_free(target), "{target:?}");
+        assert!(
+            (target.y - row.y).abs() < 1e-9,
+            "still on the row's axis: {target:?}"
+        );
+        assert_eq!(state.boats[31].state, BoatState::Free { site: Some(31) });
     }
 }

@@ -101,21 +101,11 @@ pub struct Observed {
 
 impl Observed {
     fn add_plan(&mut self, plan: BoatPlan) {
-        let trajectory = match Trajectory::new(plan.trajectory) {
-            Ok(trajectory) => trajectory,
-            Err(e) => {
-                tracing::warn!(boat = plan.boat, error = %e, "unusable plan");
-                return;
+        match Trajectory::new(plan.trajectory) {
+            Ok(trajectory) => {
+                self.plans.insert(plan.boat, trajectory);
             }
-        };
-        // A hold issued again where the boat already holds (a restarted coordinator's, or one
-        // with a new mechanism command) keeps the time it began: the boat has been settled since.
-        let hold = |t: &Trajectory| t.waypoints().len() == 1;
-        let held_already = self.plans.get(&plan.boat).is_some_and(|old| {
-            hold(old) && hold(&trajectory) && old.final_pose() == trajectory.final_pose()
-        });
-        if !held_already {
-            self.plans.insert(plan.boat, trajectory);
+            Err(e) => tracing::warn!(boat = plan.boat, error = %e, "unusable plan"),
         }
     }
 
@@ -426,30 +416,6 @@ mod tests {
             pose: Pose2::new(x, 0.0, 0.0),
             velocity: Twist2::default(),
         }
-    }
-
-    fn hold(boat: u32, x: f64, time_s: f64) -> BoatPlan {
-        BoatPlan {
-            boat,
-            seq: 1,
-            issued_s: time_s,
-            trajectory: vec![flotilla_control::Waypoint {
-                time_s,
-                pose: Pose2::new(x, 0.0, 0.0),
-            }],
-            mechanism: Default::default(),
-        }
-    }
-
-    #[test]
-    fn a_hold_issued_again_where_the_boat_holds_keeps_the_time_it_began() {
-        let mut observed = Observed::default();
-        observed.add_plan(hold(3, 1.0, 10.0));
-        observed.add_plan(hold(3, 1.0, 50.0));
-        assert_eq!(observed.plans[&3].end_time_s(), 10.0);
-        observed.add_plan(hold(3, 1.5, 60.0));
-        let elsewhere = observed.plans[&3].end_time_s();
-        assert_eq!(elsewhere, 60.0, "a hold elsewhere is a new plan");
     }
 
     #[test]
