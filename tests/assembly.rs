@@ -64,7 +64,7 @@ fn bridge(extra: &[&str]) -> Value {
 
 #[test]
 fn bridge_of_33_spans_its_ramps_in_recycled_phases_with_each_site_filled_once() {
-    // About 1,600 s of pool time, some 300 to 400 s of wall time.
+    // About 1,400 s of pool time, some 230 s of wall time in release and 5 minutes in debug.
     let summary = bridge(&[]);
     assert_eq!(summary["boats"], 6, "six motile boats at a time: {summary}");
     // Phase after phase, docked boats go home and passive modules take their sites.
