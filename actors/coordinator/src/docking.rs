@@ -75,6 +75,10 @@ pub struct DockingConfig {
     /// Outward spiral of standoff points: radius growth and turn per retry.
     pub spiral_step_m: f64,
     pub spiral_turn_rad: f64,
+    /// The search is bounded: a retry that would step farther than this from the nominal
+    /// standoff point begins the spiral again there. Farther out the point can lie inside the
+    /// structure or in another boat's water, and every attempt from it would time out.
+    pub spiral_max_radius_m: f64,
     /// Winch tension while closed, a fraction of the maximum.
     pub winch_tension: f64,
 }
@@ -98,15 +102,28 @@ impl Default for DockingConfig {
             stage_timeout_s: 60.0,
             spiral_step_m: 0.015,
             spiral_turn_rad: std::f64::consts::FRAC_PI_2,
+            spiral_max_radius_m: 0.09,
             winch_tension: 1.0,
         }
     }
 }
 
+/// Where attempt `attempt` lies on the bounded search: 0 is the nominal point, then one step
+/// out per retry until the next would pass `spiral_max_radius_m`, then 0 again.
+fn search_step(attempt: u32, config: &DockingConfig) -> u32 {
+    let steps = if config.spiral_step_m > 0.0 {
+        // Saturating float-to-int: a NaN or negative bound leaves only the nominal point.
+        (config.spiral_max_radius_m / config.spiral_step_m + 1e-9).floor() as u32
+    } else {
+        0
+    };
+    attempt % steps.saturating_add(1)
+}
+
 /// Offset of the standoff point for attempt `attempt` (0 = the nominal point): an Archimedean
-/// spiral, one turn step and one radius step per retry.
+/// spiral, one turn step and one radius step per retry, begun again past its bound.
 pub fn spiral_offset(attempt: u32, config: &DockingConfig) -> Point {
-    let k = attempt as f64;
+    let k = search_step(attempt, config) as f64;
     let radius = config.spiral_step_m * k;
     let angle = config.spiral_turn_rad * k;
     Point::new(radius * angle.cos(), radius * angle.sin())
@@ -114,7 +131,7 @@ pub fn spiral_offset(attempt: u32, config: &DockingConfig) -> Point {
 
 /// The standoff point of attempt `attempt` for a site at `centroid` approached from
 /// `approach`. Along a row the spiral would push the boat into the pieces on either side, so
-/// retries step outwards along the row's axis instead.
+/// retries step outwards along the row's axis instead, within the same bound.
 pub fn standoff_point(
     centroid: Point,
     approach: Approach,
@@ -123,7 +140,8 @@ pub fn standoff_point(
 ) -> Point {
     let out = approach.outward();
     if approach.along_row() {
-        let distance = config.row_standoff_distance_m + config.spiral_step_m * attempt as f64;
+        let distance = config.row_standoff_distance_m
+            + config.spiral_step_m * search_step(attempt, config) as f64;
         return Point::new(centroid.x + out.x * distance, centroid.y);
     }
     let spiral = spiral_offset(attempt, config);
@@ -289,7 +307,7 @@ mod tests {
         assert_eq!(nominal, Point::new(1.0, 2.0 - config.standoff_distance_m));
         let mut last_radius = 0.0;
         let mut seen = vec![nominal];
-        for attempt in 1..=8 {
+        for attempt in 1..=6 {
             let point = standoff_point(centroid, Approach::FromSouth, attempt, &config);
             let radius = point.distance(nominal);
             assert!(
@@ -302,6 +320,29 @@ mod tests {
             );
             last_radius = radius;
             seen.push(point);
+        }
+    }
+
+    #[test]
+    fn the_spiral_search_begins_again_at_the_nominal_point_past_its_bound() {
+        let config = DockingConfig::default();
+        let centroid = Point::new(1.0, 2.0);
+        for approach in [Approach::FromSouth, Approach::FromWest] {
+            let nominal = standoff_point(centroid, approach, 0, &config);
+            let farthest = (1..40)
+                .map(|attempt| standoff_point(centroid, approach, attempt, &config))
+                .map(|point| point.distance(nominal))
+                .fold(0.0, f64::max);
+            assert!(
+                farthest <= config.spiral_max_radius_m + 1e-9,
+                "{approach:?}: a retry {farthest} m out"
+            );
+            // Six steps of 1.5 cm reach the 9 cm bound; the seventh retry starts over.
+            assert_eq!(standoff_point(centroid, approach, 7, &config), nominal);
+            assert_eq!(
+                standoff_point(centroid, approach, 8, &config),
+                standoff_point(centroid, approach, 1, &config)
+            );
         }
     }
 
