@@ -4,7 +4,7 @@ use flotilla_control::staleness::PolicyError;
 use flotilla_control::tracking::TrackingError;
 use flotilla_control::{Pilot, PilotOutput, Staleness, StalenessPolicy, Tracker, Trajectory};
 use flotilla_messages::fleet::{BoatPlan, BoatPose};
-use flotilla_physics::{BoatCommand, MechanismCommand};
+use flotilla_physics::{BoatCommand, HookCommand, MechanismCommand, WinchCommand};
 
 use crate::hardware::{HardwareError, HardwareInterface};
 
@@ -15,6 +15,14 @@ pub enum HelmError {
     #[error(transparent)]
     Hardware(#[from] HardwareError),
 }
+
+/// The connectors of a boat (new, or restarted) that has no plan yet: hooks in, loops drawn in
+/// and held. Out, a loop would be caught by any hook it lies over, a ramp's always-out one
+/// included, and the boat held there; a docked boat's caught loops stay tensioned.
+const CONNECTORS_AT_REST: MechanismCommand = MechanismCommand {
+    hooks: [HookCommand::Retract; 2],
+    winches: [WinchCommand::Close { tension: 1.0 }; 2],
+};
 
 pub struct Helm<H> {
     boat: u32,
@@ -33,7 +41,7 @@ impl<H: HardwareInterface> Helm<H> {
         Ok(Self {
             boat,
             pilot,
-            mechanism: MechanismCommand::default(),
+            mechanism: CONNECTORS_AT_REST,
             plan_seq: None,
             last_driven: None,
             hardware,
@@ -97,8 +105,11 @@ impl<H: HardwareInterface> Helm<H> {
 
     /// Tells the actuators' other end the boat is up: jets off, with no time.
     pub fn greet(&mut self) -> Result<(), HardwareError> {
-        self.hardware
-            .drive(f64::NEG_INFINITY, &BoatCommand::default())
+        let command = BoatCommand {
+            thrust_n: [0.0; 4],
+            mechanism: self.mechanism,
+        };
+        self.hardware.drive(f64::NEG_INFINITY, &command)
     }
 }
 
@@ -106,7 +117,7 @@ impl<H: HardwareInterface> Helm<H> {
 mod tests {
     use flotilla_control::{Mode, Waypoint};
     use flotilla_estimation::{Estimate, WorldPose};
-    use flotilla_physics::{HookCommand, Pose2, Twist2};
+    use flotilla_physics::{Pose2, Twist2};
 
     use super::*;
 
@@ -181,6 +192,25 @@ mod tests {
         // Behind the reference (0.1 m ahead): the jets push forwards, the hooks sweep as planned.
         assert!(command.thrust_n.iter().sum::<f64>() > 0.0, "{command:?}");
         assert_eq!(command.mechanism.hooks, [HookCommand::Sweep; 2]);
+    }
+
+    #[test]
+    fn a_boat_without_a_plan_keeps_its_hooks_in_and_its_loops_drawn_in() {
+        let mut helm = helm();
+        helm.greet().unwrap();
+        helm.pose(0.0, &pose_of(3, 0.0, 0.0));
+        helm.step(0.0).unwrap();
+        for (_, command) in &helm.hardware().driven {
+            assert_eq!(command.mechanism.hooks, [HookCommand::Retract; 2]);
+            assert!(
+                command
+                    .mechanism
+                    .winches
+                    .iter()
+                    .all(|w| matches!(w, WinchCommand::Close { .. })),
+                "a loop paid out before the first plan: {command:?}"
+            );
+        }
     }
 
     #[test]

@@ -51,6 +51,18 @@ pub struct BoatCommand {
     pub mechanism: MechanismCommand,
 }
 
+impl BoatCommand {
+    /// What the actuators do once their controller has gone quiet: the jets stop, and the hook
+    /// and winch motors hold their last command. A winch that paid its loop out instead would
+    /// have it caught by whatever hook lies below, a ramp's passive one included.
+    pub fn jets_off(self) -> BoatCommand {
+        BoatCommand {
+            thrust_n: [0.0; 4],
+            mechanism: self.mechanism,
+        }
+    }
+}
+
 /// Things that happened during a step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum WorldEvent {
@@ -1247,6 +1259,35 @@ mod tests {
             "the boat at {boat:?} with {:?}",
             world.connections()
         );
+    }
+
+    #[test]
+    fn a_boat_whose_controller_goes_quiet_over_a_ramps_hook_keeps_its_loops_in_and_is_not_caught() {
+        let mut world = calm_world();
+        world.add_anchored(Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        let nominal = world.docking().docked_pose(1, 0);
+        world
+            .add_boat(Pose2::new(nominal.x, nominal.y + 0.03, 0.0))
+            .unwrap();
+        let captured = |events: &[WorldEvent]| {
+            events
+                .iter()
+                .any(|e| matches!(e, WorldEvent::Captured { .. }))
+        };
+        let [_, loops_in] = hooks_out_winch_closing(true);
+        let quiet = BoatCommand {
+            thrust_n: [0.2; 4],
+            ..loops_in
+        }
+        .jets_off();
+        assert_eq!(quiet.thrust_n, [0.0; 4]);
+        for _ in 0..300 {
+            let events = world.step(0.01, &[quiet]).unwrap();
+            assert!(!captured(&events), "caught with its loops held in");
+        }
+        // Reset to the default instead, its loops paid out, it is caught at once.
+        let events = world.step(0.01, &[BoatCommand::default()]).unwrap();
+        assert!(captured(&events));
     }
 
     #[test]

@@ -67,6 +67,16 @@ struct BoatInput {
     received_s: f64,
 }
 
+/// What a boat's actuators carry out at pool time `time_s` from the `last` command it sent, at
+/// `received_s`: that command while it is fresh, then jets off with the connectors held.
+fn applied(last: BoatCommand, received_s: f64, time_s: f64, timeout_s: f64) -> BoatCommand {
+    if time_s - received_s <= timeout_s {
+        last
+    } else {
+        last.jets_off()
+    }
+}
+
 pub struct PoolActor {
     world: World,
     pacer: Pacer,
@@ -254,15 +264,17 @@ impl PoolActor {
         Ok(())
     }
 
-    /// Steps the world by `dt` from each boat's command (jets off once its actuation is stale).
+    /// Steps the world by `dt` from each boat's command (jets off once its actuation is stale,
+    /// connectors held).
     fn advance(&mut self, dt: f64) -> Result<(), ActorError> {
         let time = self.world.time_s();
         for (command, input) in self.commands.iter_mut().zip(&self.inputs) {
-            *command = if time - input.received_s <= self.actuation_timeout_s {
-                input.command
-            } else {
-                BoatCommand::default()
-            };
+            *command = applied(
+                input.command,
+                input.received_s,
+                time,
+                self.actuation_timeout_s,
+            );
         }
         match self.world.step(dt, &self.commands) {
             Ok(events) => self.events.extend(events),
@@ -352,7 +364,7 @@ impl PoolActor {
                     tracing::warn!(target: "flotilla::pool", time_s = time, ?missing, "boats did not answer: stepped with their jets off; the run is no longer deterministic");
                     for boat in missing {
                         if let Some(input) = self.inputs.get_mut(boat as usize) {
-                            input.command = BoatCommand::default();
+                            input.command = input.command.jets_off();
                         }
                     }
                 }
@@ -380,5 +392,31 @@ impl Actor for PoolActor {
             self.tick()?;
         }
         Ok(Flow::Continue)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use flotilla_physics::{MechanismCommand, WinchCommand};
+
+    use super::*;
+
+    #[test]
+    fn a_boat_gone_quiet_has_its_jets_cut_and_its_connectors_held() {
+        let loops_in = MechanismCommand {
+            winches: [WinchCommand::Close { tension: 1.0 }; 2],
+            ..MechanismCommand::default()
+        };
+        let last = BoatCommand {
+            thrust_n: [0.5; 4],
+            mechanism: loops_in,
+        };
+        assert_eq!(applied(last, 10.0, 10.1, 0.25), last);
+        let quiet = applied(last, 10.0, 10.5, 0.25);
+        assert_eq!(quiet.thrust_n, [0.0; 4]);
+        assert_eq!(quiet.mechanism, loops_in);
+        // A boat never heard from has nothing to hold.
+        let never = applied(BoatCommand::default(), f64::NEG_INFINITY, 0.0, 0.25);
+        assert_eq!(never, BoatCommand::default());
     }
 }
