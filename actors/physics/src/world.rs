@@ -1176,15 +1176,22 @@ mod tests {
         assert_eq!(mechanism.hooks[1], HookState::CompliantRetraction);
     }
 
-    #[test]
-    fn a_passive_piece_folds_its_hook_under_a_hull_too_close_instead_of_striking_it() {
+    /// A boat `beyond_m` north of where it would dock to the hook of an anchored piece (a ramp)
+    /// at the origin, and that docked pose.
+    fn boat_over_an_anchored_hook(beyond_m: f64) -> (World, Pose2) {
         let mut world = calm_world();
         world.add_anchored(Pose2::new(0.0, 0.0, 0.0)).unwrap();
         let nominal = world.docking().docked_pose(1, 0);
-        // In the strike band of a motor-driven hook (see the boat-to-boat strike test).
         world
-            .add_boat(Pose2::new(nominal.x, nominal.y + 0.015, 0.0))
+            .add_boat(Pose2::new(nominal.x, nominal.y + beyond_m, 0.0))
             .unwrap();
+        (world, nominal)
+    }
+
+    #[test]
+    fn a_passive_piece_folds_its_hook_under_a_hull_too_close_instead_of_striking_it() {
+        // In the strike band of a motor-driven hook (see the boat-to-boat strike test).
+        let (mut world, _) = boat_over_an_anchored_hook(0.015);
         let [_, loops_in] = hooks_out_winch_closing(true);
         for _ in 0..50 {
             let events = world.step(0.01, &[loops_in]).unwrap();
@@ -1233,12 +1240,7 @@ mod tests {
 
     #[test]
     fn a_loop_caught_on_a_passive_hook_slides_off_when_its_boat_pulls_away_along_the_edge() {
-        let mut world = calm_world();
-        world.add_anchored(Pose2::new(0.0, 0.0, 0.0)).unwrap();
-        let nominal = world.docking().docked_pose(1, 0);
-        world
-            .add_boat(Pose2::new(nominal.x, nominal.y + 0.03, 0.0))
-            .unwrap();
+        let (mut world, nominal) = boat_over_an_anchored_hook(0.03);
         let loops_out = BoatCommand::default();
         let events = world.step(0.01, &[loops_out]).unwrap();
         assert!(events
@@ -1263,12 +1265,7 @@ mod tests {
 
     #[test]
     fn a_boat_whose_controller_goes_quiet_over_a_ramps_hook_keeps_its_loops_in_and_is_not_caught() {
-        let mut world = calm_world();
-        world.add_anchored(Pose2::new(0.0, 0.0, 0.0)).unwrap();
-        let nominal = world.docking().docked_pose(1, 0);
-        world
-            .add_boat(Pose2::new(nominal.x, nominal.y + 0.03, 0.0))
-            .unwrap();
+        let (mut world, _) = boat_over_an_anchored_hook(0.03);
         let captured = |events: &[WorldEvent]| {
             events
                 .iter()
