@@ -227,13 +227,18 @@ impl Scenario for Assembly {
         self.filled(observed)
     }
 
+    /// The sites filled as the coordinator's journal has them: that count survives its
+    /// restarts, where the pool's truth count (which ends the run) drops for a few seconds
+    /// each time a restarted coordinator issues every hold again.
     fn progress(&self, observed: &Observed) -> String {
         const WIDTH: usize = 20;
-        let filled = self.filled(observed);
-        let bar = filled * WIDTH / self.sites.len().max(1);
-        let (attempts, failures) = observed
+        let (filled, attempts, failures) = observed
             .progress
-            .map_or((0, 0), |p| (p.dock_attempts, p.dock_failures));
+            .map_or((self.filled(observed), 0, 0), |p| {
+                (p.filled as usize, p.dock_attempts, p.dock_failures)
+            });
+        let filled = filled.min(self.sites.len());
+        let bar = filled * WIDTH / self.sites.len().max(1);
         format!(
             "[{}{}] {filled}/{} sites  docking attempts {attempts} ({failures} failed)",
             "#".repeat(bar),
@@ -320,7 +325,33 @@ impl Scenario for Assembly {
 
 #[cfg(test)]
 mod tests {
+    use flotilla_messages::fleet::AssemblyProgress;
+
     use super::*;
+
+    #[test]
+    fn the_progress_bar_counts_the_sites_the_coordinators_journal_has_filled() {
+        let work =
+            std::env::temp_dir().join(format!("flotilla-assembly-progress-{}", std::process::id()));
+        let scenario = Assembly::new(None, None, &work).unwrap();
+        let mut observed = Observed::default();
+        let line = scenario.progress(&observed);
+        assert!(line.contains("0/6 sites"), "{line}");
+        // No boat is on its site in the pool's truth, but the journal has four filled.
+        observed.progress = Some(AssemblyProgress {
+            sites: 6,
+            filled: 4,
+            dock_attempts: 5,
+            dock_failures: 1,
+            done: false,
+        });
+        let line = scenario.progress(&observed);
+        assert!(
+            line.contains("4/6 sites") && line.contains("docking attempts 5 (1 failed)"),
+            "{line}"
+        );
+        let _ = std::fs::remove_dir_all(&work);
+    }
 
     #[test]
     fn the_island_layout_puts_boat_zero_on_the_seed_site_and_the_free_boats_clear_of_the_structure()
