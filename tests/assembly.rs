@@ -49,7 +49,8 @@ fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once
 
 /// The bridge of 33 at speed 6 with `extra` options; its summary, once it has assembled.
 fn bridge(extra: &[&str]) -> Value {
-    let blueprint = concat!(env!("CARGO_MANIFEST_DIR"), "/blueprints/bridge33.txt");
+    let blueprint = support::deploy_dir().join("blueprints/bridge33.txt");
+    let blueprint = blueprint.to_str().expect("the checkout's path is UTF-8");
     let out = std::env::temp_dir().join(support::unique("bridge-"));
     let mut args = vec!["--blueprint", blueprint, "--speed", "6", "--timeout", "1200"];
     args.extend_from_slice(extra);

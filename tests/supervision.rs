@@ -176,7 +176,7 @@ fn malformed_manifest_error_names_file_line_and_field() {
 
 #[test]
 fn shipped_manifests_are_valid() {
-    let deploy = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let deploy = support::deploy_dir();
     for name in ["demo.toml", "central.toml", "boat.toml", "camera.toml"] {
         let out = std::process::Command::new(support::FLOTILLA).args(["up", "--check"]).arg(deploy.join(name)).output().unwrap();
         assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
@@ -185,7 +185,7 @@ fn shipped_manifests_are_valid() {
 
 #[test]
 fn demo_tree_children_are_restarted_after_kill_per_their_restart_type() {
-    let demo = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("demo.toml")).unwrap();
+    let demo = std::fs::read_to_string(support::deploy_dir().join("demo.toml")).unwrap();
     let body: String = demo.lines().filter(|l| !l.starts_with("host") && !l.starts_with("prefix")).collect::<Vec<_>>().join("\n");
     let tree = Tree::up("demo", &body);
     tree.wait_for(SECS(20), "demo running", |t| ["ticker", "listener", "crasher", "stubborn", "oneshot"].iter().all(|n| t.actor(n)["state"] == "running"));

@@ -11,6 +11,13 @@ use serde_json::Value;
 
 pub const FLOTILLA: &str = env!("CARGO_BIN_EXE_flotilla");
 
+/// The `deploy` folder of the checkout under test. Read when the test runs (cargo sets it then):
+/// a build shared by several checkouts keeps the path of the one it was compiled in.
+pub fn deploy_dir() -> PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")), PathBuf::from)
+}
+
 static NEXT: AtomicU32 = AtomicU32::new(0);
 
 /// One simulated fleet at a time: two at once would not keep up on a 2-core machine.

@@ -383,7 +383,12 @@ mod tests {
     fn the_bridge_hangs_from_the_north_wall_inside_the_pool_with_six_motile_boats_clear_of_it() {
         let work =
             std::env::temp_dir().join(format!("flotilla-bridge-layout-{}", std::process::id()));
-        let bridge = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/blueprints/bridge33.txt"));
+        // The checkout cargo runs the test from (a shared target directory keeps the path of
+        // the one it was compiled in).
+        let deploy = std::env::var_os("CARGO_MANIFEST_DIR")
+            .map_or_else(|| env!("CARGO_MANIFEST_DIR").into(), PathBuf::from);
+        let bridge_path = deploy.join("blueprints/bridge33.txt");
+        let bridge = bridge_path.as_path();
         let scenario = Assembly::new(None, Some(bridge), &work).unwrap();
         assert_eq!(scenario.starts.len(), PHASE_BOATS);
         assert_eq!((scenario.sites.len(), scenario.anchored().len()), (33, 6));
