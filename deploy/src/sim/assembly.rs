@@ -234,9 +234,10 @@ impl Scenario for Assembly {
         const WIDTH: usize = 20;
         let (filled, attempts, failures) = observed
             .progress
-            .map_or((self.filled(observed), 0, 0), |p| {
-                (p.filled as usize, p.dock_attempts, p.dock_failures)
-            });
+            .map_or_else(
+                || (self.filled(observed), 0, 0),
+                |p| (p.filled as usize, p.dock_attempts, p.dock_failures),
+            );
         let filled = filled.min(self.sites.len());
         let bar = filled * WIDTH / self.sites.len().max(1);
         format!(
