@@ -86,6 +86,10 @@ pub(crate) fn spawn(spec: &WorkerSpec) -> io::Result<Spawned> {
         Some(_) => command.env(HEARTBEAT_FD_ENV, HEARTBEAT_FD.to_string()),
         None => command.env_remove(HEARTBEAT_FD_ENV),
     };
+    // A process group of its own: a terminal's Ctrl-C or a signal to the launcher's group
+    // reaches the supervisor only, which stops its children in order instead of seeing them
+    // all exit at once (and restarting them).
+    command.process_group(0);
     let parent = std::process::id();
     // SAFETY: `prepare_child` makes only async-signal-safe calls.
     unsafe { command.pre_exec(move || prepare_child(parent, heartbeat_fd)) };
