@@ -10,7 +10,10 @@ fn sim(extra: &[&str]) -> (bool, Value, String) {
     let mut args = vec!["--speed", "4", "--timeout", "240"];
     args.extend_from_slice(extra);
     let run = support::sim(&args, &out);
-    assert!(out.join("summary.json").exists() && out.join("paths.svg").exists(), "results folder written");
+    assert!(
+        out.join("summary.json").exists() && out.join("paths.svg").exists(),
+        "results folder written"
+    );
     let _ = std::fs::remove_dir_all(&out);
     (run.ok, run.summary, run.stderr)
 }
@@ -19,8 +22,13 @@ fn sim(extra: &[&str]) -> (bool, Value, String) {
 fn assert_assembled_with_each_site_filled_once(summary: &Value, sites: usize) {
     assert_eq!(summary["assembled"], true, "{summary}");
     assert_eq!(summary["filled"], sites, "{summary}");
-    let fills = summary["journal_fills_per_site"].as_array().expect("per-site fills from the journal");
-    assert!(fills.len() == sites && fills.iter().all(|n| n == 1), "each site filled exactly once: {summary}");
+    let fills = summary["journal_fills_per_site"]
+        .as_array()
+        .expect("per-site fills from the journal");
+    assert!(
+        fills.len() == sites && fills.iter().all(|n| n == 1),
+        "each site filled exactly once: {summary}"
+    );
 }
 
 #[test]
@@ -29,7 +37,10 @@ fn default_sim_assembles_the_island_of_six_with_each_site_filled_once() {
     assert!(ok, "sim failed: {summary}\nstderr:\n{stderr}");
     assert_eq!(summary["sites"], 6, "{summary}");
     assert_assembled_with_each_site_filled_once(&summary, 6);
-    assert!(summary["dock_attempts"].as_u64().is_some_and(|n| n >= 5), "{summary}");
+    assert!(
+        summary["dock_attempts"].as_u64().is_some_and(|n| n >= 5),
+        "{summary}"
+    );
     for key in ["dock_failures", "restarts", "sim_seconds", "wall_seconds"] {
         assert!(summary[key].is_number(), "summary has {key}: {summary}");
     }
@@ -41,10 +52,23 @@ fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once
     assert!(ok, "sim failed under chaos: {summary}\nstderr:\n{stderr}");
     assert_assembled_with_each_site_filled_once(&summary, 6);
     let by_kind = &summary["chaos_kills_by_kind"];
-    for kind in ["coordinator", "localizer", "distributor", "camera", "gateway", "boat"] {
-        assert!(by_kind[kind].as_u64().is_some_and(|n| n >= 1), "{kind} was killed at least once: {summary}");
+    for kind in [
+        "coordinator",
+        "localizer",
+        "distributor",
+        "camera",
+        "gateway",
+        "boat",
+    ] {
+        assert!(
+            by_kind[kind].as_u64().is_some_and(|n| n >= 1),
+            "{kind} was killed at least once: {summary}"
+        );
     }
-    assert!(summary["restarts"].as_u64().is_some_and(|n| n >= 6), "{summary}");
+    assert!(
+        summary["restarts"].as_u64().is_some_and(|n| n >= 6),
+        "{summary}"
+    );
 }
 
 /// The bridge of 33 at speed 6 with `extra` options; its summary, once it has assembled.
@@ -52,12 +76,23 @@ fn bridge(extra: &[&str]) -> Value {
     let blueprint = support::deploy_dir().join("blueprints/bridge33.txt");
     let blueprint = blueprint.to_str().expect("the checkout's path is UTF-8");
     let out = std::env::temp_dir().join(support::unique("bridge-"));
-    let mut args = vec!["--blueprint", blueprint, "--speed", "6", "--timeout", "1200"];
+    let mut args = vec![
+        "--blueprint",
+        blueprint,
+        "--speed",
+        "6",
+        "--timeout",
+        "1200",
+    ];
     args.extend_from_slice(extra);
     let run = support::sim(&args, &out);
     let _ = std::fs::remove_dir_all(&out);
     let summary = run.summary;
-    assert!(run.ok, "bridge failed: {summary}\nstderr tail:\n{}", tail(&run.stderr));
+    assert!(
+        run.ok,
+        "bridge failed: {summary}\nstderr tail:\n{}",
+        tail(&run.stderr)
+    );
     assert_eq!(summary["sites"], 33, "{summary}");
     assert_assembled_with_each_site_filled_once(&summary, 33);
     summary
@@ -69,7 +104,10 @@ fn bridge_of_33_spans_its_ramps_in_recycled_phases_with_each_site_filled_once() 
     let summary = bridge(&[]);
     assert_eq!(summary["boats"], 6, "six motile boats at a time: {summary}");
     // Phase after phase, docked boats go home and passive modules take their sites.
-    assert!(summary["recycled"].as_u64().is_some_and(|n| n >= 27), "boats recycled in phases: {summary}");
+    assert!(
+        summary["recycled"].as_u64().is_some_and(|n| n >= 27),
+        "boats recycled in phases: {summary}"
+    );
 }
 
 /// A debug build of 33 boat trees falls behind `--speed 6` here and its dockings suffer, so this
@@ -83,8 +121,130 @@ fn bridge_of_33_with_every_module_motile_spans_its_ramps_with_each_site_filled_o
     assert_eq!(summary["recycled"], 0, "nothing to recycle: {summary}");
 }
 
+/// `flotilla sim --lockstep` of the blueprint `name` under deploy/blueprints with `extra`
+/// options: whether it exited 0, its exit code, summary and stderr.
+fn lockstep(name: &str, extra: &[&str]) -> (Option<i32>, Value, String) {
+    let blueprint = support::deploy_dir().join("blueprints").join(name);
+    let blueprint = blueprint.to_str().expect("the checkout's path is UTF-8");
+    let out = std::env::temp_dir().join(support::unique("lockstep-"));
+    let mut args = vec![
+        "--blueprint",
+        blueprint,
+        "--lockstep",
+        "--speed",
+        "8",
+        "--timeout",
+        "900",
+    ];
+    args.extend_from_slice(extra);
+    let run = support::sim(&args, &out);
+    let _ = std::fs::remove_dir_all(&out);
+    (run.code, run.summary, run.stderr)
+}
+
+#[test]
+fn an_island_larger_than_its_boats_assembles_in_phases_its_seed_boat_holding_it() {
+    let (code, summary, stderr) = lockstep("island17.txt", &["--boats", "6"]);
+    assert_eq!(
+        code,
+        Some(0),
+        "sim failed: {summary}\nstderr tail:\n{}",
+        tail(&stderr)
+    );
+    assert_eq!(summary["sites"], 17, "{summary}");
+    assert_assembled_with_each_site_filled_once(&summary, 17);
+    // Five boats go home each phase; the seed boat stays to hold the island on station.
+    assert!(
+        summary["recycled"].as_u64().is_some_and(|n| n >= 10),
+        "{summary}"
+    );
+    assert_eq!(summary["coordinator_filled"], 17, "{summary}");
+    assert_eq!(summary["sites_differ"], serde_json::json!([]), "{summary}");
+}
+
+#[test]
+fn a_module_pulled_out_of_the_finished_island_is_seen_lost_and_refilled() {
+    // Site 5 is the island's last row: pulling its boat home opens it again.
+    let (code, summary, stderr) = lockstep("island6.txt", &["--pull", "5@5"]);
+    assert_eq!(
+        code,
+        Some(0),
+        "sim failed: {summary}\nstderr tail:\n{}",
+        tail(&stderr)
+    );
+    assert_eq!(summary["assembled"], true, "{summary}");
+    assert_eq!(summary["pulled_out"], 1, "{summary}");
+    assert!(
+        summary["sites_lost"].as_u64().is_some_and(|n| n >= 1),
+        "the loss was seen: {summary}"
+    );
+    assert!(
+        summary["refills"].as_u64().is_some_and(|n| n >= 1),
+        "and the site refilled: {summary}"
+    );
+    assert_eq!(summary["journal_fills_per_site"][5], 2, "{summary}");
+}
+
+#[test]
+fn a_run_that_cannot_progress_exits_2_and_says_why_each_open_site_waits() {
+    // A shadow over the whole pool for good: the cameras see nothing, so no boat is ever free.
+    let out = std::env::temp_dir().join(support::unique("stalled-"));
+    let args = [
+        "--occlusion=0,0,20,10,0,100000",
+        "--stall-after",
+        "20",
+        "--speed",
+        "4",
+        "--timeout",
+        "300",
+    ];
+    let run = support::sim(&args, &out);
+    let _ = std::fs::remove_dir_all(&out);
+    assert_eq!(run.code, Some(2), "{}\n{}", run.summary, tail(&run.stderr));
+    assert_eq!(run.summary["stalled"], true, "{}", run.summary);
+    let diagnosis = run.summary["diagnosis"].as_array().expect("a diagnosis");
+    assert!(!diagnosis.is_empty(), "{}", run.summary);
+    assert!(
+        run.stderr.contains("stalled: no site filled"),
+        "{}",
+        tail(&run.stderr)
+    );
+    assert!(
+        diagnosis
+            .iter()
+            .any(|line| line.as_str().is_some_and(|l| l.contains("no free boat"))),
+        "each open site says why: {}",
+        run.summary
+    );
+}
+
+#[test]
+fn two_lock_step_runs_of_a_seed_give_the_same_truth_digest() {
+    let runs: Vec<Value> = (0..2)
+        .map(|_| {
+            let (code, summary, stderr) = lockstep("island6.txt", &["--seed", "3"]);
+            assert_eq!(
+                code,
+                Some(0),
+                "sim failed: {summary}\nstderr tail:\n{}",
+                tail(&stderr)
+            );
+            assert_eq!(summary["repeatable"], true, "{summary}");
+            summary
+        })
+        .collect();
+    assert_eq!(
+        runs[0]["truth_digest"], runs[1]["truth_digest"],
+        "{}\n{}",
+        runs[0], runs[1]
+    );
+    assert_eq!(runs[0]["completed_at_s"], runs[1]["completed_at_s"]);
+}
+
 fn tail(text: &str) -> &str {
     let start = text.len().saturating_sub(4000);
-    let start = (start..text.len()).find(|&i| text.is_char_boundary(i)).unwrap_or(text.len());
+    let start = (start..text.len())
+        .find(|&i| text.is_char_boundary(i))
+        .unwrap_or(text.len());
     &text[start..]
 }

@@ -26,6 +26,8 @@ static ONE_FLEET: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// What one `flotilla sim ... --json --out <out>` run gave.
 pub struct SimRun {
     pub ok: bool,
+    /// The exit code; `None` when a signal ended it.
+    pub code: Option<i32>,
     /// The JSON summary on the last line of stdout.
     pub summary: Value,
     pub stderr: String,
@@ -56,6 +58,7 @@ pub fn sim(args: &[&str], out: &Path) -> SimRun {
         });
     SimRun {
         ok: run.status.success(),
+        code: run.status.code(),
         summary,
         stderr,
     }

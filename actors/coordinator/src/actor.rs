@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use flotilla_messages::fleet::{
-    plans_topic, poses_topic, progress_topic, recycle_topic, AssemblyProgress, BoatPlan, PoseBatch,
-    Recycle,
+    diagnosis_topic, plans_topic, poses_topic, progress_topic, recycle_topic, AssemblyDiagnosis,
+    AssemblyProgress, BoatPlan, PoseBatch, Recycle,
 };
 use flotilla_physics::Pose2;
 use flotilla_planning::{Blueprint, Point};
@@ -46,6 +46,10 @@ pub struct CoordinatorArgs {
     /// in boat-id order. Needed when there are fewer boats than sites.
     #[arg(long = "home", value_parser = parse_home, allow_hyphen_values = true)]
     pub homes: Vec<Pose2>,
+    /// Lock step: act on pool time only (plans and recycle requests repeated from the pose
+    /// batches, never from the wall-time timer), so a seed gives the same run.
+    #[arg(long)]
+    pub lockstep: bool,
 }
 
 fn parse_home(text: &str) -> Result<Pose2, String> {
@@ -68,7 +72,13 @@ pub struct Coordinator {
     plans: EncodedPublisher<BoatPlan>,
     recycles: EncodedPublisher<Recycle>,
     progress: EncodedPublisher<AssemblyProgress>,
+    diagnosis: EncodedPublisher<AssemblyDiagnosis>,
+    /// Fleet time of the last diagnosis sent.
+    diagnosed_s: f64,
+    /// Fleet time of the latest pose batch.
+    time_s: f64,
     repeat: flotilla_runtime::TimerId,
+    lockstep: bool,
     /// Fleet time of the last repeat of the plans.
     repeated_s: f64,
     reported: Option<AssemblyProgress>,
@@ -79,6 +89,8 @@ pub struct Coordinator {
 /// needs them faster in wall time), and every `REPEAT_PERIOD` of wall time when no poses come.
 const REPEAT_S: f64 = 0.4;
 const REPEAT_PERIOD: Duration = Duration::from_millis(500);
+/// Fleet seconds between diagnoses.
+const DIAGNOSE_EVERY_S: f64 = 1.0;
 
 impl Coordinator {
     pub fn build(setup: &mut Setup<'_>, args: &CoordinatorArgs) -> Result<Self, ActorError> {
@@ -131,7 +143,11 @@ impl Coordinator {
             plans: setup.publish_encoded(&plans_topic())?,
             recycles: setup.publish_encoded(&recycle_topic())?,
             progress: setup.publish_encoded(&progress_topic())?,
+            diagnosis: setup.publish_encoded(&diagnosis_topic())?,
+            diagnosed_s: f64::NEG_INFINITY,
+            time_s: 0.0,
             repeat,
+            lockstep: args.lockstep,
             repeated_s: f64::NEG_INFINITY,
             reported: None,
         })
@@ -154,10 +170,21 @@ impl Coordinator {
     /// Recycle requests go out before the plans that send the boats home, so the pool swaps a
     /// boat while it still lies at its site.
     fn send_recycles(&mut self) {
-        for request in self.assembly.recycles() {
+        for request in self.assembly.recycles(self.time_s) {
             if let Err(e) = self.recycles.send(&request) {
                 tracing::warn!(target: "flotilla::coordinator", boat = request.boat, error = ?e, "recycle request not sent");
             }
+        }
+    }
+
+    /// Why the open sites wait, once a second of fleet time.
+    fn diagnose(&mut self) {
+        if self.time_s - self.diagnosed_s < DIAGNOSE_EVERY_S {
+            return;
+        }
+        self.diagnosed_s = self.time_s;
+        if let Err(e) = self.diagnosis.send(&self.assembly.diagnosis(self.time_s)) {
+            tracing::warn!(target: "flotilla::coordinator", error = ?e, "diagnosis not sent");
         }
     }
 
@@ -171,6 +198,10 @@ impl Coordinator {
             if let Err(e) = self.progress.send(&progress) {
                 tracing::warn!(target: "flotilla::coordinator", error = ?e, "progress not sent");
             }
+            if self.reported != Some(progress) {
+                // The launcher compares the filled sites with the pool's: keep them current.
+                self.diagnosed_s = f64::NEG_INFINITY;
+            }
             self.reported = Some(progress);
         }
     }
@@ -179,11 +210,16 @@ impl Coordinator {
 impl Actor for Coordinator {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
         if wake == Wake::Timer(self.repeat) {
-            self.repeat_plans();
+            // In lock step the pose batches come every round and pace the repeats; a repeat in
+            // wall time would reach the boats at a time the run does not determine.
+            if !self.lockstep {
+                self.repeat_plans();
+            }
             self.report(true);
             return Ok(Flow::Continue);
         }
         while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
+            self.time_s = batch.time_s;
             if batch.time_s - self.repeated_s >= REPEAT_S {
                 self.repeated_s = batch.time_s;
                 self.repeat_plans();
@@ -203,6 +239,7 @@ impl Actor for Coordinator {
             }
         }
         self.report(false);
+        self.diagnose();
         Ok(Flow::Continue)
     }
 }

@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use flotilla_messages::fleet::{AssemblyProgress, BoatPlan, Recycle};
-use flotilla_physics::Pose2;
+use flotilla_messages::fleet::{AssemblyDiagnosis, AssemblyProgress, BoatPlan, Recycle};
+use flotilla_physics::{Fiducial, Pose2};
 use flotilla_planning::{
     best_seed, plan, Blueprint, Cell, ModuleSize, ParseError, PlanError, Point, SiteId,
 };
@@ -53,6 +53,8 @@ pub enum AssemblyError {
         boats: u32,
         sites: usize,
     },
+    #[error("an island of {sites} sites needs at least two boats: its seed boat stays docked, holding it on station, while the others fill it in phases")]
+    SeedBoatAlone { sites: usize },
     #[error(transparent)]
     Journal(#[from] JournalError),
 }
@@ -90,6 +92,9 @@ impl Assembly {
                 boats: genesis.boats,
                 sites,
             });
+        }
+        if recycles && genesis.boats < 2 && genesis.seeding == Seeding::SeedBoat {
+            return Err(AssemblyError::SeedBoatAlone { sites });
         }
         let plan = plan(&blueprint, genesis.seed)?;
         let (mut journal, replay) = Journal::open(journal)?;
@@ -156,9 +161,26 @@ impl Assembly {
         time_s: f64,
         poses: impl IntoIterator<Item = (u32, Pose2)>,
     ) -> Result<Vec<BoatPlan>, AssemblyError> {
-        for (boat, pose) in poses {
-            if let Some(b) = self.state.boats.get_mut(boat as usize) {
-                b.pose = Some(pose);
+        self.state.modules.clear();
+        for (id, pose) in poses {
+            match Fiducial::from_id(id) {
+                Fiducial::Boat(boat) => {
+                    if let Some(b) = self.state.boats.get_mut(boat as usize) {
+                        b.pose = Some(pose);
+                    }
+                }
+                Fiducial::Module(module) => self.state.modules.push((module, pose)),
+            }
+        }
+        let within = self.machine.config().lost_beyond_m;
+        for site in 0..self.state.sites.len() {
+            let in_place = self.state.holder_in_place(site, within);
+            if let Some(missing) = self.state.missing_since.get_mut(site) {
+                *missing = match (*missing, in_place) {
+                    (_, true) => None,
+                    (None, false) => Some(time_s),
+                    (since, false) => since,
+                };
             }
         }
         let changes = self.machine.step(&self.state, time_s, self.replan_pending);
@@ -188,18 +210,20 @@ impl Assembly {
         self.state.boats.iter().filter_map(|b| b.plan.as_ref())
     }
 
-    /// A recycle request for every boat returning home: the pool swaps it for a passive module
-    /// at its site and puts it at its home (repeated until the boat is seen there).
-    pub fn recycles(&self) -> impl Iterator<Item = Recycle> + '_ {
+    /// A recycle request for every boat returning home, issued at `time_s`: the pool swaps it for
+    /// a passive module at its site and puts it at its home (repeated until the boat is seen
+    /// there).
+    pub fn recycles(&self, time_s: f64) -> impl Iterator<Item = Recycle> + '_ {
         self.state
             .boats
             .iter()
             .enumerate()
-            .filter_map(|(boat, b)| match b.state {
+            .filter_map(move |(boat, b)| match b.state {
                 BoatState::Returning { site, home } => {
                     let at = self.state.sites.get(site)?.location;
                     Some(Recycle {
                         boat: boat as u32,
+                        issued_s: time_s,
                         at: Pose2::new(at.x, at.y, 0.0),
                         to: home,
                     })
@@ -214,8 +238,15 @@ impl Assembly {
             filled: self.state.filled() as u32,
             dock_attempts: self.state.counters.dock_attempts,
             dock_failures: self.state.counters.dock_failures,
+            sites_lost: self.state.counters.sites_lost,
+            refills: self.state.counters.refills,
             done: self.state.is_complete(),
         }
+    }
+
+    /// Why the open sites wait, at `time_s`.
+    pub fn diagnosis(&self, time_s: f64) -> AssemblyDiagnosis {
+        self.machine.diagnose(&self.state, time_s)
     }
 }
 

@@ -117,6 +117,10 @@ pub struct Site {
 pub struct Counters {
     pub dock_attempts: u64,
     pub dock_failures: u64,
+    /// Filled sites whose module was sensed gone from them.
+    pub sites_lost: u64,
+    /// Fills of sites that had been lost before.
+    pub refills: u64,
 }
 
 /// One durable change; the journal holds them in order.
@@ -144,6 +148,12 @@ pub enum Change {
         boat: u32,
         site: SiteId,
     },
+    /// The filled `site`'s module was not sensed there for a while (drifted, knocked off,
+    /// taken out): the site is open again and a boat that held it is free.
+    Lost {
+        site: SiteId,
+        holder: Holder,
+    },
 }
 
 /// Boats, sites and what was issued.
@@ -156,6 +166,12 @@ pub struct State {
     pub counters: Counters,
     pub next_seq: u64,
     pub module: ModuleSize,
+    /// Sites lost once; a fill of one is a refill.
+    pub lost: Vec<bool>,
+    /// The passive modules the cameras see now, by module id; not durable.
+    pub modules: Vec<(u32, Pose2)>,
+    /// Since when each filled site's module has not been sensed in place; not durable.
+    pub missing_since: Vec<Option<f64>>,
 }
 
 impl State {
@@ -170,6 +186,7 @@ impl State {
     ) -> State {
         let module = ModuleSize::POOL;
         let (sites, fixed) = site_locations(blueprint, seed, seed_location, module);
+        let site_count = sites.len();
         State {
             boats: (0..boats as usize)
                 .map(|b| Boat {
@@ -190,6 +207,9 @@ impl State {
             counters: Counters::default(),
             next_seq: 1,
             module,
+            lost: vec![false; site_count],
+            modules: Vec::new(),
+            missing_since: vec![None; site_count],
         }
     }
 
@@ -202,7 +222,31 @@ impl State {
             }
             Change::Site { site, state } => {
                 if let Some(s) = self.sites.get_mut(*site) {
+                    let filling = !matches!(s.state, SiteState::Filled { .. })
+                        && matches!(state, SiteState::Filled { .. });
+                    if filling && self.lost.get(*site) == Some(&true) {
+                        self.counters.refills += 1;
+                    }
                     s.state = state.clone();
+                }
+            }
+            Change::Lost { site, holder } => {
+                if let Some(s) = self.sites.get_mut(*site) {
+                    s.state = SiteState::Inactive;
+                    self.counters.sites_lost += 1;
+                }
+                if let Some(lost) = self.lost.get_mut(*site) {
+                    *lost = true;
+                }
+                if let Some(missing) = self.missing_since.get_mut(*site) {
+                    *missing = None;
+                }
+                if let Holder::Boat(boat) = holder {
+                    if let Some(b) = self.boats.get_mut(*boat as usize) {
+                        if b.state == (BoatState::Docked { site: *site }) {
+                            b.state = BoatState::Free { site: None };
+                        }
+                    }
                 }
             }
             Change::Judged { success, .. } => {
@@ -273,13 +317,19 @@ impl State {
     }
 
     /// Where `neighbour` is meant to sit, and its pose for judging a dock against it: a boat's
-    /// latest estimate; a fixed piece's or a module's nominal place (modules carry no tracked
-    /// fiducial).
+    /// or a module's latest estimate (a module's nominal place while none is sensed there); a
+    /// fixed piece's nominal place.
     pub fn neighbour_pose(&self, neighbour: Neighbour) -> Option<(Point, Pose2)> {
         let at_rest = |p: Point| Some((p, Pose2::new(p.x, p.y, 0.0)));
         match neighbour {
             Neighbour::Fixed(piece) => at_rest(*self.fixed.get(piece)?),
-            Neighbour::Module(site) => at_rest(self.sites.get(site)?.location),
+            Neighbour::Module(site) => {
+                let location = self.sites.get(site)?.location;
+                match self.module_near(location, MODULE_MATCH_M) {
+                    Some(pose) => Some((location, pose)),
+                    None => at_rest(location),
+                }
+            }
             Neighbour::Boat(boat) => {
                 let b = self.boats.get(boat as usize)?;
                 let BoatState::Docked { site } = b.state else {
@@ -287,6 +337,44 @@ impl State {
                 };
                 Some((self.sites.get(site)?.location, b.pose?))
             }
+        }
+    }
+
+    /// The sensed passive module nearest `at`, if one lies within `within` metres.
+    pub fn module_near(&self, at: Point, within: f64) -> Option<Pose2> {
+        self.modules
+            .iter()
+            .map(|&(_, pose)| pose)
+            .filter(|pose| (pose.x - at.x).hypot(pose.y - at.y) <= within)
+            .min_by(|a, b| {
+                let d = |p: &Pose2| (p.x - at.x).hypot(p.y - at.y);
+                d(a).total_cmp(&d(b))
+            })
+    }
+
+    /// Whether filled `site`'s module is sensed within `within` metres of it: the boat holding
+    /// it (or still returning from it, until the pool swaps it), or a passive module.
+    pub fn holder_in_place(&self, site: SiteId, within: f64) -> bool {
+        let Some(s) = self.sites.get(site) else {
+            return false;
+        };
+        let near = |pose: &Pose2| (pose.x - s.location.x).hypot(pose.y - s.location.y) <= within;
+        match s.state {
+            SiteState::Filled {
+                by: Holder::Boat(boat),
+            } => self
+                .boats
+                .get(boat as usize)
+                .and_then(|b| b.pose)
+                .is_some_and(|p| near(&p)),
+            SiteState::Filled { by: Holder::Module } => {
+                self.module_near(s.location, within).is_some()
+                    || self.boats.iter().any(|b| {
+                        matches!(b.state, BoatState::Returning { site: at, .. } if at == site)
+                            && b.pose.is_some_and(|p| near(&p))
+                    })
+            }
+            _ => true,
         }
     }
 
@@ -334,6 +422,9 @@ impl State {
         centres
     }
 }
+
+/// A sensed module stands for a site's module within this distance of its place.
+pub const MODULE_MATCH_M: f64 = 0.1;
 
 /// The pool-frame location of every site and fixed piece when site `seed` sits at
 /// `seed_location` (the launcher places the seed boat there).

@@ -11,7 +11,9 @@ use flotilla_coordinator::{
     Journal, JournalError, MachineConfig, SeedChoice, Seeding, SiteState, State,
 };
 use flotilla_messages::fleet::RECYCLE_REACH_M;
-use flotilla_physics::{BoatCommand, BodyId, DisturbanceParams, Pose2, World, WorldConfig};
+use flotilla_physics::{
+    BoatCommand, BodyId, DisturbanceParams, Fiducial, Pose2, World, WorldConfig,
+};
 use flotilla_planning::{Blueprint, Cell, ModuleSize, Point};
 
 const ISLAND: &str = include_str!("../../../deploy/blueprints/island6.txt");
@@ -113,7 +115,27 @@ fn assemble(
     world: &mut World,
     journal: &Path,
     limit_s: f64,
+    after_commit: impl FnMut(Assembly, usize) -> Assembly,
+) -> Assembly {
+    run_loop(
+        genesis,
+        world,
+        journal,
+        limit_s,
+        after_commit,
+        |assembly, _, _| assembly.progress().done,
+    )
+}
+
+/// The closed loop until `finished` (seeing the assembly, the pool and the time after every
+/// step, free to act on the pool) says so, or `limit_s` passes.
+fn run_loop(
+    genesis: &Genesis,
+    world: &mut World,
+    journal: &Path,
+    limit_s: f64,
     mut after_commit: impl FnMut(Assembly, usize) -> Assembly,
+    mut finished: impl FnMut(&Assembly, &mut World, f64) -> bool,
 ) -> Assembly {
     let config = MachineConfig::default();
     let mut assembly = Assembly::open(journal, genesis.clone(), config).unwrap();
@@ -132,15 +154,21 @@ fn assemble(
     for step in 0..(limit_s / dt) as usize {
         let t = step as f64 * dt;
         let truth = world.ground_truth();
+        // The cameras see the passive modules' fiducials too.
+        let modules = world.modules();
+        let seen = modules
+            .iter()
+            .enumerate()
+            .filter_map(|(k, &pose)| Some((Fiducial::Module(u32::try_from(k).ok()?).id()?, pose)));
         let plans = assembly
-            .update(t, truth.iter().map(|g| (g.boat, g.pose)))
+            .update(t, truth.iter().map(|g| (g.boat, g.pose)).chain(seen))
             .unwrap();
         if !plans.is_empty() {
             commits += 1;
             assembly = after_commit(assembly, commits);
         }
         // The bridge operator: a returning boat still at its site is swapped for a module.
-        for request in assembly.recycles() {
+        for request in assembly.recycles(t) {
             let pose = world.boat(request.boat).unwrap().pose;
             if (pose.x - request.at.x).hypot(pose.y - request.at.y) <= RECYCLE_REACH_M {
                 world.recycle(request.boat, request.to).unwrap();
@@ -152,7 +180,7 @@ fn assemble(
             pilots[b].command(t, Trajectory::new(plan.trajectory).unwrap());
             commands[b].mechanism = plan.mechanism;
         }
-        if assembly.progress().done {
+        if finished(&assembly, world, t) {
             return assembly;
         }
         for (b, pilot) in pilots.iter_mut().enumerate() {
@@ -171,6 +199,8 @@ fn assemble(
 fn durable(state: &State) -> State {
     let mut state = state.clone();
     state.boats.iter_mut().for_each(|b| b.pose = None);
+    state.modules.clear();
+    state.missing_since.iter_mut().for_each(|m| *m = None);
     state
 }
 
@@ -322,6 +352,58 @@ fn the_island_of_six_assembles_in_a_closed_loop_with_every_site_filled_once_as_t
     let p = assembly.progress();
     eprintln!("assembled at {:.1} s: {p:?}", world.time_s());
     assert_assembled_as_blueprint(&assembly, &world, &journal);
+}
+
+#[test]
+fn a_boat_pulled_out_of_the_finished_island_is_seen_lost_and_its_site_refilled() {
+    let scratch = Scratch::new("pulled");
+    let journal = scratch.file("journal.redb");
+    let (genesis, mut world) = island();
+    let mut pulled_at = None;
+    let assembly = run_loop(
+        &genesis,
+        &mut world,
+        &journal,
+        900.0,
+        |a, _| a,
+        |a, world, t| {
+            let progress = a.progress();
+            match pulled_at {
+                None if progress.done => {
+                    // A hand lifts the boat at the last site out and sets it down in free water.
+                    let site = a.state().sites.len() - 1;
+                    let at = a.state().sites[site].location;
+                    world
+                        .pull_out(at.x, at.y, 0.1, Pose2::new(-4.0, -1.2, 0.0))
+                        .unwrap();
+                    pulled_at = Some((site, t));
+                    false
+                }
+                None => false,
+                Some(_) => progress.done && progress.refills >= 1,
+            }
+        },
+    );
+    let (site, _) = pulled_at.expect("the island was finished once");
+    let progress = assembly.progress();
+    assert!(progress.done, "refilled: {progress:?}");
+    assert_eq!(
+        (progress.sites_lost, progress.refills),
+        (1, 1),
+        "{progress:?}"
+    );
+    drop(assembly);
+    let (_, replay) = Journal::open(&journal).unwrap();
+    let lost: Vec<usize> = replay
+        .steps
+        .iter()
+        .flatten()
+        .filter_map(|c| match c {
+            Change::Lost { site, .. } => Some(*site),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(lost, [site], "the loss is journaled");
 }
 
 #[test]

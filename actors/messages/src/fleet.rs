@@ -38,7 +38,11 @@ pub fn truth_topic() -> EncodedTopic<TruthFrame> {
 
 /// One camera's detections, in the camera's own frame.
 pub fn camera_topic(camera: u32) -> EncodedTopic<Frame> {
-    EncodedTopic::new(format!("flotilla/camera/{camera}/frame"), TopicLimits::STATE, FLEET_MESSAGE_LEN)
+    EncodedTopic::new(
+        format!("flotilla/camera/{camera}/frame"),
+        TopicLimits::STATE,
+        FLEET_MESSAGE_LEN,
+    )
 }
 
 /// Every boat's estimated world pose, at the camera rate (localizer → distributor, coordinator).
@@ -49,7 +53,11 @@ pub struct PoseBatch {
 }
 
 pub fn poses_topic() -> EncodedTopic<PoseBatch> {
-    EncodedTopic::new("flotilla/fleet/poses", TopicLimits::STATE, FLEET_MESSAGE_LEN)
+    EncodedTopic::new(
+        "flotilla/fleet/poses",
+        TopicLimits::STATE,
+        FLEET_MESSAGE_LEN,
+    )
 }
 
 /// What one boat is to do: follow `trajectory` (one waypoint = hold station) with its docking
@@ -67,7 +75,11 @@ pub struct BoatPlan {
 pub fn plans_topic() -> EncodedTopic<BoatPlan> {
     // The coordinator sends every boat's plan at once: a state buffer would drop all but the
     // last 16 of them.
-    EncodedTopic::new("flotilla/fleet/plans", TopicLimits::COMMANDS, FLEET_MESSAGE_LEN)
+    EncodedTopic::new(
+        "flotilla/fleet/plans",
+        TopicLimits::COMMANDS,
+        FLEET_MESSAGE_LEN,
+    )
 }
 
 /// One boat's own estimated pose (distributor → that boat, across the link).
@@ -78,12 +90,20 @@ pub struct BoatPose {
 }
 
 pub fn boat_pose_topic(boat: u32) -> EncodedTopic<BoatPose> {
-    EncodedTopic::new(format!("flotilla/boat/{boat}/pose"), TopicLimits::STATE, BOAT_MESSAGE_LEN)
+    EncodedTopic::new(
+        format!("flotilla/boat/{boat}/pose"),
+        TopicLimits::STATE,
+        BOAT_MESSAGE_LEN,
+    )
 }
 
 /// One boat's plan (distributor → that boat, across the link).
 pub fn boat_plan_topic(boat: u32) -> EncodedTopic<BoatPlan> {
-    EncodedTopic::new(format!("flotilla/boat/{boat}/plan"), TopicLimits::STATE, BOAT_MESSAGE_LEN)
+    EncodedTopic::new(
+        format!("flotilla/boat/{boat}/plan"),
+        TopicLimits::STATE,
+        BOAT_MESSAGE_LEN,
+    )
 }
 
 /// A boat's thrusters, hooks and winches (boat → pool through its hardware interface).
@@ -95,7 +115,11 @@ pub struct BoatActuation {
 }
 
 pub fn boat_actuation_topic(boat: u32) -> EncodedTopic<BoatActuation> {
-    EncodedTopic::new(format!("flotilla/boat/{boat}/actuation"), TopicLimits::STATE, BOAT_MESSAGE_LEN)
+    EncodedTopic::new(
+        format!("flotilla/boat/{boat}/actuation"),
+        TopicLimits::STATE,
+        BOAT_MESSAGE_LEN,
+    )
 }
 
 /// The operator's hands in the paper's bridge experiment (VIII-3): docked motile boat `boat`,
@@ -104,29 +128,162 @@ pub fn boat_actuation_topic(boat: u32) -> EncodedTopic<BoatActuation> {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Recycle {
     pub boat: u32,
+    /// Fleet time of the request: in lock step the pool performs it [`RECYCLE_DELAY_S`] later,
+    /// whenever it arrived.
+    pub issued_s: f64,
     pub at: Pose2,
     pub to: Pose2,
 }
+
+/// Pool seconds from a recycle request to its effect in lock step: longer than any delivery
+/// takes in rounds, so the run does not depend on how fast it came.
+pub const RECYCLE_DELAY_S: f64 = 1.0;
 
 /// The pool swaps a boat only while it floats within this distance of the request's `at`, so a
 /// request repeated until the swap is seen does it once.
 pub const RECYCLE_REACH_M: f64 = 0.1;
 
 pub fn recycle_topic() -> EncodedTopic<Recycle> {
-    EncodedTopic::new("flotilla/pool/recycle", TopicLimits::FAN_IN, BOAT_MESSAGE_LEN)
+    EncodedTopic::new(
+        "flotilla/pool/recycle",
+        TopicLimits::FAN_IN,
+        BOAT_MESSAGE_LEN,
+    )
+}
+
+/// An operator's hand, as a fault to recover from: the boat or passive module floating within
+/// [`RECYCLE_REACH_M`] of `at` is taken out of the structure; a module leaves the pool, a boat
+/// is put at `to` (launcher → pool).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PullOut {
+    pub at: Pose2,
+    pub to: Pose2,
+}
+
+pub fn pull_out_topic() -> EncodedTopic<PullOut> {
+    EncodedTopic::new(
+        "flotilla/pool/pull-out",
+        TopicLimits::FAN_IN,
+        BOAT_MESSAGE_LEN,
+    )
 }
 
 /// How far the assembly has come (coordinator → launcher, dashboard). `done` once every site is
 /// filled.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct AssemblyProgress {
     pub sites: u32,
     pub filled: u32,
     pub dock_attempts: u64,
     pub dock_failures: u64,
+    /// Filled sites found empty in the world since, and fills of such sites.
+    pub sites_lost: u64,
+    pub refills: u64,
     pub done: bool,
 }
 
 pub fn progress_topic() -> EncodedTopic<AssemblyProgress> {
-    EncodedTopic::new("flotilla/fleet/progress", TopicLimits::STATE, BOAT_MESSAGE_LEN)
+    EncodedTopic::new(
+        "flotilla/fleet/progress",
+        TopicLimits::STATE,
+        BOAT_MESSAGE_LEN,
+    )
+}
+
+/// Why an open site has no module yet, as the coordinator sees it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum SiteWait {
+    /// Boat `boat` is docking there: its `attempt`, in `stage` for `for_s` seconds.
+    Docking {
+        boat: u32,
+        attempt: u32,
+        stage: String,
+        for_s: f64,
+    },
+    /// Boat `boat` is on its way, `distance_m` from the site's target point.
+    OnItsWay { boat: u32, distance_m: f64 },
+    /// No boat is free: the others are docked, returning home or not seen by the cameras.
+    NoFreeBoat {
+        docked: u32,
+        returning: u32,
+        unseen: u32,
+    },
+    /// The site's target point lies inside the structure's clearance: no boat can be sent.
+    TargetBlocked { x: f64, y: f64 },
+    /// Its target is within the safety distance of open site `site`'s, which goes first.
+    TargetCrowded { site: u32 },
+    /// `free` boats are free, but REPLAN sent none here: held back by the safety subset, or
+    /// no collision-free schedule was found.
+    NotPlanned { free: u32 },
+}
+
+impl std::fmt::Display for SiteWait {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SiteWait::Docking {
+                boat,
+                attempt,
+                stage,
+                for_s,
+            } => write!(
+                f,
+                "boat {boat} docking (attempt {attempt}, {stage} for {for_s:.0} s)"
+            ),
+            SiteWait::OnItsWay { boat, distance_m } => {
+                write!(
+                    f,
+                    "boat {boat} on its way, {distance_m:.2} m from the target point"
+                )
+            }
+            SiteWait::NoFreeBoat {
+                docked,
+                returning,
+                unseen,
+            } => write!(
+                f,
+                "no free boat ({docked} docked, {returning} returning home, {unseen} not seen)"
+            ),
+            SiteWait::TargetBlocked { x, y } => write!(
+                f,
+                "target point ({x:.2}, {y:.2}) is inside the structure's clearance: no path"
+            ),
+            SiteWait::TargetCrowded { site } => write!(
+                f,
+                "target point within the safety distance of open site {site}'s, which goes first"
+            ),
+            SiteWait::NotPlanned { free } => write!(
+                f,
+                "{free} free boats, none sent: held by the safety subset or no schedule found"
+            ),
+        }
+    }
+}
+
+/// One open site and why it waits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OpenSite {
+    pub site: u32,
+    pub wait: SiteWait,
+}
+
+/// The coordinator's account of the assembly, for a run that stops making progress to say why
+/// (coordinator → launcher, dashboard).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AssemblyDiagnosis {
+    pub time_s: f64,
+    /// The sites the coordinator holds filled.
+    pub filled: Vec<u32>,
+    /// Every open (active) site.
+    pub open: Vec<OpenSite>,
+    /// Sites whose predecessors are all filled but that cannot open: `(site, other)`, the
+    /// docking lane of one crosses the other's, which is open.
+    pub lanes_crossed: Vec<(u32, u32)>,
+}
+
+pub fn diagnosis_topic() -> EncodedTopic<AssemblyDiagnosis> {
+    EncodedTopic::new(
+        "flotilla/fleet/diagnosis",
+        TopicLimits::STATE,
+        FLEET_MESSAGE_LEN,
+    )
 }

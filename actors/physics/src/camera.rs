@@ -71,10 +71,41 @@ pub struct Occlusion {
     pub end_s: f64,
 }
 
+/// What wears a fiducial: a boat (its id is the boat's) or a passive module recycled into the
+/// structure (module `k` wears [`Fiducial::MODULE_BASE`]` + k`), so the localizer tracks both
+/// alike and its consumers tell them apart by id.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Fiducial {
+    Boat(u32),
+    Module(u32),
+}
+
+impl Fiducial {
+    /// The first passive module's fiducial id: far above any fleet's boat ids.
+    pub const MODULE_BASE: u32 = 1 << 20;
+
+    /// What wears fiducial `id`.
+    pub fn from_id(id: u32) -> Fiducial {
+        match id.checked_sub(Self::MODULE_BASE) {
+            Some(module) => Fiducial::Module(module),
+            None => Fiducial::Boat(id),
+        }
+    }
+
+    /// The id this fiducial is detected by; `None` for a boat or module id out of its range.
+    pub fn id(self) -> Option<u32> {
+        match self {
+            Fiducial::Boat(boat) => (boat < Self::MODULE_BASE).then_some(boat),
+            Fiducial::Module(module) => module.checked_add(Self::MODULE_BASE),
+        }
+    }
+}
+
 /// One fiducial detected by one camera.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Detection {
     pub camera: u32,
+    /// The fiducial's id (see [`Fiducial`]): a boat's id, or a passive module's.
     pub boat: u32,
     /// Capture time in the camera host's clock (s).
     pub capture_time_s: f64,

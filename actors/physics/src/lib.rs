@@ -14,7 +14,9 @@ mod noise;
 pub mod thrusters;
 pub mod world;
 
-pub use camera::{paper_rig, Camera, CameraNoise, CameraParams, Detection, Frame, Occlusion};
+pub use camera::{
+    paper_rig, Camera, CameraNoise, CameraParams, Detection, Fiducial, Frame, Occlusion,
+};
 pub use disturbance::{DisturbanceParams, Disturbances};
 pub use docking::{
     DockingModel, DockingParams, HookCommand, HookDrive, HookState, Mechanism, MechanismCommand,
@@ -25,4 +27,6 @@ pub use hull::{HullParams, HullState};
 /// The planar vector type of the public API.
 pub use nalgebra::Vector2;
 pub use thrusters::ThrusterLayout;
-pub use world::{BoatCommand, BodyId, GroundTruth, RecycleError, World, WorldConfig, WorldEvent};
+pub use world::{
+    BoatCommand, BodyId, GroundTruth, PullError, RecycleError, World, WorldConfig, WorldEvent,
+};

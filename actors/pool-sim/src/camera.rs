@@ -7,9 +7,9 @@
 
 use flotilla_messages::fleet::{camera_topic, truth_topic, TruthFrame};
 use flotilla_physics::camera::{
-    paper_rig, Camera, CameraNoise, CameraParams, Frame, Occlusion, FIDUCIAL_SIDE_M,
+    paper_rig, Camera, CameraNoise, CameraParams, Fiducial, Frame, Occlusion, FIDUCIAL_SIDE_M,
 };
-use flotilla_physics::GroundTruth;
+use flotilla_physics::{GroundTruth, Twist2};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
@@ -74,6 +74,20 @@ pub fn shadowed(
         .count()
 }
 
+/// Every fiducial afloat in `truth`: the boats', and the passive modules' (which carry them too).
+fn fiducials(truth: &TruthFrame) -> Vec<GroundTruth> {
+    let modules = truth.modules.iter().enumerate().filter_map(|(k, &pose)| {
+        let id = Fiducial::Module(u32::try_from(k).ok()?).id()?;
+        Some(GroundTruth {
+            boat: id,
+            time_s: truth.time_s,
+            pose,
+            velocity: Twist2::default(),
+        })
+    });
+    truth.boats.iter().copied().chain(modules).collect()
+}
+
 impl CameraActor {
     pub fn build(setup: &mut Setup<'_>, args: &CameraArgs) -> Result<Self, ActorError> {
         let params = paper_rig(args.calibration_error)
@@ -112,9 +126,10 @@ impl CameraActor {
                 return (capture_time_s == last.capture_time_s).then(|| last.clone());
             }
         }
-        let frame = match self.camera.observe(truth.time_s, &truth.boats) {
+        let seen = fiducials(truth);
+        let frame = match self.camera.observe(truth.time_s, &seen) {
             Some(frame) => {
-                let lost = shadowed(&params, &self.occlusions, truth.time_s, &truth.boats);
+                let lost = shadowed(&params, &self.occlusions, truth.time_s, &seen);
                 if lost > 0 {
                     self.occluded += lost as u64;
                     let status = CameraStatus {
@@ -161,7 +176,7 @@ impl Actor for CameraActor {
 
 #[cfg(test)]
 mod tests {
-    use flotilla_physics::{Pose2, Rect, Twist2};
+    use flotilla_physics::{Pose2, Rect};
 
     use super::*;
 
@@ -203,5 +218,31 @@ mod tests {
             .map(|d| d.boat)
             .collect();
         assert!(!seen.contains(&0) && seen.contains(&1), "{seen:?}");
+    }
+
+    #[test]
+    fn passive_modules_wear_fiducials_the_camera_detects_by_their_own_ids() {
+        let frame = TruthFrame {
+            time_s: 0.0,
+            boats: vec![boat_at(0, -1.5, 0.2)],
+            events: Vec::new(),
+            modules: vec![Pose2::new(-1.0, 0.0, 0.0), Pose2::new(-0.5, 0.0, 0.0)],
+        };
+        let seen = fiducials(&frame);
+        let ids: Vec<u32> = seen.iter().map(|g| g.boat).collect();
+        assert_eq!(ids, [0, Fiducial::MODULE_BASE, Fiducial::MODULE_BASE + 1]);
+        assert_eq!(Fiducial::from_id(ids[2]), Fiducial::Module(1));
+        assert_eq!(Fiducial::from_id(0), Fiducial::Boat(0));
+        let mut camera =
+            Camera::new(paper_rig(false)[1], CameraNoise::default(), vec![], 2).unwrap();
+        let detected: Vec<u32> = (0..50)
+            .filter_map(|k| camera.observe(k as f64 * 0.01, &seen))
+            .flat_map(|f| f.detections)
+            .map(|d| d.boat)
+            .collect();
+        assert!(
+            detected.contains(&(Fiducial::MODULE_BASE + 1)),
+            "{detected:?}"
+        );
     }
 }

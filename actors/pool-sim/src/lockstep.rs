@@ -46,6 +46,9 @@ struct Round {
 #[derive(Debug, Clone)]
 pub struct Lockstep {
     greeted: Vec<bool>,
+    /// Whether the planner that issues the boats' plans (the coordinator) is up, when the run
+    /// has one: its first plans are then issued on the first round, not whenever it came up.
+    planner_up: bool,
     round: Option<Round>,
     completed: u64,
 }
@@ -54,9 +57,21 @@ impl Lockstep {
     pub fn new(boats: usize) -> Self {
         Self {
             greeted: vec![false; boats],
+            planner_up: true,
             round: None,
             completed: 0,
         }
+    }
+
+    /// The first round also waits for the planner's greeting ([`Lockstep::planner_greets`]).
+    pub fn awaiting_planner(mut self) -> Self {
+        self.planner_up = false;
+        self
+    }
+
+    /// The planner is up and listening to the pose batches.
+    pub fn planner_greets(&mut self) {
+        self.planner_up = true;
     }
 
     /// Boat `boat` is up and its link delivers.
@@ -137,7 +152,7 @@ impl Lockstep {
 
     pub fn next(&self, now: Instant) -> Next {
         let Some(round) = &self.round else {
-            return if self.greeted.iter().all(|&g| g) {
+            return if self.planner_up && self.greeted.iter().all(|&g| g) {
                 Next::Start
             } else {
                 Next::Wait
@@ -165,6 +180,16 @@ mod tests {
             thrust_n: [command; 4],
             ..BoatCommand::default()
         }
+    }
+
+    #[test]
+    fn a_pool_awaiting_its_planner_starts_only_once_the_planner_too_has_greeted_it() {
+        let now = Instant::now();
+        let mut lockstep = Lockstep::new(1).awaiting_planner();
+        lockstep.greet(0);
+        assert_eq!(lockstep.next(now), Next::Wait);
+        lockstep.planner_greets();
+        assert_eq!(lockstep.next(now), Next::Start);
     }
 
     #[test]

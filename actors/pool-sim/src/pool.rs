@@ -5,8 +5,9 @@
 use std::time::{Duration, Instant};
 
 use flotilla_messages::fleet::{
-    boat_actuation_topic, poses_topic, recycle_topic, truth_topic, BoatActuation, PoseBatch,
-    Recycle, TruthFrame,
+    boat_actuation_topic, poses_topic, progress_topic, pull_out_topic, recycle_topic, truth_topic,
+    AssemblyProgress, BoatActuation, PoseBatch, PullOut, Recycle, TruthFrame, RECYCLE_DELAY_S,
+    RECYCLE_REACH_M,
 };
 use flotilla_physics::{
     BoatCommand, ConvexPolygon, DisturbanceParams, Pose2, Rect, World, WorldConfig, WorldEvent,
@@ -46,6 +47,10 @@ pub struct PoolArgs {
     /// Advance only when every boat has answered the last truth frame's poses (deterministic).
     #[arg(long)]
     pub lockstep: bool,
+    /// Lock step: the first round waits for the coordinator too (its first progress report),
+    /// so its first plans are issued on the same round in every run.
+    #[arg(long, requires = "lockstep")]
+    pub await_coordinator: bool,
     /// Stop stepping at this simulated time.
     #[arg(long)]
     pub until_s: Option<f64>,
@@ -83,6 +88,9 @@ pub struct PoolActor {
     inputs: Vec<BoatInput>,
     commands: Vec<BoatCommand>,
     recycles: EncodedSubscriber<Recycle>,
+    /// Recycle requests not yet due.
+    pending_recycles: Vec<Recycle>,
+    pull_outs: EncodedSubscriber<PullOut>,
     truth: EncodedPublisher<TruthFrame>,
     status: EncodedPublisher<PoolStatus>,
     events: Vec<WorldEvent>,
@@ -97,6 +105,8 @@ pub struct PoolActor {
 /// What only a lock-step pool has: the pose batches it waits on and the frame it may repeat.
 struct LockstepPorts {
     protocol: Lockstep,
+    /// The coordinator's progress reports, until its first says it is up.
+    planner: Option<EncodedSubscriber<AssemblyProgress>>,
     poses: EncodedSubscriber<PoseBatch>,
     last_frame: Option<TruthFrame>,
     stalls: u64,
@@ -160,8 +170,16 @@ impl PoolActor {
         let lockstep = if args.lockstep {
             // Fine enough for the speed cap to step on time.
             setup.every(LOCKSTEP_CHECK.min(pacer.wall_period(args.truth_period_s) / 4));
+            let protocol = Lockstep::new(args.boats.len());
+            let (protocol, planner) = if args.await_coordinator {
+                let progress = setup.subscribe_encoded(&progress_topic())?;
+                (protocol.awaiting_planner(), Some(progress))
+            } else {
+                (protocol, None)
+            };
             Some(LockstepPorts {
-                protocol: Lockstep::new(args.boats.len()),
+                protocol,
+                planner,
                 poses: setup.subscribe_encoded(&poses_topic())?,
                 last_frame: None,
                 stalls: 0,
@@ -186,6 +204,8 @@ impl PoolActor {
             commands: vec![BoatCommand::default(); inputs.len()],
             inputs,
             recycles: setup.subscribe_encoded(&recycle_topic())?,
+            pending_recycles: Vec::new(),
+            pull_outs: setup.subscribe_encoded(&pull_out_topic())?,
             truth: setup.publish_encoded(&truth_topic())?,
             status: setup.publish_encoded(&pool_status_topic())?,
             events: Vec::new(),
@@ -228,9 +248,41 @@ impl PoolActor {
         Ok(())
     }
 
-    /// Performs the recycle requests whose boat is still where the request saw it.
+    /// Takes out of the structure what the operator's hand asks for.
+    fn take_pull_outs(&mut self) -> Result<(), ActorError> {
+        while let Some(request) = self.pull_outs.next().map_err(ActorError::failed)? {
+            let (at, to) = (request.at, request.to);
+            match self.world.pull_out(at.x, at.y, RECYCLE_REACH_M, to) {
+                Ok(body) => {
+                    tracing::info!(target: "flotilla::pool", ?body, x = at.x, y = at.y, time_s = self.world.time_s(), "pulled out of the structure")
+                }
+                Err(e) => {
+                    tracing::warn!(target: "flotilla::pool", error = %e, "pull-out failed")
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Performs the recycle requests whose boat is still where the request saw it: as they
+    /// come, or in lock step [`RECYCLE_DELAY_S`] after they were issued, in the order issued.
     fn take_recycles(&mut self) -> Result<(), ActorError> {
         while let Some(request) = self.recycles.next().map_err(ActorError::failed)? {
+            self.pending_recycles.push(request);
+        }
+        let now = self.world.time_s();
+        let delay = if self.lockstep.is_some() {
+            RECYCLE_DELAY_S
+        } else {
+            f64::NEG_INFINITY
+        };
+        self.pending_recycles
+            .sort_by(|a, b| a.issued_s.total_cmp(&b.issued_s).then(a.boat.cmp(&b.boat)));
+        let due = self
+            .pending_recycles
+            .partition_point(|r| r.issued_s + delay <= now);
+        let requests: Vec<Recycle> = self.pending_recycles.drain(..due).collect();
+        for request in requests {
             let Some(hull) = self.world.boat(request.boat).map(|b| b.pose) else {
                 tracing::warn!(target: "flotilla::pool", boat = request.boat, "recycle of an unknown boat ignored");
                 continue;
@@ -328,6 +380,13 @@ impl PoolActor {
         let Some(lockstep) = self.lockstep.as_mut() else {
             return Ok(());
         };
+        if let Some(planner) = &lockstep.planner {
+            if planner.next().map_err(ActorError::failed)?.is_some() {
+                tracing::info!(target: "flotilla::pool", "the coordinator is up");
+                lockstep.protocol.planner_greets();
+                lockstep.planner = None;
+            }
+        }
         while let Some(batch) = lockstep.poses.next().map_err(ActorError::failed)? {
             lockstep
                 .protocol
@@ -386,6 +445,7 @@ impl Actor for PoolActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
         self.take_actuations()?;
         self.take_recycles()?;
+        self.take_pull_outs()?;
         if self.lockstep.is_some() {
             self.lockstep()?;
         } else if let Wake::Timer(_) = wake {

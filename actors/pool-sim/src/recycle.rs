@@ -17,6 +17,7 @@ mod tests {
     fn a_boat_is_swapped_only_within_reach_of_where_the_request_saw_it() {
         let request = Recycle {
             boat: 2,
+            issued_s: 0.0,
             at: Pose2::new(1.0, -1.0, 0.3),
             to: Pose2::new(-5.0, 1.0, 0.0),
         };

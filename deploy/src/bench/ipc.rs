@@ -49,10 +49,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _ = deployment.remove_files();
 
     let ratio = |a: u64, b: u64| a as f64 / b.max(1) as f64;
-    println!("one-way latency, {rounds} round trips each (zenoh {}), half the round trip", zenoh.samples);
+    println!(
+        "one-way latency, {rounds} round trips each (zenoh {}), half the round trip",
+        zenoh.samples
+    );
     println!("{:<22} {:>10} {:>10}", "transport", "p50 µs", "p99 µs");
-    for (name, p) in [("flotilla topic", flotilla), ("raw iceoryx2", iceoryx2), ("zenoh tcp loopback", zenoh), ("udp loopback", udp)] {
-        println!("{name:<22} {:>10.2} {:>10.2}", p.p50_ns as f64 / 1e3, p.p99_ns as f64 / 1e3);
+    for (name, p) in [
+        ("flotilla topic", flotilla),
+        ("raw iceoryx2", iceoryx2),
+        ("zenoh tcp loopback", zenoh),
+        ("udp loopback", udp),
+    ] {
+        println!(
+            "{name:<22} {:>10.2} {:>10.2}",
+            p.p50_ns as f64 / 1e3,
+            p.p99_ns as f64 / 1e3
+        );
     }
     println!(
         "flotilla / iceoryx2: p50 {:.2}x, p99 {:.2}x (target <= 1.2x); zenoh / flotilla: p50 {:.1}x (target >= 20x); udp / flotilla: p50 {:.1}x",
@@ -84,12 +96,23 @@ fn summarize(samples: Vec<u64>) -> anyhow::Result<Percentiles> {
 }
 
 fn tick(seq: u64) -> Tick {
-    Tick { seq, sent_ns: now_ns(), publisher_pid: 0, _pad: 0 }
+    Tick {
+        seq,
+        sent_ns: now_ns(),
+        publisher_pid: 0,
+        _pad: 0,
+    }
 }
 
 fn flotilla_topic(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<u64>> {
-    let ping = Topic::<Tick>::new(format!("flotilla/bench/{}/ping", deployment.prefix()), TopicLimits::STATE);
-    let pong = Topic::<Tick>::new(format!("flotilla/bench/{}/pong", deployment.prefix()), TopicLimits::STATE);
+    let ping = Topic::<Tick>::new(
+        format!("flotilla/bench/{}/ping", deployment.prefix()),
+        TopicLimits::STATE,
+    );
+    let pong = Topic::<Tick>::new(
+        format!("flotilla/bench/{}/pong", deployment.prefix()),
+        TopicLimits::STATE,
+    );
     let echo_deployment = deployment.clone();
     let (echo_ping, echo_pong) = (ping.clone(), pong.clone());
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
@@ -99,7 +122,10 @@ fn flotilla_topic(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<
         let outbox = Publisher::open(&node, &echo_pong)?;
         let _ = ready_tx.send(());
         loop {
-            inbox.wakeup().blocking_wait(|_| {}).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            inbox
+                .wakeup()
+                .blocking_wait(|_| {})
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
             while let Some(sample) = inbox.try_recv()? {
                 let message = *sample;
                 outbox.send(message).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -112,13 +138,18 @@ fn flotilla_topic(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<
     let node = deployment.node("bench-ping")?;
     let outbox = Publisher::open(&node, &ping)?;
     let inbox = Subscriber::open(&node, &pong)?;
-    ready_rx.recv_timeout(Duration::from_secs(10)).context("echo thread did not start")?;
+    ready_rx
+        .recv_timeout(Duration::from_secs(10))
+        .context("echo thread did not start")?;
     let mut samples = Vec::with_capacity(rounds);
     for seq in 0..(WARMUP + rounds) as u64 {
         let sent = tick(seq);
         outbox.send(sent).map_err(|e| anyhow::anyhow!("{e}"))?;
         'wait: loop {
-            inbox.wakeup().timed_wait(|_| {}, Duration::from_secs(5)).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            inbox
+                .wakeup()
+                .timed_wait(|_| {}, Duration::from_secs(5))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
             while let Some(sample) = inbox.try_recv()? {
                 if sample.seq == seq {
                     break 'wait;
@@ -129,8 +160,11 @@ fn flotilla_topic(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<
             samples.push((now_ns() - sent.sent_ns) / 2);
         }
     }
-    outbox.send(tick(STOP)).map_err(|e| anyhow::anyhow!("{e}"))?;
-    echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+    outbox
+        .send(tick(STOP))
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    echo.join()
+        .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
     Ok(samples)
 }
 
@@ -148,26 +182,59 @@ fn raw_error(e: impl std::fmt::Debug) -> anyhow::Error {
 
 impl RawPorts {
     /// Written directly against iceoryx2's API: a pub-sub and an event service per direction.
-    fn open(config: &iceoryx2::config::Config, send: &str, receive: &str) -> anyhow::Result<(iceoryx2::node::Node<ipc::Service>, Self)> {
+    fn open(
+        config: &iceoryx2::config::Config,
+        send: &str,
+        receive: &str,
+    ) -> anyhow::Result<(iceoryx2::node::Node<ipc::Service>, Self)> {
         let node = NodeBuilder::new()
             .config(config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(raw_error)?;
-        let name = |n: &str| -> anyhow::Result<iceoryx2::prelude::ServiceName> { n.try_into().map_err(raw_error) };
-        let pubsub = |n: &str| node.service_builder(&name(n)?).publish_subscribe::<Tick>().open_or_create().map_err(raw_error);
-        let event = |n: &str| node.service_builder(&name(n)?).event().open_or_create().map_err(raw_error);
+        let name = |n: &str| -> anyhow::Result<iceoryx2::prelude::ServiceName> {
+            n.try_into().map_err(raw_error)
+        };
+        let pubsub = |n: &str| {
+            node.service_builder(&name(n)?)
+                .publish_subscribe::<Tick>()
+                .open_or_create()
+                .map_err(raw_error)
+        };
+        let event = |n: &str| {
+            node.service_builder(&name(n)?)
+                .event()
+                .open_or_create()
+                .map_err(raw_error)
+        };
         let ports = RawPorts {
-            publisher: pubsub(send)?.publisher_builder().create().map_err(raw_error)?,
-            notifier: event(send)?.notifier_builder().create().map_err(raw_error)?,
-            subscriber: pubsub(receive)?.subscriber_builder().create().map_err(raw_error)?,
-            listener: event(receive)?.listener_builder().create().map_err(raw_error)?,
+            publisher: pubsub(send)?
+                .publisher_builder()
+                .create()
+                .map_err(raw_error)?,
+            notifier: event(send)?
+                .notifier_builder()
+                .create()
+                .map_err(raw_error)?,
+            subscriber: pubsub(receive)?
+                .subscriber_builder()
+                .create()
+                .map_err(raw_error)?,
+            listener: event(receive)?
+                .listener_builder()
+                .create()
+                .map_err(raw_error)?,
         };
         Ok((node, ports))
     }
 
     fn send(&self, message: Tick) -> anyhow::Result<()> {
-        self.publisher.loan_uninit().map_err(raw_error)?.write_payload(message).send().map_err(raw_error)?;
+        self.publisher
+            .loan_uninit()
+            .map_err(raw_error)?
+            .write_payload(message)
+            .send()
+            .map_err(raw_error)?;
         self.notifier.notify().map_err(raw_error)?;
         Ok(())
     }
@@ -193,14 +260,19 @@ fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<u6
             }
         }
     });
-    ready_rx.recv_timeout(Duration::from_secs(10)).context("echo thread did not start")?;
+    ready_rx
+        .recv_timeout(Duration::from_secs(10))
+        .context("echo thread did not start")?;
     let (_node, ports) = RawPorts::open(&config, &ping, &pong)?;
     let mut samples = Vec::with_capacity(rounds);
     for seq in 0..(WARMUP + rounds) as u64 {
         let sent = tick(seq);
         ports.send(sent)?;
         'wait: loop {
-            ports.listener.timed_wait(|_| {}, Duration::from_secs(5)).map_err(raw_error)?;
+            ports
+                .listener
+                .timed_wait(|_| {}, Duration::from_secs(5))
+                .map_err(raw_error)?;
             while let Some(sample) = ports.subscriber.receive().map_err(raw_error)? {
                 if sample.seq == seq {
                     break 'wait;
@@ -212,15 +284,26 @@ fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<u6
         }
     }
     ports.send(tick(STOP))?;
-    echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+    echo.join()
+        .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
     Ok(samples)
 }
 
 fn zenoh_tcp(rounds: usize) -> anyhow::Result<Vec<u64>> {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let server = RemoteSession::open(&LinkConfig { role: LinkRole::Peer, listen: vec![endpoint.clone()], connect: vec![] })?;
-    let client = RemoteSession::open(&LinkConfig { role: LinkRole::Peer, listen: vec![], connect: vec![endpoint] })?;
+    let server = RemoteSession::open(&LinkConfig {
+        role: LinkRole::Peer,
+        listen: vec![endpoint.clone()],
+        connect: vec![],
+    })?;
+    let client = RemoteSession::open(&LinkConfig {
+        role: LinkRole::Peer,
+        listen: vec![],
+        connect: vec![endpoint],
+    })?;
     let key = format!("flotilla/bench/{}", std::process::id());
     let server_in = server.subscriber(&format!("{key}/ping"))?;
     let server_out = server.publisher(&format!("{key}/pong"))?;
@@ -228,7 +311,9 @@ fn zenoh_tcp(rounds: usize) -> anyhow::Result<Vec<u64>> {
     let client_out = client.publisher(&format!("{key}/ping"))?;
     let echo = std::thread::spawn(move || -> anyhow::Result<()> {
         loop {
-            let Some((_, bytes)) = server_in.recv_timeout(Duration::from_secs(20))? else { anyhow::bail!("echo timed out") };
+            let Some((_, bytes)) = server_in.recv_timeout(Duration::from_secs(20))? else {
+                anyhow::bail!("echo timed out")
+            };
             server_out.put(&bytes)?;
             if bytes == STOP.to_le_bytes() {
                 return Ok(());
@@ -239,7 +324,10 @@ fn zenoh_tcp(rounds: usize) -> anyhow::Result<Vec<u64>> {
     let mut linked = false;
     for _ in 0..100 {
         client_out.put(&0u64.to_le_bytes())?;
-        if client_in.recv_timeout(Duration::from_millis(100))?.is_some() {
+        if client_in
+            .recv_timeout(Duration::from_millis(100))?
+            .is_some()
+        {
             linked = true;
             break;
         }
@@ -251,7 +339,9 @@ fn zenoh_tcp(rounds: usize) -> anyhow::Result<Vec<u64>> {
         let start = now_ns();
         client_out.put(&seq.to_le_bytes())?;
         loop {
-            let Some((_, bytes)) = client_in.recv_timeout(Duration::from_secs(5))? else { anyhow::bail!("zenoh pong timed out") };
+            let Some((_, bytes)) = client_in.recv_timeout(Duration::from_secs(5))? else {
+                anyhow::bail!("zenoh pong timed out")
+            };
             if bytes == seq.to_le_bytes() {
                 break;
             }
@@ -261,7 +351,8 @@ fn zenoh_tcp(rounds: usize) -> anyhow::Result<Vec<u64>> {
         }
     }
     client_out.put(&STOP.to_le_bytes())?;
-    echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+    echo.join()
+        .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
     Ok(samples)
 }
 
@@ -293,6 +384,7 @@ fn udp_loopback(rounds: usize) -> anyhow::Result<Vec<u64>> {
         }
     }
     client.send(&STOP.to_le_bytes())?;
-    echo.join().map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
+    echo.join()
+        .map_err(|_| anyhow::anyhow!("echo thread panicked"))??;
     Ok(samples)
 }

@@ -15,7 +15,11 @@ impl Percentiles {
         }
         samples.sort_unstable();
         let at = |q: f64| samples[((samples.len() - 1) as f64 * q).round() as usize];
-        Some(Self { p50_ns: at(0.50), p99_ns: at(0.99), samples: samples.len() })
+        Some(Self {
+            p50_ns: at(0.50),
+            p99_ns: at(0.99),
+            samples: samples.len(),
+        })
     }
 }
 

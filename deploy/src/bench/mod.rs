@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use clap::Subcommand;
 
+mod assembly;
 mod assign;
 mod clock;
 mod ipc;
@@ -20,6 +21,8 @@ pub enum Command {
     Restart(restart::Args),
     /// Assembly plan and best seed for 1,000 / 10,000 / 14,500 sites.
     Plan(plan::Args),
+    /// Generated blueprints assembled in the full simulation, in lock step, one after another.
+    Assembly(assembly::Args),
     /// Assignment (sum and bottleneck) against scipy's linear_sum_assignment.
     Assign(assign::Args),
     /// Fleet clock error against the truth, beside chrony, through an emulated link.
@@ -33,6 +36,7 @@ pub fn run(command: Command) -> anyhow::Result<ExitCode> {
         Command::Ipc(args) => ipc::run(args),
         Command::Restart(args) => restart::run(args),
         Command::Plan(args) => plan::run(args),
+        Command::Assembly(args) => assembly::run(args),
         Command::Assign(args) => assign::run(args),
         Command::Clock(args) => clock::run(args),
         Command::Pool(args) => pool::run(args),

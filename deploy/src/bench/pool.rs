@@ -269,7 +269,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "--track-seconds must be at least 10"
     );
     let costs = print_costs("grid, pool grown with the fleet", FLEETS.map(grid), &args)?;
-    let dense = print_costs("packed into 12.8 m x 3.7 m", DENSE_FLEETS.map(packed), &args)?;
+    let dense = print_costs(
+        "packed into 12.8 m x 3.7 m",
+        DENSE_FLEETS.map(packed),
+        &args,
+    )?;
     let rmse = localization(args.track_seconds, args.seed)?;
     let ratio = rmse.lowpass_m / rmse.kalman_m;
     println!(

@@ -13,7 +13,9 @@ use anyhow::Context as _;
 use flotilla_messages::demo::tick_topic;
 use flotilla_runtime::environment::vars;
 use flotilla_runtime::launch::DeadNodeCleanup;
-use flotilla_supervisor::{Backoff, RestartType, Strategy, Supervisor, SupervisorOptions, SupervisorSpec, WorkerSpec};
+use flotilla_supervisor::{
+    Backoff, RestartType, Strategy, Supervisor, SupervisorOptions, SupervisorSpec, WorkerSpec,
+};
 use flotilla_transports::{Deployment, Subscriber};
 
 use super::latency::Percentiles;
@@ -41,9 +43,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .env(vars::HEARTBEAT_INTERVAL_MS, "250")
         .restart(RestartType::Permanent)
         .heartbeat(Duration::from_secs(2))
-        .backoff(Backoff { initial: Duration::from_millis(100), max: Duration::from_secs(1), reset_after: RESET_AFTER });
-    let spec = SupervisorSpec::new("root", Strategy::OneForOne).intensity(u32::MAX, Duration::from_secs(1)).child(worker);
-    let options = SupervisorOptions::new(&log_dir).hooks(Arc::new(DeadNodeCleanup::new(deployment.clone())));
+        .backoff(Backoff {
+            initial: Duration::from_millis(100),
+            max: Duration::from_secs(1),
+            reset_after: RESET_AFTER,
+        });
+    let spec = SupervisorSpec::new("root", Strategy::OneForOne)
+        .intensity(u32::MAX, Duration::from_secs(1))
+        .child(worker);
+    let options =
+        SupervisorOptions::new(&log_dir).hooks(Arc::new(DeadNodeCleanup::new(deployment.clone())));
     let tree = Supervisor::start(spec, options)?;
 
     let measured = measure(&tree, &deployment, args.kills.max(1));
@@ -54,15 +63,25 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let ms: Vec<u64> = samples.iter().map(|d| d.as_micros() as u64).collect();
     let p = Percentiles::of(ms).context("no restarts measured")?;
     let (p50_ms, p99_ms) = (p.p50_ns as f64 / 1e3, p.p99_ns as f64 / 1e3);
-    println!("restart: SIGKILL to the replacement's first message, {} kills", samples.len());
+    println!(
+        "restart: SIGKILL to the replacement's first message, {} kills",
+        samples.len()
+    );
     println!("p50 {p50_ms:.2} ms, p99 {p99_ms:.2} ms (target p99 < 20 ms)");
     if args.json {
-        println!("{}", serde_json::json!({ "kills": samples.len(), "p50_ms": p50_ms, "p99_ms": p99_ms }));
+        println!(
+            "{}",
+            serde_json::json!({ "kills": samples.len(), "p50_ms": p50_ms, "p99_ms": p99_ms })
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn measure(tree: &flotilla_supervisor::SupervisorHandle, deployment: &Deployment, kills: usize) -> anyhow::Result<Vec<Duration>> {
+fn measure(
+    tree: &flotilla_supervisor::SupervisorHandle,
+    deployment: &Deployment,
+    kills: usize,
+) -> anyhow::Result<Vec<Duration>> {
     let node = deployment.node("bench-restart")?;
     let ticks = Subscriber::open(&node, &tick_topic())?;
     let mut samples = Vec::with_capacity(kills);
@@ -87,7 +106,10 @@ fn wait_for_publisher(
 ) -> anyhow::Result<u32> {
     let start = Instant::now();
     while start.elapsed() < timeout {
-        ticks.wakeup().timed_wait(|_| {}, Duration::from_millis(50)).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        ticks
+            .wakeup()
+            .timed_wait(|_| {}, Duration::from_millis(50))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         while let Some(tick) = ticks.try_recv()? {
             if accept(tick.publisher_pid) {
                 return Ok(tick.publisher_pid);

@@ -2,50 +2,40 @@
 //! assembles a blueprint (default: the island of six) from free boats along the south of the
 //! pool, and the structure is then held on station. The run ends when every site holds a module.
 //!
-//! Two ways to begin, as in the paper:
-//! - a blueprint without fixed pieces (the island): boat 0 starts docked at the seed site of least
+//! Two ways to begin, as in the paper (the layout in the pool: [`super::layout`]):
+//! - a blueprint without fixed pieces (an island): boat 0 starts docked at the seed site of least
 //!   plan height;
-//! - a blueprint with fixed pieces `##` (the bridge between two ramps): the ramps are
-//!   land-anchored in the pool, the blueprint's north edge along the pool's north wall, and the
-//!   first module docks to the ramp at one end ("a seed fixed at one end"). Such a run has six
-//!   motile boats unless `--boats` says otherwise; when all of them are docked and sites remain,
-//!   the coordinator has each replaced by a passive module and the boat put back at its start (the
-//!   paper's phases). `--boats` equal to the number of sites makes every module motile.
+//! - a blueprint with fixed pieces `##` (a bridge between ramps, a pier): the ramps are
+//!   land-anchored against the pool wall they touch, and the first module docks to the ramp at
+//!   one end ("a seed fixed at one end"). Such a run has six motile boats unless `--boats` says
+//!   otherwise.
+//!
+//! When every boat is docked and sites remain, the coordinator has docked boats replaced by
+//! passive modules and the boats put back at their homes (the paper's phases); an island keeps
+//! its seed boat, which holds the structure on station. `--boats` equal to the number of sites
+//! makes every module motile.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
-use flotilla_coordinator::{
-    choose_seed, fixed_locations, site_locations, Change, DockingConfig, Holder, Journal,
-    SeedChoice, SiteState,
-};
+use flotilla_coordinator::{Change, DockingConfig, Holder, Journal, SiteState};
+use flotilla_messages::fleet::PullOut;
 use flotilla_physics::{Pose2, WorldConfig};
-use flotilla_planning::{Blueprint, ModuleSize, Point, SiteId};
+use flotilla_planning::{Blueprint, Point, SiteId};
 use serde_json::{Map, Value};
 
+use super::layout::Layout;
 use super::monitor::Observed;
 use super::scenario::{ActorLine, Marks, Scenario};
 
 const ISLAND: &str = include_str!("../../blueprints/island6.txt");
-/// The island's seed site in the pool: north of the middle, clear of the free boats' row.
-const ISLAND_SEED_LOCATION: Point = Point::new(0.0, 0.6);
-/// A blueprint with fixed pieces has the west edge of its bounding box here, its north edge on
-/// the pool's north wall: the bridge then spans the north-east of the pool with open water east
-/// of its far end, where the closing modules slide in.
-const FIXED_WEST_EDGE_X_M: f64 = 1.5;
-/// The paper's bridge phases: up to six motile modules at a time.
-const PHASE_BOATS: usize = 6;
-/// Free boats start in rows, west to east from this x, this far apart...
-const START_WEST_X_M: f64 = -5.8;
-const START_SPACING_M: f64 = 0.9;
-const ROW_BOATS: usize = 12;
-/// ...on these rows (the third only for a fleet of more than 24, west of the structure).
-const START_ROWS_Y_M: [f64; 3] = [-1.2, -1.6, 0.4];
 /// A module is in place within this distance of its site.
 const SITE_TOLERANCE_M: f64 = 0.05;
 
 pub struct Assembly {
     starts: Vec<Pose2>,
+    /// Where each boat returns when recycled.
+    homes: Vec<Pose2>,
     sites: Vec<Point>,
     fixed: Vec<Point>,
     seed: SiteId,
@@ -61,58 +51,18 @@ pub struct Assembly {
 impl Assembly {
     /// Lays out `boats` boats for `blueprint` (the island of six if none) and writes the
     /// coordinator's blueprint and a fresh journal path under `work`.
-    pub fn new(boats: Option<usize>, blueprint: Option<&Path>, work: &Path) -> anyhow::Result<Self> {
+    pub fn new(
+        boats: Option<usize>,
+        blueprint: Option<&Path>,
+        work: &Path,
+    ) -> anyhow::Result<Self> {
         let text = match blueprint {
             Some(path) => std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read blueprint {}", path.display()))?,
             None => ISLAND.to_owned(),
         };
         let parsed = Blueprint::parse(&text).context("blueprint")?;
-        let site_count = parsed.sites().len();
-        let seeded_from_fixed = !parsed.fixed_pieces().is_empty();
-        let (seed, seed_location) = if seeded_from_fixed {
-            let seed = choose_seed(&parsed, SeedChoice::Fixed)?;
-            (seed, fixed_seed_location(&parsed, seed))
-        } else {
-            (choose_seed(&parsed, SeedChoice::Auto)?, ISLAND_SEED_LOCATION)
-        };
-        // Islands start their free boats on one row, fixed-piece blueprints on up to three.
-        let most = if seeded_from_fixed {
-            START_ROWS_Y_M.len() * ROW_BOATS
-        } else {
-            ROW_BOATS + 1
-        };
-        let boats = boats.unwrap_or(if seeded_from_fixed {
-            PHASE_BOATS.min(site_count)
-        } else {
-            site_count.min(ROW_BOATS + 1)
-        });
-        anyhow::ensure!(
-            (1..=most.min(site_count)).contains(&boats),
-            "this assembly runs with 1 to {} boats (no more than its {site_count} sites), not {boats}",
-            most.min(site_count)
-        );
-        let sites = site_locations(&parsed, seed, seed_location);
-        let fixed = fixed_locations(&parsed, seed, seed_location);
-        let mut starts = Vec::with_capacity(boats);
-        let free = if seeded_from_fixed {
-            boats
-        } else {
-            starts.push(Pose2::new(seed_location.x, seed_location.y, 0.0));
-            boats - 1
-        };
-        if seeded_from_fixed {
-            starts.extend((0..free).map(|k| {
-                let x = START_WEST_X_M + (k % ROW_BOATS) as f64 * START_SPACING_M;
-                Pose2::new(x, START_ROWS_Y_M[k / ROW_BOATS], 0.0)
-            }));
-        } else {
-            // One row centred under the island.
-            starts.extend((0..free).map(|k| {
-                let x = (k as f64 - (free as f64 - 1.0) / 2.0) * START_SPACING_M;
-                Pose2::new(x, START_ROWS_Y_M[0], 0.0)
-            }));
-        }
+        let layout = Layout::new(&parsed, boats, &WorldConfig::default().pool)?;
         std::fs::create_dir_all(work)
             .with_context(|| format!("cannot create {}", work.display()))?;
         let blueprint = work.join("blueprint.txt");
@@ -130,12 +80,13 @@ impl Assembly {
         }
         let docking = DockingConfig::default();
         Ok(Self {
-            starts,
-            sites,
-            fixed,
-            seed,
-            seed_location,
-            seeded_from_fixed,
+            starts: layout.starts,
+            homes: layout.homes,
+            sites: layout.sites,
+            fixed: layout.fixed,
+            seed: layout.seed,
+            seed_location: layout.seed_location,
+            seeded_from_fixed: layout.seeded_from_fixed,
             blueprint,
             journal,
             settled_s: docking.close_wait_s + 2.0,
@@ -145,12 +96,17 @@ impl Assembly {
     /// Sites holding a passive module, or a boat that sits there on a station plan issued long
     /// enough ago.
     fn filled(&self, observed: &Observed) -> usize {
+        self.filled_sites(observed).iter().filter(|&&f| f).count()
+    }
+
+    /// Which sites hold a module in the pool's truth, by site id.
+    fn filled_sites(&self, observed: &Observed) -> Vec<bool> {
         let near = |pose: &Pose2, site: &Point| {
             (pose.x - site.x).hypot(pose.y - site.y) <= SITE_TOLERANCE_M
         };
         self.sites
             .iter()
-            .filter(|site| {
+            .map(|site| {
                 observed.modules.iter().any(|module| near(module, site))
                     || observed.truth.iter().any(|truth| {
                         near(&truth.pose, site)
@@ -162,21 +118,21 @@ impl Assembly {
                             })
                     })
             })
-            .count()
+            .collect()
     }
-}
 
-/// Where the seed site goes so that the blueprint's bounding box has its west edge at
-/// `FIXED_WEST_EDGE_X_M` and its north edge on the pool's north wall.
-fn fixed_seed_location(blueprint: &Blueprint, seed: SiteId) -> Point {
-    let module = ModuleSize::POOL;
-    let height = blueprint.rows() as f64 * module.width;
-    let north_wall = WorldConfig::default().pool.max_y;
-    let seed_at = blueprint.positions(module)[seed];
-    Point::new(
-        FIXED_WEST_EDGE_X_M + seed_at.x,
-        north_wall - height + seed_at.y,
-    )
+    /// The sites where the pool's truth and the coordinator's latest account differ:
+    /// `(site, filled in truth)`.
+    fn differences(&self, observed: &Observed) -> Vec<(usize, bool)> {
+        let Some(diagnosis) = &observed.diagnosis else {
+            return Vec::new();
+        };
+        self.filled_sites(observed)
+            .into_iter()
+            .enumerate()
+            .filter(|&(site, truth)| diagnosis.filled.contains(&(site as u32)) != truth)
+            .collect()
+    }
 }
 
 impl Scenario for Assembly {
@@ -185,7 +141,10 @@ impl Scenario for Assembly {
     }
 
     fn anchored(&self) -> Vec<Pose2> {
-        self.fixed.iter().map(|p| Pose2::new(p.x, p.y, 0.0)).collect()
+        self.fixed
+            .iter()
+            .map(|p| Pose2::new(p.x, p.y, 0.0))
+            .collect()
     }
 
     fn central_actors(&self) -> Vec<ActorLine> {
@@ -205,10 +164,9 @@ impl Scenario for Assembly {
         .into_iter()
         .flat_map(|(k, v)| [k.to_owned(), v])
         .collect();
-        // Recycled boats go back where they started; `=` keeps a leading minus from reading as
-        // a flag.
+        // `=` keeps a leading minus from reading as a flag.
         args.extend(
-            self.starts
+            self.homes
                 .iter()
                 .map(|p| format!("--home={},{},{}", p.x, p.y, p.heading)),
         );
@@ -219,12 +177,88 @@ impl Scenario for Assembly {
         }]
     }
 
-    fn done(&self, observed: &Observed) -> bool {
+    /// Every site filled in the pool's truth, and the coordinator, which checks its journal
+    /// against the sensed structure, agrees.
+    fn complete_in_truth(&self, observed: &Observed) -> bool {
         self.filled(observed) == self.sites.len()
+    }
+
+    fn done(&self, observed: &Observed) -> bool {
+        self.filled(observed) == self.sites.len() && observed.progress.is_none_or(|p| p.done)
+    }
+
+    fn advancing(&self, observed: &Observed) -> Option<u64> {
+        let progress = observed.progress.unwrap_or_default();
+        Some(
+            [
+                self.filled(observed) as u64,
+                u64::from(progress.filled),
+                progress.dock_attempts,
+                progress.sites_lost,
+            ]
+            .iter()
+            .fold(0, |key, &v| key.wrapping_mul(1_000_003).wrapping_add(v)),
+        )
+    }
+
+    /// A boat at the site goes back to its home; a passive module leaves the pool.
+    fn pull_out(&self, site: usize, observed: &Observed) -> Option<PullOut> {
+        let at = *self.sites.get(site)?;
+        let boat = observed
+            .truth
+            .iter()
+            .find(|t| (t.pose.x - at.x).hypot(t.pose.y - at.y) <= SITE_TOLERANCE_M)
+            .map(|t| t.boat as usize);
+        let to = boat
+            .and_then(|b| self.homes.get(b))
+            .copied()
+            .unwrap_or_default();
+        Some(PullOut {
+            at: Pose2::new(at.x, at.y, 0.0),
+            to,
+        })
+    }
+
+    fn diagnose(&self, observed: &Observed) -> Vec<String> {
+        let mut lines = Vec::new();
+        match &observed.diagnosis {
+            None => lines.push("the coordinator has sent no diagnosis".to_owned()),
+            Some(d) => {
+                if d.open.is_empty() && d.lanes_crossed.is_empty() {
+                    lines.push("no site is open".to_owned());
+                }
+                lines.extend(
+                    d.open
+                        .iter()
+                        .map(|o| format!("site {}: {}", o.site, o.wait)),
+                );
+                lines.extend(d.lanes_crossed.iter().map(|(site, other)| {
+                    format!(
+                        "site {site}: cannot open, its docking lane crosses open site {other}'s"
+                    )
+                }));
+            }
+        }
+        lines.extend(self.differences(observed).into_iter().map(|(site, truth)| {
+            if truth {
+                format!("site {site}: filled in the pool, open in the coordinator's journal")
+            } else {
+                format!("site {site}: filled in the coordinator's journal, but no module is there in the pool")
+            }
+        }));
+        lines
     }
 
     fn reached(&self, observed: &Observed) -> usize {
         self.filled(observed)
+    }
+
+    fn headline(&self, observed: &Observed) -> String {
+        format!(
+            "{} of {} sites filled",
+            self.filled(observed),
+            self.sites.len()
+        )
     }
 
     /// The sites filled as the coordinator's journal has them: that count survives its
@@ -232,12 +266,10 @@ impl Scenario for Assembly {
     /// each time a restarted coordinator issues every hold again.
     fn progress(&self, observed: &Observed) -> String {
         const WIDTH: usize = 20;
-        let (filled, attempts, failures) = observed
-            .progress
-            .map_or_else(
-                || (self.filled(observed), 0, 0),
-                |p| (p.filled as usize, p.dock_attempts, p.dock_failures),
-            );
+        let (filled, attempts, failures) = observed.progress.map_or_else(
+            || (self.filled(observed), 0, 0),
+            |p| (p.filled as usize, p.dock_attempts, p.dock_failures),
+        );
         let filled = filled.min(self.sites.len());
         let bar = filled * WIDTH / self.sites.len().max(1);
         format!(
@@ -253,6 +285,15 @@ impl Scenario for Assembly {
         map.insert("sites".into(), Value::from(self.sites.len()));
         map.insert("filled".into(), Value::from(self.filled(observed)));
         map.insert("assembled".into(), Value::from(self.done(observed)));
+        if let Some(progress) = observed.progress {
+            map.insert("coordinator_filled".into(), Value::from(progress.filled));
+        }
+        let differ: Vec<Value> = self
+            .differences(observed)
+            .into_iter()
+            .map(|(site, truth)| serde_json::json!({"site": site, "filled_in_pool": truth, "filled_in_journal": !truth}))
+            .collect();
+        map.insert("sites_differ".into(), Value::from(differ));
         map.insert(
             "journal".into(),
             Value::from(self.journal.display().to_string()),
@@ -268,17 +309,35 @@ impl Scenario for Assembly {
                     .filter(|c| matches!(c, Change::Judged { success: false, .. }))
                     .count();
                 let mut fills = vec![0u32; self.sites.len()];
+                let mut lost = vec![false; self.sites.len()];
+                let (mut sites_lost, mut refills) = (0u64, 0u64);
                 for change in changes() {
-                    if let Change::Site {
-                        site,
-                        state: SiteState::Filled { by: Holder::Boat(_) },
-                    } = change
-                    {
-                        if let Some(n) = fills.get_mut(*site) {
-                            *n += 1;
+                    match change {
+                        Change::Site {
+                            site,
+                            state:
+                                SiteState::Filled {
+                                    by: Holder::Boat(_),
+                                },
+                        } => {
+                            if let Some(n) = fills.get_mut(*site) {
+                                *n += 1;
+                            }
+                            if lost.get(*site) == Some(&true) {
+                                refills += 1;
+                            }
                         }
+                        Change::Lost { site, .. } => {
+                            sites_lost += 1;
+                            if let Some(l) = lost.get_mut(*site) {
+                                *l = true;
+                            }
+                        }
+                        _ => {}
                     }
                 }
+                map.insert("sites_lost".into(), Value::from(sites_lost));
+                map.insert("refills".into(), Value::from(refills));
                 let recycled = changes()
                     .filter(|c| matches!(c, Change::Recycled { .. }))
                     .count();
@@ -292,11 +351,6 @@ impl Scenario for Assembly {
             }
         }
         map
-    }
-
-    /// The coordinator's recycle requests reach the pool in wall time.
-    fn repeatable_in_lockstep(&self) -> bool {
-        false
     }
 
     fn structure(&self, observed: &Observed) -> Vec<Pose2> {
@@ -344,6 +398,8 @@ mod tests {
             filled: 4,
             dock_attempts: 5,
             dock_failures: 1,
+            sites_lost: 0,
+            refills: 0,
             done: false,
         });
         let line = scenario.progress(&observed);
@@ -391,10 +447,10 @@ mod tests {
         let bridge_path = deploy.join("blueprints/bridge33.txt");
         let bridge = bridge_path.as_path();
         let scenario = Assembly::new(None, Some(bridge), &work).unwrap();
-        assert_eq!(scenario.starts.len(), PHASE_BOATS);
+        assert_eq!(scenario.starts.len(), super::super::layout::PHASE_BOATS);
         assert_eq!((scenario.sites.len(), scenario.anchored().len()), (33, 6));
         let pool = WorldConfig::default().pool;
-        let module = ModuleSize::POOL;
+        let module = flotilla_planning::ModuleSize::POOL;
         let north = scenario
             .fixed
             .iter()
@@ -402,15 +458,25 @@ mod tests {
             .fold(f64::NEG_INFINITY, f64::max);
         assert!((north - pool.max_y).abs() < 1e-9, "north ramp on the wall");
         for p in scenario.sites.iter().chain(&scenario.fixed) {
-            assert!(p.x - module.length / 2.0 >= pool.min_x && p.x + module.length / 2.0 <= pool.max_x);
+            assert!(
+                p.x - module.length / 2.0 >= pool.min_x && p.x + module.length / 2.0 <= pool.max_x
+            );
             assert!(p.y - module.width / 2.0 >= pool.min_y - 1e-9);
             for start in &scenario.starts {
-                assert!((p.x - start.x).hypot(p.y - start.y) > 0.5, "{start:?} clear of {p:?}");
+                assert!(
+                    (p.x - start.x).hypot(p.y - start.y) > 0.5,
+                    "{start:?} clear of {p:?}"
+                );
             }
         }
         let args = &scenario.central_actors()[0].args;
-        assert!(args.windows(2).any(|w| w[0] == "--seed-site" && w[1] == "fixed"));
-        assert_eq!(args.iter().filter(|a| a.starts_with("--home=")).count(), PHASE_BOATS);
+        assert!(args
+            .windows(2)
+            .any(|w| w[0] == "--seed-site" && w[1] == "fixed"));
+        assert_eq!(
+            args.iter().filter(|a| a.starts_with("--home=")).count(),
+            super::super::layout::PHASE_BOATS
+        );
         let all_motile = Assembly::new(Some(33), Some(bridge), &work).unwrap();
         for (k, a) in all_motile.starts.iter().enumerate() {
             for b in &all_motile.starts[k + 1..] {

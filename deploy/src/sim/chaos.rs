@@ -11,8 +11,15 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Every kind the fleet can lose and recover from. The pool is the physical world, not a fault.
-const DEFAULT_KINDS: &[&str] =
-    &["coordinator", "free10-planner", "localizer", "distributor", "camera", "gateway", "boat"];
+const DEFAULT_KINDS: &[&str] = &[
+    "coordinator",
+    "free10-planner",
+    "localizer",
+    "distributor",
+    "camera",
+    "gateway",
+    "boat",
+];
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChaosSpec {
@@ -41,7 +48,9 @@ impl FromStr for ChaosSpec {
         let mut in_actors = false;
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             if let Some(value) = part.strip_prefix("kill-every=") {
-                let seconds: f64 = value.parse().map_err(|_| ChaosSpecError::BadPeriod(value.into()))?;
+                let seconds: f64 = value
+                    .parse()
+                    .map_err(|_| ChaosSpecError::BadPeriod(value.into()))?;
                 if !(seconds.is_finite() && seconds > 0.0) {
                     return Err(ChaosSpecError::BadPeriod(value.into()));
                 }
@@ -62,7 +71,10 @@ impl FromStr for ChaosSpec {
         if kinds.is_empty() {
             kinds = DEFAULT_KINDS.iter().map(|k| (*k).to_owned()).collect();
         }
-        Ok(Self { every: every.ok_or(ChaosSpecError::MissingPeriod)?, kinds })
+        Ok(Self {
+            every: every.ok_or(ChaosSpecError::MissingPeriod)?,
+            kinds,
+        })
     }
 }
 
@@ -90,14 +102,28 @@ impl Chaos {
             .iter()
             .enumerate()
             .flat_map(|(host, manifest)| {
-                manifest.children.iter().filter_map(move |child| match &child.kind {
-                    ChildKind::Actor(actor) => Some(Target { host, name: child.name.clone(), kind: actor.kind.clone() }),
-                    ChildKind::Supervisor(_) => None,
-                })
+                manifest
+                    .children
+                    .iter()
+                    .filter_map(move |child| match &child.kind {
+                        ChildKind::Actor(actor) => Some(Target {
+                            host,
+                            name: child.name.clone(),
+                            kind: actor.kind.clone(),
+                        }),
+                        ChildKind::Supervisor(_) => None,
+                    })
             })
             .filter(|t| spec.kinds.contains(&t.kind))
             .collect();
-        Self { next: Instant::now() + spec.every, spec, targets, rng: ChaCha8Rng::seed_from_u64(seed), turn: 0, kills: BTreeMap::new() }
+        Self {
+            next: Instant::now() + spec.every,
+            spec,
+            targets,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            turn: 0,
+            kills: BTreeMap::new(),
+        }
     }
 
     /// When the period is due, kills a random running actor of the next kind in turn that has one.
@@ -107,14 +133,25 @@ impl Chaos {
         }
         self.next += self.spec.every;
         let is_running = |t: &Target| {
-            trees.get(t.host).and_then(|tree| tree.status().node(&t.name).map(|n| n.state == NodeState::Running)).unwrap_or(false)
+            trees
+                .get(t.host)
+                .and_then(|tree| {
+                    tree.status()
+                        .node(&t.name)
+                        .map(|n| n.state == NodeState::Running)
+                })
+                .unwrap_or(false)
         };
         let kinds = self.spec.kinds.len();
         let mut running: Vec<&Target> = Vec::new();
         for _ in 0..kinds {
             let kind = &self.spec.kinds[self.turn % kinds];
             self.turn += 1;
-            running = self.targets.iter().filter(|t| &t.kind == kind && is_running(t)).collect();
+            running = self
+                .targets
+                .iter()
+                .filter(|t| &t.kind == kind && is_running(t))
+                .collect();
             if !running.is_empty() {
                 break;
             }
@@ -153,9 +190,21 @@ mod tests {
 
     #[test]
     fn bad_chaos_specs_are_clear_errors() {
-        assert_eq!("actors=boat".parse::<ChaosSpec>(), Err(ChaosSpecError::MissingPeriod));
-        assert_eq!("kill-every=-1".parse::<ChaosSpec>(), Err(ChaosSpecError::BadPeriod("-1".into())));
-        assert_eq!("kill-every=1,actors=pool".parse::<ChaosSpec>(), Err(ChaosSpecError::BadKind("pool".into())));
-        assert_eq!("kill-every=1,often".parse::<ChaosSpec>(), Err(ChaosSpecError::Unknown("often".into())));
+        assert_eq!(
+            "actors=boat".parse::<ChaosSpec>(),
+            Err(ChaosSpecError::MissingPeriod)
+        );
+        assert_eq!(
+            "kill-every=-1".parse::<ChaosSpec>(),
+            Err(ChaosSpecError::BadPeriod("-1".into()))
+        );
+        assert_eq!(
+            "kill-every=1,actors=pool".parse::<ChaosSpec>(),
+            Err(ChaosSpecError::BadKind("pool".into()))
+        );
+        assert_eq!(
+            "kill-every=1,often".parse::<ChaosSpec>(),
+            Err(ChaosSpecError::Unknown("often".into()))
+        );
     }
 }

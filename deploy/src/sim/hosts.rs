@@ -14,6 +14,9 @@ const INTENSITY_WINDOW_S: u64 = 60;
 /// Heartbeat deadline of every simulated actor: generous, as dozens of debug-built processes
 /// share two cores.
 const HEARTBEAT_MS: u64 = 10_000;
+/// The actor kind that issues the boats' plans in an assembly: in lock step the pool's first
+/// round waits for it, and it acts on pool time only.
+const COORDINATOR: &str = "coordinator";
 /// Simulated seconds per lock-step round: one boat control period.
 const LOCKSTEP_PERIOD_S: f64 = 0.04;
 
@@ -82,7 +85,13 @@ impl Fleet {
 
     pub fn central_manifest(&self) -> String {
         let host = self.central_host();
-        let mut toml = header(&host, "router", "listen", &self.endpoint(), self.max_restarts());
+        let mut toml = header(
+            &host,
+            "router",
+            "listen",
+            &self.endpoint(),
+            self.max_restarts(),
+        );
         child(&mut toml, "gateway", "gateway", &[]);
         let mut pool = vec![
             "--speed".to_owned(),
@@ -112,12 +121,16 @@ impl Fleet {
                 piece.x, piece.y, piece.heading
             ));
         }
+        let coordinated = self.extra.iter().any(|line| line.kind == COORDINATOR);
         if self.lockstep {
             pool.extend([
                 "--lockstep".to_owned(),
                 "--truth-period-s".to_owned(),
                 LOCKSTEP_PERIOD_S.to_string(),
             ]);
+            if coordinated {
+                pool.push("--await-coordinator".to_owned());
+            }
         }
         if let Some(until) = self.sim_seconds {
             pool.extend(["--until-s".to_owned(), until.to_string()]);
@@ -164,7 +177,11 @@ impl Fleet {
             &["--boats".to_owned(), self.starts.len().to_string()],
         );
         for line in &self.extra {
-            child(&mut toml, &line.name, &line.kind, &line.args);
+            let mut args = line.args.clone();
+            if self.lockstep && line.kind == COORDINATOR {
+                args.push("--lockstep".to_owned());
+            }
+            child(&mut toml, &line.name, &line.kind, &args);
         }
         for boat in 0..self.starts.len() {
             bridge(&mut toml, &format!("flotilla/boat/{boat}/pose"), "out");
@@ -215,7 +232,11 @@ impl Fleet {
             if self.lockstep {
                 args.push("--lockstep".to_owned());
             }
-            let name = if shared { format!("boat-{boat}") } else { "boat".to_owned() };
+            let name = if shared {
+                format!("boat-{boat}")
+            } else {
+                "boat".to_owned()
+            };
             child(&mut toml, &name, "boat", &args);
         }
         for boat in boats {
@@ -405,7 +426,8 @@ mod tests {
             chaos_every: Some(std::time::Duration::from_secs(2)),
             ..fleet()
         };
-        let chaotic = Manifest::parse(Path::new("central.toml"), &chaotic.central_manifest()).unwrap();
+        let chaotic =
+            Manifest::parse(Path::new("central.toml"), &chaotic.central_manifest()).unwrap();
         assert_eq!(calm.root.max_restarts + 30, chaotic.root.max_restarts);
     }
 
@@ -422,6 +444,10 @@ mod tests {
         assert_eq!(names, ["gateway", "boat-2", "boat-3"]);
         assert_eq!(manifest.bridges.len(), 6);
         let last = Manifest::parse(Path::new("boat.toml"), &fleet.boat_manifest(2)).unwrap();
-        assert_eq!(last.children.len(), 2, "the last host holds the one boat left");
+        assert_eq!(
+            last.children.len(),
+            2,
+            "the last host holds the one boat left"
+        );
     }
 }

@@ -114,16 +114,26 @@ impl Collisions {
     }
 
     fn touch(&mut self, time_s: f64, a: BodyId, b: BodyId, closing_speed_m_s: f64) {
-        let (a_in, b_in) = (self.in_structure.contains(&a), self.in_structure.contains(&b));
+        let (a_in, b_in) = (
+            self.in_structure.contains(&a),
+            self.in_structure.contains(&b),
+        );
         if a_in && b_in {
             return;
         }
         let (a, b) = pair(a, b);
-        if let Some(contact) = self.contacts.iter_mut().find(|c| (c.first.a, c.first.b) == (a, b)) {
+        if let Some(contact) = self
+            .contacts
+            .iter_mut()
+            .find(|c| (c.first.a, c.first.b) == (a, b))
+        {
             contact.fastest_m_s = contact.fastest_m_s.max(closing_speed_m_s);
             return;
         }
-        let met_structure = match (self.in_structure.contains(&a), self.in_structure.contains(&b)) {
+        let met_structure = match (
+            self.in_structure.contains(&a),
+            self.in_structure.contains(&b),
+        ) {
             (true, false) => Some(b),
             (false, true) => Some(a),
             _ => None,
@@ -168,9 +178,9 @@ impl Collisions {
         self.contacts.iter().filter(|c| {
             let docked = self.docked_pairs.contains(&(c.first.a, c.first.b));
             let docking = c.met_structure.is_some_and(|boat| {
-                self.caught_at
-                    .get(&boat)
-                    .is_some_and(|&at| at >= c.first.time_s && at - c.first.time_s <= DOCKING_CONTACT_S)
+                self.caught_at.get(&boat).is_some_and(|&at| {
+                    at >= c.first.time_s && at - c.first.time_s <= DOCKING_CONTACT_S
+                })
             });
             !docked && !docking
         })
@@ -294,16 +304,19 @@ mod tests {
             closing_speed_m_s: 0.2,
         };
         let mut collisions = Collisions::default();
-        collisions.observe(0.0, &[
-            touch(0, 1),
-            touch(1, 0),
-            WorldEvent::ContactBegan {
-                a: BodyId::Boat(0),
-                b: BodyId::Anchored(0),
-                closing_speed_m_s: 0.2,
-            },
-            WorldEvent::WallContact { boat: 2 },
-        ]);
+        collisions.observe(
+            0.0,
+            &[
+                touch(0, 1),
+                touch(1, 0),
+                WorldEvent::ContactBegan {
+                    a: BodyId::Boat(0),
+                    b: BodyId::Anchored(0),
+                    closing_speed_m_s: 0.2,
+                },
+                WorldEvent::WallContact { boat: 2 },
+            ],
+        );
         assert_eq!(collisions.count(), 1);
     }
 
@@ -314,13 +327,20 @@ mod tests {
             b: BodyId::Boat(b),
             closing_speed_m_s: 0.2,
         };
-        let dock = |a, b| WorldEvent::Docked { male: BodyId::Boat(a), female: BodyId::Boat(b) };
+        let dock = |a, b| WorldEvent::Docked {
+            male: BodyId::Boat(a),
+            female: BodyId::Boat(b),
+        };
         let mut collisions = Collisions::default();
         collisions.observe(0.0, &[touch(0, 1)]);
         collisions.observe(0.0, &[dock(1, 0), dock(2, 0)]);
         // 1 and 2 share a row: both in the structure, touching end to end.
         collisions.observe(0.0, &[touch(1, 2), touch(3, 0)]);
-        assert_eq!(collisions.count(), 1, "only the free boat 3 hitting the structure");
+        assert_eq!(
+            collisions.count(),
+            1,
+            "only the free boat 3 hitting the structure"
+        );
     }
 
     #[test]
@@ -331,24 +351,58 @@ mod tests {
             closing_speed_m_s: speed,
         };
         let mut collisions = Collisions::default();
-        collisions.observe(0.0, &[contact(0, 1, 0.01), contact(2, 3, COLLISION_SPEED_M_S * 2.0)]);
+        collisions.observe(
+            0.0,
+            &[
+                contact(0, 1, 0.01),
+                contact(2, 3, COLLISION_SPEED_M_S * 2.0),
+            ],
+        );
         assert_eq!((collisions.count(), collisions.touches()), (1, 1));
     }
 
     #[test]
     fn a_recycled_boat_leaves_the_structure_and_its_module_stays() {
         let mut collisions = Collisions::default();
-        collisions.observe(0.0, &[
-            WorldEvent::Docked { male: BodyId::Boat(1), female: BodyId::Anchored(0) },
-            WorldEvent::Recycled { boat: 1, module: 0 },
-            WorldEvent::ContactBegan { a: BodyId::Boat(1), b: BodyId::Module(0), closing_speed_m_s: 0.2 },
-        ]);
-        assert_eq!(collisions.count(), 1, "the boat, back outside, hit the structure");
-        collisions.observe(0.0, &[
-            WorldEvent::Docked { male: BodyId::Module(0), female: BodyId::Boat(2) },
-            WorldEvent::ContactBegan { a: BodyId::Boat(2), b: BodyId::Module(0), closing_speed_m_s: 0.2 },
-        ]);
-        assert_eq!(collisions.count(), 1, "a boat docked to a module touches it");
+        collisions.observe(
+            0.0,
+            &[
+                WorldEvent::Docked {
+                    male: BodyId::Boat(1),
+                    female: BodyId::Anchored(0),
+                },
+                WorldEvent::Recycled { boat: 1, module: 0 },
+                WorldEvent::ContactBegan {
+                    a: BodyId::Boat(1),
+                    b: BodyId::Module(0),
+                    closing_speed_m_s: 0.2,
+                },
+            ],
+        );
+        assert_eq!(
+            collisions.count(),
+            1,
+            "the boat, back outside, hit the structure"
+        );
+        collisions.observe(
+            0.0,
+            &[
+                WorldEvent::Docked {
+                    male: BodyId::Module(0),
+                    female: BodyId::Boat(2),
+                },
+                WorldEvent::ContactBegan {
+                    a: BodyId::Boat(2),
+                    b: BodyId::Module(0),
+                    closing_speed_m_s: 0.2,
+                },
+            ],
+        );
+        assert_eq!(
+            collisions.count(),
+            1,
+            "a boat docked to a module touches it"
+        );
     }
 
     #[test]

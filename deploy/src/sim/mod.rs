@@ -15,9 +15,12 @@ mod chaos;
 pub mod free10;
 pub mod free10_planner;
 mod hosts;
+pub mod layout;
 mod metrics;
 mod monitor;
+mod pull;
 mod scenario;
+mod stall;
 pub mod station;
 mod svg;
 
@@ -59,8 +62,8 @@ pub enum ScenarioName {
 pub struct Args {
     #[arg(long, value_enum, default_value = "assembly")]
     scenario: ScenarioName,
-    /// Boats in the pool (free10: 10; assembly: one per site up to 13, or six for a blueprint
-    /// with fixed pieces; station: 10).
+    /// Boats in the pool (free10: 10; assembly: one per site up to 25 for an island, six for a
+    /// blueprint with fixed pieces; station: 10).
     #[arg(long)]
     boats: Option<usize>,
     /// Scenario assembly: the blueprint to assemble (default: the island of six).
@@ -74,6 +77,10 @@ pub struct Args {
     /// Give up after this many wall seconds.
     #[arg(long, default_value_t = 900.0)]
     timeout: f64,
+    /// End the run with exit code 2 and a diagnosis when no site has been filled and no docking
+    /// attempt made for this many seconds of pool time.
+    #[arg(long, default_value_t = 180.0)]
+    stall_after: f64,
     /// Mount camera 1 off its calibration, as in the paper (jumps at x = -3 m and 0 m).
     #[arg(long)]
     calibration_error: bool,
@@ -102,6 +109,11 @@ pub struct Args {
     /// Still water: no current, wind gusts or waves in the pool.
     #[arg(long)]
     calm: bool,
+    /// Scenario assembly: `SITE[@DELAY]` takes the module at SITE out of the finished
+    /// structure DELAY pool seconds (default 5) after it is first complete (a boat goes back
+    /// to its home); the run ends when it is filled again. Repeat per pull.
+    #[arg(long = "pull")]
+    pulls: Vec<pull::PullSpec>,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -126,6 +138,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         args.timeout.is_finite() && args.timeout > 0.0,
         "--timeout {} must be positive",
         args.timeout
+    );
+    anyhow::ensure!(
+        args.stall_after.is_finite() && args.stall_after > 0.0,
+        "--stall-after {} must be positive",
+        args.stall_after
     );
     let out = args.out.clone().unwrap_or_else(default_out);
     std::fs::create_dir_all(out.join("manifests"))
@@ -187,16 +204,26 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
 
-    let mut chaos = args.chaos.clone().map(|spec| chaos::Chaos::new(spec, &manifests, args.seed));
+    let mut chaos = args
+        .chaos
+        .clone()
+        .map(|spec| chaos::Chaos::new(spec, &manifests, args.seed));
     let timeout = Duration::from_secs_f64(args.timeout);
     let mut restarts = 0u64;
     let mut last_progress = Instant::now();
     let mut finished = false;
+    anyhow::ensure!(
+        args.pulls.is_empty() || args.scenario == ScenarioName::Assembly,
+        "--pull takes a module out of an assembled structure: it needs --scenario assembly"
+    );
+    let mut pulls = pull::Pulls::new(&args.pulls);
+    let mut stall = stall::StallWatch::new(args.stall_after);
+    let mut stalled = false;
     // `--sim-seconds` reached: the run was as long as asked, whether or not the scenario is done.
     let mut at_limit = false;
     while outcome.is_ok() && !stop.load(Ordering::Relaxed) && started.elapsed() < timeout {
         std::thread::sleep(POLL);
-        monitor.poll();
+        monitor.poll(&|o| scenario.complete_in_truth(o));
         restarts += hosts
             .iter()
             .map(|h| {
@@ -206,14 +233,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     .count() as u64
             })
             .sum::<u64>();
-        if let Some(down) = hosts
+        if let Some((down, ended)) = hosts
             .iter()
-            .find(|h| h.tree.wait_timeout(Duration::ZERO).is_some())
+            .find_map(|h| h.tree.wait_timeout(Duration::ZERO).map(|ended| (h, ended)))
         {
-            outcome = Err(anyhow::anyhow!(
-                "host {} stopped: its supervisor gave up",
-                down.name
-            ));
+            outcome = Err(match ended {
+                Err(failure) => anyhow::anyhow!("host {} stopped: {failure}", down.name),
+                Ok(()) => anyhow::anyhow!("host {} stopped", down.name),
+            });
             break;
         }
         if let Some(chaos) = chaos.as_mut() {
@@ -224,7 +251,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             last_progress = Instant::now();
             progress(scenario.as_ref(), &monitor, started.elapsed(), restarts);
         }
-        if scenario.done(&monitor.observed) {
+        let done = scenario.done(&monitor.observed);
+        for site in pulls.due(monitor.observed.time_s, done) {
+            match scenario.pull_out(site, &monitor.observed) {
+                Some(request) => monitor.pull_out(&request),
+                None => tracing::warn!(site, "nothing to pull out at that site"),
+            }
+        }
+        if done && pulls.all_made() {
             finished = true;
             break;
         }
@@ -232,16 +266,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             at_limit = true;
             break;
         }
+        let observed = &monitor.observed;
+        if stall.observe(observed.time_s, scenario.advancing(observed)) {
+            stalled = true;
+            break;
+        }
     }
     let wall_seconds = started.elapsed().as_secs_f64();
     eprintln!();
+    // `restarts` counts failures during the run: whatever the shutdown does is not one.
     for host in hosts.iter().rev() {
         host.tree.shutdown();
-        restarts += host
-            .events
-            .try_iter()
-            .filter(|e| matches!(e, SupervisorEvent::Restarted { .. }))
-            .count() as u64;
     }
     let observed = &monitor.observed;
     let mut summary = summary(
@@ -252,10 +287,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         restarts,
         wall_seconds,
     );
+    let diagnosis = if stalled {
+        scenario.diagnose(observed)
+    } else {
+        Vec::new()
+    };
+    summary["stalled"] = json!(stalled);
+    summary["pulled_out"] = json!(pulls.performed());
+    if stalled {
+        summary["stalled_since_s"] = json!(stall.since_s());
+        summary["diagnosis"] = json!(diagnosis);
+    }
     if let Some(chaos) = &chaos {
         summary["chaos_kills"] = json!(chaos.kills().values().sum::<u64>());
         summary["chaos_kills_by_kind"] = json!(chaos.kills());
     }
+    let headline = scenario.headline(observed);
     let pool = WorldConfig::default().pool;
     let written =
         std::fs::write(out.join("summary.json"), format!("{summary:#}\n")).and_then(|()| {
@@ -278,11 +325,23 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     outcome?;
     written.with_context(|| format!("cannot write the results to {}", out.display()))?;
-    print_summary(&summary, &out);
+    print_summary(&summary, &headline, &out);
+    if stalled {
+        eprintln!(
+            "stalled: no site filled and no docking attempt for {:.0} s of pool time (since {:.1} s):",
+            stall.after_s(),
+            stall.since_s()
+        );
+        for line in &diagnosis {
+            eprintln!("  {line}");
+        }
+    }
     if args.json {
         println!("{summary}");
     }
-    Ok(if finished || at_limit {
+    Ok(if stalled {
+        ExitCode::from(2)
+    } else if finished || at_limit {
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE
@@ -392,21 +451,19 @@ fn summary(
     summary
 }
 
-fn print_summary(summary: &Value, out: &Path) {
+fn print_summary(summary: &Value, headline: &str, out: &Path) {
     let f = |key: &str| {
         summary[key]
             .as_f64()
             .map_or("-".to_owned(), |v| format!("{v:.3}"))
     };
     println!(
-        "{}: {} of {} boats reached, {} collisions, min separation {} m, max tracking error {} m",
+        "{}: {headline}, {} collisions, min separation {} m, max tracking error {} m",
         if summary["complete"] == true {
             "complete"
         } else {
             "incomplete"
         },
-        summary["reached"],
-        summary["boats"],
         summary["collisions"],
         f("min_separation_m"),
         f("max_tracking_error_m")

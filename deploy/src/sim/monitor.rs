@@ -21,13 +21,13 @@ use flotilla_estimation::{Localizer, LocalizerConfig};
 use flotilla_localizer::gather::{Gather, Gathered};
 use flotilla_localizer::localizer::rig_calibration;
 use flotilla_messages::fleet::{
-    camera_topic, plans_topic, poses_topic, progress_topic, truth_topic, AssemblyProgress,
-    BoatPlan, PoseBatch, TruthFrame,
+    camera_topic, diagnosis_topic, plans_topic, poses_topic, progress_topic, pull_out_topic,
+    truth_topic, AssemblyDiagnosis, AssemblyProgress, BoatPlan, PoseBatch, PullOut, TruthFrame,
 };
 use flotilla_physics::camera::{paper_rig, Detection, Frame};
 use flotilla_physics::{GroundTruth, Pose2, WorldEvent};
 use flotilla_pool_sim::status::{camera_status_topic, pool_status_topic, CameraStatus, PoolStatus};
-use flotilla_transports::{Deployment, EncodedSubscriber, LocalNode};
+use flotilla_transports::{Deployment, EncodedPublisher, EncodedSubscriber, LocalNode};
 use serde_json::{json, Map, Value};
 
 use super::metrics::{distance, min_separation, Collision, Collisions, Rmse, TruthHistory};
@@ -73,6 +73,9 @@ pub struct Observed {
     /// Truth frames seen, and the digest of their poses.
     pub truth_frames: u64,
     pub truth_digest: TruthDigest,
+    /// The first truth frame at which the scenario's goal was reached: its time, and the digest
+    /// of the frames up to it.
+    pub completed: Option<(f64, TruthDigest)>,
     /// The pool's latest status.
     pub pool: Option<PoolStatus>,
     /// Detections each camera lost to shadows, by camera.
@@ -82,8 +85,9 @@ pub struct Observed {
     pub truth: Vec<GroundTruth>,
     /// Passive modules recycled into the structure, by module id.
     pub modules: Vec<Pose2>,
-    /// The coordinator's latest progress report, if a coordinator runs.
+    /// The coordinator's latest progress report and diagnosis, if a coordinator runs.
     pub progress: Option<AssemblyProgress>,
+    pub diagnosis: Option<AssemblyDiagnosis>,
     /// Each boat's latest plan.
     pub plans: BTreeMap<u32, Trajectory>,
     pub collisions: usize,
@@ -130,9 +134,18 @@ impl Observed {
         let stalls = self.pool.map_or(0, |p| p.stalls);
         let lockstep = self.pool.is_some_and(|p| p.lockstep);
         Map::from_iter([
+            // Up to the first frame the goal was reached at (a lock-step run ends some rounds
+            // after it, as the launcher's polls fall), else every frame.
             (
                 "truth_digest".to_owned(),
-                json!(format!("{:016x}", self.truth_digest.0)),
+                json!(format!(
+                    "{:016x}",
+                    self.completed.map_or(self.truth_digest, |(_, d)| d).0
+                )),
+            ),
+            (
+                "completed_at_s".to_owned(),
+                json!(self.completed.map(|(t, _)| t)),
             ),
             ("truth_frames".to_owned(), json!(self.truth_frames)),
             ("lockstep".to_owned(), json!(lockstep)),
@@ -159,7 +172,9 @@ pub struct Monitor {
     poses: EncodedSubscriber<PoseBatch>,
     plans: EncodedSubscriber<BoatPlan>,
     progress: EncodedSubscriber<AssemblyProgress>,
+    diagnosis: EncodedSubscriber<AssemblyDiagnosis>,
     pool: EncodedSubscriber<PoolStatus>,
+    pull_outs: EncodedPublisher<PullOut>,
     cameras: Vec<EncodedSubscriber<Frame>>,
     camera_status: Vec<EncodedSubscriber<CameraStatus>>,
     /// Lock step: plans not yet applied, frames and batches waiting for their turn.
@@ -197,7 +212,9 @@ impl Monitor {
             poses: EncodedSubscriber::open(&node, &poses_topic())?,
             plans: EncodedSubscriber::open(&node, &plans_topic())?,
             progress: EncodedSubscriber::open(&node, &progress_topic())?,
+            diagnosis: EncodedSubscriber::open(&node, &diagnosis_topic())?,
             pool: EncodedSubscriber::open(&node, &pool_status_topic())?,
+            pull_outs: EncodedPublisher::open(&node, &pull_out_topic())?,
             cameras,
             camera_status,
             plan_delay: PlanDelay::new(),
@@ -218,8 +235,16 @@ impl Monitor {
         })
     }
 
+    /// Asks the pool to take a module out of the structure (`--pull`).
+    pub fn pull_out(&mut self, request: &PullOut) {
+        match self.pull_outs.send(request) {
+            Ok(()) => tracing::info!(x = request.at.x, y = request.at.y, "pull-out requested"),
+            Err(e) => tracing::warn!(error = ?e, "pull-out request not sent"),
+        }
+    }
+
     /// Takes everything that arrived since the last poll.
-    pub fn poll(&mut self) {
+    pub fn poll(&mut self, complete: &dyn Fn(&Observed) -> bool) {
         // The pool's status first: it says whether the run is in lock step.
         while let Some(status) = take(&self.pool) {
             self.observed.pool = Some(status);
@@ -247,10 +272,17 @@ impl Monitor {
                     self.observed.add_plan(plan);
                 }
                 self.on_truth(frame);
+                if self.observed.completed.is_none() && complete(&self.observed) {
+                    self.observed.completed =
+                        Some((self.observed.time_s, self.observed.truth_digest));
+                }
             }
         }
         while let Some(progress) = take(&self.progress) {
             self.observed.progress = Some(progress);
+        }
+        while let Some(diagnosis) = take(&self.diagnosis) {
+            self.observed.diagnosis = Some(diagnosis);
         }
         match lockstep {
             // Frames and batches wait for the pool to say how to take them.
@@ -326,7 +358,8 @@ impl Monitor {
         for event in &frame.events {
             if let WorldEvent::Recycled { boat, .. } = *event {
                 // Put back by hand: its estimate lags until the localizer takes it up again.
-                self.relocated_until.insert(boat, frame.time_s + RELOCATION_GRACE_S);
+                self.relocated_until
+                    .insert(boat, frame.time_s + RELOCATION_GRACE_S);
                 observed.sensed.entry(boat).or_default().push(Vec::new());
             }
         }

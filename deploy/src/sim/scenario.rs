@@ -6,6 +6,7 @@
 //! one: implement [`Scenario`], give it a file of its own beside `free10.rs`, and name it in
 //! `ScenarioName` in `mod.rs`.
 
+use flotilla_messages::fleet::PullOut;
 use flotilla_physics::{Occlusion, Pose2, Rect};
 use serde_json::{Map, Value};
 
@@ -50,11 +51,44 @@ pub trait Scenario {
     /// The scenario's own central actors, started after the common ones.
     fn central_actors(&self) -> Vec<ActorLine>;
 
+    /// Whether the pool's truth alone shows the scenario's goal reached: checked after every
+    /// truth frame, so a lock-step run's digest can stop at the first such frame, which every
+    /// run of the same seed reaches at the same pool time.
+    fn complete_in_truth(&self, _observed: &Observed) -> bool {
+        false
+    }
+
     /// Whether the run has reached its end, from what the launcher has observed.
     fn done(&self, observed: &Observed) -> bool;
 
     /// Boats that reached their goals (the summary's `reached`).
     fn reached(&self, observed: &Observed) -> usize;
+
+    /// A value that changes whenever the run makes progress (sites filled, attempts made), for
+    /// the launcher to tell a stalled run; `None` when the scenario cannot stall.
+    fn advancing(&self, _observed: &Observed) -> Option<u64> {
+        None
+    }
+
+    /// Why the run is not advancing, a line per reason (see [`Scenario::advancing`]).
+    fn diagnose(&self, _observed: &Observed) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// The hand that takes the module at `site` out of the structure (`--pull`), if the
+    /// scenario has sites.
+    fn pull_out(&self, _site: usize, _observed: &Observed) -> Option<PullOut> {
+        None
+    }
+
+    /// What the summary line says the run achieved.
+    fn headline(&self, observed: &Observed) -> String {
+        format!(
+            "{} of {} boats reached",
+            self.reached(observed),
+            self.start_poses().len()
+        )
+    }
 
     /// The scenario's part of the progress line.
     fn progress(&self, observed: &Observed) -> String {

@@ -185,7 +185,10 @@ mod tests {
         let pool = WorldConfig::default().pool;
         let starts = grid(MAX_BOATS).unwrap();
         for (k, a) in starts.iter().enumerate() {
-            assert!(a.x - 0.25 > pool.min_x && a.x + SHUTTLE_M + 0.25 < pool.max_x, "{a:?}");
+            assert!(
+                a.x - 0.25 > pool.min_x && a.x + SHUTTLE_M + 0.25 < pool.max_x,
+                "{a:?}"
+            );
             assert!(a.y.abs() + 0.1 < pool.max_y, "{a:?}");
             for b in &starts[k + 1..] {
                 let apart_in_rows = (a.y - b.y).abs() >= 0.3;

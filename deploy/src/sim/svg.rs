@@ -140,7 +140,10 @@ mod tests {
         let pool = Rect::centred(0.0, 0.0, 12.8, 3.7);
         let paths = BTreeMap::from([
             (0, vec![vec![(-5.0, 0.0), (5.0, 0.0)]]),
-            (1, vec![vec![(-5.0, 1.0)], vec![], vec![(2.0, 1.0), (2.5, 1.0)]]),
+            (
+                1,
+                vec![vec![(-5.0, 1.0)], vec![], vec![(2.0, 1.0), (2.5, 1.0)]],
+            ),
         ]);
         let marks = Marks {
             goals: vec![(4.0, 0.0), (4.0, 1.0)],
@@ -148,7 +151,11 @@ mod tests {
             anchored: vec![Pose2::new(2.0, 1.0, 0.0)],
         };
         let svg = render(&pool, &paths, &marks, &[Pose2::new(1.0, 1.0, 0.3)]);
-        assert_eq!(svg.matches("<polyline").count(), 3, "one per non-empty piece");
+        assert_eq!(
+            svg.matches("<polyline").count(),
+            3,
+            "one per non-empty piece"
+        );
         assert_eq!(svg.matches("<circle").count(), 2);
         assert_eq!(svg.matches("<line").count(), 3);
         // Pool, four cameras, one obstacle, one anchored piece, one module.

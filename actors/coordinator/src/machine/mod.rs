@@ -11,8 +11,13 @@
 //! Two sites are never active at once where one lies in the other's approach lane.
 //!
 //! With fewer boats than sites the assembly runs in phases (paper VIII-3): once every boat is
-//! docked and sites remain, each is replaced by a passive module and returns home, where it is
-//! free again.
+//! docked and sites remain, each (but an island's seed boat, which holds it on station) is
+//! replaced by a passive module and returns home, where it is free again.
+//!
+//! The world is the truth: a filled site whose module the cameras have not seen in place for
+//! `lost_after_s` is lost (journaled, counted) and opens again to be refilled.
+
+mod diagnosis;
 
 use flotilla_control::Waypoint;
 use flotilla_messages::fleet::BoatPlan;
@@ -59,6 +64,10 @@ pub struct MachineConfig {
     pub target_dy_m: f64,
     /// When sites wait for boats and nothing changes, REPLAN again after this long.
     pub idle_replan_s: f64,
+    /// A filled site whose module is sensed no nearer than `lost_beyond_m`...
+    pub lost_beyond_m: f64,
+    /// ...for this long is lost: open again, to be refilled.
+    pub lost_after_s: f64,
 }
 
 impl Default for MachineConfig {
@@ -69,6 +78,8 @@ impl Default for MachineConfig {
             target_dx_m: 0.3,
             target_dy_m: 0.55,
             idle_replan_s: 5.0,
+            lost_beyond_m: 0.1,
+            lost_after_s: 3.0,
         }
     }
 }
@@ -76,6 +87,8 @@ impl Default for MachineConfig {
 /// The state machine of one assembly: the blueprint, its plan and the configuration.
 pub struct Machine {
     blueprint: Blueprint,
+    /// The plan's seed site: an island's boat there is never recycled.
+    seed: SiteId,
     parents: Vec<Vec<SiteId>>,
     config: MachineConfig,
 }
@@ -90,9 +103,15 @@ impl Machine {
         }
         Machine {
             blueprint,
+            seed: plan.seed,
             parents,
             config,
         }
+    }
+
+    /// What the machine was tuned with.
+    pub fn config(&self) -> &MachineConfig {
+        &self.config
     }
 
     /// The first changes of an assembly: `seed_boat` (if any) registered docked at the seed
@@ -138,7 +157,10 @@ impl Machine {
     pub fn step(&self, state: &State, time_s: f64, force_replan: bool) -> Vec<Change> {
         let mut next = state.clone();
         let mut changes = Vec::new();
-        let mut moved = Vec::new();
+        let mut moved = self.lose_missing_sites(&mut next, &mut changes, time_s);
+        if !moved.is_empty() || changes.iter().any(|c| matches!(c, Change::Lost { .. })) {
+            self.activate_open_sites(&mut next, &mut changes);
+        }
         for boat in 0..next.boats.len() as u32 {
             if self.advance(&mut next, &mut changes, boat, time_s) {
                 moved.push(boat);
@@ -153,6 +175,32 @@ impl Machine {
             self.replan(&mut next, &mut changes, time_s, &moved);
         }
         changes
+    }
+
+    /// The world over the journal: every filled site whose module has been missing from it for
+    /// `lost_after_s` is lost. Returns the boats that held one, now free.
+    fn lose_missing_sites(
+        &self,
+        next: &mut State,
+        changes: &mut Vec<Change>,
+        now: f64,
+    ) -> Vec<u32> {
+        let mut freed = Vec::new();
+        for site in 0..next.sites.len() {
+            let SiteState::Filled { by: holder } = next.sites[site].state else {
+                continue;
+            };
+            let missing = next.missing_since.get(site).copied().flatten();
+            if !missing.is_some_and(|since| now - since >= self.config.lost_after_s) {
+                continue;
+            }
+            tracing::warn!(target: "flotilla::coordinator", site, ?holder, time_s = now, "site lost: its module is no longer sensed in place");
+            push(next, changes, Change::Lost { site, holder });
+            if let Holder::Boat(boat) = holder {
+                freed.push(boat);
+            }
+        }
+        freed
     }
 
     /// Advances one boat's state; true if it changed.
@@ -275,9 +323,9 @@ impl Machine {
         }
     }
 
-    /// The end of a phase: when every boat is docked and sites remain, each docked boat is
-    /// replaced by a passive module and sent home, and the open sites' neighbour lists name the
-    /// modules instead. Returns the recycled boats.
+    /// The end of a phase: when every boat is docked and sites remain, each docked boat (but an
+    /// island's seed boat) is replaced by a passive module and sent home, and the open sites'
+    /// neighbour lists name the modules instead. Returns the recycled boats.
     fn recycle_if_phase_is_over(&self, next: &mut State, changes: &mut Vec<Change>) -> Vec<u32> {
         let docked: Vec<(u32, SiteId)> = next
             .boats
@@ -295,11 +343,21 @@ impl Machine {
             tracing::warn!(target: "flotilla::coordinator", "every boat is docked but not every boat has a home to return to; the assembly cannot go on");
             return Vec::new();
         }
-        for &(boat, site) in &docked {
+        // An island floats free: the boat on its seed site stays, holding it on station.
+        let island = next.fixed.is_empty();
+        let recycled: Vec<(u32, SiteId)> = docked
+            .into_iter()
+            .filter(|&(_, site)| !(island && site == self.seed))
+            .collect();
+        if recycled.is_empty() {
+            tracing::warn!(target: "flotilla::coordinator", "every boat is docked and only the seed boat could be recycled; the assembly cannot go on");
+            return Vec::new();
+        }
+        for &(boat, site) in &recycled {
             push(next, changes, Change::Recycled { boat, site });
         }
         let module_of = |n: Neighbour| match n {
-            Neighbour::Boat(boat) => docked
+            Neighbour::Boat(boat) => recycled
                 .iter()
                 .find(|&&(b, _)| b == boat)
                 .map_or(n, |&(_, site)| Neighbour::Module(site)),
@@ -326,7 +384,7 @@ impl Machine {
                 push(next, changes, Change::Site { site, state });
             }
         }
-        docked.into_iter().map(|(boat, _)| boat).collect()
+        recycled.into_iter().map(|(boat, _)| boat).collect()
     }
 
     fn dock_view(
@@ -1082,7 +1140,7 @@ mod tests {
 
     use super::*;
 
-    const BRIDGE: &str = include_str!("../../../deploy/blueprints/bridge33.txt");
+    const BRIDGE: &str = include_str!("../../../../deploy/blueprints/bridge33.txt");
 
     /// The bridge with every site filled but the last row (sites 30, 31, 32): the structure
     /// to its north, the far ramp to its south.

@@ -8,6 +8,10 @@
 //! hull but have no thrusters. The connectors of both are passive: hooks always swept, and each
 //! loop's winch closes to full tension as soon as a hook catches it.
 
+mod pull_out;
+
+pub use pull_out::PullError;
+
 use std::collections::{BTreeMap, BTreeSet};
 
 use nalgebra::Vector2;

@@ -1,0 +1,124 @@
+//! The machine's account of why open sites wait: what a stalled run reports.
+
+use flotilla_messages::fleet::{AssemblyDiagnosis, OpenSite, SiteWait};
+use flotilla_planning::{Point, SiteId};
+
+use super::{distance, Machine};
+use crate::state::{BoatState, SiteState, State};
+
+impl Machine {
+    /// Every open site of `state` with why it has no module yet, the sites held filled, and
+    /// the sites that could open but for a crossing lane.
+    pub fn diagnose(&self, state: &State, time_s: f64) -> AssemblyDiagnosis {
+        let structure = flotilla_planning::VisibilityGraph::new(
+            &state.obstacles(),
+            self.config.trajectory.boat_radius,
+        );
+        let count = |f: &dyn Fn(&BoatState) -> bool| {
+            state.boats.iter().filter(|b| f(&b.state)).count() as u32
+        };
+        let free_seen = state
+            .boats
+            .iter()
+            .filter(|b| matches!(b.state, BoatState::Free { .. }) && b.pose.is_some())
+            .count() as u32;
+        let mut open = Vec::new();
+        let mut earlier_targets: Vec<(SiteId, Point)> = Vec::new();
+        for (site, s) in state.sites.iter().enumerate() {
+            let SiteState::Active {
+                target, docking, ..
+            } = s.state
+            else {
+                continue;
+            };
+            let wait = if let Some(boat) = docking {
+                match state.boats.get(boat as usize).map(|b| &b.state) {
+                    Some(&BoatState::Docking {
+                        attempt,
+                        stage,
+                        since_s,
+                        ..
+                    }) => SiteWait::Docking {
+                        boat,
+                        attempt,
+                        stage: format!("{stage:?}"),
+                        for_s: time_s - since_s,
+                    },
+                    _ => SiteWait::NotPlanned { free: free_seen },
+                }
+            } else if let Some((boat, pose)) =
+                state.boats.iter().enumerate().find_map(|(b, boat)| {
+                    (boat.state == BoatState::Free { site: Some(site) })
+                        .then_some((b as u32, boat.pose))
+                })
+            {
+                SiteWait::OnItsWay {
+                    boat,
+                    distance_m: pose.map_or(f64::NAN, |p| distance(p, target)),
+                }
+            } else if free_seen == 0 {
+                SiteWait::NoFreeBoat {
+                    docked: count(&|b| {
+                        matches!(b, BoatState::Docked { .. } | BoatState::Docking { .. })
+                    }),
+                    returning: count(&|b| matches!(b, BoatState::Returning { .. })),
+                    unseen: state
+                        .boats
+                        .iter()
+                        .filter(|b| matches!(b.state, BoatState::Free { .. }) && b.pose.is_none())
+                        .count() as u32,
+                }
+            } else if !structure.is_free(target) {
+                SiteWait::TargetBlocked {
+                    x: target.x,
+                    y: target.y,
+                }
+            } else if let Some(&(other, _)) = earlier_targets
+                .iter()
+                .find(|(_, t)| t.distance(target) < self.config.trajectory.safety_distance)
+            {
+                SiteWait::TargetCrowded { site: other as u32 }
+            } else {
+                SiteWait::NotPlanned { free: free_seen }
+            };
+            if docking.is_none() {
+                earlier_targets.push((site, target));
+            }
+            open.push(OpenSite {
+                site: site as u32,
+                wait,
+            });
+        }
+        let mut lanes_crossed = Vec::new();
+        for site in 0..state.sites.len() {
+            let could_open = state.sites[site].state == SiteState::Inactive
+                && self.parents[site].iter().all(|&p| state.is_filled(p));
+            if !could_open {
+                continue;
+            }
+            let lane = self.lane(state, site, self.approach_for(state, site));
+            let crossed = state
+                .sites
+                .iter()
+                .enumerate()
+                .find(|(other, s)| match s.state {
+                    SiteState::Active { approach, .. } => {
+                        lane.contains(other) || self.lane(state, *other, approach).contains(&site)
+                    }
+                    _ => false,
+                });
+            if let Some((other, _)) = crossed {
+                lanes_crossed.push((site as u32, other as u32));
+            }
+        }
+        AssemblyDiagnosis {
+            time_s,
+            filled: (0..state.sites.len())
+                .filter(|&site| state.is_filled(site))
+                .map(|site| site as u32)
+                .collect(),
+            open,
+            lanes_crossed,
+        }
+    }
+}
