@@ -160,10 +160,18 @@ impl Coordinator {
     }
 
     /// Every held plan and pending recycle request again, to keep the boats' commands fresh.
+    /// A repeat is stamped with the time it is sent: in lock step a boat takes it (a heartbeat
+    /// of the plan it holds) a fixed time after that, not whenever a copy stamped long ago
+    /// happens to arrive.
     fn repeat_plans(&mut self) {
         self.send_recycles();
+        let now = self.time_s;
         for plan in self.assembly.current_plans() {
-            Self::send(&mut self.plans, plan);
+            let repeat = BoatPlan {
+                issued_s: plan.issued_s.max(now),
+                ..plan.clone()
+            };
+            Self::send(&mut self.plans, &repeat);
         }
     }
 

@@ -15,8 +15,10 @@ use flotilla_physics::BoatCommand;
 
 /// Wall time without progress after which the round's truth frame is sent again.
 pub const RESEND_AFTER: Duration = Duration::from_millis(250);
-/// Wall time a round waits for its boats before it steps without the missing ones.
-pub const STALL_AFTER: Duration = Duration::from_secs(2);
+/// Wall time a round waits for its boats before it steps without the missing ones: long
+/// enough for a debug-built boat on a loaded machine, short enough that a killed one does not
+/// hold the run for long.
+pub const STALL_AFTER: Duration = Duration::from_secs(5);
 
 /// What the pool does next.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
