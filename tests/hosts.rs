@@ -109,6 +109,7 @@ fn malformed_frames_off_the_wire_are_counted_and_dropped() {
         role: LinkRole::Client,
         listen: vec![],
         connect: vec![format!("tcp/127.0.0.1:{}", link.port)],
+        tls: None,
     })
     .expect("test session");
     let publisher = session.publisher(&format!("flotilla/topic/{}", link.topic)).expect("publisher");

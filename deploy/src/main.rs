@@ -46,6 +46,9 @@ enum Command {
     Bench(bench::Command),
     /// The whole fleet simulated on this machine as supervised actor processes.
     Sim(sim::Args),
+    /// A fleet's certificates for mutual TLS: a CA, and one key and certificate per host.
+    #[command(subcommand)]
+    Certs(commands::certs::Command),
 }
 
 fn main() -> ExitCode {
@@ -66,6 +69,7 @@ fn main() -> ExitCode {
         Command::Clock(command) => commands::clock::run(command),
         Command::Bench(command) => bench::run(command),
         Command::Sim(args) => sim::run(args),
+        Command::Certs(command) => commands::certs::run(command),
     };
     match result {
         Ok(code) => code,

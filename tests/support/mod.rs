@@ -88,7 +88,11 @@ pub struct Tree {
 impl Tree {
     /// Starts `flotilla up` on `body` (a manifest without `host` and `prefix`, which it adds).
     pub fn up(stem: &str, body: &str) -> Tree {
-        let host = unique(stem);
+        Self::up_as(unique(stem), body)
+    }
+
+    /// Starts `flotilla up` on `body` as host `host` (which must be unique to the test run).
+    pub fn up_as(host: String, body: &str) -> Tree {
         let dir = std::env::temp_dir().join(format!("flotilla-test-{host}"));
         std::fs::create_dir_all(&dir).expect("test dir");
         let manifest = dir.join(format!("{host}.toml"));

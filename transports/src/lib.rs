@@ -6,6 +6,7 @@
 //! `[u8]` slice. Across hosts, [`remote`] carries postcard bytes over zenoh. This crate knows no
 //! boat, camera or planner.
 
+pub mod access;
 pub mod deployment;
 pub mod encoded;
 pub mod publisher;

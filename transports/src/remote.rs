@@ -1,7 +1,16 @@
 //! Across hosts: a zenoh session with multicast scouting off and endpoints given explicitly, so a
 //! boat dials the central computer and nothing else.
+//!
+//! With [`LinkTls`] every link is zenoh's TLS transport with mutual authentication: the router
+//! demands a certificate from the fleet's CA of every peer, peers verify the router against the
+//! same CA (and its name against the endpoint's address), and no other link protocol is enabled.
+//! A router may also enforce an [`AccessPolicy`](crate::access::AccessPolicy) keyed by the
+//! certificates' common names.
 
+use std::path::PathBuf;
 use std::time::Duration;
+
+use crate::access::AccessPolicy;
 
 use zenoh::handlers::FifoChannelHandler;
 pub use zenoh::liveliness::LivelinessToken;
@@ -31,12 +40,36 @@ impl LinkRole {
     }
 }
 
+/// How a host reaches the others: its role and endpoints (`tcp/<ip>:<port>`, `tls/...`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LinkConfig {
     pub role: LinkRole,
     pub listen: Vec<String>,
     pub connect: Vec<String>,
+    /// Mutual TLS: when set, every endpoint must be `tls/...`.
+    pub tls: Option<LinkTls>,
 }
+
+impl LinkConfig {
+    /// A client that dials `connect`, with the given certificates if any.
+    pub fn client(connect: Vec<String>, tls: Option<LinkTls>) -> Self {
+        Self { role: LinkRole::Client, listen: Vec::new(), connect, tls }
+    }
+}
+
+/// The PEM files of a host's TLS identity.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LinkTls {
+    /// The fleet CA's certificate: the only issuer accepted for the other side.
+    pub ca: PathBuf,
+    /// This host's certificate (its common name is the host's name) ...
+    pub cert: PathBuf,
+    /// ... and its private key.
+    pub key: PathBuf,
+}
+
+/// The link protocol that carries TLS, as an endpoint prefix.
+pub const TLS_SCHEME: &str = "tls/";
 
 #[derive(Debug, thiserror::Error)]
 pub enum OpenSessionError {
@@ -69,15 +102,27 @@ pub struct RemoteSession {
 impl RemoteSession {
     /// A host's long-lived session: a client keeps dialling until its router is there.
     pub fn open(link: &LinkConfig) -> Result<Self, OpenSessionError> {
-        Self::open_with(link, None)
+        Self::open_with(link, None, None)
     }
 
     /// A short-lived session (a CLI command): fails when the endpoints do not answer in `timeout`.
     pub fn open_within(link: &LinkConfig, timeout: Duration) -> Result<Self, OpenSessionError> {
-        Self::open_with(link, Some(timeout))
+        Self::open_with(link, Some(timeout), None)
     }
 
-    fn open_with(link: &LinkConfig, timeout: Option<Duration>) -> Result<Self, OpenSessionError> {
+    /// A router's long-lived session that refuses whatever `access` does not grant. Access is
+    /// keyed by certificate names, so it needs `link.tls`.
+    pub fn open_guarded(link: &LinkConfig, access: &AccessPolicy) -> Result<Self, OpenSessionError> {
+        if link.tls.is_none() {
+            return Err(OpenSessionError::Config {
+                key: "access_control",
+                reason: "access control names peers by their certificates: the link needs tls".into(),
+            });
+        }
+        Self::open_with(link, None, Some(access))
+    }
+
+    fn open_with(link: &LinkConfig, timeout: Option<Duration>, access: Option<&AccessPolicy>) -> Result<Self, OpenSessionError> {
         let mut config = zenoh::Config::default();
         let json = |v: &[String]| serde_json_array(v);
         let settings: [(&'static str, String); 6] = [
@@ -107,6 +152,21 @@ impl RemoteSession {
             config
                 .insert_json5("connect/exit_on_failure", exit_on_failure)
                 .map_err(|e| OpenSessionError::Config { key: "connect/exit_on_failure", reason: e.to_string() })?;
+        }
+        if let Some(tls) = &link.tls {
+            for (key, value) in tls_settings(link, tls)? {
+                config.insert_json5(key, &value).map_err(|e| OpenSessionError::Config { key, reason: e.to_string() })?;
+            }
+        } else if let Some(endpoint) = link.listen.iter().chain(&link.connect).find(|e| e.starts_with(TLS_SCHEME)) {
+            return Err(OpenSessionError::Config {
+                key: "endpoints",
+                reason: format!("{endpoint} is a TLS endpoint but the link has no certificates"),
+            });
+        }
+        if let Some(access) = access {
+            config
+                .insert_json5("access_control", &access.to_zenoh_json())
+                .map_err(|e| OpenSessionError::Config { key: "access_control", reason: e.to_string() })?;
         }
         let session = zenoh::open(config).wait().map_err(|e| OpenSessionError::Open {
             listen: link.listen.clone(),
@@ -166,6 +226,35 @@ impl RemoteSession {
     pub fn zenoh(&self) -> &Session {
         &self.session
     }
+}
+
+/// zenoh's TLS settings for `link`: TLS the only protocol, client certificates required by a
+/// listener, the server's name checked by a dialler.
+fn tls_settings(link: &LinkConfig, tls: &LinkTls) -> Result<Vec<(&'static str, String)>, OpenSessionError> {
+    if let Some(endpoint) = link.listen.iter().chain(&link.connect).find(|e| !e.starts_with(TLS_SCHEME)) {
+        return Err(OpenSessionError::Config {
+            key: "endpoints",
+            reason: format!("{endpoint} is not a TLS endpoint (`{TLS_SCHEME}<ip>:<port>`), and a link with certificates accepts no other"),
+        });
+    }
+    for (what, path) in [("CA certificate", &tls.ca), ("certificate", &tls.cert), ("key", &tls.key)] {
+        if !path.is_file() {
+            return Err(OpenSessionError::Config { key: "transport/link/tls", reason: format!("{what} {} is not a readable file", path.display()) });
+        }
+    }
+    let path = |p: &PathBuf| serde_json::Value::String(p.display().to_string()).to_string();
+    Ok(vec![
+        ("transport/link/protocols", "[\"tls\"]".into()),
+        ("transport/link/tls/root_ca_certificate", path(&tls.ca)),
+        ("transport/link/tls/enable_mtls", "true".into()),
+        ("transport/link/tls/verify_name_on_connect", "true".into()),
+        // A certificate that expires while connected ends the link rather than outliving itself.
+        ("transport/link/tls/close_link_on_expiration", "true".into()),
+        ("transport/link/tls/listen_certificate", path(&tls.cert)),
+        ("transport/link/tls/listen_private_key", path(&tls.key)),
+        ("transport/link/tls/connect_certificate", path(&tls.cert)),
+        ("transport/link/tls/connect_private_key", path(&tls.key)),
+    ])
 }
 
 fn serde_json_array(values: &[String]) -> String {

@@ -36,10 +36,24 @@ impl Frame {
     }
 }
 
-/// The zenoh key a local topic travels under.
-pub fn wire_key(topic: &str) -> String {
-    format!("flotilla/topic/{}", topic.trim_start_matches('/'))
+/// The zenoh key a local topic travels under when `origin` publishes it. The key names its
+/// publisher, so a router's access control can let each host put only under its own name, and a
+/// receiver can hold a frame's claimed origin to the key it came on.
+pub fn wire_key(origin: &str, topic: &str) -> String {
+    format!("{WIRE_PREFIX}{origin}/{}", topic.trim_start_matches('/'))
 }
+
+/// The key expression that matches `topic` from every publisher.
+pub fn wire_pattern(topic: &str) -> String {
+    wire_key("*", topic)
+}
+
+/// The publisher a wire key names, if it is a wire key.
+pub fn origin_of(key: &str) -> Option<&str> {
+    key.strip_prefix(WIRE_PREFIX).and_then(|rest| rest.split_once('/')).map(|(origin, _)| origin)
+}
+
+const WIRE_PREFIX: &str = "flotilla/from/";
 
 #[cfg(test)]
 mod tests {
@@ -59,6 +73,15 @@ mod tests {
             assert!(Frame::decode(&bytes[..cut]).is_err(), "truncated at {cut}");
         }
         assert!(Frame::decode(&[0xff; 16]).is_err());
+    }
+
+    #[test]
+    fn a_wire_key_names_its_publisher_and_the_pattern_matches_every_publisher() {
+        let key = wire_key("boat-7", "/flotilla/boat/7/pose");
+        assert_eq!(key, "flotilla/from/boat-7/flotilla/boat/7/pose");
+        assert_eq!(origin_of(&key), Some("boat-7"));
+        assert_eq!(wire_pattern("flotilla/boat/7/pose"), "flotilla/from/*/flotilla/boat/7/pose");
+        assert_eq!(origin_of("flotilla/topic/x"), None);
     }
 
     #[test]

@@ -8,10 +8,11 @@ use std::time::Duration;
 use flotilla_runtime::manifest::{Direction, Manifest};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::encoded::{BytesPublisher, BytesSubscriber};
-use flotilla_transports::remote::{RemotePublisher, RemoteSession};
+use flotilla_transports::remote::{LinkRole, RemotePublisher, RemoteSession};
 use flotilla_transports::{Deployment, TopicLimits};
 
-use crate::frame::{wire_key, Frame, FRAME_VERSION};
+use crate::access::FleetAccess;
+use crate::frame::{origin_of, wire_key, wire_pattern, Frame, FRAME_VERSION};
 use crate::liveliness::Liveliness;
 
 /// Largest bridged message the local publishers size their first segment for.
@@ -24,6 +25,9 @@ pub struct GatewayArgs {
     /// The host's manifest (link and bridges); the supervisor passes it in FLOTILLA_MANIFEST.
     #[arg(long, env = "FLOTILLA_MANIFEST")]
     pub manifest: PathBuf,
+    /// Larger frames off the wire are refused unread (and counted as `oversized`).
+    #[arg(long, default_value_t = 1 << 20, value_parser = clap::value_parser!(u64).range(1..=(1 << 30)))]
+    pub max_frame_bytes: u64,
 }
 
 /// Counters shared with the in-bound threads.
@@ -32,6 +36,25 @@ pub struct GatewayStats {
     pub forwarded_out: AtomicU64,
     pub forwarded_in: AtomicU64,
     pub malformed: AtomicU64,
+    /// Frames whose origin is not the publisher their key names, or not a host that may
+    /// publish the topic.
+    pub forged: AtomicU64,
+    /// Frames over the size limit.
+    pub oversized: AtomicU64,
+}
+
+impl GatewayStats {
+    fn snapshot(&self) -> [u64; 5] {
+        [&self.forwarded_out, &self.forwarded_in, &self.malformed, &self.forged, &self.oversized].map(|c| c.load(Ordering::Relaxed))
+    }
+}
+
+/// What an in-bound thread checks a frame against.
+struct Inbound {
+    host: String,
+    topic: String,
+    max_frame_bytes: usize,
+    access: Option<Arc<FleetAccess>>,
 }
 
 pub struct Gateway {
@@ -43,7 +66,7 @@ pub struct Gateway {
     liveliness: Liveliness,
     stats: Arc<GatewayStats>,
     stopping: Arc<AtomicBool>,
-    reported: (u64, u64, u64),
+    reported: [u64; 5],
 }
 
 impl Gateway {
@@ -53,7 +76,15 @@ impl Gateway {
             .link
             .as_ref()
             .ok_or_else(|| ActorError::failed(format!("{}: a gateway needs a [link] section", manifest.path.display())))?;
-        let session = RemoteSession::open(link).map_err(ActorError::failed)?;
+        let access = FleetAccess::load(&manifest).map_err(ActorError::failed)?.map(Arc::new);
+        let session = match &access {
+            Some(access) if link.role == LinkRole::Router => {
+                tracing::info!(target: "flotilla::gateway", hosts = access.hosts(), "access control from the fleet's manifests");
+                RemoteSession::open_guarded(link, &access.policy())
+            }
+            _ => RemoteSession::open(link),
+        }
+        .map_err(ActorError::failed)?;
         let deployment = setup.node().deployment().clone();
         let host = manifest.host.clone();
         let stats = Arc::new(GatewayStats::default());
@@ -63,11 +94,17 @@ impl Gateway {
         for bridge in manifest.bridges.iter().filter(|b| b.direction == Direction::Out) {
             let subscriber = BytesSubscriber::open(setup.node(), &bridge.topic, TopicLimits::STATE)?;
             setup.wake_on(subscriber.wakeup());
-            let publisher = session.publisher(&wire_key(&bridge.topic)).map_err(ActorError::failed)?;
+            let publisher = session.publisher(&wire_key(&host, &bridge.topic)).map_err(ActorError::failed)?;
             outbound.push((subscriber, publisher));
         }
         for bridge in manifest.bridges.iter().filter(|b| b.direction == Direction::In) {
-            spawn_inbound(&session, &deployment, &host, &bridge.topic, stats.clone(), stopping.clone())?;
+            let inbound = Inbound {
+                host: host.clone(),
+                topic: bridge.topic.clone(),
+                max_frame_bytes: usize::try_from(args.max_frame_bytes).unwrap_or(usize::MAX),
+                access: access.clone(),
+            };
+            spawn_inbound(&session, &deployment, inbound, stats.clone(), stopping.clone())?;
         }
         let mut liveliness = Liveliness::declare(&session, &host).map_err(ActorError::failed)?;
         liveliness.refresh(&session, &deployment);
@@ -79,7 +116,7 @@ impl Gateway {
             r#in = manifest.bridges.len() - outbound.len(),
             "bridging"
         );
-        Ok(Self { host, session, deployment, outbound, seq: 0, liveliness, stats, stopping, reported: (0, 0, 0) })
+        Ok(Self { host, session, deployment, outbound, seq: 0, liveliness, stats, stopping, reported: [0; 5] })
     }
 
     fn forward_outbound(&mut self) {
@@ -107,13 +144,10 @@ impl Gateway {
     }
 
     fn report(&mut self) {
-        let now = (
-            self.stats.forwarded_out.load(Ordering::Relaxed),
-            self.stats.forwarded_in.load(Ordering::Relaxed),
-            self.stats.malformed.load(Ordering::Relaxed),
-        );
+        let now = self.stats.snapshot();
         if now != self.reported {
-            tracing::info!(target: "flotilla::gateway", out = now.0, r#in = now.1, malformed = now.2, "forwarded");
+            let [out, inbound, malformed, forged, oversized] = now;
+            tracing::info!(target: "flotilla::gateway", out, r#in = inbound, malformed, forged, oversized, "forwarded");
             self.reported = now;
         }
     }
@@ -142,14 +176,14 @@ impl Actor for Gateway {
 fn spawn_inbound(
     session: &RemoteSession,
     deployment: &Deployment,
-    host: &str,
-    topic: &str,
+    inbound: Inbound,
     stats: Arc<GatewayStats>,
     stopping: Arc<AtomicBool>,
 ) -> Result<(), ActorError> {
-    let subscriber = session.subscriber(&wire_key(topic)).map_err(ActorError::failed)?;
-    let thread_name = format!("gateway-in {topic}");
-    let (deployment, host, topic) = (deployment.clone(), host.to_owned(), topic.to_owned());
+    let subscriber = session.subscriber(&wire_pattern(&inbound.topic)).map_err(ActorError::failed)?;
+    let thread_name = format!("gateway-in {}", inbound.topic);
+    let deployment = deployment.clone();
+    let topic = inbound.topic.clone();
     std::thread::Builder::new()
         .name(thread_name.clone())
         .spawn(move || {
@@ -169,8 +203,8 @@ fn spawn_inbound(
                 }
             };
             while !stopping.load(Ordering::Relaxed) {
-                let bytes = match subscriber.recv_timeout(RECEIVE_POLL) {
-                    Ok(Some((_key, bytes))) => bytes,
+                let (key, bytes) = match subscriber.recv_timeout(RECEIVE_POLL) {
+                    Ok(Some(sample)) => sample,
                     Ok(None) => continue,
                     Err(e) => {
                         tracing::warn!(target: "flotilla::gateway", error = %e, "zenoh receive failed");
@@ -178,21 +212,99 @@ fn spawn_inbound(
                         continue;
                     }
                 };
-                match Frame::decode(&bytes) {
-                    Ok(frame) if frame.origin_host == host => {}
-                    Ok(frame) => match publisher.send(&frame.payload) {
-                        Ok(()) => {
-                            stats.forwarded_in.fetch_add(1, Ordering::Relaxed);
-                        }
-                        Err(e) => tracing::warn!(target: "flotilla::gateway", error = %e, "not delivered locally"),
-                    },
-                    Err(e) => {
-                        let malformed = stats.malformed.fetch_add(1, Ordering::Relaxed) + 1;
-                        tracing::warn!(target: "flotilla::gateway", topic = %topic, malformed, error = %e, "dropped a malformed frame");
+                let frame = match inbound.check(&key, &bytes) {
+                    Ok(Some(frame)) => frame,
+                    Ok(None) => continue,
+                    Err(refusal) => {
+                        let (counter, what) = match &refusal {
+                            Refusal::Oversized(_) => (&stats.oversized, "oversized"),
+                            Refusal::Malformed(_) => (&stats.malformed, "malformed"),
+                            Refusal::Forged { .. } => (&stats.forged, "forged"),
+                        };
+                        let count = counter.fetch_add(1, Ordering::Relaxed) + 1;
+                        tracing::warn!(target: "flotilla::gateway", topic = %topic, key = %key, refused = what, count, reason = %refusal, "dropped a frame");
+                        continue;
                     }
+                };
+                match publisher.send(&frame.payload) {
+                    Ok(()) => {
+                        stats.forwarded_in.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(e) => tracing::warn!(target: "flotilla::gateway", error = %e, "not delivered locally"),
                 }
             }
         })
         .map_err(|e| ActorError::failed(format!("cannot start {thread_name}: {e}")))?;
     Ok(())
+}
+
+/// Why an in-bound frame was dropped.
+#[derive(Debug, thiserror::Error)]
+enum Refusal {
+    #[error("{0} bytes is over the frame size limit")]
+    Oversized(usize),
+    #[error(transparent)]
+    Malformed(#[from] crate::frame::FrameError),
+    #[error("frame claims origin {claimed:?} on a key published by {keyed:?}, or a host that may not publish it")]
+    Forged { claimed: String, keyed: String },
+}
+
+impl Inbound {
+    /// The frame to deliver, `None` for this host's own echo, or why it is refused: over the size
+    /// limit (checked before decoding), malformed, or from another host than its key names, or
+    /// one the fleet's manifests do not let publish the topic.
+    fn check(&self, key: &str, bytes: &[u8]) -> Result<Option<Frame>, Refusal> {
+        if bytes.len() > self.max_frame_bytes {
+            return Err(Refusal::Oversized(bytes.len()));
+        }
+        let frame = Frame::decode(bytes)?;
+        let keyed = origin_of(key).unwrap_or_default();
+        let allowed = self.access.as_ref().is_none_or(|a| a.may_publish(&frame.origin_host, &self.topic));
+        if keyed != frame.origin_host || !allowed {
+            return Err(Refusal::Forged { claimed: frame.origin_host, keyed: keyed.to_owned() });
+        }
+        Ok((frame.origin_host != self.host).then_some(frame))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    fn bytes(origin: &str, len: usize) -> Vec<u8> {
+        Frame { version: FRAME_VERSION, origin_host: origin.into(), seq: 1, payload: vec![7; len] }.encode().unwrap()
+    }
+
+    fn inbound(access: Option<FleetAccess>) -> Inbound {
+        Inbound { host: "central".into(), topic: "t/ticks".into(), max_frame_bytes: 64, access: access.map(Arc::new) }
+    }
+
+    #[test]
+    fn a_frame_is_accepted_only_from_the_publisher_its_key_names() {
+        let inbound = inbound(None);
+        assert!(inbound.check(&wire_key("b1", "t/ticks"), &bytes("b1", 4)).unwrap().is_some());
+        assert!(matches!(inbound.check(&wire_key("b1", "t/ticks"), &bytes("b2", 4)), Err(Refusal::Forged { .. })));
+        assert!(inbound.check(&wire_key("central", "t/ticks"), &bytes("central", 4)).unwrap().is_none(), "own echo");
+    }
+
+    #[test]
+    fn with_the_fleets_manifests_only_a_host_that_bridges_the_topic_out_may_publish_it() {
+        let b1 = "host = \"b1\"\n[link]\nrole = \"client\"\n[[bridge]]\ntopic = \"t/ticks\"\ndirection = \"out\"\n";
+        let b2 = "host = \"b2\"\n[link]\nrole = \"client\"\n[[bridge]]\ntopic = \"t/ticks\"\ndirection = \"in\"\n";
+        let manifests = [b1, b2].map(|text| Manifest::parse(Path::new("m.toml"), text).unwrap());
+        let inbound = inbound(Some(FleetAccess::from_manifests(&manifests).unwrap()));
+        assert!(inbound.check(&wire_key("b1", "t/ticks"), &bytes("b1", 4)).unwrap().is_some());
+        assert!(matches!(inbound.check(&wire_key("b2", "t/ticks"), &bytes("b2", 4)), Err(Refusal::Forged { .. })));
+        assert!(matches!(inbound.check(&wire_key("boat-99", "t/ticks"), &bytes("boat-99", 4)), Err(Refusal::Forged { .. })));
+    }
+
+    #[test]
+    fn frames_over_the_limit_are_refused_before_decoding() {
+        let inbound = inbound(None);
+        assert!(matches!(inbound.check(&wire_key("b1", "t/ticks"), &bytes("b1", 100)), Err(Refusal::Oversized(_))));
+        assert!(matches!(inbound.check(&wire_key("b1", "t/ticks"), &[0xff; 65]), Err(Refusal::Oversized(65))));
+        assert!(matches!(inbound.check(&wire_key("b1", "t/ticks"), &[0xff; 3]), Err(Refusal::Malformed(_))));
+    }
 }

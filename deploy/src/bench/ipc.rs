@@ -219,8 +219,8 @@ fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<u6
 fn zenoh_tcp(rounds: usize) -> anyhow::Result<Vec<u64>> {
     let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let server = RemoteSession::open(&LinkConfig { role: LinkRole::Peer, listen: vec![endpoint.clone()], connect: vec![] })?;
-    let client = RemoteSession::open(&LinkConfig { role: LinkRole::Peer, listen: vec![], connect: vec![endpoint] })?;
+    let server = RemoteSession::open(&LinkConfig { role: LinkRole::Peer, listen: vec![endpoint.clone()], connect: vec![], tls: None })?;
+    let client = RemoteSession::open(&LinkConfig { role: LinkRole::Peer, listen: vec![], connect: vec![endpoint], tls: None })?;
     let key = format!("flotilla/bench/{}", std::process::id());
     let server_in = server.subscriber(&format!("{key}/ping"))?;
     let server_out = server.publisher(&format!("{key}/pong"))?;

@@ -25,6 +25,8 @@ pub struct StatusArgs {
     /// zenoh endpoint to reach a host that does not run on this computer.
     #[arg(long, env = "FLOTILLA_CONNECT", default_value = "tcp/127.0.0.1:7447")]
     connect: String,
+    #[command(flatten)]
+    tls: super::certs::Identity,
     /// One JSON object: {"clocks": [{"prefix", "synced", "offset_ns", "drift_ppm", "bound_ns", ...}]}.
     #[arg(long)]
     json: bool,
@@ -38,7 +40,7 @@ pub fn run(command: Command) -> anyhow::Result<ExitCode> {
 
 fn status(args: StatusArgs) -> anyhow::Result<ExitCode> {
     if let Some(host) = &args.host {
-        let target = Target { host: Some(host.clone()), connect: args.connect.clone() };
+        let target = Target { host: Some(host.clone()), connect: args.connect.clone(), tls: args.tls.clone() };
         return remote_status(&target, args.json);
     }
     let prefixes = match args.prefix {

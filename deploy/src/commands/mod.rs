@@ -1,6 +1,7 @@
 //! One module per CLI command.
 
 pub mod assign;
+pub mod certs;
 pub mod clock;
 pub mod plan;
 pub mod tree;

@@ -30,8 +30,13 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let manifest = Manifest::load(&args.manifest)?;
     manifest.check_kinds(crate::actors::KINDS)?;
+    // The fleet's manifests are read here too, so a bad one stops `up` instead of the gateway.
+    let access = flotilla_gateway::access::FleetAccess::load(&manifest)?;
     if args.check {
         println!("{}: host {}, {} children, {} bridges", args.manifest.display(), manifest.host, manifest.children.len(), manifest.bridges.len());
+        if let Some(access) = access {
+            println!("access control: {} hosts from the fleet's manifests", access.hosts());
+        }
         return Ok(ExitCode::SUCCESS);
     }
     let program = std::env::current_exe().context("cannot find the flotilla executable")?;
@@ -53,7 +58,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // computer (boats), so `--host` works from any computer on the link.
     let remote = manifest.link.as_ref().and_then(|link| {
         let endpoints = if link.role == LinkRole::Router { &link.listen } else { &link.connect };
-        let session = RemoteSession::open(&LinkConfig { role: LinkRole::Client, listen: vec![], connect: endpoints.clone() });
+        let session = RemoteSession::open(&LinkConfig::client(endpoints.clone(), link.tls.clone()));
         match session {
             Ok(session) => match control::server::serve_remote(&session, tree.clone(), identity.clone()) {
                 Ok(queryable) => Some((session, queryable)),

@@ -5,7 +5,7 @@ use std::os::unix::net::UnixStream;
 use std::time::Duration;
 
 use anyhow::{bail, Context as _};
-use flotilla_transports::remote::{LinkConfig, LinkRole, RemoteSession};
+use flotilla_transports::remote::{LinkConfig, RemoteSession};
 use zenoh::Wait;
 
 use super::protocol::{Reply, Request};
@@ -19,6 +19,8 @@ pub struct Target {
     /// zenoh endpoint to reach a host that does not run on this computer.
     #[arg(long, env = "FLOTILLA_CONNECT", default_value = "tcp/127.0.0.1:7447")]
     pub connect: String,
+    #[command(flatten)]
+    pub tls: crate::commands::certs::Identity,
 }
 
 /// Sends `request` and hands every reply to `each` until the server closes.
@@ -38,7 +40,7 @@ pub fn request(target: &Target, request: &Request, mut each: impl FnMut(Reply) -
         }
         None => {
             let host = target.host.as_deref().unwrap_or_default();
-            each(remote_request(&target.connect, host, request)?)
+            each(remote_request(target, host, request)?)
         }
     }
 }
@@ -63,8 +65,9 @@ fn local_host(target: &Target) -> anyhow::Result<Option<String>> {
     }
 }
 
-fn remote_request(connect: &str, host: &str, request: &Request) -> anyhow::Result<Reply> {
-    let link = LinkConfig { role: LinkRole::Client, listen: vec![], connect: vec![connect.to_owned()] };
+fn remote_request(target: &Target, host: &str, request: &Request) -> anyhow::Result<Reply> {
+    let connect = &target.connect;
+    let link = LinkConfig::client(vec![connect.to_owned()], target.tls.link_tls());
     let session = RemoteSession::open_within(&link, Duration::from_secs(3))
         .with_context(|| format!("host {host} has no control socket here and {connect} does not answer"))?;
     let replies = session

@@ -54,6 +54,8 @@ pub struct Fleet {
     pub default_occlusions: Vec<Occlusion>,
     /// ... unless there are to be none.
     pub no_occlusion: bool,
+    /// Mutual TLS and access control (`--secure`): see `secure.rs`.
+    pub secure: bool,
 }
 
 impl Fleet {
@@ -77,12 +79,14 @@ impl Fleet {
     }
 
     fn endpoint(&self) -> String {
-        format!("tcp/127.0.0.1:{}", self.port)
+        let scheme = if self.secure { "tls" } else { "tcp" };
+        format!("{scheme}/127.0.0.1:{}", self.port)
     }
 
     pub fn central_manifest(&self) -> String {
         let host = self.central_host();
-        let mut toml = header(&host, "router", "listen", &self.endpoint(), self.max_restarts());
+        let link = super::secure::central_link(self, &host);
+        let mut toml = header(&host, "router", "listen", &self.endpoint(), &link, self.max_restarts());
         child(&mut toml, "gateway", "gateway", &[]);
         let mut pool = vec![
             "--speed".to_owned(),
@@ -195,11 +199,13 @@ impl Fleet {
     }
 
     pub fn boat_manifest(&self, host: usize) -> String {
+        let link = super::secure::boat_link(self, &self.boat_host(host));
         let mut toml = header(
             &self.boat_host(host),
             "client",
             "connect",
             &self.endpoint(),
+            &link,
             self.max_restarts(),
         );
         child(&mut toml, "gateway", "gateway", &[]);
@@ -227,9 +233,9 @@ impl Fleet {
     }
 }
 
-fn header(host: &str, role: &str, endpoints: &str, endpoint: &str, max_restarts: u32) -> String {
+fn header(host: &str, role: &str, endpoints: &str, endpoint: &str, link: &str, max_restarts: u32) -> String {
     format!(
-        "host = {host:?}\nprefix = {host:?}\n\n[link]\nrole = {role:?}\n{endpoints} = [{endpoint:?}]\n\n\
+        "host = {host:?}\nprefix = {host:?}\n\n[link]\nrole = {role:?}\n{endpoints} = [{endpoint:?}]\n{link}\n\
          [root]\nstrategy = \"one_for_one\"\nmax_restarts = {max_restarts}\nwithin_s = {INTENSITY_WINDOW_S}\n"
     )
 }
@@ -281,6 +287,7 @@ mod tests {
             }],
             default_occlusions: Vec::new(),
             no_occlusion: false,
+            secure: false,
         }
     }
 

@@ -18,6 +18,7 @@ mod hosts;
 mod metrics;
 mod monitor;
 mod scenario;
+mod secure;
 pub mod station;
 mod svg;
 
@@ -102,6 +103,10 @@ pub struct Args {
     /// Still water: no current, wind gusts or waves in the pool.
     #[arg(long)]
     calm: bool,
+    /// Mutual TLS on every zenoh link, fresh certificates in the results folder's `certs`, and
+    /// the router's default-deny access control from the manifests.
+    #[arg(long)]
+    secure: bool,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -157,12 +162,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         occlusions: args.occlusions.clone(),
         default_occlusions: scenario.occlusions(),
         no_occlusion: args.no_occlusion,
+        secure: args.secure,
     };
+    if args.secure {
+        secure::issue_certificates(&out, &fleet)?;
+    }
     let mut manifests = vec![write_manifest(&out, "central", &fleet.central_manifest())?];
     for host in 0..fleet.boat_hosts() {
         manifests.push(write_manifest(
             &out,
-            &format!("boat-{host}"),
+            &secure::boat_manifest_name(host),
             &fleet.boat_manifest(host),
         )?);
     }

@@ -9,6 +9,11 @@
 //! role = "client"                      # router (central) | client (boat, camera) | peer
 //! connect = ["tcp/127.0.0.1:7447"]
 //! listen = []
+//! # Mutual TLS (then every endpoint is "tls/..."); paths are relative to this file:
+//! # tls = { ca = "certs/ca.crt", cert = "certs/boat-7.crt", key = "certs/boat-7.key" }
+//! # The other hosts' manifests: a router derives its access control from their bridges, and
+//! # every gateway accepts a frame only from a host these manifests let publish its topic.
+//! # fleet = ["central.toml", "boat-8.toml"]
 //!
 //! [root]                               # the root supervisor
 //! strategy = "one_for_one"             # one_for_one | one_for_all | rest_for_one
@@ -37,7 +42,7 @@
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
-use flotilla_transports::remote::{LinkConfig, LinkRole};
+use flotilla_transports::remote::{LinkConfig, LinkRole, LinkTls, TLS_SCHEME};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -154,6 +159,16 @@ struct RawLink {
     listen: Vec<String>,
     #[serde(default)]
     connect: Vec<String>,
+    tls: Option<Spanned<RawTls>>,
+    fleet: Option<Spanned<Vec<PathBuf>>>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTls {
+    ca: PathBuf,
+    cert: PathBuf,
+    key: PathBuf,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -216,6 +231,9 @@ pub struct Manifest {
     pub host: String,
     pub prefix: String,
     pub link: Option<LinkConfig>,
+    /// `[link] fleet`: the other hosts' manifests (resolved against this file's folder), whose
+    /// bridges say who may publish and subscribe what. `None` when not given.
+    pub fleet: Option<Vec<PathBuf>>,
     pub root: SupervisorSettings,
     /// In start order.
     pub children: Vec<Child>,
@@ -314,8 +332,66 @@ impl Manifest {
             }
             bridges.push(Bridge { topic: topic.clone(), direction: bridge.direction });
         }
-        let link = raw.link.map(|l| LinkConfig { role: l.role, listen: l.listen, connect: l.connect });
-        Ok(Self { path: path.to_owned(), host, prefix, link, root: raw.root, children, bridges })
+        let (link, fleet) = match raw.link {
+            Some(link) => {
+                let (link, fleet) = Self::link(path, text, link)?;
+                (Some(link), fleet)
+            }
+            None => (None, None),
+        };
+        Ok(Self { path: path.to_owned(), host, prefix, link, fleet, root: raw.root, children, bridges })
+    }
+
+    /// The `[link]` section, its TLS files and fleet manifests resolved against the manifest's
+    /// folder.
+    fn link(path: &Path, text: &str, raw: RawLink) -> Result<(LinkConfig, Option<Vec<PathBuf>>), ManifestError> {
+        let at = |span: std::ops::Range<usize>, field: &str, message: String| ManifestError {
+            file: path.to_owned(),
+            line: line_of(text, span.start),
+            field: field.to_owned(),
+            message,
+        };
+        let folder = path.parent().unwrap_or(Path::new(""));
+        let endpoints = || raw.listen.iter().chain(&raw.connect);
+        let tls = match &raw.tls {
+            Some(tls) => {
+                if let Some(endpoint) = endpoints().find(|e| !e.starts_with(TLS_SCHEME)) {
+                    return Err(at(
+                        tls.span(),
+                        "link.tls",
+                        format!("endpoint {endpoint:?} is not TLS: with certificates every endpoint is \"{TLS_SCHEME}<ip>:<port>\""),
+                    ));
+                }
+                let files = tls.get_ref();
+                Some(LinkTls { ca: folder.join(&files.ca), cert: folder.join(&files.cert), key: folder.join(&files.key) })
+            }
+            None => {
+                if let Some(endpoint) = endpoints().find(|e| e.starts_with(TLS_SCHEME)) {
+                    return Err(ManifestError {
+                        file: path.to_owned(),
+                        line: 0,
+                        field: "link".into(),
+                        message: format!("endpoint {endpoint:?} is TLS: name the certificates with `tls = {{ ca = ..., cert = ..., key = ... }}`"),
+                    });
+                }
+                None
+            }
+        };
+        let fleet = match &raw.fleet {
+            Some(fleet) if tls.is_none() => {
+                return Err(at(fleet.span(), "link.fleet", "access by host needs certificates that name the hosts: add `tls = { ... }`".into()))
+            }
+            Some(fleet) => Some(fleet.get_ref().iter().map(|p| folder.join(p)).collect()),
+            None if tls.is_some() && raw.role == LinkRole::Router => {
+                return Err(at(
+                    raw.tls.as_ref().map_or(0..0, |t| t.span()),
+                    "link.fleet",
+                    "a router with tls admits only the hosts whose manifests it lists: add `fleet = [\"boat.toml\", ...]`".into(),
+                ))
+            }
+            None => None,
+        };
+        Ok((LinkConfig { role: raw.role, listen: raw.listen, connect: raw.connect, tls }, fleet))
     }
 
     /// Checks every actor kind against those the binary carries.
@@ -389,6 +465,46 @@ mod tests {
     fn unknown_kind_is_rejected_by_check_kinds() {
         let m = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"warp-drive\"\n").unwrap();
         assert!(m.check_kinds(&["ticker"]).unwrap_err().message.contains("warp-drive"));
+    }
+
+    #[test]
+    fn tls_paths_and_fleet_manifests_are_relative_to_the_manifest() {
+        let m = Manifest::parse(
+            Path::new("/etc/fleet/central.toml"),
+            "host = \"c\"\n[link]\nrole = \"router\"\nlisten = [\"tls/127.0.0.1:7447\"]\n\
+             tls = { ca = \"certs/ca.crt\", cert = \"certs/c.crt\", key = \"/keys/c.key\" }\nfleet = [\"boat.toml\"]\n",
+        )
+        .unwrap();
+        let tls = m.link.unwrap().tls.unwrap();
+        assert_eq!(tls.ca, Path::new("/etc/fleet/certs/ca.crt"));
+        assert_eq!(tls.cert, Path::new("/etc/fleet/certs/c.crt"));
+        assert_eq!(tls.key, Path::new("/keys/c.key"));
+        assert_eq!(m.fleet.unwrap(), [Path::new("/etc/fleet/boat.toml")]);
+    }
+
+    #[test]
+    fn a_link_with_certificates_accepts_only_tls_endpoints() {
+        let e = parse(
+            "host = \"b\"\n[link]\nrole = \"client\"\nconnect = [\"tcp/127.0.0.1:7447\"]\n\
+             tls = { ca = \"ca.crt\", cert = \"b.crt\", key = \"b.key\" }\n",
+        )
+        .unwrap_err();
+        assert_eq!((e.line, e.field.as_str()), (5, "link.tls"));
+        assert!(e.message.contains("tcp/127.0.0.1:7447"), "{e}");
+        let e = parse("host = \"b\"\n[link]\nrole = \"client\"\nconnect = [\"tls/127.0.0.1:7447\"]\n").unwrap_err();
+        assert!(e.message.contains("name the certificates"), "{e}");
+    }
+
+    #[test]
+    fn a_tls_router_must_list_its_fleet_and_a_fleet_needs_tls() {
+        let e = parse(
+            "host = \"c\"\n[link]\nrole = \"router\"\nlisten = [\"tls/127.0.0.1:7447\"]\n\
+             tls = { ca = \"ca.crt\", cert = \"c.crt\", key = \"c.key\" }\n",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "link.fleet");
+        let e = parse("host = \"c\"\n[link]\nrole = \"router\"\nlisten = [\"tcp/127.0.0.1:7447\"]\nfleet = []\n").unwrap_err();
+        assert_eq!((e.line, e.field.as_str()), (5, "link.fleet"));
     }
 
     #[test]

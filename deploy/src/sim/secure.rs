@@ -1,0 +1,71 @@
+//! `flotilla sim --secure`: the simulated fleet with mutual TLS on every zenoh link and the
+//! router's default-deny access control, as a real fleet would run it.
+//!
+//! Fresh certificates go to the results folder's `certs` (a CA, one certificate per host whose
+//! common name is the host, and an `operator` one); the manifests name them relative to
+//! themselves, so `flotilla up` runs the same files. Central's manifest lists every boat's
+//! (`[link] fleet`), from whose bridges its gateway derives the access control; each boat's lists
+//! central's, so it accepts frames on its topics only from central.
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use flotilla_gateway::access::OPERATOR;
+
+use super::hosts::Fleet;
+use crate::commands::certs;
+
+/// Days the simulation's certificates are valid for: a run, with margin.
+const DAYS: u32 = 7;
+/// Where the certificates go in the results folder, and how a manifest there reaches them.
+const CERTS: &str = "certs";
+const FROM_MANIFESTS: &str = "../certs";
+
+/// The file stem of boat host `host`'s manifest (central's is `central`).
+pub fn boat_manifest_name(host: usize) -> String {
+    format!("boat-{host}")
+}
+
+/// A fresh CA and the certificates of central (also valid for its loopback address), every boat
+/// host and the operator, in `out/certs`.
+pub fn issue_certificates(out: &Path, fleet: &Fleet) -> anyhow::Result<()> {
+    let dir = out.join(CERTS);
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir)
+            .with_context(|| format!("cannot remove the old {}", dir.display()))?;
+    }
+    certs::init(&dir, DAYS)?;
+    certs::issue(&dir, &fleet.central_host(), &["127.0.0.1".to_owned()], DAYS)?;
+    for host in 0..fleet.boat_hosts() {
+        certs::issue(&dir, &fleet.boat_host(host), &[], DAYS)?;
+    }
+    certs::issue(&dir, OPERATOR, &[], DAYS)?;
+    Ok(())
+}
+
+/// The `[link]` lines of central's manifest beyond role and endpoint: its certificates and the
+/// boats' manifests; nothing when the fleet is not secure.
+pub fn central_link(fleet: &Fleet, host: &str) -> String {
+    let boats: Vec<String> = (0..fleet.boat_hosts())
+        .map(|h| format!("{}.toml", boat_manifest_name(h)))
+        .collect();
+    link(fleet, host, &boats)
+}
+
+/// The `[link]` lines of a boat host's manifest: its certificates and central's manifest.
+pub fn boat_link(fleet: &Fleet, host: &str) -> String {
+    link(fleet, host, &["central.toml".to_owned()])
+}
+
+fn link(fleet: &Fleet, host: &str, others: &[String]) -> String {
+    if !fleet.secure {
+        return String::new();
+    }
+    let file = |name: &str| format!("{FROM_MANIFESTS}/{name}");
+    format!(
+        "tls = {{ ca = {:?}, cert = {:?}, key = {:?} }}\nfleet = {others:?}\n",
+        file("ca.crt"),
+        file(&format!("{host}.crt")),
+        file(&format!("{host}.key")),
+    )
+}
