@@ -112,7 +112,8 @@ fn malformed_frames_off_the_wire_are_counted_and_dropped() {
         tls: None,
     })
     .expect("test session");
-    let publisher = session.publisher(&format!("flotilla/topic/{}", link.topic)).expect("publisher");
+    let key = flotilla_gateway::frame::wire_key("rogue", &link.topic);
+    let publisher = session.publisher(&key).expect("publisher");
     std::thread::sleep(Duration::from_millis(500));
     for garbage in [&[0xffu8; 3][..], &[1, 200, 200, 200, 200, 200][..], &[]] {
         publisher.put(garbage).expect("put");
