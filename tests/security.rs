@@ -493,3 +493,77 @@ fn a_boat_certificate_cannot_command_another_boat_use_its_control_hear_everythin
     assert!(ok && out.contains(&b_host), "central's status of B: {out}");
     drop(everything);
 }
+
+#[test]
+fn a_secure_simulation_links_every_host_over_tls_with_fresh_certificates() {
+    let _one = ONE_FLEET
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    let out = std::env::temp_dir().join(unique("secure-sim-"));
+    let _scratch = Scratch(out.clone());
+    let args = [
+        "--scenario",
+        "free10",
+        "--boats",
+        "2",
+        "--secure",
+        "--sim-seconds",
+        "4",
+        "--timeout",
+        "120",
+    ];
+    let run = support::sim(&args, &out);
+    assert!(run.summary["boats"] == 2, "{}\n{}", run.summary, run.stderr);
+    let central = std::fs::read_to_string(out.join("manifests/central.toml")).unwrap();
+    assert!(central.contains("listen = [\"tls/127.0.0.1:"), "{central}");
+    assert!(
+        central.contains("fleet = [\"boat-0.toml\", \"boat-1.toml\"]"),
+        "{central}"
+    );
+    let keys: Vec<_> = std::fs::read_dir(out.join("certs"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().extension().is_some_and(|x| x == "key"))
+        .collect();
+    assert_eq!(keys.len(), 5, "the CA, central, two boats and the operator");
+    for key in keys {
+        use std::os::unix::fs::PermissionsExt as _;
+        assert_eq!(
+            key.metadata().unwrap().permissions().mode() & 0o777,
+            0o600,
+            "{:?}",
+            key.path()
+        );
+    }
+    // Every gateway forwarded in both directions: the boats' actuation reached central and
+    // central's poses and plans reached the boats, all over TLS, none refused.
+    let hosts: Vec<_> = std::fs::read_dir(out.join("logs"))
+        .unwrap()
+        .flatten()
+        .collect();
+    assert_eq!(hosts.len(), 3, "central and two boat hosts");
+    for host in hosts {
+        let log = std::fs::read_to_string(host.path().join("gateway.log")).unwrap_or_default();
+        let last = log
+            .lines()
+            .rfind(|l| l.contains(" forwarded "))
+            .unwrap_or_default()
+            .to_owned();
+        let count = |field: &str| {
+            last.split_whitespace()
+                .find_map(|w| w.strip_prefix(field))
+                .and_then(|n| n.parse::<u64>().ok())
+                .unwrap_or(0)
+        };
+        assert!(
+            count("out=") > 0 && count("in=") > 0,
+            "{:?}: {last}",
+            host.path()
+        );
+        assert_eq!(
+            count("forged=") + count("malformed=") + count("oversized="),
+            0,
+            "{last}"
+        );
+    }
+}

@@ -32,6 +32,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     manifest.check_kinds(crate::actors::KINDS)?;
     // The fleet's manifests are read here too, so a bad one stops `up` instead of the gateway.
     let access = flotilla_gateway::access::FleetAccess::load(&manifest)?;
+    if let Some(tls) = manifest.link.as_ref().and_then(|link| link.tls.as_ref()) {
+        for path in [&tls.ca, &tls.cert, &tls.key] {
+            anyhow::ensure!(path.is_file(), "{}: [link] tls names {}, which is not a readable file", args.manifest.display(), path.display());
+        }
+    }
     if args.check {
         println!("{}: host {}, {} children, {} bridges", args.manifest.display(), manifest.host, manifest.children.len(), manifest.bridges.len());
         if let Some(access) = access {
