@@ -308,3 +308,35 @@ impl RemoteSubscriber {
         &self.key
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tls() -> LinkTls {
+        LinkTls { ca: "ca.crt".into(), cert: "h.crt".into(), key: "h.key".into() }
+    }
+
+    #[test]
+    fn a_link_with_certificates_refuses_a_plain_tcp_endpoint_before_dialling() {
+        let link = LinkConfig::client(vec!["tcp/127.0.0.1:1".into()], Some(tls()));
+        let e = RemoteSession::open_within(&link, Duration::from_millis(10)).err().unwrap();
+        assert!(matches!(&e, OpenSessionError::Config { key: "endpoints", .. }), "{e}");
+    }
+
+    #[test]
+    fn a_tls_endpoint_without_certificates_or_with_missing_files_is_a_clear_error() {
+        let link = LinkConfig::client(vec!["tls/127.0.0.1:1".into()], None);
+        assert!(RemoteSession::open_within(&link, Duration::from_millis(10)).err().unwrap().to_string().contains("no certificates"));
+        let link = LinkConfig::client(vec!["tls/127.0.0.1:1".into()], Some(tls()));
+        let e = RemoteSession::open_within(&link, Duration::from_millis(10)).err().unwrap();
+        assert!(e.to_string().contains("ca.crt is not a readable file"), "{e}");
+    }
+
+    #[test]
+    fn access_control_needs_certificates() {
+        let link = LinkConfig { role: LinkRole::Router, listen: vec!["tcp/127.0.0.1:1".into()], connect: vec![], tls: None };
+        let e = RemoteSession::open_guarded(&link, &AccessPolicy::default()).err().unwrap();
+        assert!(matches!(e, OpenSessionError::Config { key: "access_control", .. }));
+    }
+}

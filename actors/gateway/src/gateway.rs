@@ -259,11 +259,14 @@ impl Inbound {
         }
         let frame = Frame::decode(bytes)?;
         let keyed = origin_of(key).unwrap_or_default();
+        if frame.origin_host == self.host && keyed == self.host {
+            return Ok(None);
+        }
         let allowed = self.access.as_ref().is_none_or(|a| a.may_publish(&frame.origin_host, &self.topic));
         if keyed != frame.origin_host || !allowed {
             return Err(Refusal::Forged { claimed: frame.origin_host, keyed: keyed.to_owned() });
         }
-        Ok((frame.origin_host != self.host).then_some(frame))
+        Ok(Some(frame))
     }
 }
 
