@@ -10,13 +10,13 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use crate::access::AccessPolicy;
-
 use zenoh::handlers::FifoChannelHandler;
 pub use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher as ZenohPublisher, Subscriber as ZenohSubscriber};
 use zenoh::sample::Sample;
 use zenoh::{Session, Wait};
+
+use crate::access::AccessPolicy;
 
 /// How a host takes part in the zenoh network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
