@@ -89,7 +89,9 @@ fn secure_fleet() -> SecureFleet {
             tls_table(&certs, host)
         )
     };
-    let gateway = "[[child]]\nname = \"gateway\"\nactor = \"gateway\"\n";
+    // A gateway beats only once it has linked up, and a TLS handshake between debug builds on a
+    // busy 2-core machine can outlast the default 2 s deadline (as in `flotilla sim`).
+    let gateway = "[[child]]\nname = \"gateway\"\nactor = \"gateway\"\nheartbeat_ms = 10000\n";
     let a_body = format!(
         "{}{gateway}[[child]]\nname = \"ticker\"\nactor = \"ticker\"\nargs = [\"--period-ms\", \"100\", \"--report-topic\", \"{report}\"]\n\
          [[bridge]]\ntopic = \"{report}\"\ndirection = \"out\"\n[[bridge]]\ntopic = \"{plan_a}\"\ndirection = \"in\"\n",
@@ -136,17 +138,28 @@ fn secure_fleet() -> SecureFleet {
     };
     let a_host = fleet.a.host.clone();
     let central_host = fleet.central.host.clone();
+    let started = Instant::now();
+    while reports_from(&fleet.central, "listener", &a_host) < 3
+        || reports_from(&fleet.b, "listener", &central_host) < 3
+    {
+        assert!(
+            started.elapsed() < SECS(90),
+            "the secured fleet did not link up in 90 s\ncentral gateway:\n{}\nA gateway:\n{}\nB gateway:\n{}",
+            fleet.central.log("gateway"),
+            fleet.a.log("gateway"),
+            fleet.b.log("gateway")
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
     fleet
-        .central
-        .wait_for(SECS(60), "boat A's reports at central", |t| {
-            reports_from(t, "listener", &a_host) >= 3
-        });
-    fleet
-        .b
-        .wait_for(SECS(60), "central's commands at boat B", |t| {
-            reports_from(t, "listener", &central_host) >= 3
-        });
-    fleet
+}
+
+/// Whether the gateway log of `tree` counts at least one `field` (`forged=`, ...).
+fn counted(tree: &Tree, field: &str) -> bool {
+    tree.log("gateway")
+        .split_whitespace()
+        .filter_map(|w| w.strip_prefix(field))
+        .any(|n| n.parse::<u64>().is_ok_and(|n| n > 0))
 }
 
 fn reports_from(tree: &Tree, listener: &str, host: &str) -> usize {
@@ -365,22 +378,22 @@ fn a_boat_certificate_cannot_command_another_boat_use_its_control_hear_everythin
         .declare_subscriber("flotilla/**")
         .wait()
         .unwrap();
-    // Commands to boat B, under A's name and under central's.
-    let forged_commands = [
-        wire_key(&a_host, &fleet.plan_b),
-        wire_key(&central_host, &fleet.plan_b),
-    ];
+    // Commands to boat B under A's name, central's and a host the fleet does not have.
+    let ghost = "boat-99".to_owned();
+    let forged_commands =
+        [&a_host, &central_host, &ghost].map(|origin| (wire_key(origin, &fleet.plan_b), origin));
     // Another host's liveliness, and an actor of another host that does not exist.
     let _tokens: Vec<_> = [
         format!("flotilla/alive/{central_host}/actor/impostor"),
         format!("flotilla/alive/{b_host}/actor/impostor"),
+        format!("flotilla/alive/{ghost}"),
     ]
     .into_iter()
     .map(|key| rogue.liveliness().declare_token(key).wait().unwrap())
     .collect();
     let started = Instant::now();
     while started.elapsed() < SECS(3) {
-        for (key, origin) in forged_commands.iter().zip([&a_host, &central_host]) {
+        for (key, origin) in &forged_commands {
             rogue
                 .put(key, forged_frame(origin, "FORGED-COMMAND"))
                 .wait()
@@ -452,29 +465,33 @@ fn a_boat_certificate_cannot_command_another_boat_use_its_control_hear_everythin
         "{alive:?}"
     );
     assert!(
-        !alive.iter().any(|k| k.ends_with("/impostor")),
+        !alive
+            .iter()
+            .any(|k| k.ends_with("/impostor") || k.contains(&ghost)),
         "a claimed token is visible: {alive:?}"
     );
 
     // A frame on A's own key that claims another origin, and one over the size limit, reach
     // central's gateway and are refused there, counted.
     let own_key = wire_key(&a_host, &fleet.report);
-    rogue
-        .put(&own_key, forged_frame(&b_host, "FORGED-ORIGIN"))
-        .wait()
-        .unwrap();
-    rogue
-        .put(&own_key, vec![0u8; (1 << 20) + 1])
-        .wait()
-        .unwrap();
-    fleet.central.wait_for(
-        SECS(20),
-        "the forged and the oversized frame counted",
-        |t| {
-            let log = t.log("gateway");
-            log.contains("forged=1") && log.contains("oversized=1")
-        },
-    );
+    // Sent again each second until counted: a busy machine may drop a sample.
+    let started = Instant::now();
+    while !(counted(&fleet.central, "forged=") && counted(&fleet.central, "oversized=")) {
+        assert!(
+            started.elapsed() < SECS(30),
+            "the forged and the oversized frame were not counted; central gateway:\n{}",
+            fleet.central.log("gateway")
+        );
+        rogue
+            .put(&own_key, forged_frame(&b_host, "FORGED-ORIGIN"))
+            .wait()
+            .unwrap();
+        rogue
+            .put(&own_key, vec![0u8; (1 << 20) + 1])
+            .wait()
+            .unwrap();
+        std::thread::sleep(SECS(1));
+    }
     assert!(!fleet.central.log("listener").contains("host=FORGED-ORIGIN"));
 
     // The positive controls: central still commands B, the operator may kill through B's control.
@@ -508,7 +525,7 @@ fn a_secure_simulation_links_every_host_over_tls_with_fresh_certificates() {
         "2",
         "--secure",
         "--sim-seconds",
-        "4",
+        "10",
         "--timeout",
         "120",
     ];
@@ -557,8 +574,9 @@ fn a_secure_simulation_links_every_host_over_tls_with_fresh_certificates() {
         };
         assert!(
             count("out=") > 0 && count("in=") > 0,
-            "{:?}: {last}",
-            host.path()
+            "{:?}: {last}\ngateway log:\n{log}\nsim stderr:\n{}",
+            host.path(),
+            run.stderr
         );
         assert_eq!(
             count("forged=") + count("malformed=") + count("oversized="),
