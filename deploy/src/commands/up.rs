@@ -40,7 +40,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.check {
         println!("{}: host {}, {} children, {} bridges", args.manifest.display(), manifest.host, manifest.children.len(), manifest.bridges.len());
         if let Some(access) = access {
-            println!("access control: {} hosts from the fleet's manifests", access.hosts());
+            match manifest.link.as_ref().map(|link| link.role) {
+                Some(LinkRole::Router) => println!("access control: {} hosts from the fleet's manifests", access.hosts()),
+                _ => println!("frames accepted only from what {} hosts' manifests bridge out", access.hosts()),
+            }
         }
         return Ok(ExitCode::SUCCESS);
     }
