@@ -224,6 +224,7 @@ impl Actor for Coordinator {
                 self.repeat_plans();
             }
             self.report(true);
+            self.diagnose();
             return Ok(Flow::Continue);
         }
         while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {

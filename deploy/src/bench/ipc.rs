@@ -298,11 +298,13 @@ fn zenoh_tcp(rounds: usize) -> anyhow::Result<Vec<u64>> {
         role: LinkRole::Peer,
         listen: vec![endpoint.clone()],
         connect: vec![],
+        tls: None,
     })?;
     let client = RemoteSession::open(&LinkConfig {
         role: LinkRole::Peer,
         listen: vec![],
         connect: vec![endpoint],
+        tls: None,
     })?;
     let key = format!("flotilla/bench/{}", std::process::id());
     let server_in = server.subscriber(&format!("{key}/ping"))?;

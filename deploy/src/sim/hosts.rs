@@ -57,6 +57,8 @@ pub struct Fleet {
     pub default_occlusions: Vec<Occlusion>,
     /// ... unless there are to be none.
     pub no_occlusion: bool,
+    /// Mutual TLS and access control (`--secure`): see `secure.rs`.
+    pub secure: bool,
 }
 
 impl Fleet {
@@ -80,16 +82,19 @@ impl Fleet {
     }
 
     fn endpoint(&self) -> String {
-        format!("tcp/127.0.0.1:{}", self.port)
+        let scheme = if self.secure { "tls" } else { "tcp" };
+        format!("{scheme}/127.0.0.1:{}", self.port)
     }
 
     pub fn central_manifest(&self) -> String {
         let host = self.central_host();
+        let link = super::secure::central_link(self, &host);
         let mut toml = header(
             &host,
             "router",
             "listen",
             &self.endpoint(),
+            &link,
             self.max_restarts(),
         );
         child(&mut toml, "gateway", "gateway", &[]);
@@ -212,11 +217,13 @@ impl Fleet {
     }
 
     pub fn boat_manifest(&self, host: usize) -> String {
+        let link = super::secure::boat_link(self, &self.boat_host(host));
         let mut toml = header(
             &self.boat_host(host),
             "client",
             "connect",
             &self.endpoint(),
+            &link,
             self.max_restarts(),
         );
         child(&mut toml, "gateway", "gateway", &[]);
@@ -248,9 +255,16 @@ impl Fleet {
     }
 }
 
-fn header(host: &str, role: &str, endpoints: &str, endpoint: &str, max_restarts: u32) -> String {
+fn header(
+    host: &str,
+    role: &str,
+    endpoints: &str,
+    endpoint: &str,
+    link: &str,
+    max_restarts: u32,
+) -> String {
     format!(
-        "host = {host:?}\nprefix = {host:?}\n\n[link]\nrole = {role:?}\n{endpoints} = [{endpoint:?}]\n\n\
+        "host = {host:?}\nprefix = {host:?}\n\n[link]\nrole = {role:?}\n{endpoints} = [{endpoint:?}]\n{link}\n\
          [root]\nstrategy = \"one_for_one\"\nmax_restarts = {max_restarts}\nwithin_s = {INTENSITY_WINDOW_S}\n"
     )
 }
@@ -302,6 +316,7 @@ mod tests {
             }],
             default_occlusions: Vec::new(),
             no_occlusion: false,
+            secure: false,
         }
     }
 

@@ -20,6 +20,7 @@ mod metrics;
 mod monitor;
 mod pull;
 mod scenario;
+mod secure;
 mod stall;
 pub mod station;
 mod svg;
@@ -114,6 +115,10 @@ pub struct Args {
     /// to its home); the run ends when it is filled again. Repeat per pull.
     #[arg(long = "pull")]
     pulls: Vec<pull::PullSpec>,
+    /// Mutual TLS on every zenoh link, fresh certificates in the results folder's `certs`, and
+    /// the router's default-deny access control from the manifests.
+    #[arg(long)]
+    secure: bool,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -174,12 +179,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         occlusions: args.occlusions.clone(),
         default_occlusions: scenario.occlusions(),
         no_occlusion: args.no_occlusion,
+        secure: args.secure,
     };
+    if args.secure {
+        secure::issue_certificates(&out, &fleet)?;
+    }
     let mut manifests = vec![write_manifest(&out, "central", &fleet.central_manifest())?];
     for host in 0..fleet.boat_hosts() {
         manifests.push(write_manifest(
             &out,
-            &format!("boat-{host}"),
+            &secure::boat_manifest_name(host),
             &fleet.boat_manifest(host),
         )?);
     }
