@@ -50,6 +50,8 @@ pub struct Pulls {
     pending: Vec<PullSpec>,
     complete_at_s: Option<f64>,
     performed: usize,
+    /// A pull was asked for and the structure has not been seen incomplete since.
+    unseen: bool,
 }
 
 impl Pulls {
@@ -58,6 +60,7 @@ impl Pulls {
             pending: specs.to_vec(),
             complete_at_s: None,
             performed: 0,
+            unseen: false,
         }
     }
 
@@ -66,6 +69,9 @@ impl Pulls {
         if complete && self.complete_at_s.is_none() {
             self.complete_at_s = Some(time_s);
         }
+        if !complete {
+            self.unseen = false;
+        }
         let Some(at) = self.complete_at_s else {
             return Vec::new();
         };
@@ -73,12 +79,13 @@ impl Pulls {
             self.pending.iter().partition(|p| time_s >= at + p.delay_s);
         self.pending = later;
         self.performed += due.len();
+        self.unseen |= !due.is_empty();
         due.into_iter().map(|p| p.site).collect()
     }
 
-    /// Whether every pull has been made.
+    /// Whether every pull has been made and its effect seen: the structure incomplete since.
     pub fn all_made(&self) -> bool {
-        self.pending.is_empty()
+        self.pending.is_empty() && !self.unseen
     }
 
     pub fn performed(&self) -> usize {
@@ -125,9 +132,15 @@ mod tests {
         ]);
         assert!(pulls.due(100.0, false).is_empty());
         assert!(pulls.due(101.0, true).is_empty());
-        assert_eq!(pulls.due(106.0, false), [1]);
+        assert_eq!(pulls.due(106.0, true), [1]);
         assert!(!pulls.all_made());
-        assert_eq!(pulls.due(111.0, false), [2]);
+        assert_eq!(pulls.due(111.0, true), [2]);
+        assert!(
+            !pulls.all_made(),
+            "not before the structure was seen incomplete"
+        );
+        assert!(pulls.due(111.5, true).is_empty() && !pulls.all_made());
+        assert!(pulls.due(112.0, false).is_empty());
         assert!(pulls.all_made() && pulls.performed() == 2);
     }
 }
