@@ -46,6 +46,8 @@ enum Command {
     Bench(bench::Command),
     /// The whole fleet simulated on this machine as supervised actor processes.
     Sim(sim::Args),
+    /// An assembled structure's linear response to regular waves: RAOs and connection loads.
+    Waves(commands::waves::Args),
 }
 
 fn main() -> ExitCode {
@@ -66,6 +68,7 @@ fn main() -> ExitCode {
         Command::Clock(command) => commands::clock::run(command),
         Command::Bench(command) => bench::run(command),
         Command::Sim(args) => sim::run(args),
+        Command::Waves(args) => commands::waves::run(args),
     };
     match result {
         Ok(code) => code,

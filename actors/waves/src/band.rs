@@ -122,12 +122,13 @@ impl BandMatrix {
                 if factor == C::new(0.0, 0.0) {
                     continue;
                 }
-                let row_r = self.index(r, k);
-                // Columns k+1..=last_col of rows k and r are contiguous in both.
+                // Columns k+1..=last_col of rows k and r are contiguous in both, and row r's
+                // lie after row k's.
                 let count = last_col - k;
-                for offset in 1..=count {
-                    let upper = self.data[row_k + offset];
-                    self.data[row_r + offset] -= factor * upper;
+                let (before, after) = self.data.split_at_mut(at);
+                let upper = &before[row_k + 1..row_k + 1 + count];
+                for (lower, &upper) in after[1..=count].iter_mut().zip(upper) {
+                    *lower -= factor * upper;
                 }
             }
         }

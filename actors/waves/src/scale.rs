@@ -132,9 +132,18 @@ impl Scale {
         }
     }
 
-    /// The joint stiffness of `setting` at this scale.
+    /// The joint stiffness of `setting` at this scale, with this scale's bumper.
     pub fn joint_stiffness(self, setting: StiffnessSetting) -> Result<JointStiffness, BumperError> {
-        let bumper = self.bumper();
+        self.joint_stiffness_with(&self.bumper(), setting)
+    }
+
+    /// The joint stiffness of `setting` with `bumper` (for instance without docking geometry)
+    /// on this scale's modules.
+    pub fn joint_stiffness_with(
+        self,
+        bumper: &Bumper,
+        setting: StiffnessSetting,
+    ) -> Result<JointStiffness, BumperError> {
         match setting {
             StiffnessSetting::Tension(fraction) => bumper.at_tension(fraction),
             StiffnessSetting::RollPerJoint(roll) => {

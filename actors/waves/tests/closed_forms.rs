@@ -382,3 +382,55 @@ fn a_rigid_rafts_bending_moment_in_beam_seas_matches_the_distributed_load_closed
     );
     eprintln!("middle line: model {on_middle:.0} N m, closed form {expected:.0} N m");
 }
+
+#[test]
+fn a_long_compliant_chain_bends_like_a_beam_on_an_elastic_foundation() {
+    // A column of 200 pool modules docked along their whole length, waves travelling along it:
+    // far from its ends it is a beam of EI = k_r B on the water's foundation rho g L, and
+    // w = rho g L a s / (rho g L - omega^2 mu + i omega beta + EI (1 + i eta) k^4),
+    // M = EI (1 + i eta) k^2 w.
+    let scale = Scale::Pool;
+    let params = scale.module();
+    let (l, b) = (params.length_m, params.width_m);
+    let wavelength = 20.0 * b;
+    let k = 2.0 * PI / wavelength;
+    let rho_g_l = params.water_density * GRAVITY * l;
+    // The joint stiffness that makes bending carry as much as the foundation.
+    let roll_per_joint = rho_g_l / (b * k.powi(4));
+    let model = model(
+        &"[]\n".repeat(200),
+        scale,
+        // A full-length overlap is twice a brick joint.
+        StiffnessSetting::RollPerJoint(roll_per_joint / 2.0),
+    );
+    let (total_shear, roll) = model.springs()[0].totals();
+    assert!((roll - roll_per_joint).abs() < 1e-6 * roll_per_joint);
+    assert!(total_shear > 1e3 * rho_g_l * b, "nearly shear-rigid joints");
+    let wave = Wave::new(period_of_wavelength(wavelength).unwrap(), 0.01, 90.0).unwrap();
+    let response = model.response(&wave).unwrap();
+    let m = model.module_matrices();
+    let omega = wave.omega();
+    let eta = model.springs()[0].loss_factor;
+    let ei = C::new(roll_per_joint * b, roll_per_joint * b * eta);
+    let s = (-k * params.draft_m()).exp();
+    let foundation = C::new(
+        rho_g_l - omega * omega * (m.mass[0] + m.added_mass[0]) / b,
+        omega * m.damping[0] / b,
+    );
+    let w = rho_g_l * s / (foundation + ei * k.powi(4));
+    let moment = (ei * k * k * w).norm() * wave.amplitude_m();
+    let middle = 100;
+    let heave = response.modules[middle].heave_rao;
+    assert!(
+        (heave / w.norm() - 1.0).abs() < 0.05,
+        "heave {heave} vs {}",
+        w.norm()
+    );
+    let joint_moment = response.joints[middle].moment_nm;
+    assert!(
+        (joint_moment / moment - 1.0).abs() < 0.05,
+        "moment {joint_moment} vs {moment}"
+    );
+    // Bending halves the heave of a free module here: the joints matter.
+    assert!(heave < 0.7 * (rho_g_l * s / foundation).norm());
+}

@@ -11,6 +11,7 @@ mod latency;
 mod plan;
 mod pool;
 mod restart;
+mod waves;
 
 #[derive(Subcommand)]
 pub enum Command {
@@ -26,6 +27,8 @@ pub enum Command {
     Clock(clock::Args),
     /// Pool physics step cost per boat, and localization RMSE (Kalman against low-pass).
     Pool(pool::Args),
+    /// Wave response of a 1,000-module raft across 50 frequencies: band LU against dense LU.
+    Waves(waves::Args),
 }
 
 pub fn run(command: Command) -> anyhow::Result<ExitCode> {
@@ -36,5 +39,6 @@ pub fn run(command: Command) -> anyhow::Result<ExitCode> {
         Command::Assign(args) => assign::run(args),
         Command::Clock(args) => clock::run(args),
         Command::Pool(args) => pool::run(args),
+        Command::Waves(args) => waves::run(args),
     }
 }

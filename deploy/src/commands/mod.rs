@@ -5,3 +5,4 @@ pub mod clock;
 pub mod plan;
 pub mod tree;
 pub mod up;
+pub mod waves;
