@@ -8,8 +8,11 @@ use std::collections::VecDeque;
 /// gives (the largest `|position[a] - position[b]|` over edges).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Ordering {
+    /// Old index of each new position.
     pub order: Vec<usize>,
+    /// New position of each old index.
     pub position: Vec<usize>,
+    /// Largest distance between joined nodes in the new numbering.
     pub bandwidth: usize,
 }
 

@@ -27,6 +27,7 @@ pub struct ModuleRao {
 /// The structure's response to one wave.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Response {
+    /// The wave solved for.
     pub wave: Wave,
     /// Deep-water wavelength (m).
     pub wavelength_m: f64,

@@ -65,7 +65,9 @@ pub enum Scale {
 /// top of sea state 3, taken as a regular wave) and 88 m length at full scale; Froude-scaled.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReferenceSea {
+    /// Crest-to-trough height (m).
     pub height_m: f64,
+    /// Deep-water wavelength (m).
     pub wavelength_m: f64,
 }
 

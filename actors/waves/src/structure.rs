@@ -21,12 +21,15 @@ pub enum End {
 /// along `x_from..x_to` (the overlap of the two) at `y`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Joint {
+    /// The piece whose north (male) side is docked.
     pub south: End,
+    /// The piece whose south (female) side is docked.
     pub north: End,
     /// Latitude of the joint line (m).
     pub y: f64,
-    /// The overlap along x (m).
+    /// Western end of the overlap along x (m).
     pub x_from: f64,
+    /// Eastern end of the overlap along x (m).
     pub x_to: f64,
 }
 

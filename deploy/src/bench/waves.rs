@@ -23,8 +23,9 @@ pub struct Args {
     /// Frequencies solved by the band LU.
     #[arg(long, default_value_t = 50)]
     frequencies: usize,
-    /// Of those, how many the dense LU solves too (0: no baseline).
-    #[arg(long, default_value_t = 2)]
+    /// Of those, how many the dense LU solves too (0: no baseline; about a minute each at
+    /// 1,000 modules).
+    #[arg(long, default_value_t = 1)]
     dense_frequencies: usize,
     /// Print one JSON object as the last line.
     #[arg(long)]
