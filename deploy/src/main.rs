@@ -49,6 +49,8 @@ enum Command {
     /// A fleet's certificates for mutual TLS: a CA, and one key and certificate per host.
     #[command(subcommand)]
     Certs(commands::certs::Command),
+    /// An assembled structure's linear response to regular waves: RAOs and connection loads.
+    Waves(commands::waves::Args),
 }
 
 fn main() -> ExitCode {
@@ -70,6 +72,7 @@ fn main() -> ExitCode {
         Command::Bench(command) => bench::run(command),
         Command::Sim(args) => sim::run(args),
         Command::Certs(command) => commands::certs::run(command),
+        Command::Waves(args) => commands::waves::run(args),
     };
     match result {
         Ok(code) => code,
