@@ -15,6 +15,16 @@ pub enum StartError {
     InvalidName { name: String, reason: &'static str },
     #[error("worker `{0}` has a zero heartbeat deadline")]
     ZeroHeartbeat(String),
+    #[error("supervisor `{0}` is nested more than {max} deep", max = crate::tree::MAX_DEPTH)]
+    TooDeep(String),
+    #[error("`{node}`: {field} = {value:?} is out of range [{min:?}, {max:?}]")]
+    OutOfRange {
+        node: String,
+        field: &'static str,
+        value: std::time::Duration,
+        min: std::time::Duration,
+        max: std::time::Duration,
+    },
     #[error("cannot create the log directory {path}: {source}")]
     LogDir { path: PathBuf, source: io::Error },
     #[error("cannot open the log file {path}: {source}")]

@@ -85,6 +85,8 @@ pub use event::SupervisorEvent;
 pub use exit::{ExitReason, GiveUp};
 pub use handle::{Supervisor, SupervisorHandle, SupervisorOptions};
 pub use hooks::{ChildHooks, NoHooks};
+pub use logs::FOLLOW_QUEUE_LINES;
+pub use tree::{MAX_DEPTH, MAX_DURATION};
 pub use process::HEARTBEAT_FD_ENV;
 pub use spec::{Backoff, ChildSpec, Intensity, RestartType, Strategy, SupervisorSpec, WorkerSpec};
 pub use status::{NodeKind, NodeState, NodeStatus, TreeStatus};

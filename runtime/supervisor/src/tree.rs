@@ -4,7 +4,7 @@
 use std::collections::HashSet;
 use std::fs::File;
 use std::path::Path;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::backoff::BackoffState;
 use crate::error::StartError;
@@ -299,6 +299,14 @@ fn node_state(node: &Node, now: Instant) -> NodeState {
     })
 }
 
+/// Supervisors nested deeper than this are refused: the tree is built and stopped recursively,
+/// and no real deployment needs more.
+pub const MAX_DEPTH: usize = 32;
+
+/// The longest duration a spec may carry: deadlines are `Instant::now() + duration`, which
+/// panics on overflow, and a month is longer than any sane timeout.
+pub const MAX_DURATION: Duration = Duration::from_secs(30 * 24 * 3600);
+
 fn validate(root: &SupervisorSpec) -> Result<(), StartError> {
     let mut seen = HashSet::new();
     let mut check_name = |name: &str| -> Result<(), StartError> {
@@ -317,9 +325,19 @@ fn validate(root: &SupervisorSpec) -> Result<(), StartError> {
         }
         Ok(())
     };
-    let mut pending = vec![root];
+    let mut pending = vec![(root, 1)];
     check_name(&root.name)?;
-    while let Some(supervisor) = pending.pop() {
+    while let Some((supervisor, depth)) = pending.pop() {
+        if depth > MAX_DEPTH {
+            return Err(StartError::TooDeep(supervisor.name.clone()));
+        }
+        let within = supervisor.intensity.within;
+        check_duration(
+            &supervisor.name,
+            "intensity.within",
+            within,
+            Duration::from_millis(1),
+        )?;
         for child in &supervisor.children {
             check_name(child.name())?;
             match child {
@@ -327,10 +345,51 @@ fn validate(root: &SupervisorSpec) -> Result<(), StartError> {
                     if worker.heartbeat.is_some_and(|deadline| deadline.is_zero()) {
                         return Err(StartError::ZeroHeartbeat(worker.name.clone()));
                     }
+                    let name = &worker.name;
+                    if let Some(deadline) = worker.heartbeat {
+                        check_duration(name, "heartbeat", deadline, Duration::ZERO)?;
+                    }
+                    check_duration(
+                        name,
+                        "shutdown_timeout",
+                        worker.shutdown_timeout,
+                        Duration::ZERO,
+                    )?;
+                    check_duration(
+                        name,
+                        "backoff.initial",
+                        worker.backoff.initial,
+                        Duration::ZERO,
+                    )?;
+                    check_duration(name, "backoff.max", worker.backoff.max, Duration::ZERO)?;
+                    check_duration(
+                        name,
+                        "backoff.reset_after",
+                        worker.backoff.reset_after,
+                        Duration::ZERO,
+                    )?;
                 }
-                ChildSpec::Supervisor(nested) => pending.push(nested),
+                ChildSpec::Supervisor(nested) => pending.push((nested, depth + 1)),
             }
         }
+    }
+    Ok(())
+}
+
+fn check_duration(
+    node: &str,
+    field: &'static str,
+    value: Duration,
+    min: Duration,
+) -> Result<(), StartError> {
+    if value < min || value > MAX_DURATION {
+        return Err(StartError::OutOfRange {
+            node: node.to_owned(),
+            field,
+            value,
+            min,
+            max: MAX_DURATION,
+        });
     }
     Ok(())
 }
