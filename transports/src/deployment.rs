@@ -11,9 +11,19 @@ use iceoryx2::prelude::Path as IceoryxPath;
 /// Where every deployment's iceoryx2 management files live (shared memory itself is in /dev/shm).
 const ROOT_PATH: &str = "/dev/shm/flotilla-iceoryx2/";
 
-/// Characters iceoryx2 accepts in file names, which the prefix becomes part of.
+/// Characters a prefix may have: ones iceoryx2 accepts in file names, which the prefix becomes
+/// part of, less [`SEPARATOR`].
 fn is_prefix_char(c: char) -> bool {
     c.is_ascii_alphanumeric() || c == '_' || c == '-'
+}
+
+/// Ends the prefix in every file name. No prefix contains it, so the files of prefix `pa` (all
+/// named `pa.…`) are never those of `pa_x` (`pa_x.…`): removal by prefix is exact.
+const SEPARATOR: char = '.';
+
+/// Whether a file named `file_name` belongs to the deployment with `prefix`.
+fn belongs_to(file_name: &str, prefix: &str) -> bool {
+    file_name.strip_prefix(prefix).is_some_and(|rest| rest.starts_with(SEPARATOR))
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -43,9 +53,9 @@ impl Deployment {
             return Err(DeploymentError::InvalidPrefix(prefix.to_owned()));
         }
         let mut config = Config::default();
-        // iceoryx2 prepends the prefix to every file it creates; the trailing '_' keeps
-        // `boat1` from matching `boat10` when the files are removed.
-        let file_prefix = format!("{prefix}_");
+        // iceoryx2 prepends the prefix to every file it creates; the separator, which no prefix
+        // contains, keeps `boat1` from matching `boat10` or `pa` from matching `pa_x`.
+        let file_prefix = format!("{prefix}{SEPARATOR}");
         config.global.prefix = FileName::new(file_prefix.as_bytes())
             .map_err(|_| DeploymentError::InvalidPrefix(prefix.to_owned()))?;
         // Node and service management files on tmpfs: iceoryx2 fsyncs them, and on a disk that
@@ -101,11 +111,10 @@ impl Deployment {
     /// under /dev/shm and management files under the iceoryx2 root). Only for when no actor of
     /// the deployment runs any more: a finished test or `flotilla down`.
     pub fn remove_files(&self) -> std::io::Result<usize> {
-        let file_prefix = format!("{}_", self.prefix);
         let root = PathBuf::from(self.config.global.root_path().as_str());
         let mut removed = 0;
         for dir in [Path::new("/dev/shm"), root.as_path()] {
-            removed += remove_prefixed(dir, &file_prefix)?;
+            removed += remove_prefixed(dir, &self.prefix)?;
         }
         removed += remove_stale_empty_dirs(&root.join("nodes"))?;
         Ok(removed)
@@ -155,7 +164,7 @@ fn remove_prefixed(dir: &Path, prefix: &str) -> std::io::Result<usize> {
         let file_type = entry.file_type()?;
         if file_type.is_dir() {
             removed += remove_prefixed(&path, prefix)?;
-        } else if entry.file_name().to_string_lossy().starts_with(prefix) {
+        } else if belongs_to(&entry.file_name().to_string_lossy(), prefix) {
             match std::fs::remove_file(&path) {
                 Ok(()) => removed += 1,
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
@@ -193,6 +202,21 @@ mod tests {
     use std::time::{Duration, SystemTime};
 
     use super::*;
+
+    #[test]
+    fn a_file_belongs_only_to_the_prefix_before_its_separator() {
+        assert!(belongs_to("pa.abc123.data", "pa"));
+        assert!(!belongs_to("pa_x.abc123.data", "pa"));
+        assert!(!belongs_to("pa-x.abc123.data", "pa"));
+        assert!(!belongs_to("boat10.abc", "boat1"));
+        assert!(!belongs_to("pa", "pa"));
+        assert!(belongs_to("pa_x.abc", "pa_x"));
+    }
+
+    #[test]
+    fn a_prefix_cannot_contain_the_separator() {
+        assert!(Deployment::new(&format!("pa{SEPARATOR}x")).is_err());
+    }
 
     #[test]
     fn only_old_empty_node_directories_are_removed() {

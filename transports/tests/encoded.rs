@@ -41,3 +41,20 @@ fn a_commands_topic_keeps_a_whole_fleets_burst_where_a_state_topic_keeps_its_new
     drop(node);
     deployment.remove_files().unwrap();
 }
+
+#[test]
+fn removing_a_deployments_files_leaves_those_of_a_prefix_it_begins() {
+    let short = Deployment::new(&format!("trm{}", std::process::id())).unwrap();
+    let long = Deployment::new(&format!("trm{}_x", std::process::id())).unwrap();
+    let node = long.node("test").unwrap();
+    let topic = EncodedTopic::<u32>::new("test/removal", TopicLimits::STATE, 64);
+    let mut publisher = EncodedPublisher::open(&node, &topic).unwrap();
+    short.remove_files().unwrap();
+    // A restarted listener opens the service anew: it finds the publisher only if the
+    // service's files are still there.
+    let subscriber = EncodedSubscriber::open(&node, &topic).unwrap();
+    publisher.send(&7).unwrap();
+    assert_eq!(subscriber.next().unwrap(), Some(7), "the longer prefix's service still works");
+    drop((subscriber, publisher, node));
+    assert!(long.remove_files().unwrap() > 0, "the longer prefix's own removal finds its files");
+}
