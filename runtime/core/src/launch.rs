@@ -22,8 +22,10 @@ pub fn supervisor_spec(manifest: &Manifest, program: &Path) -> SupervisorSpec {
 }
 
 fn build(manifest: &Manifest, program: &Path, manifest_path: &Path, name: &str, settings: &SupervisorSettings) -> SupervisorSpec {
-    let mut spec = SupervisorSpec::new(name, settings.strategy)
-        .intensity(settings.max_restarts, Duration::from_secs_f64(settings.within_s.max(0.0)));
+    // The manifest validated `within_s`; one that was not (a hand-built `Manifest`) becomes a
+    // zero window, which the supervisor refuses with an error rather than a panic here.
+    let within = Duration::try_from_secs_f64(settings.within_s).unwrap_or(Duration::ZERO);
+    let mut spec = SupervisorSpec::new(name, settings.strategy).intensity(settings.max_restarts, within);
     for child in manifest.children.iter().filter(|c| c.parent == name) {
         let child_spec: ChildSpec = match &child.kind {
             ChildKind::Supervisor(settings) => build(manifest, program, manifest_path, &child.name, settings).into(),

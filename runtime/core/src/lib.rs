@@ -7,6 +7,7 @@
 
 pub mod actor;
 pub mod blocking;
+pub mod bounded_read;
 pub mod environment;
 pub mod event_loop;
 pub mod heartbeat;

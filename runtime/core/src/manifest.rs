@@ -34,7 +34,7 @@
 //! direction = "in"                     # in: zenoh -> local; out: local -> zenoh
 //! ```
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use flotilla_transports::remote::{LinkConfig, LinkRole};
@@ -226,12 +226,15 @@ pub struct Manifest {
 pub const ROOT: &str = "root";
 
 impl Manifest {
+    /// Reads (at most [`MAX_INPUT_BYTES`](crate::bounded_read::MAX_INPUT_BYTES)) and parses
+    /// the manifest at `path`.
     pub fn load(path: &Path) -> Result<Self, ManifestError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ManifestError {
+        use crate::bounded_read::{read_to_string_bounded, MAX_INPUT_BYTES};
+        let text = read_to_string_bounded(path, MAX_INPUT_BYTES).map_err(|e| ManifestError {
             file: path.to_owned(),
             line: 0,
             field: "file".into(),
-            message: format!("cannot read: {e}"),
+            message: e.to_string(),
         })?;
         Self::parse(path, &text)
     }
@@ -260,8 +263,18 @@ impl Manifest {
         };
         flotilla_transports::Deployment::new(&prefix).map_err(|e| at(prefix_span, "prefix", e.to_string()))?;
 
+        let root_line = text.find("[root]").map_or(0, |offset| line_of(text, offset));
+        check_supervisor(&raw.root).map_err(|(field, message)| ManifestError {
+            file: path.to_owned(),
+            line: root_line,
+            field: format!("root.{field}"),
+            message,
+        })?;
+
         let mut names: HashSet<String> = HashSet::from([ROOT.to_owned()]);
-        let mut supervisors: HashSet<String> = HashSet::from([ROOT.to_owned()]);
+        // Each supervisor's nesting depth (the root is 1), bounded so a deep chain is an error
+        // here, not a stack overflow where the tree is built.
+        let mut supervisors: HashMap<String, usize> = HashMap::from([(ROOT.to_owned(), 1)]);
         let mut children = Vec::with_capacity(raw.child.len());
         for child in &raw.child {
             let name = child.name.get_ref();
@@ -272,7 +285,7 @@ impl Manifest {
                 return Err(at(child.name.span(), "child.name", format!("{name:?} is used twice (names are unique in a host's tree)")));
             }
             let parent = match &child.parent {
-                Some(parent) if !supervisors.contains(parent.get_ref()) => {
+                Some(parent) if !supervisors.contains_key(parent.get_ref()) => {
                     return Err(at(
                         parent.span(),
                         "child.parent",
@@ -283,16 +296,29 @@ impl Manifest {
                 None => ROOT.to_owned(),
             };
             let kind = match (&child.actor, &child.supervisor) {
-                (Some(kind), None) => ChildKind::Actor(ActorChild {
+                (Some(kind), None) => {
+                    check_actor(child).map_err(|(field, message)| at(child.name.span(), &format!("child.{field}"), message))?;
+                    ChildKind::Actor(ActorChild {
                     kind: kind.get_ref().clone(),
                     args: child.args.clone(),
                     restart: child.restart,
                     heartbeat_ms: (child.heartbeat_ms > 0).then_some(child.heartbeat_ms),
                     shutdown_ms: child.shutdown_ms,
                     backoff: child.backoff,
-                }),
+                    })
+                }
                 (None, Some(settings)) => {
-                    supervisors.insert(name.clone());
+                    let depth = supervisors.get(&parent).map_or(1, |d| d + 1);
+                    if depth > MAX_DEPTH {
+                        return Err(at(
+                            settings.span(),
+                            "child.supervisor",
+                            format!("supervisor {name:?} is nested {depth} deep; at most {MAX_DEPTH} levels are allowed"),
+                        ));
+                    }
+                    check_supervisor(settings.get_ref())
+                        .map_err(|(field, message)| at(settings.span(), &format!("child.supervisor.{field}"), message))?;
+                    supervisors.insert(name.clone(), depth);
                     ChildKind::Supervisor(settings.get_ref().clone())
                 }
                 (Some(kind), Some(_)) => {
@@ -334,6 +360,56 @@ impl Manifest {
         }
         Ok(())
     }
+}
+
+/// The ranges every number of a manifest must fall in; each error names its range.
+pub mod limits {
+    /// `within_s`: the restart-intensity window, seconds (finite; zero or less would turn
+    /// intensity off, and the top is the supervisor's longest duration).
+    pub const WITHIN_S: (f64, f64) = (0.001, 2_592_000.0);
+    /// `max_restarts`.
+    pub const MAX_RESTARTS: (u32, u32) = (0, 1_000_000);
+    /// `heartbeat_ms` when not 0 (off).
+    pub const HEARTBEAT_MS: (u64, u64) = (10, 86_400_000);
+    /// `shutdown_ms`.
+    pub const SHUTDOWN_MS: (u64, u64) = (1, 3_600_000);
+    /// `backoff.initial_ms` and `backoff.max_ms` (which must also be at least `initial_ms`).
+    pub const BACKOFF_MS: (u64, u64) = (0, 3_600_000);
+    /// `backoff.reset_after_ms`.
+    pub const RESET_AFTER_MS: (u64, u64) = (0, 86_400_000);
+}
+
+pub use flotilla_supervisor::MAX_DEPTH;
+
+/// A field name and what is wrong with it.
+type FieldError = (&'static str, String);
+
+fn check_supervisor(settings: &SupervisorSettings) -> Result<(), FieldError> {
+    let (min, max) = limits::WITHIN_S;
+    let within = settings.within_s;
+    if !(within.is_finite() && (min..=max).contains(&within)) {
+        return Err(("within_s", format!("{within} is out of range: a finite number of seconds in [{min}, {max}]")));
+    }
+    in_range("max_restarts", settings.max_restarts, limits::MAX_RESTARTS)
+}
+
+fn check_actor(child: &RawChild) -> Result<(), FieldError> {
+    if child.heartbeat_ms != 0 {
+        in_range("heartbeat_ms", child.heartbeat_ms, limits::HEARTBEAT_MS)
+            .map_err(|(field, message)| (field, format!("{message} (or 0 for no heartbeat)")))?;
+    }
+    in_range("shutdown_ms", child.shutdown_ms, limits::SHUTDOWN_MS)?;
+    let backoff = &child.backoff;
+    in_range("backoff.initial_ms", backoff.initial_ms, limits::BACKOFF_MS)?;
+    in_range("backoff.max_ms", backoff.max_ms, (backoff.initial_ms, limits::BACKOFF_MS.1))?;
+    in_range("backoff.reset_after_ms", backoff.reset_after_ms, limits::RESET_AFTER_MS)
+}
+
+fn in_range<T: PartialOrd + std::fmt::Display>(field: &'static str, value: T, (min, max): (T, T)) -> Result<(), FieldError> {
+    if value < min || value > max {
+        return Err((field, format!("{value} is out of range [{min}, {max}]")));
+    }
+    Ok(())
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -389,6 +465,114 @@ mod tests {
     fn unknown_kind_is_rejected_by_check_kinds() {
         let m = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"warp-drive\"\n").unwrap();
         assert!(m.check_kinds(&["ticker"]).unwrap_err().message.contains("warp-drive"));
+    }
+
+    fn field_error(body: &str) -> ManifestError {
+        parse(&format!("host = \"h\"\n{body}")).expect_err("out of range")
+    }
+
+    #[test]
+    fn within_s_that_is_infinite_nan_negative_or_zero_is_rejected_with_its_range() {
+        for within in ["inf", "nan", "-10", "0", "1e300"] {
+            let e = field_error(&format!("[root]\nwithin_s = {within}\n"));
+            assert_eq!((e.line, e.field.as_str()), (2, "root.within_s"), "{within}: {e}");
+            assert!(e.message.contains("[0.001, 2592000]"), "{e}");
+        }
+        let e = field_error("[[child]]\nname = \"s\"\nsupervisor = { within_s = -inf }\n");
+        assert_eq!(e.field, "child.supervisor.within_s", "{e}");
+    }
+
+    #[test]
+    fn worker_numbers_out_of_range_are_rejected_with_their_range() {
+        let child = |setting: &str| field_error(&format!("[[child]]\nname = \"a\"\nactor = \"x\"\n{setting}\n"));
+        for (setting, field) in [
+            ("heartbeat_ms = 1", "child.heartbeat_ms"),
+            ("heartbeat_ms = 9223372036854775807", "child.heartbeat_ms"),
+            ("shutdown_ms = 0", "child.shutdown_ms"),
+            ("backoff = { initial_ms = 9223372036854775807 }", "child.backoff.initial_ms"),
+            ("backoff = { initial_ms = 500, max_ms = 100 }", "child.backoff.max_ms"),
+            ("backoff = { reset_after_ms = 100000000000 }", "child.backoff.reset_after_ms"),
+        ] {
+            let e = child(setting);
+            assert_eq!(e.field, field, "{setting}: {e}");
+            assert!(e.message.contains("out of range ["), "{e}");
+        }
+        assert!(field_error("[root]\nmax_restarts = 4000000000\n").message.contains("[0, 1000000]"));
+    }
+
+    #[test]
+    fn heartbeat_zero_still_means_off() {
+        let m = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\nheartbeat_ms = 0\n").unwrap();
+        assert!(matches!(&m.children[0].kind, ChildKind::Actor(a) if a.heartbeat_ms.is_none()));
+    }
+
+    fn nested(depth: usize) -> String {
+        let mut text = String::from("host = \"h\"\n");
+        for level in 1..depth {
+            let parent = if level == 1 { "root".to_owned() } else { format!("s{}", level - 1) };
+            text.push_str(&format!("[[child]]\nname = \"s{level}\"\nparent = \"{parent}\"\nsupervisor = {{}}\n"));
+        }
+        text
+    }
+
+    #[test]
+    fn thousands_of_nested_supervisors_are_an_error_naming_the_limit_not_a_stack_overflow() {
+        let e = parse(&nested(5_000)).expect_err("too deep");
+        assert_eq!(e.field, "child.supervisor");
+        assert!(e.message.contains(&format!("at most {MAX_DEPTH} levels")), "{e}");
+        assert!(parse(&nested(MAX_DEPTH)).is_ok(), "exactly the limit is accepted");
+        assert!(parse(&nested(MAX_DEPTH + 1)).is_err());
+    }
+
+    #[test]
+    fn loading_an_endless_file_is_bounded() {
+        let e = Manifest::load(Path::new("/dev/zero")).expect_err("endless");
+        assert!(e.message.contains("larger than"), "{e}");
+    }
+
+
+    /// Every file of the fuzz corpus `manifest` (run-time checkout, not build-time).
+    fn corpus() -> Vec<Vec<u8>> {
+        let root = std::env::var_os("CARGO_MANIFEST_DIR")
+            .map_or_else(|| std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")), std::path::PathBuf::from);
+        let dir = root.join("../../fuzz/corpus/manifest");
+        let files: Vec<Vec<u8>> = std::fs::read_dir(&dir)
+            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+            .map(|entry| std::fs::read(entry.expect("entry").path()).expect("corpus file"))
+            .collect();
+        assert!(!files.is_empty(), "{} is empty", dir.display());
+        files
+    }
+
+    #[test]
+    fn the_fuzz_corpus_replays_without_panic() {
+        let parsed = corpus().iter().filter(|bytes| std::str::from_utf8(bytes).is_ok_and(|text| parse(text).is_ok())).count();
+        assert!(parsed > 0, "the corpus holds valid manifests too");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn arbitrary_bytes_never_panic_the_manifest_parser(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..512)) {
+            let _ = parse(&String::from_utf8_lossy(&bytes));
+        }
+
+        #[test]
+        fn arbitrary_numbers_in_a_manifest_give_a_manifest_or_an_error(
+            within in proptest::num::f64::ANY,
+            restarts in proptest::num::u32::ANY,
+            heartbeat in proptest::num::u64::ANY,
+            initial in proptest::num::u64::ANY,
+        ) {
+            let text = format!(
+                "host = \"h\"\n[root]\nwithin_s = {within:?}\nmax_restarts = {restarts}\n[[child]]\nname = \"a\"\nactor = \"x\"\nheartbeat_ms = {heartbeat}\nbackoff = {{ initial_ms = {initial} }}\n"
+            );
+            if let Ok(m) = parse(&text) {
+                // What passes must be safe to turn into durations and deadlines.
+                proptest::prop_assert!(m.root.within_s.is_finite() && m.root.within_s > 0.0);
+                let spec = crate::launch::supervisor_spec(&m, Path::new("/bin/true"));
+                proptest::prop_assert!(spec.intensity.within <= flotilla_supervisor::MAX_DURATION);
+            }
+        }
     }
 
     #[test]

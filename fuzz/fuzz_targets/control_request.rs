@@ -1,0 +1,11 @@
+//! The control socket's request parser on arbitrary request lines.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+#[path = "../../deploy/src/control/protocol.rs"]
+mod protocol;
+
+fuzz_target!(|bytes: &[u8]| {
+    let _ = protocol::parse_request(bytes);
+});
