@@ -68,7 +68,7 @@ pub struct ClockClientArgs {
     #[arg(long)]
     pub server: SocketAddr,
     /// Probes per second.
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = 8.0, value_parser = crate::numbers::rate_hz)]
     pub rate_hz: f64,
 }
 

@@ -4,6 +4,7 @@ mod actors;
 mod bench;
 mod commands;
 mod control;
+mod numbers;
 mod sim;
 
 use std::process::ExitCode;

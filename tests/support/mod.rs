@@ -88,7 +88,12 @@ pub struct Tree {
 impl Tree {
     /// Starts `flotilla up` on `body` (a manifest without `host` and `prefix`, which it adds).
     pub fn up(stem: &str, body: &str) -> Tree {
-        let host = unique(stem);
+        Tree::up_named(&unique(stem), body)
+    }
+
+    /// [`Tree::up`] for a host of exactly this name (and prefix).
+    pub fn up_named(host: &str, body: &str) -> Tree {
+        let host = host.to_owned();
         let dir = std::env::temp_dir().join(format!("flotilla-test-{host}"));
         std::fs::create_dir_all(&dir).expect("test dir");
         let manifest = dir.join(format!("{host}.toml"));

@@ -28,7 +28,7 @@ pub struct Args {
     #[arg(long, default_value_t = 300)]
     steps: usize,
     /// Seconds of simulated camera data for the localization comparison.
-    #[arg(long, default_value_t = 120.0)]
+    #[arg(long, default_value_t = 120.0, value_parser = crate::numbers::sim_seconds)]
     track_seconds: f64,
     #[arg(long, default_value_t = 1)]
     seed: u64,

@@ -5,9 +5,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use flotilla_planning::{solve_bottleneck, solve_sum, Costs};
+use flotilla_runtime::bounded_read::{read_bounded, MAX_INPUT_BYTES};
 use serde_json::json;
+
+use super::cost_file::decode_costs;
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 pub enum Objective {
@@ -34,20 +37,9 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let name = args.costs.display().to_string();
-    let bytes = std::fs::read(&args.costs).with_context(|| format!("cannot read {name}"))?;
-    let expected = args.n.checked_mul(args.n).and_then(|v| v.checked_mul(8));
-    if expected != Some(bytes.len()) {
-        bail!(
-            "{name} has {} bytes, but a {n} x {n} matrix of f64 needs {} bytes",
-            bytes.len(),
-            expected.map_or("more than addressable".to_string(), |b| b.to_string()),
-            n = args.n
-        );
-    }
-    let values: Vec<f64> = bytes
-        .chunks_exact(8)
-        .map(|chunk| f64::from_le_bytes(chunk.try_into().unwrap_or([0; 8])))
-        .collect();
+    let bytes = read_bounded(&args.costs, MAX_INPUT_BYTES)?;
+    let values =
+        decode_costs(&bytes, args.n).with_context(|| format!("{name}: not a cost matrix"))?;
     let costs = Costs {
         values: &values,
         rows: args.n,

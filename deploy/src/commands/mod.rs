@@ -2,6 +2,7 @@
 
 pub mod assign;
 pub mod clock;
+pub mod cost_file;
 pub mod plan;
 pub mod tree;
 pub mod up;

@@ -3,11 +3,12 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{bail, Context};
+use anyhow::bail;
 use flotilla_planning::{
     best_seed_with, BestSeed, BestSeedOptions, Blueprint, ModuleSize, Plan, Planner,
     DEFAULT_MAX_SEEDS,
 };
+use flotilla_runtime::bounded_read::{read_bounded, MAX_INPUT_BYTES};
 use serde_json::json;
 
 #[derive(clap::Args)]
@@ -32,7 +33,7 @@ const MAX_PICTURE_ROWS: usize = 120;
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let name = args.blueprint.display().to_string();
-    let bytes = std::fs::read(&args.blueprint).with_context(|| format!("cannot read {name}"))?;
+    let bytes = read_bounded(&args.blueprint, MAX_INPUT_BYTES)?;
     let blueprint =
         Blueprint::from_bytes(&bytes).map_err(|error| anyhow::anyhow!("{name}: {error}"))?;
     let (plan, best) = match args.seed.as_str() {

@@ -34,9 +34,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         println!("{}: host {}, {} children, {} bridges", args.manifest.display(), manifest.host, manifest.children.len(), manifest.bridges.len());
         return Ok(ExitCode::SUCCESS);
     }
+    // Before anything starts: the run directory is ours, and no tree of this host or prefix runs.
+    let run_dir = control::run_dir();
+    control::run_dir::ensure(&run_dir)?;
+    let _lock = control::lock::TreeLock::acquire(&run_dir, &manifest.host, &manifest.prefix)?;
     let program = std::env::current_exe().context("cannot find the flotilla executable")?;
     let deployment = Deployment::new(&manifest.prefix)?;
-    let log_dir = args.log_dir.unwrap_or_else(|| control::run_dir().join(&manifest.host).join("logs"));
+    let log_dir = args.log_dir.unwrap_or_else(|| run_dir.join(&manifest.host).join("logs"));
     let options = SupervisorOptions::new(&log_dir).hooks(Arc::new(DeadNodeCleanup::new(deployment.clone())));
     let tree = Supervisor::start(supervisor_spec(&manifest, &program), options)?;
 

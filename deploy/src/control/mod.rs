@@ -7,16 +7,20 @@
 //! the data plane.
 
 pub mod client;
+pub mod lock;
 pub mod protocol;
+pub mod run_dir;
 pub mod server;
 
 use std::path::PathBuf;
 
-/// Where the per-host control sockets live.
+/// Where the per-host control sockets, lock files and default log directories live (checked by
+/// [`run_dir::ensure`] before `up` uses it).
 pub fn run_dir() -> PathBuf {
     std::env::var_os("FLOTILLA_RUN_DIR").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("/tmp/flotilla"))
 }
 
+/// The control socket of `host`'s tree.
 pub fn socket_path(host: &str) -> PathBuf {
     run_dir().join(format!("{host}.sock"))
 }

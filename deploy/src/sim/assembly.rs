@@ -63,8 +63,11 @@ impl Assembly {
     /// coordinator's blueprint and a fresh journal path under `work`.
     pub fn new(boats: Option<usize>, blueprint: Option<&Path>, work: &Path) -> anyhow::Result<Self> {
         let text = match blueprint {
-            Some(path) => std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read blueprint {}", path.display()))?,
+            Some(path) => flotilla_runtime::bounded_read::read_to_string_bounded(
+                path,
+                flotilla_runtime::bounded_read::MAX_INPUT_BYTES,
+            )
+            .context("cannot read the blueprint")?,
             None => ISLAND.to_owned(),
         };
         let parsed = Blueprint::parse(&text).context("blueprint")?;

@@ -24,8 +24,8 @@ pub struct ChaosSpec {
 pub enum ChaosSpecError {
     #[error("--chaos needs kill-every=SECONDS (e.g. kill-every=2,actors=boat,camera)")]
     MissingPeriod,
-    #[error("--chaos: kill-every={0:?} is not a positive number of seconds")]
-    BadPeriod(String),
+    #[error("--chaos: kill-every={0:?} {1}")]
+    BadPeriod(String, String),
     #[error("--chaos: unknown setting {0:?} (known: kill-every, actors)")]
     Unknown(String),
     #[error("--chaos: actor kind {0:?} cannot be killed (known: {known})", known = DEFAULT_KINDS.join(", "))]
@@ -41,10 +41,11 @@ impl FromStr for ChaosSpec {
         let mut in_actors = false;
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             if let Some(value) = part.strip_prefix("kill-every=") {
-                let seconds: f64 = value.parse().map_err(|_| ChaosSpecError::BadPeriod(value.into()))?;
-                if !(seconds.is_finite() && seconds > 0.0) {
-                    return Err(ChaosSpecError::BadPeriod(value.into()));
-                }
+                let seconds = value
+                    .parse::<f64>()
+                    .map_err(|_| "is not a number".to_owned())
+                    .and_then(|s| crate::numbers::check(s, &crate::numbers::CHAOS_PERIOD_SECONDS, "seconds"))
+                    .map_err(|why| ChaosSpecError::BadPeriod(value.into(), why))?;
                 every = Some(Duration::from_secs_f64(seconds));
                 in_actors = false;
             } else if let Some(kind) = part.strip_prefix("actors=") {
@@ -154,7 +155,13 @@ mod tests {
     #[test]
     fn bad_chaos_specs_are_clear_errors() {
         assert_eq!("actors=boat".parse::<ChaosSpec>(), Err(ChaosSpecError::MissingPeriod));
-        assert_eq!("kill-every=-1".parse::<ChaosSpec>(), Err(ChaosSpecError::BadPeriod("-1".into())));
+        for period in ["-1", "0", "1e300", "1e-300", "inf", "nan", "soon"] {
+            let error = format!("kill-every={period}").parse::<ChaosSpec>().expect_err(period);
+            assert!(matches!(&error, ChaosSpecError::BadPeriod(p, _) if p == period), "{error}");
+            if period != "soon" {
+                assert!(error.to_string().contains("[0.01, 86400]"), "{error}");
+            }
+        }
         assert_eq!("kill-every=1,actors=pool".parse::<ChaosSpec>(), Err(ChaosSpecError::BadKind("pool".into())));
         assert_eq!("kill-every=1,often".parse::<ChaosSpec>(), Err(ChaosSpecError::Unknown("often".into())));
     }

@@ -23,16 +23,16 @@ pub struct PlannerArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Cruising speed (m/s).
-    #[arg(long, default_value_t = 0.12)]
+    #[arg(long, default_value_t = 0.12, value_parser = crate::numbers::boat_speed)]
     pub boat_speed: f64,
     /// Seconds between the plan and the first departure (boats turn to their heading meanwhile).
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 4.0, value_parser = crate::numbers::sim_seconds)]
     pub lead_s: f64,
     /// Seconds between repeats of the plans.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = crate::numbers::sim_seconds)]
     pub repeat_s: f64,
     /// Plan from no pose batch older than this (simulated seconds).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::numbers::sim_seconds)]
     pub plan_after_s: f64,
 }
 

@@ -17,14 +17,6 @@ const HEARTBEAT_MS: u64 = 10_000;
 /// Simulated seconds per lock-step round: one boat control period.
 const LOCKSTEP_PERIOD_S: f64 = 0.04;
 
-/// `--sim-seconds`: a finite, positive number of simulated seconds.
-pub fn parse_sim_seconds(text: &str) -> Result<f64, String> {
-    text.parse::<f64>()
-        .ok()
-        .filter(|s| s.is_finite() && *s > 0.0)
-        .ok_or_else(|| format!("`{text}` is not a positive number of seconds"))
-}
-
 /// What the manifests are made from.
 #[derive(Debug, Clone)]
 pub struct Fleet {

@@ -69,10 +69,10 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Simulation seconds per wall second.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::numbers::speed)]
     speed: f64,
     /// Give up after this many wall seconds.
-    #[arg(long, default_value_t = 900.0)]
+    #[arg(long, default_value_t = 900.0, value_parser = crate::numbers::wall_seconds)]
     timeout: f64,
     /// Mount camera 1 off its calibration, as in the paper (jumps at x = -3 m and 0 m).
     #[arg(long)]
@@ -86,7 +86,7 @@ pub struct Args {
     #[arg(long)]
     lockstep: bool,
     /// End the run at this simulated time.
-    #[arg(long, value_parser = hosts::parse_sim_seconds)]
+    #[arg(long, value_parser = crate::numbers::sim_seconds)]
     sim_seconds: Option<f64>,
     /// A camera shadow `centre_x,centre_y,width,height,from_s,to_s` (m, pool seconds) every camera
     /// loses its detections in; repeat per shadow. Replaces the scenario's default shadow.
