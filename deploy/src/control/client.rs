@@ -28,6 +28,16 @@ pub fn request(target: &Target, request: &Request, mut each: impl FnMut(Reply) -
             let path = super::socket_path(&host);
             let mut stream = UnixStream::connect(&path)
                 .with_context(|| format!("no tree answers on {} (is `flotilla up` running?)", path.display()))?;
+            // Whoever could plant a socket here must not pose as the tree: it is run by this
+            // user or by root.
+            let server = rustix::net::sockopt::socket_peercred(&stream)
+                .with_context(|| format!("cannot identify the process behind {}", path.display()))?
+                .uid
+                .as_raw();
+            let me = rustix::process::geteuid().as_raw();
+            if !super::server::caller_allowed(server, me) && me != 0 {
+                bail!("{} is served by uid {server}, neither this user (uid {me}) nor root; not trusting it", path.display());
+            }
             let mut line = serde_json::to_string(request)?;
             line.push('\n');
             stream.write_all(line.as_bytes())?;

@@ -99,8 +99,15 @@ impl LocalControl {
         let owner = rustix::process::geteuid().as_raw();
         let active = Arc::new(AtomicUsize::new(0));
         std::thread::Builder::new().name("control".into()).spawn(move || {
-            for stream in listener.incoming().flatten() {
-                admit(stream, owner, &active, &tree, &identity);
+            for stream in listener.incoming() {
+                match stream {
+                    Ok(stream) => admit(stream, owner, &active, &tree, &identity),
+                    Err(e) => {
+                        // Out of descriptors, say: wait rather than spin on the error.
+                        tracing::warn!(error = %e, "cannot accept a control connection");
+                        std::thread::sleep(Duration::from_millis(100));
+                    }
+                }
             }
         })?;
         Ok(Self { path })
