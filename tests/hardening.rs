@@ -353,3 +353,34 @@ fn down_of_a_host_leaves_the_iceoryx2_files_of_a_host_whose_prefix_it_begins() {
         |t| t.log("listener").matches("new publisher").count() > before,
     );
 }
+
+#[test]
+fn a_logs_follower_that_never_reads_is_disconnected_not_buffered() {
+    let tree = Tree::up(
+        "follower",
+        "[[child]]\nname = \"ticker\"\nactor = \"ticker\"\nargs = [\"--period-ms\", \"1\"]\n\
+         [[child]]\nname = \"listener\"\nactor = \"listener\"\nargs = [\"--log-every\", \"1\"]\n",
+    );
+    tree.wait_for(SECS(20), "the listener logs ticks", |t| {
+        t.log("listener").lines().count() > 100
+    });
+    let mut stalled = UnixStream::connect(socket(&tree)).expect("connect");
+    stalled
+        .write_all(b"{\"request\":\"follow\",\"actor\":\"listener\",\"lines\":0}\n")
+        .expect("request");
+    // Thousands of lines arrive meanwhile: more than the socket and the follower's queue hold.
+    std::thread::sleep(SECS(9));
+    stalled.set_read_timeout(Some(SECS(20))).expect("timeout");
+    let mut taken = Vec::new();
+    let ended = stalled.read_to_end(&mut taken);
+    assert!(
+        ended.is_ok(),
+        "the server closed the stalled follower's connection: {ended:?}"
+    );
+    assert!(
+        taken.len() < 8 * 1024 * 1024,
+        "what was held for it is bounded: {} bytes",
+        taken.len()
+    );
+    assert!(tree.try_status().is_some(), "the tree still answers");
+}
