@@ -3,6 +3,7 @@
 
 use libfuzzer_sys::fuzz_target;
 
+#[allow(dead_code)] // the parser is what is fuzzed, not the replies
 #[path = "../../deploy/src/control/protocol.rs"]
 mod protocol;
 

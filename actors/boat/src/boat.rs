@@ -54,12 +54,16 @@ pub struct BoatActor {
 impl BoatActor {
     pub fn build(setup: &mut Setup<'_>, args: &BoatArgs) -> Result<Self, ActorError> {
         let rate = args.control_hz * args.speed;
-        if !(rate.is_finite() && rate > 0.0) {
-            return Err(ActorError::failed(format!(
-                "--control-hz {} and --speed {} must be positive",
-                args.control_hz, args.speed
-            )));
-        }
+        // The control period must be a Duration: a rate of 1e-300 Hz is positive but is not.
+        let period = Some(1.0 / rate)
+            .filter(|_| rate.is_finite() && rate > 0.0)
+            .and_then(|period_s| Duration::try_from_secs_f64(period_s).ok())
+            .ok_or_else(|| {
+                ActorError::failed(format!(
+                    "--control-hz {} times --speed {} is not a usable control rate (positive, finite, a period under 2^64 s)",
+                    args.control_hz, args.speed
+                ))
+            })?;
         let hardware = SimHardware::open(setup, args.id)?;
         let helm =
             Helm::new(args.id, hardware, StalenessPolicy::default()).map_err(ActorError::failed)?;
@@ -70,7 +74,7 @@ impl BoatActor {
                 plans: PlanDelay::new(),
             })
         } else {
-            setup.every(Duration::from_secs_f64(1.0 / rate));
+            setup.every(period);
             None
         };
         Ok(Self {
