@@ -75,7 +75,9 @@ fn a_second_up_of_a_running_manifest_is_refused_before_it_starts_anything() {
     // The first tree is untouched: same ticker, no restart, and its socket still answers.
     assert_eq!(tree.pid("ticker"), Some(pid));
     assert_eq!(tree.restarts("ticker"), 0);
-    assert!(tree.log("ticker").lines().count() > 0);
+    tree.wait_for(SECS(20), "the first tree's ticker logs", |t| {
+        t.log("ticker").lines().count() > 0
+    });
 }
 
 #[test]
