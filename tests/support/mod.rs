@@ -94,6 +94,11 @@ impl Tree {
         Self::up_as(unique(stem), body)
     }
 
+    /// [`Tree::up`] for a host of exactly this name (and prefix).
+    pub fn up_named(host: &str, body: &str) -> Tree {
+        Self::up_as(host.to_owned(), body)
+    }
+
     /// Starts `flotilla up` on `body` as host `host` (which must be unique to the test run).
     pub fn up_as(host: String, body: &str) -> Tree {
         let dir = std::env::temp_dir().join(format!("flotilla-test-{host}"));

@@ -57,8 +57,11 @@ impl Assembly {
         work: &Path,
     ) -> anyhow::Result<Self> {
         let text = match blueprint {
-            Some(path) => std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read blueprint {}", path.display()))?,
+            Some(path) => flotilla_runtime::bounded_read::read_to_string_bounded(
+                path,
+                flotilla_runtime::bounded_read::MAX_INPUT_BYTES,
+            )
+            .context("cannot read the blueprint")?,
             None => ISLAND.to_owned(),
         };
         let parsed = Blueprint::parse(&text).context("blueprint")?;
