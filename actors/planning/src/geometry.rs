@@ -165,6 +165,52 @@ impl ConvexPolygon {
     }
 }
 
+
+/// The inner half-planes `nx * x + ny * y >= offset` (unit normals) of a counter-clockwise convex
+/// polygon's edges.
+pub(crate) fn half_planes(vertices: &[Point]) -> impl Iterator<Item = (f64, f64, f64)> + '_ {
+    let n = vertices.len();
+    (0..n).map(move |i| {
+        let (a, b) = (vertices[i], vertices[(i + 1) % n]);
+        let length = a.distance(b);
+        // Counter-clockwise: the interior is to the left of each edge.
+        let (nx, ny) = (-(b.y - a.y) / length, (b.x - a.x) / length);
+        (nx, ny, nx * a.x + ny * a.y)
+    })
+}
+
+/// Whether the segment `from`-`to` passes through the interior of the intersection of `planes`,
+/// by clipping its parameter range against each half-plane (touching does not count).
+pub(crate) fn segment_crosses(
+    planes: impl IntoIterator<Item = (f64, f64, f64)>,
+    from: Point,
+    to: Point,
+) -> bool {
+    let (dx, dy) = (to.x - from.x, to.y - from.y);
+    let (mut low, mut high) = (0.0f64, 1.0f64);
+    for (nx, ny, offset) in planes {
+        // Signed distance inside the edge at the start, and its rate along the segment.
+        let inside = nx * from.x + ny * from.y - offset - EPSILON;
+        let rate = nx * dx + ny * dy;
+        if rate.abs() < 1e-15 {
+            if inside <= 0.0 {
+                return false;
+            }
+        } else {
+            let t = -inside / rate;
+            if rate > 0.0 {
+                low = low.max(t);
+            } else {
+                high = high.min(t);
+            }
+        }
+        if low >= high {
+            return false;
+        }
+    }
+    (high - low) * dx.hypot(dy) > EPSILON
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -214,45 +260,4 @@ mod tests {
         assert!(square.blocks(Point::new(0.0, 0.0), Point::new(1.0, 1.0)));
         assert!(!square.blocks(Point::new(1.0, 1.0), Point::new(2.0, 3.0)));
     }
-}
-
-/// The inner half-planes `nx * x + ny * y >= offset` (unit normals) of a counter-clockwise convex
-/// polygon's edges.
-pub(crate) fn half_planes(vertices: &[Point]) -> impl Iterator<Item = (f64, f64, f64)> + '_ {
-    let n = vertices.len();
-    (0..n).map(move |i| {
-        let (a, b) = (vertices[i], vertices[(i + 1) % n]);
-        let length = a.distance(b);
-        // Counter-clockwise: the interior is to the left of each edge.
-        let (nx, ny) = (-(b.y - a.y) / length, (b.x - a.x) / length);
-        (nx, ny, nx * a.x + ny * a.y)
-    })
-}
-
-/// Whether the segment `from`-`to` passes through the interior of the intersection of `planes`,
-/// by clipping its parameter range against each half-plane (touching does not count).
-pub(crate) fn segment_crosses(planes: impl IntoIterator<Item = (f64, f64, f64)>, from: Point, to: Point) -> bool {
-    let (dx, dy) = (to.x - from.x, to.y - from.y);
-    let (mut low, mut high) = (0.0f64, 1.0f64);
-    for (nx, ny, offset) in planes {
-        // Signed distance inside the edge at the start, and its rate along the segment.
-        let inside = nx * from.x + ny * from.y - offset - EPSILON;
-        let rate = nx * dx + ny * dy;
-        if rate.abs() < 1e-15 {
-            if inside <= 0.0 {
-                return false;
-            }
-        } else {
-            let t = -inside / rate;
-            if rate > 0.0 {
-                low = low.max(t);
-            } else {
-                high = high.min(t);
-            }
-        }
-        if low >= high {
-            return false;
-        }
-    }
-    (high - low) * dx.hypot(dy) > EPSILON
 }

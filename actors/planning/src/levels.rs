@@ -2,7 +2,7 @@
 //! doing so in the same round is safe in every order and dooms no neighbour. A site facing the
 //! seed's row from the north (south) may wait one round if not all its south (north) neighbours
 //! are in yet (patient mode). Linear in the number of sites; it can stall on blueprints with holes, where the
-//! search takes over.
+//! disassembly search takes over.
 
 use crate::blueprint::{Cell, SiteId};
 use crate::rules::Growth;
@@ -116,10 +116,23 @@ fn chain_length(growth: &Growth<'_>, level: &[usize], site: SiteId, round: u32) 
             _ => None,
         })
         .max();
-    let from_land = growth
-        .joined_land_before(site, round)
-        .map(|(joiner, _)| level[joiner] + 1);
+    // The plan links a site to the land's joiner only if it grew from no site (as `assemble`).
+    let from_land = if grew_from_site(growth, site, round) {
+        None
+    } else {
+        growth
+            .joined_land_before(site, round)
+            .map(|(joiner, _)| level[joiner] + 1)
+    };
     from_sites.max(from_land).unwrap_or(0)
+}
+
+fn grew_from_site(growth: &Growth<'_>, site: SiteId, round: u32) -> bool {
+    let blueprint = growth.blueprint;
+    blueprint
+        .north(site)
+        .chain(blueprint.south(site))
+        .any(|cell| matches!(cell, Cell::Site(other) if growth.step[other] < round))
 }
 
 /// Whether `site` and every site filled in the same round that interacts with it keep the

@@ -14,13 +14,14 @@
 pub mod assignment;
 pub mod best_seed;
 pub mod blueprint;
+mod disassembly;
 mod eccentricity;
+pub mod generate;
 pub mod geometry;
 mod levels;
 pub mod plan;
 mod rules;
 pub mod schedule;
-mod search;
 pub mod trajectory;
 pub mod validity;
 pub mod visibility;
@@ -28,12 +29,12 @@ pub mod visibility;
 pub use assignment::{solve_bottleneck, solve_sum, Assignment, AssignmentError, Costs};
 pub use best_seed::{best_seed, best_seed_with, BestSeed, BestSeedOptions, DEFAULT_MAX_SEEDS};
 pub use blueprint::{Blueprint, Cell, ModuleSize, ParseError, Place, Position, SiteId};
+pub use disassembly::SearchLimits;
 pub use geometry::{ConvexPolygon, Point, PolygonError};
-pub use plan::{plan, Plan, PlanError, Planner};
+pub use plan::{plan, DeadEnd, HopelessReason, Method, Plan, PlanError, Planner, StuckReason};
 pub use schedule::{
     min_separation, schedule, ScheduleError, ScheduleParams, TimedPoint, Trajectory,
 };
-pub use search::SearchLimits;
 pub use trajectory::{
     plan_trajectories, BoatTrajectory, TrajectoryError, TrajectoryParams, TrajectoryPlan,
 };

@@ -1,8 +1,9 @@
 //! Assembly plans (paper V-A): a DAG over the sites rooted at the seed, valid for every order of
 //! filling consistent with it.
 //!
-//! The plan is built by the greedy level builder and, where it stalls, by a backtracking
-//! search. Both give every site a step (a round, or a position in
+//! The plan is built by the greedy level builder and, for blueprints with enclosed water or
+//! where the builder stalls, by the exact disassembly search (`disassembly`), which finds a fill order whenever one exists
+//! and otherwise proves that none does. Both give every site a step (a round, or a position in
 //! one order); the DAG then orders every pair of interacting sites (long-side or end neighbours)
 //! filled at different steps, so every linear extension sees, at each site, exactly the
 //! neighbours the builder saw. Pairs filled in the same round stay unordered: the builder only
@@ -16,10 +17,10 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::blueprint::{Blueprint, Cell, SiteId};
+use crate::disassembly::{self, Blocked, Disassembled, Links, SearchLimits};
 use crate::eccentricity;
 use crate::levels::{self, Filled};
 use crate::rules::{Growth, Hopeless, Refusal, Topology};
-use crate::search::{self, Outcome, SearchLimits};
 
 /// An assembly plan. `edges` are `[parent, child]`: the child may be filled only after the
 /// parent. `levels[k]` holds the sites whose longest precedence chain from the seed has k edges;
@@ -63,7 +64,7 @@ pub enum PlanError {
     },
     #[error("no valid plan exists for seed {seed} because {reason}")]
     NoPlan { seed: SiteId, reason: DeadEnd },
-    #[error("no plan found for seed {seed}: the backtracking search gave up after {states} partial structures (raise the search limit)")]
+    #[error("no plan found for seed {seed}: the disassembly search gave up after {states} structures (raise or remove the search limit)")]
     GaveUp { seed: SiteId, states: usize },
     #[error("{} for any seed; for example: {example}", if *.proven { "no valid plan exists" } else { "no plan found" })]
     NoSeed {
@@ -100,23 +101,25 @@ pub enum DeadEnd {
     SeedApartFromFixedInRow,
     /// The seed alone already leaves a site with filled neighbours on both long sides.
     SeedTraps { site: SiteId },
-    /// Every order stops short; the fullest partial structure and its open sites' refusals.
+    /// Exhaustive disassembly: taking the complete structure apart in reverse fill order never
+    /// gets down to the seed. `remaining` sites are left at best, and none of them (but the
+    /// seed) could have been filled last, for the reasons given.
     EveryOrderStops {
-        filled: usize,
+        remaining: usize,
         sites: usize,
         stuck: Vec<(SiteId, StuckReason)>,
     },
 }
 
-/// Why an open site could not be filled in the fullest partial structure.
+/// Why a site of the smallest structure the disassembly reached could not have been filled last.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StuckReason {
-    /// The filled pieces of its row are not next to it (it would leave a gap that must be slotted).
-    NotNextInRow,
-    /// It would slide in between filled neighbours on both long sides.
+    /// It would slide in between neighbours on both long sides.
     Corridor,
-    /// Filling it would trap this site between filled neighbours on both long sides.
-    Traps(SiteId),
+    /// It would slot in between its two end neighbours.
+    Slot,
+    /// Before it, this site would not have been connected to the seed (it was its only link).
+    Links(SiteId),
 }
 
 impl std::fmt::Display for DeadEnd {
@@ -130,50 +133,86 @@ impl std::fmt::Display for DeadEnd {
                 f,
                 "filling it first leaves site {site} with the seed on one long side and a fixed piece on the other"
             ),
-            DeadEnd::EveryOrderStops { filled, sites, stuck } => {
-                write!(f, "every fill order gets stuck; the fullest partial structure holds {filled} of {sites} sites, and there")?;
-                for (index, (site, why)) in stuck.iter().take(4).enumerate() {
-                    let sep = if index == 0 { "" } else { ";" };
-                    match why {
-                        StuckReason::NotNextInRow => write!(f, "{sep} site {site} would leave a gap in its row")?,
-                        StuckReason::Corridor => write!(f, "{sep} site {site} would slide in between two rows")?,
-                        StuckReason::Traps(victim) => {
-                            write!(f, "{sep} site {site} would trap site {victim} between two rows")?
-                        }
-                    }
-                }
-                if stuck.is_empty() {
-                    write!(f, " no open site touches the structure")?;
-                }
-                Ok(())
+            DeadEnd::EveryOrderStops { remaining, sites, stuck } => {
+                write!(f, "every fill order gets stuck (exhaustive search in reverse fill order): however the complete structure of {sites} sites is taken apart, at least {remaining} sites remain, and none but the seed could have been filled last:")?;
+                write_stuck(f, stuck)
             }
         }
     }
+}
+
+fn write_stuck(
+    f: &mut std::fmt::Formatter<'_>,
+    stuck: &[(SiteId, StuckReason)],
+) -> std::fmt::Result {
+    for (index, (site, why)) in stuck.iter().take(4).enumerate() {
+        let sep = if index == 0 { "" } else { ";" };
+        match why {
+            StuckReason::Corridor => {
+                write!(f, "{sep} site {site} would slide in between two rows")?
+            }
+            StuckReason::Slot => write!(f, "{sep} site {site} would slot in end to end")?,
+            StuckReason::Links(other) => write!(
+                f,
+                "{sep} site {site} is the only link of site {other} to the seed"
+            )?,
+        }
+    }
+    if stuck.len() > 4 {
+        write!(f, "; and {} more", stuck.len() - 4)?;
+    }
+    Ok(())
 }
 
 /// Plans for one blueprint; keeps what does not depend on the seed.
 pub struct Planner<'a> {
     blueprint: &'a Blueprint,
     topology: Topology,
+    links: Links,
     hopeless: Option<(SiteId, Hopeless)>,
     limits: SearchLimits,
+    method: Method,
+    /// Whether the blueprint encloses water: the level builder then mostly stalls, and the
+    /// disassembly goes first.
+    holes: bool,
+}
+
+/// Which algorithms [`Planner::plan`] uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Method {
+    /// The level builder, and the disassembly search where it stalls (the default); for
+    /// blueprints with enclosed basins the disassembly search alone (the builder stalls there).
+    #[default]
+    Auto,
+    /// The disassembly search only (to test and benchmark it on its own).
+    Disassembly,
 }
 
 impl<'a> Planner<'a> {
     pub fn new(blueprint: &'a Blueprint) -> Planner<'a> {
         let topology = Topology::new(blueprint);
         let hopeless = topology.hopeless_sites(blueprint).first().copied();
+        let links = Links::new(blueprint, &topology);
         Planner {
             blueprint,
             topology,
+            links,
             hopeless,
             limits: SearchLimits::default(),
+            method: Method::Auto,
+            holes: crate::generate::enclosed_basins(blueprint) > 0,
         }
     }
 
-    /// Limits for the backtracking search.
+    /// Limits for the exact disassembly search (unlimited by default).
     pub fn with_limits(mut self, limits: SearchLimits) -> Planner<'a> {
         self.limits = limits;
+        self
+    }
+
+    /// The algorithms to use.
+    pub fn with_method(mut self, method: Method) -> Planner<'a> {
+        self.method = method;
         self
     }
 
@@ -183,6 +222,15 @@ impl<'a> Planner<'a> {
 
     pub(crate) fn topology(&self) -> &Topology {
         &self.topology
+    }
+
+    /// The seed's eccentricity in the growth graph: no plan from `seed` is lower than this.
+    pub fn height_lower_bound(&self, seed: SiteId) -> Result<usize, PlanError> {
+        let sites = self.blueprint.sites().len();
+        if seed >= sites {
+            return Err(PlanError::UnknownSeed { seed, sites });
+        }
+        Ok(eccentricity::eccentricity(self.blueprint, &self.topology, seed) as usize)
     }
 
     /// Sites no plan can fill, whatever the seed (the first one, as an error).
@@ -242,6 +290,9 @@ impl<'a> Planner<'a> {
             }
         }
         growth.fill(seed, 0);
+        if self.method == Method::Disassembly || self.holes {
+            return self.disassemble(seed, max_height);
+        }
         // Patient growth usually gives lower plans; the eager one wins on some shapes and may
         // get through where the patient one stalls. Keep the lower complete one.
         let mut best: Option<(Growth<'_>, Vec<usize>, usize)> = None;
@@ -273,18 +324,47 @@ impl<'a> Planner<'a> {
                 return Ok(None);
             }
         }
-        let priority = eccentricity::distances(self.blueprint, &self.topology, seed);
-        match search::search(&mut growth, seed, &priority, self.limits) {
-            Outcome::Found => Ok(Some(self.assemble(&growth, seed, None))),
-            Outcome::GaveUp { states } => Err(PlanError::GaveUp { seed, states }),
-            Outcome::Exhausted { deepest, stuck } => {
-                let stuck = stuck
+        self.disassemble(seed, max_height)
+    }
+
+    /// The plan from `seed` by the exact disassembly search (`None` if higher than `max_height`).
+    fn disassemble(&self, seed: SiteId, max_height: usize) -> Result<Option<Plan>, PlanError> {
+        let sites = self.blueprint.sites().len();
+        let found = disassembly::disassemble(
+            self.blueprint,
+            &self.topology,
+            &self.links,
+            seed,
+            self.limits,
+        );
+        match found {
+            Disassembled::Order(order) => {
+                let mut growth = Growth::new(self.blueprint, &self.topology);
+                for (step, &site) in order.iter().enumerate() {
+                    growth.fill(site, step as u32);
+                }
+                let plan = self.assemble(&growth, seed, None);
+                Ok((plan.height <= max_height).then_some(plan))
+            }
+            Disassembled::Steps(steps) => {
+                let mut growth = Growth::new(self.blueprint, &self.topology);
+                let mut by_step: Vec<SiteId> = (0..sites).collect();
+                by_step.sort_unstable_by_key(|&site| steps[site]);
+                for site in by_step {
+                    growth.fill(site, steps[site]);
+                }
+                let plan = self.assemble(&growth, seed, None);
+                Ok((plan.height <= max_height).then_some(plan))
+            }
+            Disassembled::GaveUp { states } => Err(PlanError::GaveUp { seed, states }),
+            Disassembled::Stuck { remaining, blocked } => {
+                let stuck = blocked
                     .into_iter()
-                    .map(|(site, refusal)| {
-                        let why = match refusal {
-                            Refusal::NotNextInRow | Refusal::NoGrowth => StuckReason::NotNextInRow,
-                            Refusal::Corridor => StuckReason::Corridor,
-                            Refusal::Dooms(victim) => StuckReason::Traps(victim),
+                    .map(|(site, why)| {
+                        let why = match why {
+                            Blocked::Corridor => StuckReason::Corridor,
+                            Blocked::Slot => StuckReason::Slot,
+                            Blocked::Cut(other) => StuckReason::Links(other),
                         };
                         (site, why)
                     })
@@ -292,7 +372,7 @@ impl<'a> Planner<'a> {
                 Err(PlanError::NoPlan {
                     seed,
                     reason: DeadEnd::EveryOrderStops {
-                        filled: deepest.len(),
+                        remaining,
                         sites,
                         stuck,
                     },
@@ -389,7 +469,7 @@ impl<'a> Planner<'a> {
     }
 }
 
-/// The plan of `blueprint` from `seed` (default search limits).
+/// The plan of `blueprint` from `seed` (no search limit: an error proves that none exists).
 pub fn plan(blueprint: &Blueprint, seed: SiteId) -> Result<Plan, PlanError> {
     Planner::new(blueprint).plan(seed)
 }

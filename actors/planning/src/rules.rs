@@ -1,6 +1,6 @@
 //! The three assembly rules as an incremental state: which sites are filled, and whether filling
 //! one more keeps the rules now and leaves every unfilled site fillable later as far as can be
-//! seen locally. Shared by the level builder and the backtracking search.
+//! seen locally. Used by the level builder and to turn a fill order into a plan.
 //!
 //! Rules (issue 3): growth — a filled or fixed neighbour; no corridor — filled neighbours all on
 //! one long side, except for closing sites (one side all fixed); no slot — not both end
@@ -171,8 +171,6 @@ fn land_components(blueprint: &Blueprint) -> Vec<usize> {
 /// Why a site cannot be filled right now.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Refusal {
-    /// No filled neighbour and no land already joined to the structure.
-    NoGrowth,
     /// Filled pieces of its row run are not next to it.
     NotNextInRow,
     /// Filled neighbours would be on both long sides.
@@ -316,7 +314,7 @@ impl<'a> Growth<'a> {
         }
     }
 
-    /// Undoes the latest `fill` (the search unfills in reverse order).
+    /// Undoes the latest `fill` (in reverse order of filling).
     pub fn unfill(&mut self, site: SiteId) {
         self.step[site] = UNFILLED;
         self.filled_count -= 1;
