@@ -1,15 +1,21 @@
 //! `flotilla bench plan [--json]`: assembly plan and best-seed times for brick rectangles of
-//! 1,000, 10,000 and 14,500 sites, beside the paper's figure.
+//! 1,000, 10,000 and 14,500 sites, beside the paper's figure; then blueprints with holes
+//! (enclosed basins) against their targets, with the disassembly search alone beside the default
+//! planner.
 //!
-//! The blueprints are rectangles 100 modules wide (rows alternately shifted by half a module)
-//! of 10, 100 and 145 rows: a pool-scale 48 m wide platform, or at full scale a 610 m wide
-//! deployment of one container ship's 14,500 modules.
+//! The rectangles are 100 modules wide (rows alternately shifted by half a module) of 10, 100
+//! and 145 rows: a pool-scale 48 m wide platform, or at full scale a 610 m wide deployment of one
+//! container ship's 14,500 modules. The blueprints with holes are a 60 x 36 rectangle with six
+//! 4 x 6 basins (2,016 sites) and random 120-module shapes with two small enclosed basins.
 
 use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
-use flotilla_planning::{best_seed, Blueprint, Planner, DEFAULT_MAX_SEEDS};
+use flotilla_planning::{
+    best_seed, best_seed_with, generate, BestSeedOptions, Blueprint, Method, Planner,
+    DEFAULT_MAX_SEEDS,
+};
 use serde_json::json;
 
 #[derive(clap::Args)]
@@ -32,7 +38,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "sites", "plan ms", "best seed ms", "height", "ecc bound", "seeds", "proven"
     );
     for rows in ROWS {
-        let blueprint = Blueprint::parse(&rectangle(rows, WIDTH)).context("generated blueprint")?;
+        let blueprint =
+            Blueprint::parse(&generate::rectangle(rows, WIDTH)).context("generated blueprint")?;
         let sites = blueprint.sites().len();
         let planner = Planner::new(&blueprint);
         let centre = (rows / 2) * WIDTH + WIDTH / 2;
@@ -73,24 +80,134 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             PAPER_PLAN_10000_MS / ours
         );
     }
+    let holes = holes()?;
     if args.json {
         println!(
             "{}",
-            json!({"cases": cases, "paper_plan_10000_ms": PAPER_PLAN_10000_MS})
+            json!({"cases": cases, "holes": holes, "paper_plan_10000_ms": PAPER_PLAN_10000_MS})
         );
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// `rows` rows of `width` modules, odd rows shifted east by half a module.
-fn rectangle(rows: usize, width: usize) -> String {
-    let mut text = String::with_capacity(rows * (2 * width + 2));
-    for row in 0..rows {
-        if row % 2 == 1 {
-            text.push(' ');
+/// Random 120-module shapes with two basins timed (the median is reported).
+const RANDOM_SHAPES: u64 = 5;
+/// Targets of issue 13 in ms: one seed and auto seed of the six-basin rectangle, auto seed of
+/// the 120-module shape.
+const TARGET_SIX_ONE_MS: f64 = 50.0;
+const TARGET_SIX_AUTO_MS: f64 = 1000.0;
+const TARGET_RANDOM_AUTO_MS: f64 = 50.0;
+
+/// Blueprints with holes: the default planner (level builder, disassembly where it stalls)
+/// beside the disassembly search alone.
+fn holes() -> anyhow::Result<Vec<serde_json::Value>> {
+    println!();
+    println!("blueprints with holes (enclosed basins):");
+    println!(
+        "{:<26} {:>6} {:<12} {:>10} {:>14} {:>7} {:>9} {:>6} {:>7}",
+        "blueprint",
+        "sites",
+        "planner",
+        "plan ms",
+        "best seed ms",
+        "height",
+        "bound",
+        "seeds",
+        "proven"
+    );
+    let six = Blueprint::parse(&generate::six_basins()).context("six-basin blueprint")?;
+    let mut rows = Vec::new();
+    for method in [Method::Auto, Method::Disassembly] {
+        let planner = Planner::new(&six).with_method(method);
+        // One seed: the middle site.
+        let seed = six.sites().len() / 2;
+        let mut times = Vec::new();
+        for _ in 0..PLAN_REPEATS {
+            let started = Instant::now();
+            planner
+                .plan(seed)
+                .context("plan of the six-basin blueprint")?;
+            times.push(started.elapsed().as_secs_f64() * 1e3);
         }
-        text.push_str(&"[]".repeat(width));
-        text.push('\n');
+        times.sort_by(f64::total_cmp);
+        let plan_ms = times[times.len() / 2];
+        let started = Instant::now();
+        let best = best_seed_with(&planner, BestSeedOptions::default())
+            .context("best seed of the six-basin blueprint")?;
+        let best_ms = started.elapsed().as_secs_f64() * 1e3;
+        rows.push((
+            "60 x 36, six basins",
+            six.sites().len(),
+            method,
+            plan_ms,
+            best_ms,
+            best,
+        ));
     }
-    text
+    for method in [Method::Auto, Method::Disassembly] {
+        let mut plan_times = Vec::new();
+        let mut best_times = Vec::new();
+        let mut bests = Vec::new();
+        for shape in 0..RANDOM_SHAPES {
+            let blueprint = Blueprint::parse(&generate::random_shape(shape, 120, 2))
+                .context("random blueprint with basins")?;
+            let planner = Planner::new(&blueprint).with_method(method);
+            let started = Instant::now();
+            planner
+                .plan(60)
+                .context("plan of a random blueprint with basins")?;
+            plan_times.push(started.elapsed().as_secs_f64() * 1e3);
+            let started = Instant::now();
+            let best = best_seed_with(&planner, BestSeedOptions::default())
+                .context("best seed of a random blueprint with basins")?;
+            best_times.push(started.elapsed().as_secs_f64() * 1e3);
+            bests.push(best);
+        }
+        let median = |times: &mut Vec<f64>| {
+            times.sort_by(f64::total_cmp);
+            times[times.len() / 2]
+        };
+        let best_ms = median(&mut best_times);
+        let plan_ms = median(&mut plan_times);
+        // Heights, bounds and seeds of the shape with the median height.
+        let index = bests.len() / 2;
+        bests.sort_by_key(|b| b.plan.height);
+        rows.push((
+            "120 random, two basins",
+            120,
+            method,
+            plan_ms,
+            best_ms,
+            bests.swap_remove(index),
+        ));
+    }
+    let mut cases = Vec::new();
+    for (name, sites, method, plan_ms, best_ms, best) in rows {
+        let method_name = match method {
+            Method::Auto => "default",
+            Method::Disassembly => "disassembly",
+        };
+        println!(
+            "{name:<26} {sites:>6} {method_name:<12} {plan_ms:>10.2} {best_ms:>14.1} {:>7} {:>9} {:>6} {:>7}",
+            best.plan.height, best.eccentricity_bound, best.seeds_planned, best.proven_best
+        );
+        cases.push(json!({
+            "blueprint": name,
+            "sites": sites,
+            "planner": method_name,
+            "plan_ms": plan_ms,
+            "best_seed_ms": best_ms,
+            "height": best.plan.height,
+            "height_lower_bound": best.eccentricity_bound,
+            "seeds_planned": best.seeds_planned,
+            "proven_best": best.proven_best,
+        }));
+    }
+    println!(
+        "plan: one seed (six basins: median of {PLAN_REPEATS} from the middle site; random: seed 60, median of \
+         {RANDOM_SHAPES} shapes); best seed: at most {DEFAULT_MAX_SEEDS} seeds, random shapes the median of {RANDOM_SHAPES}; \
+         bound: smallest eccentricity. Targets: six basins one seed < {TARGET_SIX_ONE_MS} ms, auto < \
+         {TARGET_SIX_AUTO_MS} ms; random auto < {TARGET_RANDOM_AUTO_MS} ms"
+    );
+    Ok(cases)
 }

@@ -17,7 +17,7 @@ pub struct Args {
     /// Seed site id, or `auto` for the seed with the lowest plan.
     #[arg(long, default_value = "auto")]
     seed: String,
-    /// Print one JSON object: sites, seed, edges, levels, height, closing.
+    /// Print one JSON object: sites, seed, edges, levels, height, closing, height_lower_bound.
     #[arg(long)]
     json: bool,
     /// With `--seed auto`: plan at most this many seeds (in increasing eccentricity); 0 plans
@@ -35,12 +35,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let bytes = std::fs::read(&args.blueprint).with_context(|| format!("cannot read {name}"))?;
     let blueprint =
         Blueprint::from_bytes(&bytes).map_err(|error| anyhow::anyhow!("{name}: {error}"))?;
+    let planner = Planner::new(&blueprint);
     let (plan, best) = match args.seed.as_str() {
         "auto" => {
             let options = BestSeedOptions {
                 max_seeds: (args.max_seeds > 0).then_some(args.max_seeds),
             };
-            let best = best_seed_with(&Planner::new(&blueprint), options)
+            let best = best_seed_with(&planner, options)
                 .map_err(|error| anyhow::anyhow!("{name}: {error}"))?;
             (best.plan.clone(), Some(best))
         }
@@ -48,21 +49,33 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             let Ok(seed) = text.parse::<usize>() else {
                 bail!("--seed must be `auto` or a site id, not {text:?}");
             };
-            let plan = Planner::new(&blueprint)
+            let plan = planner
                 .plan(seed)
                 .map_err(|error| anyhow::anyhow!("{name}: {error}"))?;
             (plan, None)
         }
     };
+    // For a given seed its eccentricity; for the best seed the smallest of any site.
+    let lower_bound = match &best {
+        Some(best) => best.eccentricity_bound,
+        None => planner
+            .height_lower_bound(plan.seed)
+            .map_err(|error| anyhow::anyhow!("{name}: {error}"))?,
+    };
     if args.json {
-        println!("{}", to_json(&blueprint, &plan, best.as_ref()));
+        println!("{}", to_json(&blueprint, &plan, best.as_ref(), lower_bound));
     } else {
-        print_summary(&name, &blueprint, &plan, best.as_ref());
+        print_summary(&name, &blueprint, &plan, best.as_ref(), lower_bound);
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn to_json(blueprint: &Blueprint, plan: &Plan, best: Option<&BestSeed>) -> serde_json::Value {
+fn to_json(
+    blueprint: &Blueprint,
+    plan: &Plan,
+    best: Option<&BestSeed>,
+    lower_bound: usize,
+) -> serde_json::Value {
     let positions = blueprint.positions(ModuleSize::default());
     let sites: Vec<_> = blueprint
         .sites()
@@ -78,6 +91,7 @@ fn to_json(blueprint: &Blueprint, plan: &Plan, best: Option<&BestSeed>) -> serde
         "levels": plan.levels,
         "height": plan.height,
         "closing": plan.closing,
+        "height_lower_bound": lower_bound,
     });
     if let Some(best) = best {
         value["seed_eccentricity"] = json!(best.eccentricity);
@@ -88,7 +102,13 @@ fn to_json(blueprint: &Blueprint, plan: &Plan, best: Option<&BestSeed>) -> serde
     value
 }
 
-fn print_summary(name: &str, blueprint: &Blueprint, plan: &Plan, best: Option<&BestSeed>) {
+fn print_summary(
+    name: &str,
+    blueprint: &Blueprint,
+    plan: &Plan,
+    best: Option<&BestSeed>,
+    lower_bound: usize,
+) {
     let sites = blueprint.sites().len();
     let seed = blueprint.sites()[plan.seed];
     println!(
@@ -113,6 +133,15 @@ fn print_summary(name: &str, blueprint: &Blueprint, plan: &Plan, best: Option<&B
         ),
         None => println!(),
     }
+    println!(
+        "height lower bound {lower_bound} ({}): the plan is {} above it",
+        if best.is_some() {
+            "the smallest eccentricity of any seed"
+        } else {
+            "this seed's eccentricity"
+        },
+        plan.height.saturating_sub(lower_bound)
+    );
     println!(
         "{} precedence edges; sites per level: {}",
         plan.edges.len(),
