@@ -40,30 +40,46 @@ fn link() -> Link {
              [[bridge]]\ntopic = \"{topic}\"\ndirection = \"out\"\n"
         ),
     );
-    Link { central, boat, port, topic }
+    Link {
+        central,
+        boat,
+        port,
+        topic,
+    }
 }
 
 fn reports_from(tree: &Tree, host: &str) -> usize {
-    tree.log("listener").matches(&format!("report host={host}")).count()
+    tree.log("listener")
+        .matches(&format!("report host={host}"))
+        .count()
 }
 
 #[test]
 fn two_hosts_exchange_a_topic_through_their_gateways() {
     let link = link();
     let boat_host = link.boat.host.clone();
-    link.central.wait_for(SECS(30), "reports from the boat", |t| reports_from(t, &boat_host) >= 5);
+    link.central
+        .wait_for(SECS(30), "reports from the boat", |t| {
+            reports_from(t, &boat_host) >= 5
+        });
 }
 
 #[test]
 fn killed_gateway_is_restarted_and_traffic_resumes() {
     let link = link();
     let boat_host = link.boat.host.clone();
-    link.central.wait_for(SECS(30), "first reports", |t| reports_from(t, &boat_host) >= 3);
+    link.central.wait_for(SECS(30), "first reports", |t| {
+        reports_from(t, &boat_host) >= 3
+    });
     for tree in [&link.boat, &link.central] {
         tree.kill("gateway");
-        tree.wait_for(SECS(20), "gateway restarted", |t| t.restarts("gateway") >= 1 && t.actor("gateway")["state"] == "running");
+        tree.wait_for(SECS(20), "gateway restarted", |t| {
+            t.restarts("gateway") >= 1 && t.actor("gateway")["state"] == "running"
+        });
         let before = reports_from(&link.central, &boat_host);
-        link.central.wait_for(SECS(40), "reports flow again", |t| reports_from(t, &boat_host) >= before + 5);
+        link.central.wait_for(SECS(40), "reports flow again", |t| {
+            reports_from(t, &boat_host) >= before + 5
+        });
     }
 }
 
@@ -80,7 +96,11 @@ fn status_and_kill_work_from_another_host_over_zenoh() {
             .env("FLOTILLA_RUN_DIR", &elsewhere)
             .output()
             .expect("flotilla runs");
-        (out.status.success(), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
     };
     let mut status = None;
     for _ in 0..40 {
@@ -93,18 +113,25 @@ fn status_and_kill_work_from_another_host_over_zenoh() {
     }
     let status = status.expect("remote status answers");
     assert_eq!(status["host"], link.boat.host.as_str());
-    assert!(status["actors"].as_array().unwrap().iter().any(|a| a["name"] == "ticker"));
+    assert!(status["actors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|a| a["name"] == "ticker"));
     let (ok, stdout, stderr) = remote(&["kill", "ticker"]);
     assert!(ok, "remote kill: {stderr}");
     assert!(stdout.contains("SIGKILL"));
-    link.boat.wait_for(SECS(20), "ticker restarted", |t| t.restarts("ticker") >= 1);
+    link.boat
+        .wait_for(SECS(20), "ticker restarted", |t| t.restarts("ticker") >= 1);
 }
 
 #[test]
 fn malformed_frames_off_the_wire_are_counted_and_dropped() {
     let link = link();
     let boat_host = link.boat.host.clone();
-    link.central.wait_for(SECS(30), "first reports", |t| reports_from(t, &boat_host) >= 2);
+    link.central.wait_for(SECS(30), "first reports", |t| {
+        reports_from(t, &boat_host) >= 2
+    });
     let session = RemoteSession::open(&LinkConfig {
         role: LinkRole::Client,
         listen: vec![],
@@ -118,18 +145,31 @@ fn malformed_frames_off_the_wire_are_counted_and_dropped() {
     for garbage in [&[0xffu8; 3][..], &[1, 200, 200, 200, 200, 200][..], &[]] {
         publisher.put(garbage).expect("put");
     }
-    link.central.wait_for(SECS(20), "malformed frames counted", |t| t.log("gateway").contains("malformed=3"));
+    link.central
+        .wait_for(SECS(20), "malformed frames counted", |t| {
+            t.log("gateway").contains("malformed=3")
+        });
     let pid = link.central.pid("gateway");
     let before = reports_from(&link.central, &boat_host);
-    link.central.wait_for(SECS(20), "reports still flow", |t| reports_from(t, &boat_host) >= before + 3);
-    assert_eq!(link.central.pid("gateway"), pid, "the gateway did not crash");
+    link.central.wait_for(SECS(20), "reports still flow", |t| {
+        reports_from(t, &boat_host) >= before + 3
+    });
+    assert_eq!(
+        link.central.pid("gateway"),
+        pid,
+        "the gateway did not crash"
+    );
     assert_eq!(link.central.restarts("gateway"), 0);
 }
 
 #[test]
 fn clock_status_of_another_host_comes_over_zenoh_once_synced() {
     let port = free_port();
-    let clock_port = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let clock_port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
     let _central = Tree::up(
         "clockc",
         &format!(
@@ -151,18 +191,35 @@ fn clock_status_of_another_host_comes_over_zenoh_once_synced() {
     let mut last = String::new();
     let synced = (0..60).any(|_| {
         let out = std::process::Command::new(support::FLOTILLA)
-            .args(["clock", "status", "--json", "--host", &boat.host, "--connect", &endpoint])
+            .args([
+                "clock",
+                "status",
+                "--json",
+                "--host",
+                &boat.host,
+                "--connect",
+                &endpoint,
+            ])
             .env("FLOTILLA_RUN_DIR", &elsewhere)
             .output()
             .expect("flotilla runs");
-        last = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        last = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
         let parsed: Option<serde_json::Value> = serde_json::from_slice(&out.stdout).ok();
-        let ok = parsed.is_some_and(|v| v["clocks"][0]["synced"] == true && v["clocks"][0]["bound_ns"].as_u64().is_some());
+        let ok = parsed.is_some_and(|v| {
+            v["clocks"][0]["synced"] == true && v["clocks"][0]["bound_ns"].as_u64().is_some()
+        });
         if !ok {
             std::thread::sleep(Duration::from_millis(250));
         }
         ok
     });
-    assert!(synced, "boat's clock never reported synced over zenoh; last answer: {last}");
+    assert!(
+        synced,
+        "boat's clock never reported synced over zenoh; last answer: {last}"
+    );
     let _ = flotilla_clock::ClockPublisher::remove(&boat.host);
 }

@@ -5,11 +5,11 @@ use std::net::{SocketAddr, UdpSocket};
 use std::process::ExitCode;
 
 use clap::Subcommand;
+use flotilla_boat::{BoatActor, BoatArgs};
+use flotilla_coordinator::{Coordinator, CoordinatorArgs};
 use flotilla_demo::faults;
 use flotilla_demo::listener::{Listener, ListenerArgs};
 use flotilla_demo::ticker::{Ticker, TickerArgs};
-use flotilla_boat::{BoatActor, BoatArgs};
-use flotilla_coordinator::{Coordinator, CoordinatorArgs};
 use flotilla_gateway::{Gateway, GatewayArgs};
 use flotilla_localizer::{DistributorActor, DistributorArgs, LocalizerActor, LocalizerArgs};
 use flotilla_pool_sim::{CameraActor, CameraArgs, PoolActor, PoolArgs};
@@ -99,8 +99,12 @@ pub fn run_kind(kind: Kind) -> ExitCode {
         Kind::Ticker(args) => run("ticker", |setup| Ticker::build(setup, &args)),
         Kind::Listener(args) => run("listener", |setup| Listener::build(setup, &args)),
         Kind::Gateway(args) => run("gateway", |setup| Gateway::build(setup, &args)),
-        Kind::CrashAfter(args) => run("crash-after", |setup| faults::CrashAfter::build(setup, &args)),
-        Kind::HangAfterInit(args) => run("hang-after-init", |setup| faults::HangAfterInit::build(setup, &args)),
+        Kind::CrashAfter(args) => run("crash-after", |setup| {
+            faults::CrashAfter::build(setup, &args)
+        }),
+        Kind::HangAfterInit(args) => run("hang-after-init", |setup| {
+            faults::HangAfterInit::build(setup, &args)
+        }),
         Kind::IgnoreSigterm => {
             let env = ActorEnvironment::from_process("ignore-sigterm");
             flotilla_runtime::telemetry::install(&env.host, &env.prefix, &env.actor_name);
@@ -108,30 +112,45 @@ pub fn run_kind(kind: Kind) -> ExitCode {
         }
         Kind::CrashLoop(args) => run("crash-loop", |setup| faults::CrashLoop::build(setup, &args)),
         Kind::ExitClean(args) => run("exit-clean", |setup| faults::ExitClean::build(setup, &args)),
-        Kind::ClockServer(args) => return blocking_exit_code(run_blocking("clock-server", move |_, stop| {
-            let socket = UdpSocket::bind(args.bind).map_err(|e| format!("cannot bind {}: {e}", args.bind))?;
-            flotilla_clock::run_server(socket, stop).map(drop).map_err(|e| e.to_string())
-        })),
-        Kind::ClockClient(args) => return blocking_exit_code(run_blocking("clock-client", move |env, stop| {
-            let config = flotilla_clock::ClientConfig {
-                server: args.server,
-                prefix: env.prefix.clone(),
-                rate_hz: args.rate_hz,
-                local_clock: flotilla_clock::LocalClock::default(),
-                estimator: flotilla_clock::EstimatorConfig::default(),
-            };
-            std::thread::scope(|scope| {
-                scope.spawn(|| report_clock(&env.prefix, stop));
-                flotilla_clock::run_client(config, stop).map(drop).map_err(|e| e.to_string())
-            })
-        })),
+        Kind::ClockServer(args) => {
+            return blocking_exit_code(run_blocking("clock-server", move |_, stop| {
+                let socket = UdpSocket::bind(args.bind)
+                    .map_err(|e| format!("cannot bind {}: {e}", args.bind))?;
+                flotilla_clock::run_server(socket, stop)
+                    .map(drop)
+                    .map_err(|e| e.to_string())
+            }))
+        }
+        Kind::ClockClient(args) => {
+            return blocking_exit_code(run_blocking("clock-client", move |env, stop| {
+                let config = flotilla_clock::ClientConfig {
+                    server: args.server,
+                    prefix: env.prefix.clone(),
+                    rate_hz: args.rate_hz,
+                    local_clock: flotilla_clock::LocalClock::default(),
+                    estimator: flotilla_clock::EstimatorConfig::default(),
+                };
+                std::thread::scope(|scope| {
+                    scope.spawn(|| report_clock(&env.prefix, stop));
+                    flotilla_clock::run_client(config, stop)
+                        .map(drop)
+                        .map_err(|e| e.to_string())
+                })
+            }))
+        }
         Kind::Pool(args) => run("pool", |setup| PoolActor::build(setup, &args)),
         Kind::Camera(args) => run("camera", |setup| CameraActor::build(setup, &args)),
         Kind::Localizer(args) => run("localizer", |setup| LocalizerActor::build(setup, &args)),
-        Kind::Distributor(args) => run("distributor", |setup| DistributorActor::build(setup, &args)),
+        Kind::Distributor(args) => {
+            run("distributor", |setup| DistributorActor::build(setup, &args))
+        }
         Kind::Boat(args) => run("boat", |setup| BoatActor::build(setup, &args)),
-        Kind::Free10Planner(args) => run("free10-planner", |setup| crate::sim::free10_planner::Planner::build(setup, &args)),
-        Kind::StationPlanner(args) => run("station-planner", |setup| crate::sim::station::StationPlanner::build(setup, &args)),
+        Kind::Free10Planner(args) => run("free10-planner", |setup| {
+            crate::sim::free10_planner::Planner::build(setup, &args)
+        }),
+        Kind::StationPlanner(args) => run("station-planner", |setup| {
+            crate::sim::station::StationPlanner::build(setup, &args)
+        }),
         Kind::Coordinator(args) => run("coordinator", |setup| Coordinator::build(setup, &args)),
     };
     exit_code(result)
@@ -152,7 +171,9 @@ fn report_clock(prefix: &str, stop: &std::sync::atomic::AtomicBool) {
             continue;
         }
         waited = std::time::Duration::ZERO;
-        let status = flotilla_clock::FleetClock::open(prefix).map_err(|e| e.to_string()).and_then(|c| c.status().map_err(|e| e.to_string()));
+        let status = flotilla_clock::FleetClock::open(prefix)
+            .map_err(|e| e.to_string())
+            .and_then(|c| c.status().map_err(|e| e.to_string()));
         match status {
             Ok(s) if s.synced => tracing::info!(
                 target: "flotilla::clock",
@@ -164,7 +185,9 @@ fn report_clock(prefix: &str, stop: &std::sync::atomic::AtomicBool) {
                 "fleet clock"
             ),
             Ok(_) => tracing::info!(target: "flotilla::clock", "fleet clock not synced yet"),
-            Err(e) => tracing::warn!(target: "flotilla::clock", error = %e, "fleet clock model unreadable"),
+            Err(e) => {
+                tracing::warn!(target: "flotilla::clock", error = %e, "fleet clock model unreadable")
+            }
         }
     }
 }

@@ -12,7 +12,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "flotilla", version, about = "Self-assembling robotic boat fleets: runtime, planners and simulation")]
+#[command(
+    name = "flotilla",
+    version,
+    about = "Self-assembling robotic boat fleets: runtime, planners and simulation"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -5,8 +5,10 @@ use std::path::{Path, PathBuf};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::NodeState;
-use iceoryx2::prelude::{ipc, CallbackProgression, FileName, Node, NodeBuilder, NodeName, SemanticString};
 use iceoryx2::prelude::Path as IceoryxPath;
+use iceoryx2::prelude::{
+    ipc, CallbackProgression, FileName, Node, NodeBuilder, NodeName, SemanticString,
+};
 
 /// Where every deployment's iceoryx2 management files live (shared memory itself is in /dev/shm).
 const ROOT_PATH: &str = "/dev/shm/flotilla-iceoryx2/";
@@ -23,7 +25,9 @@ const SEPARATOR: char = '.';
 
 /// Whether a file named `file_name` belongs to the deployment with `prefix`.
 fn belongs_to(file_name: &str, prefix: &str) -> bool {
-    file_name.strip_prefix(prefix).is_some_and(|rest| rest.starts_with(SEPARATOR))
+    file_name
+        .strip_prefix(prefix)
+        .is_some_and(|rest| rest.starts_with(SEPARATOR))
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -60,9 +64,13 @@ impl Deployment {
             .map_err(|_| DeploymentError::InvalidPrefix(prefix.to_owned()))?;
         // Node and service management files on tmpfs: iceoryx2 fsyncs them, and on a disk that
         // costs milliseconds of every actor's start (and so of every restart).
-        let root = IceoryxPath::new(ROOT_PATH.as_bytes()).map_err(|_| DeploymentError::InvalidPrefix(prefix.to_owned()))?;
+        let root = IceoryxPath::new(ROOT_PATH.as_bytes())
+            .map_err(|_| DeploymentError::InvalidPrefix(prefix.to_owned()))?;
         config.global.set_root_path(&root);
-        Ok(Self { prefix: prefix.to_owned(), config })
+        Ok(Self {
+            prefix: prefix.to_owned(),
+            config,
+        })
     }
 
     pub fn prefix(&self) -> &str {
@@ -83,8 +91,14 @@ impl Deployment {
             // Termination signals belong to the actor's event loop, not to every node.
             .signal_handling_mode(iceoryx2::prelude::SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| NodeCreateError::Iceoryx2 { name: name.to_owned(), reason: format!("{e:?}") })?;
-        Ok(LocalNode { node, deployment: self.clone() })
+            .map_err(|e| NodeCreateError::Iceoryx2 {
+                name: name.to_owned(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(LocalNode {
+            node,
+            deployment: self.clone(),
+        })
     }
 
     /// Removes what dead nodes (killed actors) left behind: their ports in every service and
@@ -193,7 +207,9 @@ impl LocalNode {
 
 impl std::fmt::Debug for LocalNode {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LocalNode").field("name", &self.node.name().as_str()).finish()
+        f.debug_struct("LocalNode")
+            .field("name", &self.node.name().as_str())
+            .finish()
     }
 }
 
@@ -220,7 +236,8 @@ mod tests {
 
     #[test]
     fn only_old_empty_node_directories_are_removed() {
-        let nodes = std::env::temp_dir().join(format!("flotilla-nodes-test-{}", std::process::id()));
+        let nodes =
+            std::env::temp_dir().join(format!("flotilla-nodes-test-{}", std::process::id()));
         let dir = |name: &str, age_s: u64, with_file: bool| {
             let path = nodes.join(name);
             std::fs::create_dir_all(&path).unwrap();
@@ -228,7 +245,10 @@ mod tests {
                 std::fs::write(path.join("x_node"), b"").unwrap();
             }
             let then = SystemTime::now() - Duration::from_secs(age_s);
-            std::fs::File::open(&path).unwrap().set_modified(then).unwrap();
+            std::fs::File::open(&path)
+                .unwrap()
+                .set_modified(then)
+                .unwrap();
             path
         };
         let dead = dir("1", 120, false);
@@ -237,6 +257,10 @@ mod tests {
         assert_eq!(remove_stale_empty_dirs(&nodes).unwrap(), 1);
         assert!(!dead.exists() && young.exists() && live.exists());
         std::fs::remove_dir_all(&nodes).unwrap();
-        assert_eq!(remove_stale_empty_dirs(&nodes).unwrap(), 0, "a missing directory is no error");
+        assert_eq!(
+            remove_stale_empty_dirs(&nodes).unwrap(),
+            0,
+            "a missing directory is no error"
+        );
     }
 }

@@ -23,15 +23,24 @@ pub struct EncodedPublisher<M> {
 
 impl<M: Serialize> EncodedPublisher<M> {
     pub fn open(node: &LocalNode, topic: &EncodedTopic<M>) -> Result<Self, OpenTopicError> {
-        let bytes = BytesPublisher::open(node, topic.name(), topic.limits(), topic.initial_max_len())?;
-        Ok(Self { bytes, buffer: Vec::with_capacity(topic.initial_max_len()), _message: PhantomData })
+        let bytes =
+            BytesPublisher::open(node, topic.name(), topic.limits(), topic.initial_max_len())?;
+        Ok(Self {
+            bytes,
+            buffer: Vec::with_capacity(topic.initial_max_len()),
+            _message: PhantomData,
+        })
     }
 
     pub fn send(&mut self, message: &M) -> Result<(), SendError<()>> {
         self.buffer.clear();
-        let encoded = postcard::to_extend(message, std::mem::take(&mut self.buffer)).map_err(|e| {
-            SendError::Delivery { topic: self.bytes.topic.clone(), reason: format!("cannot encode: {e}") }
-        })?;
+        let encoded =
+            postcard::to_extend(message, std::mem::take(&mut self.buffer)).map_err(|e| {
+                SendError::Delivery {
+                    topic: self.bytes.topic.clone(),
+                    reason: format!("cannot encode: {e}"),
+                }
+            })?;
         let sent = self.bytes.send(&encoded);
         self.buffer = encoded;
         sent
@@ -62,19 +71,29 @@ impl BytesPublisher {
             .notifier_builder()
             .create()
             .map_err(|e| OpenTopicError::new(name, "notifier", e))?;
-        Ok(Self { topic: name.to_owned(), port, wakeup })
+        Ok(Self {
+            topic: name.to_owned(),
+            port,
+            wakeup,
+        })
     }
 
     pub fn send(&self, bytes: &[u8]) -> Result<(), SendError<()>> {
-        let sample = self.port.loan_slice_uninit(bytes.len()).map_err(|e| SendError::Loan {
-            message: (),
-            topic: self.topic.clone(),
-            reason: format!("{e:?}"),
-        })?;
+        let sample = self
+            .port
+            .loan_slice_uninit(bytes.len())
+            .map_err(|e| SendError::Loan {
+                message: (),
+                topic: self.topic.clone(),
+                reason: format!("{e:?}"),
+            })?;
         sample
             .write_from_slice(bytes)
             .send()
-            .map_err(|e| SendError::Delivery { topic: self.topic.clone(), reason: format!("{e:?}") })?;
+            .map_err(|e| SendError::Delivery {
+                topic: self.topic.clone(),
+                reason: format!("{e:?}"),
+            })?;
         if let Err(e) = self.wakeup.notify() {
             tracing::debug!(topic = %self.topic, error = ?e, "wake-up notification failed");
         }
@@ -103,17 +122,26 @@ pub struct EncodedSubscriber<M> {
 
 impl<M: DeserializeOwned> EncodedSubscriber<M> {
     pub fn open(node: &LocalNode, topic: &EncodedTopic<M>) -> Result<Self, OpenTopicError> {
-        Ok(Self { bytes: BytesSubscriber::open(node, topic.name(), topic.limits())?, _message: PhantomData })
+        Ok(Self {
+            bytes: BytesSubscriber::open(node, topic.name(), topic.limits())?,
+            _message: PhantomData,
+        })
     }
 
     /// The next message, if one is waiting. A malformed one is reported, and the next call moves on.
     pub fn try_recv(&self) -> Result<Option<M>, EncodedReceiveError> {
         let topic = &self.bytes.topic;
-        match self.bytes.port.receive().map_err(|e| ReceiveError { topic: topic.clone(), reason: format!("{e:?}") })? {
+        match self.bytes.port.receive().map_err(|e| ReceiveError {
+            topic: topic.clone(),
+            reason: format!("{e:?}"),
+        })? {
             None => Ok(None),
             Some(sample) => postcard::from_bytes(sample.payload())
                 .map(Some)
-                .map_err(|e| EncodedReceiveError::Malformed { topic: topic.clone(), reason: e.to_string() }),
+                .map_err(|e| EncodedReceiveError::Malformed {
+                    topic: topic.clone(),
+                    reason: e.to_string(),
+                }),
         }
     }
 
@@ -148,17 +176,31 @@ pub struct BytesSubscriber {
 }
 
 impl BytesSubscriber {
-    pub fn open(node: &LocalNode, name: &str, limits: crate::TopicLimits) -> Result<Self, OpenTopicError> {
+    pub fn open(
+        node: &LocalNode,
+        name: &str,
+        limits: crate::TopicLimits,
+    ) -> Result<Self, OpenTopicError> {
         let port = open_pubsub!(node, name, limits, [u8])?
             .subscriber_builder()
             .create()
             .map_err(|e| OpenTopicError::new(name, "subscriber", e))?;
-        Ok(Self { topic: name.to_owned(), port, wakeup: listener(node, name, limits)? })
+        Ok(Self {
+            topic: name.to_owned(),
+            port,
+            wakeup: listener(node, name, limits)?,
+        })
     }
 
     /// Hands the next waiting message's bytes to `take`, straight from shared memory.
-    pub fn try_recv_with<R>(&self, take: impl FnOnce(&[u8]) -> R) -> Result<Option<R>, ReceiveError> {
-        let sample = self.port.receive().map_err(|e| ReceiveError { topic: self.topic.clone(), reason: format!("{e:?}") })?;
+    pub fn try_recv_with<R>(
+        &self,
+        take: impl FnOnce(&[u8]) -> R,
+    ) -> Result<Option<R>, ReceiveError> {
+        let sample = self.port.receive().map_err(|e| ReceiveError {
+            topic: self.topic.clone(),
+            reason: format!("{e:?}"),
+        })?;
         Ok(sample.map(|sample| take(sample.payload())))
     }
 

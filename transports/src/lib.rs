@@ -15,11 +15,13 @@ pub mod subscriber;
 pub mod topic;
 
 pub use deployment::{Deployment, LocalNode};
-pub use encoded::{BytesPublisher, BytesSubscriber, EncodedPublisher, EncodedReceiveError, EncodedSubscriber};
+pub use encoded::{
+    BytesPublisher, BytesSubscriber, EncodedPublisher, EncodedReceiveError, EncodedSubscriber,
+};
 pub use publisher::{OpenTopicError, Publisher, SendError};
 pub use subscriber::{ReceiveError, Subscriber, Wakeup};
 pub use topic::{EncodedTopic, Topic, TopicLimits};
 
+pub use iceoryx2;
 /// Re-exported so payload crates derive `ZeroCopySend` against the same iceoryx2 as the topics.
 pub use iceoryx2::prelude::ZeroCopySend;
-pub use iceoryx2;

@@ -20,7 +20,11 @@ pub struct OpenTopicError {
 
 impl OpenTopicError {
     pub(crate) fn new(topic: &str, what: &'static str, reason: impl Debug) -> Self {
-        Self { topic: topic.to_owned(), what, reason: format!("{reason:?}") }
+        Self {
+            topic: topic.to_owned(),
+            what,
+            reason: format!("{reason:?}"),
+        }
     }
 }
 
@@ -29,7 +33,11 @@ impl OpenTopicError {
 pub enum SendError<T> {
     /// No shared-memory sample could be loaned (all in use); the message was not touched.
     #[error("no sample to loan on topic {topic:?}: {reason}")]
-    Loan { message: T, topic: String, reason: String },
+    Loan {
+        message: T,
+        topic: String,
+        reason: String,
+    },
     /// The sample was written but iceoryx2 refused to deliver it.
     #[error("could not deliver on topic {topic:?}: {reason}")]
     Delivery { topic: String, reason: String },
@@ -54,7 +62,11 @@ macro_rules! open_pubsub {
         let name: &str = $name;
         let limits: $crate::TopicLimits = $limits;
         match name.try_into() {
-            Err(e) => Err($crate::publisher::OpenTopicError::new(name, "service name", e)),
+            Err(e) => Err($crate::publisher::OpenTopicError::new(
+                name,
+                "service name",
+                e,
+            )),
             Ok(service_name) => $node
                 .iceoryx2()
                 .service_builder(&service_name)
@@ -66,15 +78,23 @@ macro_rules! open_pubsub {
                 .max_nodes(limits.max_nodes)
                 .enable_safe_overflow(true)
                 .open_or_create()
-                .map_err(|e| $crate::publisher::OpenTopicError::new(name, "publish-subscribe service", e)),
+                .map_err(|e| {
+                    $crate::publisher::OpenTopicError::new(name, "publish-subscribe service", e)
+                }),
         }
     }};
 }
 pub(crate) use open_pubsub;
 
 /// Opens (or creates) the event service that wakes a topic's subscribers.
-pub(crate) fn open_wakeup(node: &LocalNode, name: &str, limits: TopicLimits) -> Result<EventFactory, OpenTopicError> {
-    let service_name = name.try_into().map_err(|e| OpenTopicError::new(name, "service name", e))?;
+pub(crate) fn open_wakeup(
+    node: &LocalNode,
+    name: &str,
+    limits: TopicLimits,
+) -> Result<EventFactory, OpenTopicError> {
+    let service_name = name
+        .try_into()
+        .map_err(|e| OpenTopicError::new(name, "service name", e))?;
     node.iceoryx2()
         .service_builder(&service_name)
         .event()
@@ -103,7 +123,11 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
             .notifier_builder()
             .create()
             .map_err(|e| OpenTopicError::new(name, "notifier", e))?;
-        Ok(Self { topic: name.to_owned(), port, wakeup })
+        Ok(Self {
+            topic: name.to_owned(),
+            port,
+            wakeup,
+        })
     }
 
     /// Writes `message` straight into a loaned shared-memory sample and sends it.
@@ -111,10 +135,17 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
         let sample = match self.port.loan_uninit() {
             Ok(sample) => sample,
             Err(e) => {
-                return Err(SendError::Loan { message, topic: self.topic.clone(), reason: format!("{e:?}") })
+                return Err(SendError::Loan {
+                    message,
+                    topic: self.topic.clone(),
+                    reason: format!("{e:?}"),
+                })
             }
         };
-        sample.write_payload(message).send().map_err(|e| self.delivery_error(e))?;
+        sample
+            .write_payload(message)
+            .send()
+            .map_err(|e| self.delivery_error(e))?;
         self.wake();
         Ok(())
     }
@@ -143,7 +174,10 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
     }
 
     fn delivery_error<M>(&self, reason: impl Debug) -> SendError<M> {
-        SendError::Delivery { topic: self.topic.clone(), reason: format!("{reason:?}") }
+        SendError::Delivery {
+            topic: self.topic.clone(),
+            reason: format!("{reason:?}"),
+        }
     }
 
     pub fn topic(&self) -> &str {

@@ -53,7 +53,12 @@ pub struct LinkConfig {
 impl LinkConfig {
     /// A client that dials `connect`, with the given certificates if any.
     pub fn client(connect: Vec<String>, tls: Option<LinkTls>) -> Self {
-        Self { role: LinkRole::Client, listen: Vec::new(), connect, tls }
+        Self {
+            role: LinkRole::Client,
+            listen: Vec::new(),
+            connect,
+            tls,
+        }
     }
 }
 
@@ -76,7 +81,11 @@ pub enum OpenSessionError {
     #[error("invalid zenoh setting {key}: {reason}")]
     Config { key: &'static str, reason: String },
     #[error("cannot open zenoh session (listen {listen:?}, connect {connect:?}): {reason}")]
-    Open { listen: Vec<String>, connect: Vec<String>, reason: String },
+    Open {
+        listen: Vec<String>,
+        connect: Vec<String>,
+        reason: String,
+    },
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -89,7 +98,11 @@ pub struct RemoteError {
 
 impl RemoteError {
     fn new(what: &'static str, key: &str, reason: impl std::fmt::Display) -> Self {
-        Self { what, key: key.to_owned(), reason: reason.to_string() }
+        Self {
+            what,
+            key: key.to_owned(),
+            reason: reason.to_string(),
+        }
     }
 }
 
@@ -112,17 +125,25 @@ impl RemoteSession {
 
     /// A router's long-lived session that refuses whatever `access` does not grant. Access is
     /// keyed by certificate names, so it needs `link.tls`.
-    pub fn open_guarded(link: &LinkConfig, access: &AccessPolicy) -> Result<Self, OpenSessionError> {
+    pub fn open_guarded(
+        link: &LinkConfig,
+        access: &AccessPolicy,
+    ) -> Result<Self, OpenSessionError> {
         if link.tls.is_none() {
             return Err(OpenSessionError::Config {
                 key: "access_control",
-                reason: "access control names peers by their certificates: the link needs tls".into(),
+                reason: "access control names peers by their certificates: the link needs tls"
+                    .into(),
             });
         }
         Self::open_with(link, None, Some(access))
     }
 
-    fn open_with(link: &LinkConfig, timeout: Option<Duration>, access: Option<&AccessPolicy>) -> Result<Self, OpenSessionError> {
+    fn open_with(
+        link: &LinkConfig,
+        timeout: Option<Duration>,
+        access: Option<&AccessPolicy>,
+    ) -> Result<Self, OpenSessionError> {
         let mut config = zenoh::Config::default();
         let json = |v: &[String]| serde_json_array(v);
         let settings: [(&'static str, String); 6] = [
@@ -145,19 +166,35 @@ impl RemoteSession {
         for (key, value) in settings {
             config
                 .insert_json5(key, &value)
-                .map_err(|e| OpenSessionError::Config { key, reason: e.to_string() })?;
+                .map_err(|e| OpenSessionError::Config {
+                    key,
+                    reason: e.to_string(),
+                })?;
         }
         if link.role == LinkRole::Client {
             let exit_on_failure = if timeout.is_some() { "true" } else { "false" };
             config
                 .insert_json5("connect/exit_on_failure", exit_on_failure)
-                .map_err(|e| OpenSessionError::Config { key: "connect/exit_on_failure", reason: e.to_string() })?;
+                .map_err(|e| OpenSessionError::Config {
+                    key: "connect/exit_on_failure",
+                    reason: e.to_string(),
+                })?;
         }
         if let Some(tls) = &link.tls {
             for (key, value) in tls_settings(link, tls)? {
-                config.insert_json5(key, &value).map_err(|e| OpenSessionError::Config { key, reason: e.to_string() })?;
+                config
+                    .insert_json5(key, &value)
+                    .map_err(|e| OpenSessionError::Config {
+                        key,
+                        reason: e.to_string(),
+                    })?;
             }
-        } else if let Some(endpoint) = link.listen.iter().chain(&link.connect).find(|e| e.starts_with(TLS_SCHEME)) {
+        } else if let Some(endpoint) = link
+            .listen
+            .iter()
+            .chain(&link.connect)
+            .find(|e| e.starts_with(TLS_SCHEME))
+        {
             return Err(OpenSessionError::Config {
                 key: "endpoints",
                 reason: format!("{endpoint} is a TLS endpoint but the link has no certificates"),
@@ -166,13 +203,18 @@ impl RemoteSession {
         if let Some(access) = access {
             config
                 .insert_json5("access_control", &access.to_zenoh_json())
-                .map_err(|e| OpenSessionError::Config { key: "access_control", reason: e.to_string() })?;
+                .map_err(|e| OpenSessionError::Config {
+                    key: "access_control",
+                    reason: e.to_string(),
+                })?;
         }
-        let session = zenoh::open(config).wait().map_err(|e| OpenSessionError::Open {
-            listen: link.listen.clone(),
-            connect: link.connect.clone(),
-            reason: e.to_string(),
-        })?;
+        let session = zenoh::open(config)
+            .wait()
+            .map_err(|e| OpenSessionError::Open {
+                listen: link.listen.clone(),
+                connect: link.connect.clone(),
+                reason: e.to_string(),
+            })?;
         Ok(Self { session })
     }
 
@@ -182,7 +224,10 @@ impl RemoteSession {
             .declare_publisher(key.to_owned())
             .wait()
             .map_err(|e| RemoteError::new("publisher", key, e))?;
-        Ok(RemotePublisher { key: key.to_owned(), publisher })
+        Ok(RemotePublisher {
+            key: key.to_owned(),
+            publisher,
+        })
     }
 
     pub fn subscriber(&self, key: &str) -> Result<RemoteSubscriber, RemoteError> {
@@ -191,7 +236,10 @@ impl RemoteSession {
             .declare_subscriber(key.to_owned())
             .wait()
             .map_err(|e| RemoteError::new("subscriber", key, e))?;
-        Ok(RemoteSubscriber { key: key.to_owned(), subscriber })
+        Ok(RemoteSubscriber {
+            key: key.to_owned(),
+            subscriber,
+        })
     }
 
     /// Announces that `key` (a host or an actor) is alive for as long as the token is held.
@@ -230,16 +278,31 @@ impl RemoteSession {
 
 /// zenoh's TLS settings for `link`: TLS the only protocol, client certificates required by a
 /// listener, the server's name checked by a dialler.
-fn tls_settings(link: &LinkConfig, tls: &LinkTls) -> Result<Vec<(&'static str, String)>, OpenSessionError> {
-    if let Some(endpoint) = link.listen.iter().chain(&link.connect).find(|e| !e.starts_with(TLS_SCHEME)) {
+fn tls_settings(
+    link: &LinkConfig,
+    tls: &LinkTls,
+) -> Result<Vec<(&'static str, String)>, OpenSessionError> {
+    if let Some(endpoint) = link
+        .listen
+        .iter()
+        .chain(&link.connect)
+        .find(|e| !e.starts_with(TLS_SCHEME))
+    {
         return Err(OpenSessionError::Config {
             key: "endpoints",
             reason: format!("{endpoint} is not a TLS endpoint (`{TLS_SCHEME}<ip>:<port>`), and a link with certificates accepts no other"),
         });
     }
-    for (what, path) in [("CA certificate", &tls.ca), ("certificate", &tls.cert), ("key", &tls.key)] {
+    for (what, path) in [
+        ("CA certificate", &tls.ca),
+        ("certificate", &tls.cert),
+        ("key", &tls.key),
+    ] {
         if !path.is_file() {
-            return Err(OpenSessionError::Config { key: "transport/link/tls", reason: format!("{what} {} is not a readable file", path.display()) });
+            return Err(OpenSessionError::Config {
+                key: "transport/link/tls",
+                reason: format!("{what} {} is not a readable file", path.display()),
+            });
         }
     }
     let path = |p: &PathBuf| serde_json::Value::String(p.display().to_string()).to_string();
@@ -269,7 +332,10 @@ pub struct RemotePublisher {
 
 impl RemotePublisher {
     pub fn put(&self, bytes: &[u8]) -> Result<(), RemoteError> {
-        self.publisher.put(bytes.to_vec()).wait().map_err(|e| RemoteError::new("put", &self.key, e))
+        self.publisher
+            .put(bytes.to_vec())
+            .wait()
+            .map_err(|e| RemoteError::new("put", &self.key, e))
     }
 
     pub fn key(&self) -> &str {
@@ -284,11 +350,15 @@ pub struct RemoteSubscriber {
 
 impl RemoteSubscriber {
     /// The next message's key and bytes, waiting at most `timeout`.
-    pub fn recv_timeout(&self, timeout: Duration) -> Result<Option<(String, Vec<u8>)>, RemoteError> {
+    pub fn recv_timeout(
+        &self,
+        timeout: Duration,
+    ) -> Result<Option<(String, Vec<u8>)>, RemoteError> {
         match self.subscriber.recv_timeout(timeout) {
-            Ok(Some(sample)) => {
-                Ok(Some((sample.key_expr().as_str().to_owned(), sample.payload().to_bytes().into_owned())))
-            }
+            Ok(Some(sample)) => Ok(Some((
+                sample.key_expr().as_str().to_owned(),
+                sample.payload().to_bytes().into_owned(),
+            ))),
             Ok(None) => Ok(None),
             Err(e) => Err(RemoteError::new("receive", &self.key, e)),
         }
@@ -296,9 +366,10 @@ impl RemoteSubscriber {
 
     pub fn try_recv(&self) -> Result<Option<(String, Vec<u8>)>, RemoteError> {
         match self.subscriber.try_recv() {
-            Ok(Some(sample)) => {
-                Ok(Some((sample.key_expr().as_str().to_owned(), sample.payload().to_bytes().into_owned())))
-            }
+            Ok(Some(sample)) => Ok(Some((
+                sample.key_expr().as_str().to_owned(),
+                sample.payload().to_bytes().into_owned(),
+            ))),
             Ok(None) => Ok(None),
             Err(e) => Err(RemoteError::new("receive", &self.key, e)),
         }
@@ -314,29 +385,66 @@ mod tests {
     use super::*;
 
     fn tls() -> LinkTls {
-        LinkTls { ca: "ca.crt".into(), cert: "h.crt".into(), key: "h.key".into() }
+        LinkTls {
+            ca: "ca.crt".into(),
+            cert: "h.crt".into(),
+            key: "h.key".into(),
+        }
     }
 
     #[test]
     fn a_link_with_certificates_refuses_a_plain_tcp_endpoint_before_dialling() {
         let link = LinkConfig::client(vec!["tcp/127.0.0.1:1".into()], Some(tls()));
-        let e = RemoteSession::open_within(&link, Duration::from_millis(10)).err().unwrap();
-        assert!(matches!(&e, OpenSessionError::Config { key: "endpoints", .. }), "{e}");
+        let e = RemoteSession::open_within(&link, Duration::from_millis(10))
+            .err()
+            .unwrap();
+        assert!(
+            matches!(
+                &e,
+                OpenSessionError::Config {
+                    key: "endpoints",
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 
     #[test]
     fn a_tls_endpoint_without_certificates_or_with_missing_files_is_a_clear_error() {
         let link = LinkConfig::client(vec!["tls/127.0.0.1:1".into()], None);
-        assert!(RemoteSession::open_within(&link, Duration::from_millis(10)).err().unwrap().to_string().contains("no certificates"));
+        assert!(RemoteSession::open_within(&link, Duration::from_millis(10))
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("no certificates"));
         let link = LinkConfig::client(vec!["tls/127.0.0.1:1".into()], Some(tls()));
-        let e = RemoteSession::open_within(&link, Duration::from_millis(10)).err().unwrap();
-        assert!(e.to_string().contains("ca.crt is not a readable file"), "{e}");
+        let e = RemoteSession::open_within(&link, Duration::from_millis(10))
+            .err()
+            .unwrap();
+        assert!(
+            e.to_string().contains("ca.crt is not a readable file"),
+            "{e}"
+        );
     }
 
     #[test]
     fn access_control_needs_certificates() {
-        let link = LinkConfig { role: LinkRole::Router, listen: vec!["tcp/127.0.0.1:1".into()], connect: vec![], tls: None };
-        let e = RemoteSession::open_guarded(&link, &AccessPolicy::default()).err().unwrap();
-        assert!(matches!(e, OpenSessionError::Config { key: "access_control", .. }));
+        let link = LinkConfig {
+            role: LinkRole::Router,
+            listen: vec!["tcp/127.0.0.1:1".into()],
+            connect: vec![],
+            tls: None,
+        };
+        let e = RemoteSession::open_guarded(&link, &AccessPolicy::default())
+            .err()
+            .unwrap();
+        assert!(matches!(
+            e,
+            OpenSessionError::Config {
+                key: "access_control",
+                ..
+            }
+        ));
     }
 }

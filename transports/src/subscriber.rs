@@ -37,12 +37,19 @@ impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
             .create()
             .map_err(|e| OpenTopicError::new(name, "subscriber", e))?;
         let wakeup = listener(node, topic.name(), topic.limits())?;
-        Ok(Self { topic: name.to_owned(), port, wakeup })
+        Ok(Self {
+            topic: name.to_owned(),
+            port,
+            wakeup,
+        })
     }
 
     /// The next sample, if one is waiting.
     pub fn try_recv(&self) -> Result<Option<Sample<ipc::Service, T, ()>>, ReceiveError> {
-        self.port.receive().map_err(|e| ReceiveError { topic: self.topic.clone(), reason: format!("{e:?}") })
+        self.port.receive().map_err(|e| ReceiveError {
+            topic: self.topic.clone(),
+            reason: format!("{e:?}"),
+        })
     }
 
     /// The newest waiting sample, dropping older ones (for state streams such as poses).
@@ -63,7 +70,11 @@ impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
     }
 }
 
-pub(crate) fn listener(node: &LocalNode, name: &str, limits: crate::TopicLimits) -> Result<Wakeup, OpenTopicError> {
+pub(crate) fn listener(
+    node: &LocalNode,
+    name: &str,
+    limits: crate::TopicLimits,
+) -> Result<Wakeup, OpenTopicError> {
     let listener = open_wakeup(node, name, limits)?
         .listener_builder()
         .create()

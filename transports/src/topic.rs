@@ -62,7 +62,11 @@ pub struct Topic<T> {
 
 impl<T> Topic<T> {
     pub fn new(name: impl Into<String>, limits: TopicLimits) -> Self {
-        Self { name: name.into(), limits, _payload: PhantomData }
+        Self {
+            name: name.into(),
+            limits,
+            _payload: PhantomData,
+        }
     }
 
     pub fn name(&self) -> &str {
@@ -92,7 +96,12 @@ pub struct EncodedTopic<M> {
 
 impl<M> EncodedTopic<M> {
     pub fn new(name: impl Into<String>, limits: TopicLimits, initial_max_len: usize) -> Self {
-        Self { name: name.into(), limits, initial_max_len, _message: PhantomData }
+        Self {
+            name: name.into(),
+            limits,
+            initial_max_len,
+            _message: PhantomData,
+        }
     }
 
     pub fn name(&self) -> &str {

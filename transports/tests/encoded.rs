@@ -1,7 +1,9 @@
 //! Encoded topics over real iceoryx2 shared memory.
 
 use flotilla_transports::encoded::BytesPublisher;
-use flotilla_transports::{Deployment, EncodedPublisher, EncodedSubscriber, EncodedTopic, TopicLimits};
+use flotilla_transports::{
+    Deployment, EncodedPublisher, EncodedSubscriber, EncodedTopic, TopicLimits,
+};
 
 #[test]
 fn next_skips_malformed_messages_and_returns_the_well_formed_ones() {
@@ -35,9 +37,15 @@ fn a_commands_topic_keeps_a_whole_fleets_burst_where_a_state_topic_keeps_its_new
         }
         std::iter::from_fn(|| subscriber.next().unwrap()).collect::<Vec<_>>()
     };
-    assert_eq!(received("test/commands", TopicLimits::COMMANDS), (0..200).collect::<Vec<_>>());
+    assert_eq!(
+        received("test/commands", TopicLimits::COMMANDS),
+        (0..200).collect::<Vec<_>>()
+    );
     let state = received("test/state", TopicLimits::STATE);
-    assert_eq!(state, (200 - TopicLimits::STATE.subscriber_buffer as u32..200).collect::<Vec<_>>());
+    assert_eq!(
+        state,
+        (200 - TopicLimits::STATE.subscriber_buffer as u32..200).collect::<Vec<_>>()
+    );
     drop(node);
     deployment.remove_files().unwrap();
 }
@@ -54,7 +62,14 @@ fn removing_a_deployments_files_leaves_those_of_a_prefix_it_begins() {
     // service's files are still there.
     let subscriber = EncodedSubscriber::open(&node, &topic).unwrap();
     publisher.send(&7).unwrap();
-    assert_eq!(subscriber.next().unwrap(), Some(7), "the longer prefix's service still works");
+    assert_eq!(
+        subscriber.next().unwrap(),
+        Some(7),
+        "the longer prefix's service still works"
+    );
     drop((subscriber, publisher, node));
-    assert!(long.remove_files().unwrap() > 0, "the longer prefix's own removal finds its files");
+    assert!(
+        long.remove_files().unwrap() > 0,
+        "the longer prefix's own removal finds its files"
+    );
 }

@@ -27,7 +27,10 @@ pub struct CrashAfter {
 
 impl CrashAfter {
     pub fn build(setup: &mut Setup<'_>, args: &CrashAfterArgs) -> Result<Self, ActorError> {
-        Ok(Self { ticks: setup.subscribe(&tick_topic())?, remaining: args.messages })
+        Ok(Self {
+            ticks: setup.subscribe(&tick_topic())?,
+            remaining: args.messages,
+        })
     }
 }
 

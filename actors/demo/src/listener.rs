@@ -29,7 +29,13 @@ impl Listener {
             Some(name) => Some(setup.subscribe_encoded(&tick_report_topic(name))?),
             None => None,
         };
-        Ok(Self { ticks: setup.subscribe(&tick_topic())?, reports, log_every: args.log_every.max(1), received: 0, last_pid: 0 })
+        Ok(Self {
+            ticks: setup.subscribe(&tick_topic())?,
+            reports,
+            log_every: args.log_every.max(1),
+            received: 0,
+            last_pid: 0,
+        })
     }
 }
 

@@ -29,7 +29,12 @@ impl Ticker {
             Some(name) => Some(setup.publish_encoded(&tick_report_topic(name))?),
             None => None,
         };
-        Ok(Self { seq: 0, ticks: setup.publish(&tick_topic())?, reports, host: setup.env().host.clone() })
+        Ok(Self {
+            seq: 0,
+            ticks: setup.publish(&tick_topic())?,
+            reports,
+            host: setup.env().host.clone(),
+        })
     }
 }
 
@@ -37,12 +42,21 @@ impl Actor for Ticker {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
         self.seq += 1;
         let pid = std::process::id();
-        let tick = Tick { seq: self.seq, sent_ns: crate::monotonic_ns(), publisher_pid: pid, _pad: 0 };
+        let tick = Tick {
+            seq: self.seq,
+            sent_ns: crate::monotonic_ns(),
+            publisher_pid: pid,
+            _pad: 0,
+        };
         if let Err(e) = self.ticks.send(tick) {
             tracing::warn!(target: "flotilla::ticker", error = %e, "tick not sent");
         }
         if let Some(reports) = self.reports.as_mut() {
-            let report = TickReport { host: self.host.clone(), seq: self.seq, publisher_pid: pid };
+            let report = TickReport {
+                host: self.host.clone(),
+                seq: self.seq,
+                publisher_pid: pid,
+            };
             if let Err(e) = reports.send(&report) {
                 tracing::warn!(target: "flotilla::ticker", error = %e, "report not sent");
             }

@@ -50,7 +50,9 @@ pub fn wire_pattern(topic: &str) -> String {
 
 /// The publisher a wire key names, if it is a wire key.
 pub fn origin_of(key: &str) -> Option<&str> {
-    key.strip_prefix(WIRE_PREFIX).and_then(|rest| rest.split_once('/')).map(|(origin, _)| origin)
+    key.strip_prefix(WIRE_PREFIX)
+        .and_then(|rest| rest.split_once('/'))
+        .map(|(origin, _)| origin)
 }
 
 const WIRE_PREFIX: &str = "flotilla/from/";
@@ -61,13 +63,23 @@ mod tests {
 
     #[test]
     fn frame_round_trips() {
-        let frame = Frame { version: FRAME_VERSION, origin_host: "boat-7".into(), seq: 9, payload: vec![1, 2, 3] };
+        let frame = Frame {
+            version: FRAME_VERSION,
+            origin_host: "boat-7".into(),
+            seq: 9,
+            payload: vec![1, 2, 3],
+        };
         assert_eq!(Frame::decode(&frame.encode().unwrap()).unwrap(), frame);
     }
 
     #[test]
     fn garbage_and_truncated_frames_are_errors_not_panics() {
-        let frame = Frame { version: FRAME_VERSION, origin_host: "h".into(), seq: 1, payload: vec![7; 40] };
+        let frame = Frame {
+            version: FRAME_VERSION,
+            origin_host: "h".into(),
+            seq: 1,
+            payload: vec![7; 40],
+        };
         let bytes = frame.encode().unwrap();
         for cut in 0..bytes.len() {
             assert!(Frame::decode(&bytes[..cut]).is_err(), "truncated at {cut}");
@@ -80,13 +92,24 @@ mod tests {
         let key = wire_key("boat-7", "/flotilla/boat/7/pose");
         assert_eq!(key, "flotilla/from/boat-7/flotilla/boat/7/pose");
         assert_eq!(origin_of(&key), Some("boat-7"));
-        assert_eq!(wire_pattern("flotilla/boat/7/pose"), "flotilla/from/*/flotilla/boat/7/pose");
+        assert_eq!(
+            wire_pattern("flotilla/boat/7/pose"),
+            "flotilla/from/*/flotilla/boat/7/pose"
+        );
         assert_eq!(origin_of("flotilla/topic/x"), None);
     }
 
     #[test]
     fn frame_of_another_version_is_rejected() {
-        let frame = Frame { version: 9, origin_host: "h".into(), seq: 1, payload: vec![] };
-        assert!(matches!(Frame::decode(&frame.encode().unwrap()), Err(FrameError::Version(9))));
+        let frame = Frame {
+            version: 9,
+            origin_host: "h".into(),
+            seq: 1,
+            payload: vec![],
+        };
+        assert!(matches!(
+            Frame::decode(&frame.encode().unwrap()),
+            Err(FrameError::Version(9))
+        ));
     }
 }

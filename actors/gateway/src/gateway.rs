@@ -45,7 +45,14 @@ pub struct GatewayStats {
 
 impl GatewayStats {
     fn snapshot(&self) -> [u64; 5] {
-        [&self.forwarded_out, &self.forwarded_in, &self.malformed, &self.forged, &self.oversized].map(|c| c.load(Ordering::Relaxed))
+        [
+            &self.forwarded_out,
+            &self.forwarded_in,
+            &self.malformed,
+            &self.forged,
+            &self.oversized,
+        ]
+        .map(|c| c.load(Ordering::Relaxed))
     }
 }
 
@@ -72,11 +79,15 @@ pub struct Gateway {
 impl Gateway {
     pub fn build(setup: &mut Setup<'_>, args: &GatewayArgs) -> Result<Self, ActorError> {
         let manifest = Manifest::load(&args.manifest).map_err(ActorError::failed)?;
-        let link = manifest
-            .link
-            .as_ref()
-            .ok_or_else(|| ActorError::failed(format!("{}: a gateway needs a [link] section", manifest.path.display())))?;
-        let access = FleetAccess::load(&manifest).map_err(ActorError::failed)?.map(Arc::new);
+        let link = manifest.link.as_ref().ok_or_else(|| {
+            ActorError::failed(format!(
+                "{}: a gateway needs a [link] section",
+                manifest.path.display()
+            ))
+        })?;
+        let access = FleetAccess::load(&manifest)
+            .map_err(ActorError::failed)?
+            .map(Arc::new);
         let session = match &access {
             Some(access) if link.role == LinkRole::Router => {
                 tracing::info!(target: "flotilla::gateway", hosts = access.hosts(), "access control from the fleet's manifests");
@@ -91,20 +102,37 @@ impl Gateway {
         let stopping = Arc::new(AtomicBool::new(false));
 
         let mut outbound = Vec::new();
-        for bridge in manifest.bridges.iter().filter(|b| b.direction == Direction::Out) {
-            let subscriber = BytesSubscriber::open(setup.node(), &bridge.topic, TopicLimits::STATE)?;
+        for bridge in manifest
+            .bridges
+            .iter()
+            .filter(|b| b.direction == Direction::Out)
+        {
+            let subscriber =
+                BytesSubscriber::open(setup.node(), &bridge.topic, TopicLimits::STATE)?;
             setup.wake_on(subscriber.wakeup());
-            let publisher = session.publisher(&wire_key(&host, &bridge.topic)).map_err(ActorError::failed)?;
+            let publisher = session
+                .publisher(&wire_key(&host, &bridge.topic))
+                .map_err(ActorError::failed)?;
             outbound.push((subscriber, publisher));
         }
-        for bridge in manifest.bridges.iter().filter(|b| b.direction == Direction::In) {
+        for bridge in manifest
+            .bridges
+            .iter()
+            .filter(|b| b.direction == Direction::In)
+        {
             let inbound = Inbound {
                 host: host.clone(),
                 topic: bridge.topic.clone(),
                 max_frame_bytes: usize::try_from(args.max_frame_bytes).unwrap_or(usize::MAX),
                 access: access.clone(),
             };
-            spawn_inbound(&session, &deployment, inbound, stats.clone(), stopping.clone())?;
+            spawn_inbound(
+                &session,
+                &deployment,
+                inbound,
+                stats.clone(),
+                stopping.clone(),
+            )?;
         }
         let mut liveliness = Liveliness::declare(&session, &host).map_err(ActorError::failed)?;
         liveliness.refresh(&session, &deployment);
@@ -116,7 +144,17 @@ impl Gateway {
             r#in = manifest.bridges.len() - outbound.len(),
             "bridging"
         );
-        Ok(Self { host, session, deployment, outbound, seq: 0, liveliness, stats, stopping, reported: [0; 5] })
+        Ok(Self {
+            host,
+            session,
+            deployment,
+            outbound,
+            seq: 0,
+            liveliness,
+            stats,
+            stopping,
+            reported: [0; 5],
+        })
     }
 
     fn forward_outbound(&mut self) {
@@ -131,13 +169,23 @@ impl Gateway {
                     }
                 };
                 self.seq += 1;
-                let frame = Frame { version: FRAME_VERSION, origin_host: self.host.clone(), seq: self.seq, payload };
-                let sent = frame.encode().map_err(|e| e.to_string()).and_then(|bytes| publisher.put(&bytes).map_err(|e| e.to_string()));
+                let frame = Frame {
+                    version: FRAME_VERSION,
+                    origin_host: self.host.clone(),
+                    seq: self.seq,
+                    payload,
+                };
+                let sent = frame
+                    .encode()
+                    .map_err(|e| e.to_string())
+                    .and_then(|bytes| publisher.put(&bytes).map_err(|e| e.to_string()));
                 match sent {
                     Ok(()) => {
                         self.stats.forwarded_out.fetch_add(1, Ordering::Relaxed);
                     }
-                    Err(e) => tracing::warn!(target: "flotilla::gateway", key = publisher.key(), error = %e, "not forwarded"),
+                    Err(e) => {
+                        tracing::warn!(target: "flotilla::gateway", key = publisher.key(), error = %e, "not forwarded")
+                    }
                 }
             }
         }
@@ -180,7 +228,9 @@ fn spawn_inbound(
     stats: Arc<GatewayStats>,
     stopping: Arc<AtomicBool>,
 ) -> Result<(), ActorError> {
-    let subscriber = session.subscriber(&wire_pattern(&inbound.topic)).map_err(ActorError::failed)?;
+    let subscriber = session
+        .subscriber(&wire_pattern(&inbound.topic))
+        .map_err(ActorError::failed)?;
     let thread_name = format!("gateway-in {}", inbound.topic);
     let deployment = deployment.clone();
     let topic = inbound.topic.clone();
@@ -262,9 +312,15 @@ impl Inbound {
         if frame.origin_host == self.host && keyed == self.host {
             return Ok(None);
         }
-        let allowed = self.access.as_ref().is_none_or(|a| a.may_publish(&frame.origin_host, &self.topic));
+        let allowed = self
+            .access
+            .as_ref()
+            .is_none_or(|a| a.may_publish(&frame.origin_host, &self.topic));
         if keyed != frame.origin_host || !allowed {
-            return Err(Refusal::Forged { claimed: frame.origin_host, keyed: keyed.to_owned() });
+            return Err(Refusal::Forged {
+                claimed: frame.origin_host,
+                keyed: keyed.to_owned(),
+            });
         }
         Ok(Some(frame))
     }
@@ -277,19 +333,43 @@ mod tests {
     use super::*;
 
     fn bytes(origin: &str, len: usize) -> Vec<u8> {
-        Frame { version: FRAME_VERSION, origin_host: origin.into(), seq: 1, payload: vec![7; len] }.encode().unwrap()
+        Frame {
+            version: FRAME_VERSION,
+            origin_host: origin.into(),
+            seq: 1,
+            payload: vec![7; len],
+        }
+        .encode()
+        .unwrap()
     }
 
     fn inbound(access: Option<FleetAccess>) -> Inbound {
-        Inbound { host: "central".into(), topic: "t/ticks".into(), max_frame_bytes: 64, access: access.map(Arc::new) }
+        Inbound {
+            host: "central".into(),
+            topic: "t/ticks".into(),
+            max_frame_bytes: 64,
+            access: access.map(Arc::new),
+        }
     }
 
     #[test]
     fn a_frame_is_accepted_only_from_the_publisher_its_key_names() {
         let inbound = inbound(None);
-        assert!(inbound.check(&wire_key("b1", "t/ticks"), &bytes("b1", 4)).unwrap().is_some());
-        assert!(matches!(inbound.check(&wire_key("b1", "t/ticks"), &bytes("b2", 4)), Err(Refusal::Forged { .. })));
-        assert!(inbound.check(&wire_key("central", "t/ticks"), &bytes("central", 4)).unwrap().is_none(), "own echo");
+        assert!(inbound
+            .check(&wire_key("b1", "t/ticks"), &bytes("b1", 4))
+            .unwrap()
+            .is_some());
+        assert!(matches!(
+            inbound.check(&wire_key("b1", "t/ticks"), &bytes("b2", 4)),
+            Err(Refusal::Forged { .. })
+        ));
+        assert!(
+            inbound
+                .check(&wire_key("central", "t/ticks"), &bytes("central", 4))
+                .unwrap()
+                .is_none(),
+            "own echo"
+        );
     }
 
     #[test]
@@ -298,16 +378,34 @@ mod tests {
         let b2 = "host = \"b2\"\n[link]\nrole = \"client\"\n[[bridge]]\ntopic = \"t/ticks\"\ndirection = \"in\"\n";
         let manifests = [b1, b2].map(|text| Manifest::parse(Path::new("m.toml"), text).unwrap());
         let inbound = inbound(Some(FleetAccess::from_manifests(&manifests).unwrap()));
-        assert!(inbound.check(&wire_key("b1", "t/ticks"), &bytes("b1", 4)).unwrap().is_some());
-        assert!(matches!(inbound.check(&wire_key("b2", "t/ticks"), &bytes("b2", 4)), Err(Refusal::Forged { .. })));
-        assert!(matches!(inbound.check(&wire_key("boat-99", "t/ticks"), &bytes("boat-99", 4)), Err(Refusal::Forged { .. })));
+        assert!(inbound
+            .check(&wire_key("b1", "t/ticks"), &bytes("b1", 4))
+            .unwrap()
+            .is_some());
+        assert!(matches!(
+            inbound.check(&wire_key("b2", "t/ticks"), &bytes("b2", 4)),
+            Err(Refusal::Forged { .. })
+        ));
+        assert!(matches!(
+            inbound.check(&wire_key("boat-99", "t/ticks"), &bytes("boat-99", 4)),
+            Err(Refusal::Forged { .. })
+        ));
     }
 
     #[test]
     fn frames_over_the_limit_are_refused_before_decoding() {
         let inbound = inbound(None);
-        assert!(matches!(inbound.check(&wire_key("b1", "t/ticks"), &bytes("b1", 100)), Err(Refusal::Oversized(_))));
-        assert!(matches!(inbound.check(&wire_key("b1", "t/ticks"), &[0xff; 65]), Err(Refusal::Oversized(65))));
-        assert!(matches!(inbound.check(&wire_key("b1", "t/ticks"), &[0xff; 3]), Err(Refusal::Malformed(_))));
+        assert!(matches!(
+            inbound.check(&wire_key("b1", "t/ticks"), &bytes("b1", 100)),
+            Err(Refusal::Oversized(_))
+        ));
+        assert!(matches!(
+            inbound.check(&wire_key("b1", "t/ticks"), &[0xff; 65]),
+            Err(Refusal::Oversized(65))
+        ));
+        assert!(matches!(
+            inbound.check(&wire_key("b1", "t/ticks"), &[0xff; 3]),
+            Err(Refusal::Malformed(_))
+        ));
     }
 }

@@ -3,11 +3,11 @@
 
 use std::collections::BTreeMap;
 
+use flotilla_transports::remote::LivelinessToken;
 use flotilla_transports::remote::RemoteSession;
 use flotilla_transports::Deployment;
 use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::prelude::{ipc, CallbackProgression, Node};
-use flotilla_transports::remote::LivelinessToken;
 
 /// The liveliness key of a host, and of an actor on it.
 pub fn host_key(host: &str) -> String {
@@ -25,8 +25,15 @@ pub struct Liveliness {
 }
 
 impl Liveliness {
-    pub fn declare(session: &RemoteSession, host: &str) -> Result<Self, flotilla_transports::remote::RemoteError> {
-        Ok(Self { host: host.to_owned(), _host_token: session.liveliness_token(&host_key(host))?, actor_tokens: BTreeMap::new() })
+    pub fn declare(
+        session: &RemoteSession,
+        host: &str,
+    ) -> Result<Self, flotilla_transports::remote::RemoteError> {
+        Ok(Self {
+            host: host.to_owned(),
+            _host_token: session.liveliness_token(&host_key(host))?,
+            actor_tokens: BTreeMap::new(),
+        })
     }
 
     /// Matches the actor tokens to the deployment's live iceoryx2 nodes: a token for every new
@@ -54,7 +61,9 @@ impl Liveliness {
                 Ok(token) => {
                     self.actor_tokens.insert(name, token);
                 }
-                Err(e) => tracing::warn!(target: "flotilla::gateway", error = %e, "liveliness token not declared"),
+                Err(e) => {
+                    tracing::warn!(target: "flotilla::gateway", error = %e, "liveliness token not declared")
+                }
             }
         }
     }

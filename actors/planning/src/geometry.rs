@@ -165,7 +165,6 @@ impl ConvexPolygon {
     }
 }
 
-
 /// The inner half-planes `nx * x + ny * y >= offset` (unit normals) of a counter-clockwise convex
 /// polygon's edges.
 pub(crate) fn half_planes(vertices: &[Point]) -> impl Iterator<Item = (f64, f64, f64)> + '_ {

@@ -182,7 +182,9 @@ struct Clip {
 
 impl Clip {
     fn new(polygon: &ConvexPolygon) -> Clip {
-        Clip { planes: half_planes(polygon.vertices()).collect() }
+        Clip {
+            planes: half_planes(polygon.vertices()).collect(),
+        }
     }
 
     /// Same test as [`ConvexPolygon::blocks`], on planes computed once.

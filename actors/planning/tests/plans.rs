@@ -12,8 +12,10 @@ use rand_chacha::ChaCha8Rng;
 fn example(name: &str) -> Blueprint {
     // Where cargo runs the test from, not where this binary was first compiled: a target
     // directory shared by several checkouts keeps the first one's path.
-    let manifest_dir = std::env::var_os("CARGO_MANIFEST_DIR")
-        .map_or_else(|| env!("CARGO_MANIFEST_DIR").into(), std::path::PathBuf::from);
+    let manifest_dir = std::env::var_os("CARGO_MANIFEST_DIR").map_or_else(
+        || env!("CARGO_MANIFEST_DIR").into(),
+        std::path::PathBuf::from,
+    );
     let path = manifest_dir.join("../../deploy/blueprints").join(name);
     Blueprint::parse(&std::fs::read_to_string(&path).unwrap()).unwrap()
 }

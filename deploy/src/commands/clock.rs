@@ -40,7 +40,11 @@ pub fn run(command: Command) -> anyhow::Result<ExitCode> {
 
 fn status(args: StatusArgs) -> anyhow::Result<ExitCode> {
     if let Some(host) = &args.host {
-        let target = Target { host: Some(host.clone()), connect: args.connect.clone(), tls: args.tls.clone() };
+        let target = Target {
+            host: Some(host.clone()),
+            connect: args.connect.clone(),
+            tls: args.tls.clone(),
+        };
         return remote_status(&target, args.json);
     }
     let prefixes = match args.prefix {

@@ -34,15 +34,32 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let access = flotilla_gateway::access::FleetAccess::load(&manifest)?;
     if let Some(tls) = manifest.link.as_ref().and_then(|link| link.tls.as_ref()) {
         for path in [&tls.ca, &tls.cert, &tls.key] {
-            anyhow::ensure!(path.is_file(), "{}: [link] tls names {}, which is not a readable file", args.manifest.display(), path.display());
+            anyhow::ensure!(
+                path.is_file(),
+                "{}: [link] tls names {}, which is not a readable file",
+                args.manifest.display(),
+                path.display()
+            );
         }
     }
     if args.check {
-        println!("{}: host {}, {} children, {} bridges", args.manifest.display(), manifest.host, manifest.children.len(), manifest.bridges.len());
+        println!(
+            "{}: host {}, {} children, {} bridges",
+            args.manifest.display(),
+            manifest.host,
+            manifest.children.len(),
+            manifest.bridges.len()
+        );
         if let Some(access) = access {
             match manifest.link.as_ref().map(|link| link.role) {
-                Some(LinkRole::Router) => println!("access control: {} hosts from the fleet's manifests", access.hosts()),
-                _ => println!("frames accepted only from what {} hosts' manifests bridge out", access.hosts()),
+                Some(LinkRole::Router) => println!(
+                    "access control: {} hosts from the fleet's manifests",
+                    access.hosts()
+                ),
+                _ => println!(
+                    "frames accepted only from what {} hosts' manifests bridge out",
+                    access.hosts()
+                ),
             }
         }
         return Ok(ExitCode::SUCCESS);
@@ -53,12 +70,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _lock = control::lock::TreeLock::acquire(&run_dir, &manifest.host, &manifest.prefix)?;
     let program = std::env::current_exe().context("cannot find the flotilla executable")?;
     let deployment = Deployment::new(&manifest.prefix)?;
-    let log_dir = args.log_dir.unwrap_or_else(|| run_dir.join(&manifest.host).join("logs"));
-    let options = SupervisorOptions::new(&log_dir).hooks(Arc::new(DeadNodeCleanup::new(deployment.clone())));
+    let log_dir = args
+        .log_dir
+        .unwrap_or_else(|| run_dir.join(&manifest.host).join("logs"));
+    let options =
+        SupervisorOptions::new(&log_dir).hooks(Arc::new(DeadNodeCleanup::new(deployment.clone())));
     let tree = Supervisor::start(supervisor_spec(&manifest, &program), options)?;
 
-    let identity = HostIdentity { host: manifest.host.clone(), prefix: manifest.prefix.clone() };
-    let local = LocalControl::serve(control::socket_path(&manifest.host), tree.clone(), identity.clone());
+    let identity = HostIdentity {
+        host: manifest.host.clone(),
+        prefix: manifest.prefix.clone(),
+    };
+    let local = LocalControl::serve(
+        control::socket_path(&manifest.host),
+        tree.clone(),
+        identity.clone(),
+    );
     let local = match local {
         Ok(local) => local,
         Err(e) => {
@@ -69,16 +96,22 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     // The control plane's own zenoh session dials the host's gateway (central) or the central
     // computer (boats), so `--host` works from any computer on the link.
     let remote = manifest.link.as_ref().and_then(|link| {
-        let endpoints = if link.role == LinkRole::Router { &link.listen } else { &link.connect };
+        let endpoints = if link.role == LinkRole::Router {
+            &link.listen
+        } else {
+            &link.connect
+        };
         let session = RemoteSession::open(&LinkConfig::client(endpoints.clone(), link.tls.clone()));
         match session {
-            Ok(session) => match control::server::serve_remote(&session, tree.clone(), identity.clone()) {
-                Ok(queryable) => Some((session, queryable)),
-                Err(e) => {
-                    tracing::warn!(error = %e, "remote control unavailable");
-                    None
+            Ok(session) => {
+                match control::server::serve_remote(&session, tree.clone(), identity.clone()) {
+                    Ok(queryable) => Some((session, queryable)),
+                    Err(e) => {
+                        tracing::warn!(error = %e, "remote control unavailable");
+                        None
+                    }
                 }
-            },
+            }
             Err(e) => {
                 tracing::warn!(error = %e, "remote control unavailable");
                 None
@@ -86,13 +119,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     });
 
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("cannot handle signals")?;
+    let mut signals =
+        signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("cannot handle signals")?;
     let on_signal = tree.clone();
-    std::thread::Builder::new().name("signals".into()).spawn(move || {
-        if signals.forever().next().is_some() {
-            on_signal.shutdown();
-        }
-    })?;
+    std::thread::Builder::new()
+        .name("signals".into())
+        .spawn(move || {
+            if signals.forever().next().is_some() {
+                on_signal.shutdown();
+            }
+        })?;
 
     let workers = tree.status().workers().count();
     println!(

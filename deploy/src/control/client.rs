@@ -24,12 +24,20 @@ pub struct Target {
 }
 
 /// Sends `request` and hands every reply to `each` until the server closes.
-pub fn request(target: &Target, request: &Request, mut each: impl FnMut(Reply) -> anyhow::Result<()>) -> anyhow::Result<()> {
+pub fn request(
+    target: &Target,
+    request: &Request,
+    mut each: impl FnMut(Reply) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
     match local_host(target)? {
         Some(host) => {
             let path = super::socket_path(&host);
-            let mut stream = UnixStream::connect(&path)
-                .with_context(|| format!("no tree answers on {} (is `flotilla up` running?)", path.display()))?;
+            let mut stream = UnixStream::connect(&path).with_context(|| {
+                format!(
+                    "no tree answers on {} (is `flotilla up` running?)",
+                    path.display()
+                )
+            })?;
             // Whoever could plant a socket here must not pose as the tree: it is run by this
             // user or by root.
             let server = rustix::net::sockopt::socket_peercred(&stream)
@@ -64,7 +72,12 @@ fn local_host(target: &Target) -> anyhow::Result<Option<String>> {
         .into_iter()
         .flatten()
         .flatten()
-        .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix(".sock")).map(str::to_owned))
+        .filter_map(|e| {
+            e.file_name()
+                .to_str()
+                .and_then(|n| n.strip_suffix(".sock"))
+                .map(str::to_owned)
+        })
         .filter(|host| UnixStream::connect(super::socket_path(host)).is_ok())
         .collect();
     hosts.sort();
@@ -78,8 +91,9 @@ fn local_host(target: &Target) -> anyhow::Result<Option<String>> {
 fn remote_request(target: &Target, host: &str, request: &Request) -> anyhow::Result<Reply> {
     let connect = &target.connect;
     let link = LinkConfig::client(vec![connect.to_owned()], target.tls.link_tls());
-    let session = RemoteSession::open_within(&link, Duration::from_secs(3))
-        .with_context(|| format!("host {host} has no control socket here and {connect} does not answer"))?;
+    let session = RemoteSession::open_within(&link, Duration::from_secs(3)).with_context(|| {
+        format!("host {host} has no control socket here and {connect} does not answer")
+    })?;
     let replies = session
         .zenoh()
         .get(super::control_key(host))
@@ -88,10 +102,18 @@ fn remote_request(target: &Target, host: &str, request: &Request) -> anyhow::Res
         .wait()
         .map_err(|e| anyhow::anyhow!("control query to {host} failed: {e}"))?;
     match replies.recv() {
-        Ok(reply) => match reply.result() {
-            Ok(sample) => Ok(serde_json::from_slice(&sample.payload().to_bytes()).context("malformed reply")?),
-            Err(e) => bail!("host {host} answered with an error: {:?}", e.payload().to_bytes()),
-        },
-        Err(_) => bail!("host {host} did not answer through {connect} (is its tree up and linked?)"),
+        Ok(reply) => {
+            match reply.result() {
+                Ok(sample) => Ok(serde_json::from_slice(&sample.payload().to_bytes())
+                    .context("malformed reply")?),
+                Err(e) => bail!(
+                    "host {host} answered with an error: {:?}",
+                    e.payload().to_bytes()
+                ),
+            }
+        }
+        Err(_) => {
+            bail!("host {host} did not answer through {connect} (is its tree up and linked?)")
+        }
     }
 }

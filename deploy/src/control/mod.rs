@@ -17,7 +17,9 @@ use std::path::PathBuf;
 /// Where the per-host control sockets, lock files and default log directories live (checked by
 /// [`run_dir::ensure`] before `up` uses it).
 pub fn run_dir() -> PathBuf {
-    std::env::var_os("FLOTILLA_RUN_DIR").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("/tmp/flotilla"))
+    std::env::var_os("FLOTILLA_RUN_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/tmp/flotilla"))
 }
 
 /// The control socket of `host`'s tree.

@@ -26,16 +26,26 @@ pub struct HostIdentity {
 /// Answers one request against the tree.
 pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentity) -> Reply {
     let host = &identity.host;
-    let failed = |e: &dyn std::fmt::Display| Reply::Error { message: e.to_string() };
+    let failed = |e: &dyn std::fmt::Display| Reply::Error {
+        message: e.to_string(),
+    };
     match request {
-        Request::Status => Reply::Status { host: host.to_owned(), status: status_json(tree) },
+        Request::Status => Reply::Status {
+            host: host.to_owned(),
+            status: status_json(tree),
+        },
         Request::Logs { actor, lines } => match tree.log_tail(actor, *lines) {
             Ok(lines) => Reply::Lines { lines },
             Err(e) => failed(&e),
         },
-        Request::Follow { .. } => Reply::Error { message: "follow is served on the local socket only".into() },
+        Request::Follow { .. } => Reply::Error {
+            message: "follow is served on the local socket only".into(),
+        },
         Request::Kill { actor } => match tree.kill(actor) {
-            Ok(pid) => Reply::Killed { actor: actor.clone(), pid },
+            Ok(pid) => Reply::Killed {
+                actor: actor.clone(),
+                pid,
+            },
             Err(e) => failed(&e),
         },
         Request::Restart { actor } => match tree.restart(actor) {
@@ -46,9 +56,17 @@ pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentit
             tree.shutdown();
             Reply::Done
         }
-        Request::Clock => match flotilla_clock::FleetClock::open(&identity.prefix).map_err(|e| e.to_string()).and_then(|clock| clock.status().map_err(|e| e.to_string())) {
-            Ok(status) => Reply::Clock { host: host.clone(), clock: crate::commands::clock::json_entry(&identity.prefix, &status) },
-            Err(e) => Reply::Error { message: format!("no fleet clock model on {host}: {e}") },
+        Request::Clock => match flotilla_clock::FleetClock::open(&identity.prefix)
+            .map_err(|e| e.to_string())
+            .and_then(|clock| clock.status().map_err(|e| e.to_string()))
+        {
+            Ok(status) => Reply::Clock {
+                host: host.clone(),
+                clock: crate::commands::clock::json_entry(&identity.prefix, &status),
+            },
+            Err(e) => Reply::Error {
+                message: format!("no fleet clock model on {host}: {e}"),
+            },
         },
     }
 }
@@ -57,7 +75,11 @@ pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentit
 /// (supervisors too) in start order for displays.
 fn status_json(tree: &SupervisorHandle) -> serde_json::Value {
     let status = tree.status();
-    let actors: Vec<_> = status.nodes.iter().filter(|n| n.kind == NodeKind::Worker).collect();
+    let actors: Vec<_> = status
+        .nodes
+        .iter()
+        .filter(|n| n.kind == NodeKind::Worker)
+        .collect();
     serde_json::json!({ "actors": actors, "nodes": status.nodes })
 }
 
@@ -85,11 +107,18 @@ pub struct LocalControl {
 
 impl LocalControl {
     /// Binds `path` (in a run directory that `run_dir::ensure` checked) and serves it.
-    pub fn serve(path: PathBuf, tree: SupervisorHandle, identity: HostIdentity) -> std::io::Result<Self> {
+    pub fn serve(
+        path: PathBuf,
+        tree: SupervisorHandle,
+        identity: HostIdentity,
+    ) -> std::io::Result<Self> {
         if UnixStream::connect(&path).is_ok() {
             return Err(std::io::Error::new(
                 std::io::ErrorKind::AddrInUse,
-                format!("a tree for this host is already running (control socket {})", path.display()),
+                format!(
+                    "a tree for this host is already running (control socket {})",
+                    path.display()
+                ),
             ));
         }
         // A socket file left by a killed `up` answers nobody; replace it.
@@ -98,18 +127,20 @@ impl LocalControl {
         let identity = Arc::new(identity);
         let owner = rustix::process::geteuid().as_raw();
         let active = Arc::new(AtomicUsize::new(0));
-        std::thread::Builder::new().name("control".into()).spawn(move || {
-            for stream in listener.incoming() {
-                match stream {
-                    Ok(stream) => admit(stream, owner, &active, &tree, &identity),
-                    Err(e) => {
-                        // Out of descriptors, say: wait rather than spin on the error.
-                        tracing::warn!(error = %e, "cannot accept a control connection");
-                        std::thread::sleep(Duration::from_millis(100));
+        std::thread::Builder::new()
+            .name("control".into())
+            .spawn(move || {
+                for stream in listener.incoming() {
+                    match stream {
+                        Ok(stream) => admit(stream, owner, &active, &tree, &identity),
+                        Err(e) => {
+                            // Out of descriptors, say: wait rather than spin on the error.
+                            tracing::warn!(error = %e, "cannot accept a control connection");
+                            std::thread::sleep(Duration::from_millis(100));
+                        }
                     }
                 }
-            }
-        })?;
+            })?;
         Ok(Self { path })
     }
 }
@@ -118,7 +149,10 @@ impl LocalControl {
 /// renamed into place, so the umask never decides who may connect and no thread-unsafe
 /// `umask` call is needed.
 fn bind_private(path: &Path) -> std::io::Result<UnixListener> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let staging = path.with_file_name(format!(".{name}.{}", std::process::id()));
     let _ = std::fs::remove_file(&staging);
     let listener = UnixListener::bind(&staging)?;
@@ -133,7 +167,13 @@ fn bind_private(path: &Path) -> std::io::Result<UnixListener> {
 }
 
 /// Checks a new connection's caller and the connection cap, then serves it on its own thread.
-fn admit(stream: UnixStream, owner: u32, active: &Arc<AtomicUsize>, tree: &SupervisorHandle, identity: &Arc<HostIdentity>) {
+fn admit(
+    stream: UnixStream,
+    owner: u32,
+    active: &Arc<AtomicUsize>,
+    tree: &SupervisorHandle,
+    identity: &Arc<HostIdentity>,
+) {
     // A client that does not read its refusal must not stall the accept loop.
     let _ = stream.set_write_timeout(Some(WRITE_TIMEOUT));
     let caller = match rustix::net::sockopt::socket_peercred(&stream) {
@@ -141,19 +181,33 @@ fn admit(stream: UnixStream, owner: u32, active: &Arc<AtomicUsize>, tree: &Super
         Err(e) => return refuse(stream, &format!("cannot identify the caller: {e}")),
     };
     if !caller_allowed(caller, owner) {
-        tracing::warn!(caller, owner, "refused a control connection from another user");
-        return refuse(stream, &format!("permission denied: uid {caller} may not control this tree (run by uid {owner})"));
+        tracing::warn!(
+            caller,
+            owner,
+            "refused a control connection from another user"
+        );
+        return refuse(
+            stream,
+            &format!(
+                "permission denied: uid {caller} may not control this tree (run by uid {owner})"
+            ),
+        );
     }
     if active.fetch_add(1, Ordering::AcqRel) >= MAX_CONNECTIONS {
         active.fetch_sub(1, Ordering::AcqRel);
-        return refuse(stream, &format!("too many control connections (at most {MAX_CONNECTIONS}); try again"));
+        return refuse(
+            stream,
+            &format!("too many control connections (at most {MAX_CONNECTIONS}); try again"),
+        );
     }
     let slot = Slot(active.clone());
     let (tree, identity) = (tree.clone(), identity.clone());
-    let spawned = std::thread::Builder::new().name("control-conn".into()).spawn(move || {
-        let _slot = slot;
-        serve_connection(stream, &tree, &identity);
-    });
+    let spawned = std::thread::Builder::new()
+        .name("control-conn".into())
+        .spawn(move || {
+            let _slot = slot;
+            serve_connection(stream, &tree, &identity);
+        });
     if let Err(e) = spawned {
         // The closure, its slot and its stream are gone with the error.
         tracing::warn!(error = %e, "cannot start a control connection thread");
@@ -170,7 +224,12 @@ impl Drop for Slot {
 }
 
 fn refuse(mut stream: UnixStream, message: &str) {
-    let _ = write_reply(&mut stream, &Reply::Error { message: message.to_owned() });
+    let _ = write_reply(
+        &mut stream,
+        &Reply::Error {
+            message: message.to_owned(),
+        },
+    );
 }
 
 impl Drop for LocalControl {
@@ -181,14 +240,29 @@ impl Drop for LocalControl {
 
 /// Reads one request line of at most [`MAX_REQUEST_BYTES`] within [`REQUEST_TIMEOUT`].
 fn read_request(stream: &UnixStream) -> Result<Request, String> {
-    stream.set_read_timeout(Some(REQUEST_TIMEOUT)).map_err(|e| e.to_string())?;
+    stream
+        .set_read_timeout(Some(REQUEST_TIMEOUT))
+        .map_err(|e| e.to_string())?;
     let mut line = Vec::new();
     let limit = MAX_REQUEST_BYTES as u64 + 1;
-    match BufReader::new(stream).take(limit).read_until(b'\n', &mut line) {
-        Ok(_) if line.len() > MAX_REQUEST_BYTES => Err(format!("request longer than {MAX_REQUEST_BYTES} bytes")),
+    match BufReader::new(stream)
+        .take(limit)
+        .read_until(b'\n', &mut line)
+    {
+        Ok(_) if line.len() > MAX_REQUEST_BYTES => {
+            Err(format!("request longer than {MAX_REQUEST_BYTES} bytes"))
+        }
         Ok(_) => parse_request(&line),
-        Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
-            Err(format!("no complete request within {} s", REQUEST_TIMEOUT.as_secs()))
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+            ) =>
+        {
+            Err(format!(
+                "no complete request within {} s",
+                REQUEST_TIMEOUT.as_secs()
+            ))
         }
         Err(e) => Err(format!("cannot read the request: {e}")),
     }
@@ -208,7 +282,12 @@ fn serve_connection(stream: UnixStream, tree: &SupervisorHandle, identity: &Host
         match tree.follow_logs(actor, *lines) {
             Ok(lines) => follow(&mut out, &lines),
             Err(e) => {
-                let _ = write_reply(&mut out, &Reply::Error { message: e.to_string() });
+                let _ = write_reply(
+                    &mut out,
+                    &Reply::Error {
+                        message: e.to_string(),
+                    },
+                );
             }
         }
         return;
@@ -268,7 +347,10 @@ pub fn serve_remote(
             let request = query
                 .payload()
                 .ok_or_else(|| "empty request".to_owned())
-                .and_then(|p| serde_json::from_slice::<Request>(&p.to_bytes()).map_err(|e| format!("malformed request: {e}")));
+                .and_then(|p| {
+                    serde_json::from_slice::<Request>(&p.to_bytes())
+                        .map_err(|e| format!("malformed request: {e}"))
+                });
             let reply = match request {
                 Ok(request) => {
                     // `down` blocks until the tree is stopped; answer first, then stop.
@@ -299,7 +381,10 @@ mod tests {
         assert!(caller_allowed(0, 1000));
         assert!(caller_allowed(0, 0));
         assert!(!caller_allowed(1001, 1000));
-        assert!(!caller_allowed(1000, 0), "an unprivileged user may not control root's tree");
+        assert!(
+            !caller_allowed(1000, 0),
+            "an unprivileged user may not control root's tree"
+        );
     }
 
     #[test]
@@ -314,7 +399,11 @@ mod tests {
         let listener = bind_private(&path);
         rustix::process::umask(previous);
         let _listener = listener.expect("bound");
-        let mode = std::fs::symlink_metadata(&path).expect("socket").permissions().mode() & 0o777;
+        let mode = std::fs::symlink_metadata(&path)
+            .expect("socket")
+            .permissions()
+            .mode()
+            & 0o777;
         assert_eq!(mode, 0o600);
         let _ = std::fs::remove_dir_all(&dir);
     }

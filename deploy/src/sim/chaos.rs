@@ -51,7 +51,9 @@ impl FromStr for ChaosSpec {
                 let seconds = value
                     .parse::<f64>()
                     .map_err(|_| "is not a number".to_owned())
-                    .and_then(|s| crate::numbers::check(s, &crate::numbers::CHAOS_PERIOD_SECONDS, "seconds"))
+                    .and_then(|s| {
+                        crate::numbers::check(s, &crate::numbers::CHAOS_PERIOD_SECONDS, "seconds")
+                    })
                     .map_err(|why| ChaosSpecError::BadPeriod(value.into(), why))?;
                 every = Some(Duration::from_secs_f64(seconds));
                 in_actors = false;
@@ -189,15 +191,29 @@ mod tests {
 
     #[test]
     fn bad_chaos_specs_are_clear_errors() {
-        assert_eq!("actors=boat".parse::<ChaosSpec>(), Err(ChaosSpecError::MissingPeriod));
+        assert_eq!(
+            "actors=boat".parse::<ChaosSpec>(),
+            Err(ChaosSpecError::MissingPeriod)
+        );
         for period in ["-1", "0", "1e300", "1e-300", "inf", "nan", "soon"] {
-            let error = format!("kill-every={period}").parse::<ChaosSpec>().expect_err(period);
-            assert!(matches!(&error, ChaosSpecError::BadPeriod(p, _) if p == period), "{error}");
+            let error = format!("kill-every={period}")
+                .parse::<ChaosSpec>()
+                .expect_err(period);
+            assert!(
+                matches!(&error, ChaosSpecError::BadPeriod(p, _) if p == period),
+                "{error}"
+            );
             if period != "soon" {
                 assert!(error.to_string().contains("[0.01, 86400]"), "{error}");
             }
         }
-        assert_eq!("kill-every=1,actors=pool".parse::<ChaosSpec>(), Err(ChaosSpecError::BadKind("pool".into())));
-        assert_eq!("kill-every=1,often".parse::<ChaosSpec>(), Err(ChaosSpecError::Unknown("often".into())));
+        assert_eq!(
+            "kill-every=1,actors=pool".parse::<ChaosSpec>(),
+            Err(ChaosSpecError::BadKind("pool".into()))
+        );
+        assert_eq!(
+            "kill-every=1,often".parse::<ChaosSpec>(),
+            Err(ChaosSpecError::Unknown("often".into()))
+        );
     }
 }

@@ -4,8 +4,8 @@ use std::fmt::Debug;
 use std::time::Duration;
 
 use flotilla_transports::{
-    EncodedPublisher, EncodedSubscriber, EncodedTopic, LocalNode, OpenTopicError, Publisher, Subscriber, Topic,
-    Wakeup, ZeroCopySend,
+    EncodedPublisher, EncodedSubscriber, EncodedTopic, LocalNode, OpenTopicError, Publisher,
+    Subscriber, Topic, Wakeup, ZeroCopySend,
 };
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -99,16 +99,25 @@ impl<'a> Setup<'a> {
         self.node
     }
 
-    pub fn publish<T: Debug + ZeroCopySend + 'static>(&self, topic: &Topic<T>) -> Result<Publisher<T>, ActorError> {
+    pub fn publish<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic<T>,
+    ) -> Result<Publisher<T>, ActorError> {
         Ok(Publisher::open(self.node, topic)?)
     }
 
-    pub fn publish_encoded<M: Serialize>(&self, topic: &EncodedTopic<M>) -> Result<EncodedPublisher<M>, ActorError> {
+    pub fn publish_encoded<M: Serialize>(
+        &self,
+        topic: &EncodedTopic<M>,
+    ) -> Result<EncodedPublisher<M>, ActorError> {
         Ok(EncodedPublisher::open(self.node, topic)?)
     }
 
     /// A subscriber whose messages wake this actor.
-    pub fn subscribe<T: Debug + ZeroCopySend + 'static>(&mut self, topic: &Topic<T>) -> Result<Subscriber<T>, ActorError> {
+    pub fn subscribe<T: Debug + ZeroCopySend + 'static>(
+        &mut self,
+        topic: &Topic<T>,
+    ) -> Result<Subscriber<T>, ActorError> {
         let subscriber = Subscriber::open(self.node, topic)?;
         self.wake_on(subscriber.wakeup());
         Ok(subscriber)

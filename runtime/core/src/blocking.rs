@@ -42,7 +42,10 @@ pub fn run_blocking(
     tracing::info!(target: "flotilla::runtime", actor = %env.actor_name, kind, "running");
     while !worker.is_finished() {
         heartbeat.beat();
-        std::thread::sleep(env.heartbeat_interval.min(std::time::Duration::from_millis(100)));
+        std::thread::sleep(
+            env.heartbeat_interval
+                .min(std::time::Duration::from_millis(100)),
+        );
     }
     let result = worker.join().map_err(|_| BlockingRunError::Panicked)?;
     let stopped = stop.load(Ordering::Relaxed);

@@ -50,9 +50,16 @@ pub fn run<A: Actor>(
     let heartbeat = Heartbeat::new(env.heartbeat_fd);
     heartbeat.beat();
 
-    let mut setup = Setup { env: &env, node: &node, wakeups: Vec::new(), timers: Vec::new() };
+    let mut setup = Setup {
+        env: &env,
+        node: &node,
+        wakeups: Vec::new(),
+        timers: Vec::new(),
+    };
     let mut actor = build(&mut setup).map_err(RunError::Build)?;
-    let Setup { wakeups, timers, .. } = setup;
+    let Setup {
+        wakeups, timers, ..
+    } = setup;
     let mut telemetry = match TelemetryForwarder::open(&node, queue) {
         Ok(forwarder) => Some(forwarder),
         Err(e) => {
@@ -67,17 +74,27 @@ pub fn run<A: Actor>(
     let attach_failed = |e| RunError::WaitSet(format!("cannot attach to the WaitSet: {e:?}"));
     let mut wakeup_guards = Vec::with_capacity(wakeups.len());
     for wakeup in &wakeups {
-        wakeup_guards.push(waitset.attach_notification(&**wakeup).map_err(attach_failed)?);
+        wakeup_guards.push(
+            waitset
+                .attach_notification(&**wakeup)
+                .map_err(attach_failed)?,
+        );
     }
     let mut timer_guards = Vec::with_capacity(timers.len());
     for period in &timers {
         timer_guards.push(waitset.attach_interval(*period).map_err(attach_failed)?);
     }
-    let heartbeat_guard = waitset.attach_interval(env.heartbeat_interval).map_err(attach_failed)?;
+    let heartbeat_guard = waitset
+        .attach_interval(env.heartbeat_interval)
+        .map_err(attach_failed)?;
 
     tracing::info!(target: "flotilla::runtime", actor = %env.actor_name, kind, "running");
     let clock = flotilla_clock::FleetClock::open(&env.prefix).ok();
-    let mut ctx = Context { env: &env, node: &node, clock: clock.as_ref() };
+    let mut ctx = Context {
+        env: &env,
+        node: &node,
+        clock: clock.as_ref(),
+    };
     let mut failure = None;
     let mut finished = false;
     let stopped = loop {
@@ -105,7 +122,10 @@ pub fn run<A: Actor>(
             Err(e) => return Err(RunError::WaitSet(format!("{e:?}"))),
         }
         heartbeat.beat();
-        let wakes = messages.then_some(Wake::Messages).into_iter().chain(fired.into_iter().map(Wake::Timer));
+        let wakes = messages
+            .then_some(Wake::Messages)
+            .into_iter()
+            .chain(fired.into_iter().map(Wake::Timer));
         for wake in wakes {
             match actor.on_wake(&mut ctx, wake) {
                 Ok(Flow::Continue) => {}

@@ -17,21 +17,35 @@ pub const MANIFEST_VAR: &str = "FLOTILLA_MANIFEST";
 
 /// The supervision tree a manifest describes, every actor started as `program actor <kind> <args>`.
 pub fn supervisor_spec(manifest: &Manifest, program: &Path) -> SupervisorSpec {
-    let manifest_path = std::fs::canonicalize(&manifest.path).unwrap_or_else(|_| manifest.path.clone());
+    let manifest_path =
+        std::fs::canonicalize(&manifest.path).unwrap_or_else(|_| manifest.path.clone());
     build(manifest, program, &manifest_path, ROOT, &manifest.root)
 }
 
-fn build(manifest: &Manifest, program: &Path, manifest_path: &Path, name: &str, settings: &SupervisorSettings) -> SupervisorSpec {
+fn build(
+    manifest: &Manifest,
+    program: &Path,
+    manifest_path: &Path,
+    name: &str,
+    settings: &SupervisorSettings,
+) -> SupervisorSpec {
     // The manifest validated `within_s`; one that was not (a hand-built `Manifest`) becomes a
     // zero window, which the supervisor refuses with an error rather than a panic here.
     let within = Duration::try_from_secs_f64(settings.within_s).unwrap_or(Duration::ZERO);
-    let mut spec = SupervisorSpec::new(name, settings.strategy).intensity(settings.max_restarts, within);
+    let mut spec =
+        SupervisorSpec::new(name, settings.strategy).intensity(settings.max_restarts, within);
     for child in manifest.children.iter().filter(|c| c.parent == name) {
         let child_spec: ChildSpec = match &child.kind {
-            ChildKind::Supervisor(settings) => build(manifest, program, manifest_path, &child.name, settings).into(),
+            ChildKind::Supervisor(settings) => {
+                build(manifest, program, manifest_path, &child.name, settings).into()
+            }
             ChildKind::Actor(actor) => {
                 let mut worker = WorkerSpec::new(&child.name, program)
-                    .args(["actor".to_owned(), actor.kind.clone()].into_iter().chain(actor.args.iter().cloned()))
+                    .args(
+                        ["actor".to_owned(), actor.kind.clone()]
+                            .into_iter()
+                            .chain(actor.args.iter().cloned()),
+                    )
                     .env(vars::ACTOR_NAME, &child.name)
                     .env(vars::HOST, &manifest.host)
                     .env(vars::PREFIX, &manifest.prefix)

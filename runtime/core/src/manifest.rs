@@ -78,7 +78,11 @@ pub struct SupervisorSettings {
 
 impl Default for SupervisorSettings {
     fn default() -> Self {
-        Self { strategy: default_strategy(), max_restarts: default_max_restarts(), within_s: default_within_s() }
+        Self {
+            strategy: default_strategy(),
+            max_restarts: default_max_restarts(),
+            within_s: default_within_s(),
+        }
     }
 }
 
@@ -268,20 +272,36 @@ impl Manifest {
         };
         let raw: RawManifest = toml::from_str(text).map_err(|e| {
             let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(0);
-            ManifestError { file: path.to_owned(), line, field: "toml".into(), message: e.message().to_owned() }
+            ManifestError {
+                file: path.to_owned(),
+                line,
+                field: "toml".into(),
+                message: e.message().to_owned(),
+            }
         })?;
 
         let host = raw.host.get_ref().clone();
-        if host.is_empty() || !host.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-            return Err(at(raw.host.span(), "host", format!("{host:?} must be letters, digits, '-' or '_'")));
+        if host.is_empty()
+            || !host
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err(at(
+                raw.host.span(),
+                "host",
+                format!("{host:?} must be letters, digits, '-' or '_'"),
+            ));
         }
         let (prefix, prefix_span) = match &raw.prefix {
             Some(p) => (p.get_ref().clone(), p.span()),
             None => (host.replace('-', "_"), raw.host.span()),
         };
-        flotilla_transports::Deployment::new(&prefix).map_err(|e| at(prefix_span, "prefix", e.to_string()))?;
+        flotilla_transports::Deployment::new(&prefix)
+            .map_err(|e| at(prefix_span, "prefix", e.to_string()))?;
 
-        let root_line = text.find("[root]").map_or(0, |offset| line_of(text, offset));
+        let root_line = text
+            .find("[root]")
+            .map_or(0, |offset| line_of(text, offset));
         check_supervisor(&raw.root).map_err(|(field, message)| ManifestError {
             file: path.to_owned(),
             line: root_line,
@@ -296,18 +316,33 @@ impl Manifest {
         let mut children = Vec::with_capacity(raw.child.len());
         for child in &raw.child {
             let name = child.name.get_ref();
-            if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
-                return Err(at(child.name.span(), "child.name", format!("{name:?} must be letters, digits, '-', '_' or '.'")));
+            if name.is_empty()
+                || !name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+            {
+                return Err(at(
+                    child.name.span(),
+                    "child.name",
+                    format!("{name:?} must be letters, digits, '-', '_' or '.'"),
+                ));
             }
             if !names.insert(name.clone()) {
-                return Err(at(child.name.span(), "child.name", format!("{name:?} is used twice (names are unique in a host's tree)")));
+                return Err(at(
+                    child.name.span(),
+                    "child.name",
+                    format!("{name:?} is used twice (names are unique in a host's tree)"),
+                ));
             }
             let parent = match &child.parent {
                 Some(parent) if !supervisors.contains_key(parent.get_ref()) => {
                     return Err(at(
                         parent.span(),
                         "child.parent",
-                        format!("{:?} is not \"root\" or a supervisor defined above this child", parent.get_ref()),
+                        format!(
+                            "{:?} is not \"root\" or a supervisor defined above this child",
+                            parent.get_ref()
+                        ),
                     ))
                 }
                 Some(parent) => parent.get_ref().clone(),
@@ -315,14 +350,16 @@ impl Manifest {
             };
             let kind = match (&child.actor, &child.supervisor) {
                 (Some(kind), None) => {
-                    check_actor(child).map_err(|(field, message)| at(child.name.span(), &format!("child.{field}"), message))?;
+                    check_actor(child).map_err(|(field, message)| {
+                        at(child.name.span(), &format!("child.{field}"), message)
+                    })?;
                     ChildKind::Actor(ActorChild {
-                    kind: kind.get_ref().clone(),
-                    args: child.args.clone(),
-                    restart: child.restart,
-                    heartbeat_ms: (child.heartbeat_ms > 0).then_some(child.heartbeat_ms),
-                    shutdown_ms: child.shutdown_ms,
-                    backoff: child.backoff,
+                        kind: kind.get_ref().clone(),
+                        args: child.args.clone(),
+                        restart: child.restart,
+                        heartbeat_ms: (child.heartbeat_ms > 0).then_some(child.heartbeat_ms),
+                        shutdown_ms: child.shutdown_ms,
+                        backoff: child.backoff,
                     })
                 }
                 (None, Some(settings)) => {
@@ -334,19 +371,38 @@ impl Manifest {
                             format!("supervisor {name:?} is nested {depth} deep; at most {MAX_DEPTH} levels are allowed"),
                         ));
                     }
-                    check_supervisor(settings.get_ref())
-                        .map_err(|(field, message)| at(settings.span(), &format!("child.supervisor.{field}"), message))?;
+                    check_supervisor(settings.get_ref()).map_err(|(field, message)| {
+                        at(
+                            settings.span(),
+                            &format!("child.supervisor.{field}"),
+                            message,
+                        )
+                    })?;
                     supervisors.insert(name.clone(), depth);
                     ChildKind::Supervisor(settings.get_ref().clone())
                 }
                 (Some(kind), Some(_)) => {
-                    return Err(at(kind.span(), "child.actor", format!("child {name:?} sets both `actor` and `supervisor`")))
+                    return Err(at(
+                        kind.span(),
+                        "child.actor",
+                        format!("child {name:?} sets both `actor` and `supervisor`"),
+                    ))
                 }
                 (None, None) => {
-                    return Err(at(child.name.span(), "child", format!("child {name:?} needs `actor = \"<kind>\"` or `supervisor = {{ ... }}`")))
+                    return Err(at(
+                        child.name.span(),
+                        "child",
+                        format!(
+                            "child {name:?} needs `actor = \"<kind>\"` or `supervisor = {{ ... }}`"
+                        ),
+                    ))
                 }
             };
-            children.push(Child { name: name.clone(), parent, kind });
+            children.push(Child {
+                name: name.clone(),
+                parent,
+                kind,
+            });
         }
         let mut bridged = HashSet::new();
         let mut bridges = Vec::with_capacity(raw.bridge.len());
@@ -354,9 +410,16 @@ impl Manifest {
             let topic = bridge.topic.get_ref();
             if !bridged.insert(topic.clone()) {
                 // One direction per topic and host, or the gateway would echo its own messages.
-                return Err(at(bridge.topic.span(), "bridge.topic", format!("{topic:?} is bridged twice")));
+                return Err(at(
+                    bridge.topic.span(),
+                    "bridge.topic",
+                    format!("{topic:?} is bridged twice"),
+                ));
             }
-            bridges.push(Bridge { topic: topic.clone(), direction: bridge.direction });
+            bridges.push(Bridge {
+                topic: topic.clone(),
+                direction: bridge.direction,
+            });
         }
         let (link, fleet) = match raw.link {
             Some(link) => {
@@ -365,12 +428,25 @@ impl Manifest {
             }
             None => (None, None),
         };
-        Ok(Self { path: path.to_owned(), host, prefix, link, fleet, root: raw.root, children, bridges })
+        Ok(Self {
+            path: path.to_owned(),
+            host,
+            prefix,
+            link,
+            fleet,
+            root: raw.root,
+            children,
+            bridges,
+        })
     }
 
     /// The `[link]` section, its TLS files and fleet manifests resolved against the manifest's
     /// folder.
-    fn link(path: &Path, text: &str, raw: RawLink) -> Result<(LinkConfig, Option<Vec<PathBuf>>), ManifestError> {
+    fn link(
+        path: &Path,
+        text: &str,
+        raw: RawLink,
+    ) -> Result<(LinkConfig, Option<Vec<PathBuf>>), ManifestError> {
         let at = |span: std::ops::Range<usize>, field: &str, message: String| ManifestError {
             file: path.to_owned(),
             line: line_of(text, span.start),
@@ -389,7 +465,11 @@ impl Manifest {
                     ));
                 }
                 let files = tls.get_ref();
-                Some(LinkTls { ca: folder.join(&files.ca), cert: folder.join(&files.cert), key: folder.join(&files.key) })
+                Some(LinkTls {
+                    ca: folder.join(&files.ca),
+                    cert: folder.join(&files.cert),
+                    key: folder.join(&files.key),
+                })
             }
             None => {
                 if let Some(endpoint) = endpoints().find(|e| e.starts_with(TLS_SCHEME)) {
@@ -417,7 +497,15 @@ impl Manifest {
             }
             None => None,
         };
-        Ok((LinkConfig { role: raw.role, listen: raw.listen, connect: raw.connect, tls }, fleet))
+        Ok((
+            LinkConfig {
+                role: raw.role,
+                listen: raw.listen,
+                connect: raw.connect,
+                tls,
+            },
+            fleet,
+        ))
     }
 
     /// Checks every actor kind against those the binary carries.
@@ -429,7 +517,11 @@ impl Manifest {
                         file: self.path.clone(),
                         line: 0,
                         field: format!("child {:?}: actor", child.name),
-                        message: format!("unknown actor kind {:?}; known kinds: {}", actor.kind, known.join(", ")),
+                        message: format!(
+                            "unknown actor kind {:?}; known kinds: {}",
+                            actor.kind,
+                            known.join(", ")
+                        ),
                     });
                 }
             }
@@ -464,7 +556,10 @@ fn check_supervisor(settings: &SupervisorSettings) -> Result<(), FieldError> {
     let (min, max) = limits::WITHIN_S;
     let within = settings.within_s;
     if !(within.is_finite() && (min..=max).contains(&within)) {
-        return Err(("within_s", format!("{within} is out of range: a finite number of seconds in [{min}, {max}]")));
+        return Err((
+            "within_s",
+            format!("{within} is out of range: a finite number of seconds in [{min}, {max}]"),
+        ));
     }
     in_range("max_restarts", settings.max_restarts, limits::MAX_RESTARTS)
 }
@@ -477,11 +572,23 @@ fn check_actor(child: &RawChild) -> Result<(), FieldError> {
     in_range("shutdown_ms", child.shutdown_ms, limits::SHUTDOWN_MS)?;
     let backoff = &child.backoff;
     in_range("backoff.initial_ms", backoff.initial_ms, limits::BACKOFF_MS)?;
-    in_range("backoff.max_ms", backoff.max_ms, (backoff.initial_ms, limits::BACKOFF_MS.1))?;
-    in_range("backoff.reset_after_ms", backoff.reset_after_ms, limits::RESET_AFTER_MS)
+    in_range(
+        "backoff.max_ms",
+        backoff.max_ms,
+        (backoff.initial_ms, limits::BACKOFF_MS.1),
+    )?;
+    in_range(
+        "backoff.reset_after_ms",
+        backoff.reset_after_ms,
+        limits::RESET_AFTER_MS,
+    )
 }
 
-fn in_range<T: PartialOrd + std::fmt::Display>(field: &'static str, value: T, (min, max): (T, T)) -> Result<(), FieldError> {
+fn in_range<T: PartialOrd + std::fmt::Display>(
+    field: &'static str,
+    value: T,
+    (min, max): (T, T),
+) -> Result<(), FieldError> {
     if value < min || value > max {
         return Err((field, format!("{value} is out of range [{min}, {max}]")));
     }
@@ -489,7 +596,11 @@ fn in_range<T: PartialOrd + std::fmt::Display>(field: &'static str, value: T, (m
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+    text[..offset.min(text.len())]
+        .bytes()
+        .filter(|&b| b == b'\n')
+        .count()
+        + 1
 }
 
 #[cfg(test)]
@@ -506,7 +617,11 @@ mod tests {
             "host = \"demo\"\n[[child]]\nname = \"a\"\nactor = \"ticker\"\n[[child]]\nname = \"s\"\nsupervisor = { strategy = \"rest_for_one\" }\n[[child]]\nname = \"b\"\nparent = \"s\"\nactor = \"listener\"\n",
         )
         .unwrap();
-        let names: Vec<_> = m.children.iter().map(|c| (c.name.as_str(), c.parent.as_str())).collect();
+        let names: Vec<_> = m
+            .children
+            .iter()
+            .map(|c| (c.name.as_str(), c.parent.as_str()))
+            .collect();
         assert_eq!(names, [("a", "root"), ("s", "root"), ("b", "s")]);
         assert_eq!(m.prefix, "demo");
     }
@@ -520,27 +635,38 @@ mod tests {
 
     #[test]
     fn unknown_field_is_reported_with_its_line() {
-        let e = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\nrestrat = \"permanent\"\n").unwrap_err();
+        let e = parse(
+            "host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\nrestrat = \"permanent\"\n",
+        )
+        .unwrap_err();
         assert_eq!(e.line, 5);
         assert!(e.message.contains("restrat"), "{e}");
     }
 
     #[test]
     fn parent_must_be_a_supervisor_defined_earlier() {
-        let e = parse("host = \"h\"\n[[child]]\nname = \"a\"\nparent = \"later\"\nactor = \"x\"\n").unwrap_err();
+        let e = parse("host = \"h\"\n[[child]]\nname = \"a\"\nparent = \"later\"\nactor = \"x\"\n")
+            .unwrap_err();
         assert_eq!((e.line, e.field.as_str()), (4, "child.parent"));
     }
 
     #[test]
     fn bad_restart_type_is_rejected() {
-        let e = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\nrestart = \"sometimes\"\n").unwrap_err();
+        let e = parse(
+            "host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\nrestart = \"sometimes\"\n",
+        )
+        .unwrap_err();
         assert_eq!(e.line, 5);
     }
 
     #[test]
     fn unknown_kind_is_rejected_by_check_kinds() {
         let m = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"warp-drive\"\n").unwrap();
-        assert!(m.check_kinds(&["ticker"]).unwrap_err().message.contains("warp-drive"));
+        assert!(m
+            .check_kinds(&["ticker"])
+            .unwrap_err()
+            .message
+            .contains("warp-drive"));
     }
 
     fn field_error(body: &str) -> ManifestError {
@@ -551,7 +677,11 @@ mod tests {
     fn within_s_that_is_infinite_nan_negative_or_zero_is_rejected_with_its_range() {
         for within in ["inf", "nan", "-10", "0", "1e300"] {
             let e = field_error(&format!("[root]\nwithin_s = {within}\n"));
-            assert_eq!((e.line, e.field.as_str()), (2, "root.within_s"), "{within}: {e}");
+            assert_eq!(
+                (e.line, e.field.as_str()),
+                (2, "root.within_s"),
+                "{within}: {e}"
+            );
             assert!(e.message.contains("[0.001, 2592000]"), "{e}");
         }
         let e = field_error("[[child]]\nname = \"s\"\nsupervisor = { within_s = -inf }\n");
@@ -560,33 +690,55 @@ mod tests {
 
     #[test]
     fn worker_numbers_out_of_range_are_rejected_with_their_range() {
-        let child = |setting: &str| field_error(&format!("[[child]]\nname = \"a\"\nactor = \"x\"\n{setting}\n"));
+        let child = |setting: &str| {
+            field_error(&format!(
+                "[[child]]\nname = \"a\"\nactor = \"x\"\n{setting}\n"
+            ))
+        };
         for (setting, field) in [
             ("heartbeat_ms = 1", "child.heartbeat_ms"),
             ("heartbeat_ms = 9223372036854775807", "child.heartbeat_ms"),
             ("shutdown_ms = 0", "child.shutdown_ms"),
-            ("backoff = { initial_ms = 9223372036854775807 }", "child.backoff.initial_ms"),
-            ("backoff = { initial_ms = 500, max_ms = 100 }", "child.backoff.max_ms"),
-            ("backoff = { reset_after_ms = 100000000000 }", "child.backoff.reset_after_ms"),
+            (
+                "backoff = { initial_ms = 9223372036854775807 }",
+                "child.backoff.initial_ms",
+            ),
+            (
+                "backoff = { initial_ms = 500, max_ms = 100 }",
+                "child.backoff.max_ms",
+            ),
+            (
+                "backoff = { reset_after_ms = 100000000000 }",
+                "child.backoff.reset_after_ms",
+            ),
         ] {
             let e = child(setting);
             assert_eq!(e.field, field, "{setting}: {e}");
             assert!(e.message.contains("out of range ["), "{e}");
         }
-        assert!(field_error("[root]\nmax_restarts = 4000000000\n").message.contains("[0, 1000000]"));
+        assert!(field_error("[root]\nmax_restarts = 4000000000\n")
+            .message
+            .contains("[0, 1000000]"));
     }
 
     #[test]
     fn heartbeat_zero_still_means_off() {
-        let m = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\nheartbeat_ms = 0\n").unwrap();
+        let m = parse("host = \"h\"\n[[child]]\nname = \"a\"\nactor = \"x\"\nheartbeat_ms = 0\n")
+            .unwrap();
         assert!(matches!(&m.children[0].kind, ChildKind::Actor(a) if a.heartbeat_ms.is_none()));
     }
 
     fn nested(depth: usize) -> String {
         let mut text = String::from("host = \"h\"\n");
         for level in 1..depth {
-            let parent = if level == 1 { "root".to_owned() } else { format!("s{}", level - 1) };
-            text.push_str(&format!("[[child]]\nname = \"s{level}\"\nparent = \"{parent}\"\nsupervisor = {{}}\n"));
+            let parent = if level == 1 {
+                "root".to_owned()
+            } else {
+                format!("s{}", level - 1)
+            };
+            text.push_str(&format!(
+                "[[child]]\nname = \"s{level}\"\nparent = \"{parent}\"\nsupervisor = {{}}\n"
+            ));
         }
         text
     }
@@ -595,8 +747,14 @@ mod tests {
     fn thousands_of_nested_supervisors_are_an_error_naming_the_limit_not_a_stack_overflow() {
         let e = parse(&nested(5_000)).expect_err("too deep");
         assert_eq!(e.field, "child.supervisor");
-        assert!(e.message.contains(&format!("at most {MAX_DEPTH} levels")), "{e}");
-        assert!(parse(&nested(MAX_DEPTH)).is_ok(), "exactly the limit is accepted");
+        assert!(
+            e.message.contains(&format!("at most {MAX_DEPTH} levels")),
+            "{e}"
+        );
+        assert!(
+            parse(&nested(MAX_DEPTH)).is_ok(),
+            "exactly the limit is accepted"
+        );
         assert!(parse(&nested(MAX_DEPTH + 1)).is_err());
     }
 
@@ -606,11 +764,12 @@ mod tests {
         assert!(e.message.contains("larger than"), "{e}");
     }
 
-
     /// Every file of the fuzz corpus `manifest` (run-time checkout, not build-time).
     fn corpus() -> Vec<Vec<u8>> {
-        let root = std::env::var_os("CARGO_MANIFEST_DIR")
-            .map_or_else(|| std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")), std::path::PathBuf::from);
+        let root = std::env::var_os("CARGO_MANIFEST_DIR").map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
+            std::path::PathBuf::from,
+        );
         let dir = root.join("../../fuzz/corpus/manifest");
         let files: Vec<Vec<u8>> = std::fs::read_dir(&dir)
             .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
@@ -622,7 +781,10 @@ mod tests {
 
     #[test]
     fn the_fuzz_corpus_replays_without_panic() {
-        let parsed = corpus().iter().filter(|bytes| std::str::from_utf8(bytes).is_ok_and(|text| parse(text).is_ok())).count();
+        let parsed = corpus()
+            .iter()
+            .filter(|bytes| std::str::from_utf8(bytes).is_ok_and(|text| parse(text).is_ok()))
+            .count();
         assert!(parsed > 0, "the corpus holds valid manifests too");
     }
 
@@ -675,7 +837,9 @@ mod tests {
         .unwrap_err();
         assert_eq!((e.line, e.field.as_str()), (5, "link.tls"));
         assert!(e.message.contains("tcp/127.0.0.1:7447"), "{e}");
-        let e = parse("host = \"b\"\n[link]\nrole = \"client\"\nconnect = [\"tls/127.0.0.1:7447\"]\n").unwrap_err();
+        let e =
+            parse("host = \"b\"\n[link]\nrole = \"client\"\nconnect = [\"tls/127.0.0.1:7447\"]\n")
+                .unwrap_err();
         assert!(e.message.contains("name the certificates"), "{e}");
     }
 

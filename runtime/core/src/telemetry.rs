@@ -46,7 +46,9 @@ pub struct TelemetryQueue {
 
 impl TelemetryQueue {
     fn push(&self, record: LogRecord) {
-        let Ok(mut records) = self.records.lock() else { return };
+        let Ok(mut records) = self.records.lock() else {
+            return;
+        };
         if records.len() == QUEUE_LIMIT {
             records.pop_front();
         }
@@ -66,11 +68,23 @@ impl TelemetryQueue {
 pub fn install(host: &str, prefix: &str, actor: &str) -> TelemetryQueue {
     let queue = TelemetryQueue::default();
     let clock = FleetClock::open(prefix).ok();
-    let layer = TelemetryLayer { queue: queue.clone(), host: host.to_owned(), actor: actor.to_owned(), clock };
+    let layer = TelemetryLayer {
+        queue: queue.clone(),
+        host: host.to_owned(),
+        actor: actor.to_owned(),
+        clock,
+    };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
-    let stderr = tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_ansi(false).with_target(false);
+    let stderr = tracing_subscriber::fmt::layer()
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .with_target(false);
     // A second install in one process (tests) keeps the first subscriber; that is fine.
-    let _ = tracing_subscriber::registry().with(filter).with(stderr).with(layer).try_init();
+    let _ = tracing_subscriber::registry()
+        .with(filter)
+        .with(stderr)
+        .with(layer)
+        .try_init();
     queue
 }
 
@@ -90,7 +104,10 @@ impl<S: tracing::Subscriber> Layer<S> for TelemetryLayer {
         }
         let mut text = TextVisitor::default();
         event.record(&mut text);
-        let unix_ns = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0);
+        let unix_ns = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
         self.queue.push(LogRecord {
             host: self.host.clone(),
             actor: self.actor.clone(),
@@ -144,8 +161,14 @@ pub struct TelemetryForwarder {
 }
 
 impl TelemetryForwarder {
-    pub fn open(node: &LocalNode, queue: TelemetryQueue) -> Result<Self, flotilla_transports::OpenTopicError> {
-        Ok(Self { queue, publisher: EncodedPublisher::open(node, &log_topic())? })
+    pub fn open(
+        node: &LocalNode,
+        queue: TelemetryQueue,
+    ) -> Result<Self, flotilla_transports::OpenTopicError> {
+        Ok(Self {
+            queue,
+            publisher: EncodedPublisher::open(node, &log_topic())?,
+        })
     }
 
     pub fn flush(&mut self) {

@@ -86,7 +86,7 @@ pub use exit::{ExitReason, GiveUp};
 pub use handle::{Supervisor, SupervisorHandle, SupervisorOptions};
 pub use hooks::{ChildHooks, NoHooks};
 pub use logs::FOLLOW_QUEUE_LINES;
-pub use tree::{MAX_DEPTH, MAX_DURATION};
 pub use process::HEARTBEAT_FD_ENV;
 pub use spec::{Backoff, ChildSpec, Intensity, RestartType, Strategy, SupervisorSpec, WorkerSpec};
 pub use status::{NodeKind, NodeState, NodeStatus, TreeStatus};
+pub use tree::{MAX_DEPTH, MAX_DURATION};

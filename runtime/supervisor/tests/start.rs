@@ -7,8 +7,8 @@ use std::time::Duration;
 
 use common::*;
 use flotilla_supervisor::{
-    Backoff, ChildHooks, ExitReason, StartError, Strategy, Supervisor, SupervisorOptions, SupervisorSpec,
-    WorkerSpec, MAX_DEPTH,
+    Backoff, ChildHooks, ExitReason, StartError, Strategy, Supervisor, SupervisorOptions,
+    SupervisorSpec, WorkerSpec, MAX_DEPTH,
 };
 
 #[test]
@@ -55,14 +55,20 @@ fn names_that_are_not_file_names_and_zero_heartbeats_are_rejected() {
 fn supervisors_nested_deeper_than_the_limit_are_rejected_with_the_limit_in_the_error() {
     let scratch = Scratch::new("too-deep");
     let nest = |depth: usize| {
-        (1..depth).rev().fold(SupervisorSpec::new("s0", Strategy::OneForOne), |inner, level| {
-            SupervisorSpec::new(format!("s{level}"), Strategy::OneForOne).child(inner)
-        })
+        (1..depth).rev().fold(
+            SupervisorSpec::new("s0", Strategy::OneForOne),
+            |inner, level| {
+                SupervisorSpec::new(format!("s{level}"), Strategy::OneForOne).child(inner)
+            },
+        )
     };
     let error = Supervisor::start(nest(MAX_DEPTH + 1), SupervisorOptions::new(scratch.path()))
         .expect_err("too deep");
     assert!(matches!(error, StartError::TooDeep(_)), "{error:?}");
-    assert!(error.to_string().contains(&MAX_DEPTH.to_string()), "{error}");
+    assert!(
+        error.to_string().contains(&MAX_DEPTH.to_string()),
+        "{error}"
+    );
     let handle = Supervisor::start(nest(MAX_DEPTH), SupervisorOptions::new(scratch.path()))
         .expect("exactly the limit starts");
     handle.shutdown();
@@ -76,15 +82,22 @@ fn durations_that_would_overflow_a_deadline_or_disable_intensity_are_rejected() 
         SupervisorSpec::new("root", Strategy::OneForOne).intensity(3, Duration::ZERO),
         SupervisorSpec::new("root", Strategy::OneForOne).intensity(3, huge),
         SupervisorSpec::new("root", Strategy::OneForOne).child(sh("a", "exit 0").heartbeat(huge)),
-        SupervisorSpec::new("root", Strategy::OneForOne).child(sh("a", "exit 0").shutdown_timeout(huge)),
-        SupervisorSpec::new("root", Strategy::OneForOne).child(sh("a", "exit 0").backoff(Backoff {
-            initial: huge,
-            ..Backoff::default()
-        })),
+        SupervisorSpec::new("root", Strategy::OneForOne)
+            .child(sh("a", "exit 0").shutdown_timeout(huge)),
+        SupervisorSpec::new("root", Strategy::OneForOne).child(sh("a", "exit 0").backoff(
+            Backoff {
+                initial: huge,
+                ..Backoff::default()
+            },
+        )),
     ];
     for tree in trees {
         let result = Supervisor::start(tree, SupervisorOptions::new(scratch.path()));
-        assert!(matches!(result, Err(StartError::OutOfRange { .. })), "{:?}", result.err());
+        assert!(
+            matches!(result, Err(StartError::OutOfRange { .. })),
+            "{:?}",
+            result.err()
+        );
     }
 }
 
