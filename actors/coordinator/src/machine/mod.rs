@@ -78,8 +78,8 @@ impl Default for MachineConfig {
             target_dx_m: 0.3,
             target_dy_m: 0.55,
             idle_replan_s: 5.0,
-            lost_beyond_m: 0.1,
-            lost_after_s: 3.0,
+            lost_beyond_m: 0.3,
+            lost_after_s: 5.0,
         }
     }
 }
