@@ -218,25 +218,28 @@ fn a_run_that_cannot_progress_exits_2_and_says_why_each_open_site_waits() {
     );
 }
 
-/// Not yet: two runs of island6 at seed 3 matched once here and differed by a second of
-/// completion time once (134.4 s against 135.6 s), so some input still reaches an assembly in
-/// wall time. Run on demand: `cargo test -p flotilla --test assembly -- --ignored two_lock_step`.
+/// The two runs go at once, so each runs on a loaded machine and at its own pace: in lock step
+/// neither the load nor the other run changes a bit of what happens in the pool.
 #[test]
-#[ignore = "lock-step assemblies are not yet bit-for-bit repeatable"]
 fn two_lock_step_runs_of_a_seed_give_the_same_truth_digest() {
-    let runs: Vec<Value> = (0..2)
-        .map(|_| {
-            let (code, summary, stderr) = lockstep("island6.txt", &["--seed", "3"]);
-            assert_eq!(
-                code,
-                Some(0),
-                "sim failed: {summary}\nstderr tail:\n{}",
-                tail(&stderr)
-            );
-            assert_eq!(summary["repeatable"], true, "{summary}");
-            summary
-        })
-        .collect();
+    let runs: Vec<Value> = std::thread::scope(|scope| {
+        let runs: Vec<_> = (0..2)
+            .map(|_| scope.spawn(|| lockstep("island6.txt", &["--seed", "3"])))
+            .collect();
+        runs.into_iter()
+            .map(|run| {
+                let (code, summary, stderr) = run.join().expect("a run's thread panicked");
+                assert_eq!(
+                    code,
+                    Some(0),
+                    "sim failed: {summary}\nstderr tail:\n{}",
+                    tail(&stderr)
+                );
+                assert_eq!(summary["repeatable"], true, "{summary}");
+                summary
+            })
+            .collect()
+    });
     assert_eq!(
         runs[0]["truth_digest"], runs[1]["truth_digest"],
         "{}\n{}",

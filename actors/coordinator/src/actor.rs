@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use flotilla_messages::fleet::{
-    diagnosis_topic, plans_topic, poses_topic, progress_topic, recycle_topic, AssemblyDiagnosis,
-    AssemblyProgress, BoatPlan, PoseBatch, Recycle,
+    diagnosis_topic, planned_topic, plans_topic, poses_topic, progress_topic, recycle_topic,
+    AssemblyDiagnosis, AssemblyProgress, BoatPlan, Planned, PoseBatch, Recycle,
 };
 use flotilla_physics::Pose2;
 use flotilla_planning::{Blueprint, Point};
@@ -75,10 +75,13 @@ pub struct Coordinator {
     diagnosis: EncodedPublisher<AssemblyDiagnosis>,
     /// Fleet time of the last diagnosis sent.
     diagnosed_s: f64,
-    /// Fleet time of the latest pose batch.
+    /// Fleet time of the latest pose batch (0 before the first).
     time_s: f64,
+    /// Fleet time of the latest pose batch acted on.
+    batch_s: f64,
     repeat: flotilla_runtime::TimerId,
-    lockstep: bool,
+    /// In lock step, the word to the pool on each batch acted on.
+    planned: Option<EncodedPublisher<Planned>>,
     /// Fleet time of the last repeat of the plans.
     repeated_s: f64,
     reported: Option<AssemblyProgress>,
@@ -146,8 +149,13 @@ impl Coordinator {
             diagnosis: setup.publish_encoded(&diagnosis_topic())?,
             diagnosed_s: f64::NEG_INFINITY,
             time_s: 0.0,
+            batch_s: f64::NEG_INFINITY,
             repeat,
-            lockstep: args.lockstep,
+            planned: if args.lockstep {
+                Some(setup.publish_encoded(&planned_topic())?)
+            } else {
+                None
+            },
             repeated_s: f64::NEG_INFINITY,
             reported: None,
         })
@@ -181,6 +189,15 @@ impl Coordinator {
         for request in self.assembly.recycles(self.time_s) {
             if let Err(e) = self.recycles.send(&request) {
                 tracing::warn!(target: "flotilla::coordinator", boat = request.boat, error = ?e, "recycle request not sent");
+            }
+        }
+    }
+
+    /// Tells a lock-step pool that the plans of the batch of `time_s` are out.
+    fn acted_on(&mut self, time_s: f64) {
+        if let Some(planned) = &mut self.planned {
+            if let Err(e) = planned.send(&Planned { time_s }) {
+                tracing::warn!(target: "flotilla::coordinator", error = ?e, "word to the pool not sent");
             }
         }
     }
@@ -220,7 +237,7 @@ impl Actor for Coordinator {
         if wake == Wake::Timer(self.repeat) {
             // In lock step the pose batches come every round and pace the repeats; a repeat in
             // wall time would reach the boats at a time the run does not determine.
-            if !self.lockstep {
+            if self.planned.is_none() {
                 self.repeat_plans();
             }
             self.report(true);
@@ -228,6 +245,12 @@ impl Actor for Coordinator {
             return Ok(Flow::Continue);
         }
         while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
+            // The pool sends a round again when an answer went missing: the batch was acted on.
+            if self.planned.is_some() && batch.time_s <= self.batch_s {
+                self.acted_on(batch.time_s);
+                continue;
+            }
+            self.batch_s = batch.time_s;
             self.time_s = batch.time_s;
             if batch.time_s - self.repeated_s >= REPEAT_S {
                 self.repeated_s = batch.time_s;
@@ -246,6 +269,7 @@ impl Actor for Coordinator {
             for plan in &plans {
                 Self::send(&mut self.plans, plan);
             }
+            self.acted_on(batch.time_s);
         }
         self.report(false);
         self.diagnose();

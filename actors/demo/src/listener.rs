@@ -47,7 +47,7 @@ impl Actor for Listener {
                 tracing::info!(target: "flotilla::listener", pid = tick.publisher_pid, seq = tick.seq, "new publisher");
                 self.last_pid = tick.publisher_pid;
             }
-            if self.received % self.log_every == 0 {
+            if self.received.is_multiple_of(self.log_every) {
                 tracing::info!(target: "flotilla::listener", seq = tick.seq, pid = tick.publisher_pid, received = self.received, "tick");
             }
         }

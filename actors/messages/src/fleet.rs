@@ -168,6 +168,22 @@ pub fn pull_out_topic() -> EncodedTopic<PullOut> {
     )
 }
 
+/// The coordinator has acted on the pose batch of `time_s`: its plans and recycle requests for
+/// that round are sent (coordinator → lock-step pool). A lock-step pool steps past a round only
+/// then, so the plans of a round never depend on how fast the coordinator ran.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Planned {
+    pub time_s: f64,
+}
+
+pub fn planned_topic() -> EncodedTopic<Planned> {
+    EncodedTopic::new(
+        "flotilla/fleet/planned",
+        TopicLimits::STATE,
+        BOAT_MESSAGE_LEN,
+    )
+}
+
 /// How far the assembly has come (coordinator → launcher, dashboard). `done` once every site is
 /// filled.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]

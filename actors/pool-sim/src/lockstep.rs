@@ -1,7 +1,8 @@
 //! Lock-step running: the pool publishes a truth frame, then steps only once every boat of that
-//! frame's pose batch has answered with an actuation stamped with the batch's time. Every actor of
-//! the loop answers in simulated time only, so a seed gives the same run bit for bit however
-//! loaded the machine.
+//! frame's pose batch has answered with an actuation stamped with the batch's time and, when the
+//! run has one, the planner (the coordinator) has said it acted on that batch. Every actor of the
+//! loop answers in simulated time only, so a seed gives the same run bit for bit however loaded
+//! the machine.
 //!
 //! Messages lost while an actor starts or restarts are made good by sending the round's truth
 //! frame again; every actor answers a repeat with its answer of the first time. A round that is
@@ -25,13 +26,12 @@ pub const STALL_AFTER: Duration = Duration::from_secs(5);
 pub enum Next {
     /// Every boat has greeted the pool: publish the first truth frame.
     Start,
+    /// Nothing to do until the next message or the next check.
     Wait,
     /// Send the round's truth frame again.
     Resend,
     /// Step the world; `stalled` when the round gave up on a boat.
-    Step {
-        stalled: bool,
-    },
+    Step { stalled: bool },
 }
 
 #[derive(Debug, Clone)]
@@ -40,6 +40,8 @@ struct Round {
     /// The boats of the round's pose batch, once it has arrived.
     expected: Option<Vec<u32>>,
     answers: Vec<Option<BoatCommand>>,
+    /// Whether the planner acted on the round's batch.
+    planned: bool,
     began: Instant,
     sent: Instant,
 }
@@ -48,9 +50,10 @@ struct Round {
 #[derive(Debug, Clone)]
 pub struct Lockstep {
     greeted: Vec<bool>,
-    /// Whether the planner that issues the boats' plans (the coordinator) is up, when the run
-    /// has one: its first plans are then issued on the first round, not whenever it came up.
-    planner_up: bool,
+    /// Whether every round also waits for the planner that issues the boats' plans (the
+    /// coordinator): a planner that fell behind would otherwise issue its plans at rounds the
+    /// run does not determine, or miss batches altogether.
+    awaits_planner: bool,
     round: Option<Round>,
     completed: u64,
 }
@@ -59,21 +62,28 @@ impl Lockstep {
     pub fn new(boats: usize) -> Self {
         Self {
             greeted: vec![false; boats],
-            planner_up: true,
+            awaits_planner: false,
             round: None,
             completed: 0,
         }
     }
 
-    /// The first round also waits for the planner's greeting ([`Lockstep::planner_greets`]).
+    /// Every round also waits for the planner's word ([`Lockstep::planned`]).
     pub fn awaiting_planner(mut self) -> Self {
-        self.planner_up = false;
+        self.awaits_planner = true;
         self
     }
 
-    /// The planner is up and listening to the pose batches.
-    pub fn planner_greets(&mut self) {
-        self.planner_up = true;
+    /// The planner acted on the pose batch of `time_s`; words on other rounds are ignored.
+    pub fn planned(&mut self, time_s: f64) {
+        if let Some(round) = self.round.as_mut().filter(|r| r.time_s == time_s) {
+            round.planned = true;
+        }
+    }
+
+    /// Whether the round still waits for the planner.
+    pub fn planner_missing(&self) -> bool {
+        self.awaits_planner && self.round.as_ref().is_some_and(|r| !r.planned)
     }
 
     /// Boat `boat` is up and its link delivers.
@@ -92,6 +102,7 @@ impl Lockstep {
             time_s,
             expected: None,
             answers: vec![None; self.greeted.len()],
+            planned: false,
             began: now,
             sent: now,
         });
@@ -152,15 +163,16 @@ impl Lockstep {
         self.round.as_ref().map(|r| r.time_s)
     }
 
+    /// What to do at `now`.
     pub fn next(&self, now: Instant) -> Next {
         let Some(round) = &self.round else {
-            return if self.planner_up && self.greeted.iter().all(|&g| g) {
+            return if self.greeted.iter().all(|&g| g) {
                 Next::Start
             } else {
                 Next::Wait
             };
         };
-        if round.expected.is_some() && self.missing().is_empty() {
+        if round.expected.is_some() && self.missing().is_empty() && !self.planner_missing() {
             return Next::Step { stalled: false };
         }
         if self.completed > 0 && now.duration_since(round.began) >= STALL_AFTER {
@@ -185,13 +197,32 @@ mod tests {
     }
 
     #[test]
-    fn a_pool_awaiting_its_planner_starts_only_once_the_planner_too_has_greeted_it() {
+    fn a_pool_awaiting_its_planner_steps_a_round_only_once_the_planner_acted_on_its_batch() {
         let now = Instant::now();
         let mut lockstep = Lockstep::new(1).awaiting_planner();
         lockstep.greet(0);
-        assert_eq!(lockstep.next(now), Next::Wait);
-        lockstep.planner_greets();
         assert_eq!(lockstep.next(now), Next::Start);
+        lockstep.begin(0.0, now);
+        lockstep.batch(0.0, [0]);
+        lockstep.answer(0, 0.0, forward(1.0));
+        assert_eq!(
+            lockstep.next(now),
+            Next::Wait,
+            "the boat answered, not the planner"
+        );
+        assert!(lockstep.planner_missing());
+        lockstep.planned(-0.04);
+        assert_eq!(lockstep.next(now), Next::Wait, "word on another round");
+        lockstep.planned(0.0);
+        assert_eq!(lockstep.next(now), Next::Step { stalled: false });
+        lockstep.begin(0.04, now);
+        lockstep.batch(0.04, [0]);
+        lockstep.answer(0, 0.04, forward(1.0));
+        assert_eq!(
+            lockstep.next(now + STALL_AFTER),
+            Next::Step { stalled: true },
+            "a planner that is gone does not hold the run"
+        );
     }
 
     #[test]

@@ -5,8 +5,8 @@
 use std::time::{Duration, Instant};
 
 use flotilla_messages::fleet::{
-    boat_actuation_topic, poses_topic, progress_topic, pull_out_topic, recycle_topic, truth_topic,
-    AssemblyProgress, BoatActuation, PoseBatch, PullOut, Recycle, TruthFrame, RECYCLE_DELAY_S,
+    boat_actuation_topic, planned_topic, poses_topic, pull_out_topic, recycle_topic, truth_topic,
+    BoatActuation, Planned, PoseBatch, PullOut, Recycle, TruthFrame, RECYCLE_DELAY_S,
     RECYCLE_REACH_M,
 };
 use flotilla_physics::{
@@ -47,8 +47,8 @@ pub struct PoolArgs {
     /// Advance only when every boat has answered the last truth frame's poses (deterministic).
     #[arg(long)]
     pub lockstep: bool,
-    /// Lock step: the first round waits for the coordinator too (its first progress report),
-    /// so its first plans are issued on the same round in every run.
+    /// Lock step: every round waits for the coordinator too (its word that it acted on the
+    /// round's pose batch), so its plans are issued on the same rounds in every run.
     #[arg(long, requires = "lockstep")]
     pub await_coordinator: bool,
     /// Stop stepping at this simulated time.
@@ -105,8 +105,8 @@ pub struct PoolActor {
 /// What only a lock-step pool has: the pose batches it waits on and the frame it may repeat.
 struct LockstepPorts {
     protocol: Lockstep,
-    /// The coordinator's progress reports, until its first says it is up.
-    planner: Option<EncodedSubscriber<AssemblyProgress>>,
+    /// The coordinator's word on each round it acted on, when the run has one.
+    planner: Option<EncodedSubscriber<Planned>>,
     poses: EncodedSubscriber<PoseBatch>,
     last_frame: Option<TruthFrame>,
     stalls: u64,
@@ -172,8 +172,8 @@ impl PoolActor {
             setup.every(LOCKSTEP_CHECK.min(pacer.wall_period(args.truth_period_s) / 4));
             let protocol = Lockstep::new(args.boats.len());
             let (protocol, planner) = if args.await_coordinator {
-                let progress = setup.subscribe_encoded(&progress_topic())?;
-                (protocol.awaiting_planner(), Some(progress))
+                let planned = setup.subscribe_encoded(&planned_topic())?;
+                (protocol.awaiting_planner(), Some(planned))
             } else {
                 (protocol, None)
             };
@@ -381,10 +381,8 @@ impl PoolActor {
             return Ok(());
         };
         if let Some(planner) = &lockstep.planner {
-            if planner.next().map_err(ActorError::failed)?.is_some() {
-                tracing::info!(target: "flotilla::pool", "the coordinator is up");
-                lockstep.protocol.planner_greets();
-                lockstep.planner = None;
+            while let Some(planned) = planner.next().map_err(ActorError::failed)? {
+                lockstep.protocol.planned(planned.time_s);
             }
         }
         while let Some(batch) = lockstep.poses.next().map_err(ActorError::failed)? {
@@ -420,7 +418,8 @@ impl PoolActor {
                 if stalled {
                     lockstep.stalls += 1;
                     let missing = lockstep.protocol.missing();
-                    tracing::warn!(target: "flotilla::pool", time_s = time, ?missing, "boats did not answer: stepped with their jets off; the run is no longer deterministic");
+                    let planner_missing = lockstep.protocol.planner_missing();
+                    tracing::warn!(target: "flotilla::pool", time_s = time, ?missing, planner_missing, "the round was not answered: stepped without it (missing boats' jets off); the run is no longer deterministic");
                     for boat in missing {
                         if let Some(input) = self.inputs.get_mut(boat as usize) {
                             input.command = input.command.jets_off();

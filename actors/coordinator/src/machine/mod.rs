@@ -33,6 +33,9 @@ use crate::state::{
     long_side_cells, Approach, BoatState, Change, Holder, Neighbour, SiteState, State,
 };
 
+/// A boat by id, and where it is.
+type BoatAt = (u32, Point);
+
 /// A returning boat seen this close to its home is free again.
 pub const HOME_TOLERANCE_M: f64 = 0.15;
 /// A returning boat this far from its site has been swapped for a module by the pool.
@@ -717,7 +720,7 @@ impl Machine {
         let mut obstacles = next.obstacles();
         let structure = VisibilityGraph::new(&obstacles, radius);
         self.retarget_blocked_sites(next, changes, &structure, &obstacles);
-        let (free, trapped): (Vec<(u32, Point)>, Vec<(u32, Point)>) = next
+        let (free, trapped): (Vec<BoatAt>, Vec<BoatAt>) = next
             .boats
             .iter()
             .enumerate()
@@ -754,7 +757,7 @@ impl Machine {
         );
         let graph = VisibilityGraph::new(&obstacles, radius);
         // A moving boat that starts inside a held boat's clearance backs off from it first.
-        let (planned_boats, blocked): (Vec<(u32, Point)>, Vec<(u32, Point)>) = free
+        let (planned_boats, blocked): (Vec<BoatAt>, Vec<BoatAt>) = free
             .iter()
             .copied()
             .filter(|(boat, _)| moving.contains(boat))
