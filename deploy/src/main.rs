@@ -56,6 +56,8 @@ enum Command {
     Certs(commands::certs::Command),
     /// An assembled structure's linear response to regular waves: RAOs and connection loads.
     Waves(commands::waves::Args),
+    /// What a coordinator decided: its journal, one JSON line per step (`--site`, `--boat`).
+    Journal(commands::journal::Args),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +80,7 @@ fn main() -> ExitCode {
         Command::Sim(args) => sim::run(args),
         Command::Certs(command) => commands::certs::run(command),
         Command::Waves(args) => commands::waves::run(args),
+        Command::Journal(args) => commands::journal::run(args),
     };
     match result {
         Ok(code) => code,

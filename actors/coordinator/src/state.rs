@@ -31,6 +31,18 @@ pub enum BoatState {
     Returning { site: SiteId, home: Pose2 },
 }
 
+impl BoatState {
+    /// The site the state is about, if any.
+    pub fn site(&self) -> Option<SiteId> {
+        match self {
+            BoatState::Free { site } => *site,
+            BoatState::Docking { site, .. }
+            | BoatState::Docked { site }
+            | BoatState::Returning { site, .. } => Some(*site),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Boat {
     pub state: BoatState,

@@ -4,6 +4,7 @@ pub mod assign;
 pub mod certs;
 pub mod clock;
 pub mod cost_file;
+pub mod journal;
 pub mod plan;
 pub mod tree;
 pub mod up;

@@ -206,6 +206,25 @@ impl Machine {
         freed
     }
 
+    /// The active `site` no longer has a boat docking there.
+    fn release_docking(&self, next: &mut State, changes: &mut Vec<Change>, site: SiteId) {
+        if let SiteState::Active {
+            target,
+            approach,
+            neighbours,
+            docking: Some(_),
+        } = next.sites[site].state.clone()
+        {
+            let state = SiteState::Active {
+                target,
+                approach,
+                neighbours,
+                docking: None,
+            };
+            push(next, changes, Change::Site { site, state });
+        }
+    }
+
     /// Advances one boat's state; true if it changed.
     fn advance(&self, next: &mut State, changes: &mut Vec<Change>, boat: u32, now: f64) -> bool {
         let Some(b) = next.boats.get(boat as usize) else {
@@ -285,6 +304,13 @@ impl Machine {
                         stage,
                         since_s: now,
                     },
+                    // A boat that never reached its standoff point lies where a straight line
+                    // does not lead there (behind the structure, pressed against it): the
+                    // trajectory planner takes it round to the site's target again.
+                    Next::Retry if stage == Stage::Standoff => {
+                        self.release_docking(next, changes, site);
+                        BoatState::Free { site: Some(site) }
+                    }
                     Next::Retry => BoatState::Docking {
                         site,
                         attempt: attempt + 1,
@@ -1345,6 +1371,38 @@ mod tests {
         machine.plan_free_boats(&mut state, &mut changes, 10.0);
         assert_eq!(state.boats[30].state, BoatState::Free { site: Some(31) });
         assert_eq!(state.boats[31].state, BoatState::Free { site: None });
+    }
+
+    #[test]
+    fn a_docking_boat_that_never_reaches_its_standoff_point_is_handed_back_to_the_planner() {
+        let (machine, mut state) = last_row_open();
+        activate(&machine, &mut state);
+        let SiteState::Active { target, .. } = state.sites[31].state else {
+            panic!("site 31 is not active");
+        };
+        for site in 0..30 {
+            let at = state.sites[site].location;
+            state.boats[site].pose = Some(Pose2::new(at.x, at.y, 0.0));
+        }
+        // Boat 30 began docking at 31, then lay pressed against the far side of the structure.
+        state.boats[30].state = BoatState::Docking {
+            site: 31,
+            attempt: 0,
+            stage: Stage::Standoff,
+            since_s: 0.0,
+        };
+        if let SiteState::Active { docking, .. } = &mut state.sites[31].state {
+            *docking = Some(30);
+        }
+        state.boats[30].pose = Some(Pose2::new(target.x, target.y - 1.5, 0.0));
+        let mut changes = Vec::new();
+        let timeout = machine.config.docking.stage_timeout_s;
+        assert!(machine.advance(&mut state, &mut changes, 30, timeout + 1.0));
+        assert_eq!(state.boats[30].state, BoatState::Free { site: Some(31) });
+        assert!(matches!(
+            state.sites[31].state,
+            SiteState::Active { docking: None, .. }
+        ));
     }
 
     #[test]
