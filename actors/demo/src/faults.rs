@@ -12,6 +12,7 @@ use flotilla_transports::Subscriber;
 /// Exit code of a deliberate crash, distinct from the runtime's own failures (1).
 pub const CRASH_EXIT_CODE: i32 = 3;
 
+/// Command-line arguments of the `crash-after` fault actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct CrashAfterArgs {
     /// Crash after receiving this many ticks.
@@ -26,6 +27,8 @@ pub struct CrashAfter {
 }
 
 impl CrashAfter {
+    /// Subscribes to the demo tick topic; the actor crashes once `args.messages` ticks have
+    /// arrived.
     pub fn build(setup: &mut Setup<'_>, args: &CrashAfterArgs) -> Result<Self, ActorError> {
         Ok(Self {
             ticks: setup.subscribe(&tick_topic())?,
@@ -47,6 +50,8 @@ impl Actor for CrashAfter {
     }
 }
 
+/// Command-line arguments of the fault actors that misbehave after a delay (hang, crash loop, clean
+/// exit).
 #[derive(Debug, Clone, clap::Args)]
 pub struct AfterArgs {
     /// How long the actor behaves before it misbehaves.
@@ -58,6 +63,7 @@ pub struct AfterArgs {
 pub struct HangAfterInit;
 
 impl HangAfterInit {
+    /// Builds the actor; it hangs at its first wake, `args.after_ms` (at least 1 ms) after start.
     pub fn build(setup: &mut Setup<'_>, args: &AfterArgs) -> Result<Self, ActorError> {
         setup.every(Duration::from_millis(args.after_ms.max(1)));
         Ok(Self)
@@ -77,6 +83,8 @@ impl Actor for HangAfterInit {
 pub struct CrashLoop;
 
 impl CrashLoop {
+    /// Builds the actor; it exits with an error at its first wake, `args.after_ms` (at least 1 ms)
+    /// after start.
     pub fn build(setup: &mut Setup<'_>, args: &AfterArgs) -> Result<Self, ActorError> {
         setup.every(Duration::from_millis(args.after_ms.max(1)));
         Ok(Self)
@@ -94,6 +102,8 @@ impl Actor for CrashLoop {
 pub struct ExitClean;
 
 impl ExitClean {
+    /// Builds the actor; it stops cleanly at its first wake, `args.after_ms` (at least 1 ms) after
+    /// start.
     pub fn build(setup: &mut Setup<'_>, args: &AfterArgs) -> Result<Self, ActorError> {
         setup.every(Duration::from_millis(args.after_ms.max(1)));
         Ok(Self)

@@ -2,6 +2,8 @@
 //! fault-injection kit (actors that crash, hang, ignore SIGTERM, crash-loop or exit cleanly on
 //! purpose) that the supervision tests and `deploy/demo.toml` use.
 
+#![warn(missing_docs)]
+
 pub mod faults;
 pub mod listener;
 pub mod ticker;

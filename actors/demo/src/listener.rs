@@ -5,6 +5,7 @@ use flotilla_messages::demo::{tick_report_topic, tick_topic, Tick, TickReport};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedSubscriber, Subscriber};
 
+/// Command-line arguments of the listener actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ListenerArgs {
     /// Log every n-th tick (1 = every tick).
@@ -15,6 +16,8 @@ pub struct ListenerArgs {
     pub report_topic: Option<String>,
 }
 
+/// Logs the ticks it receives (every n-th, and whenever the publisher changes) and, optionally, the
+/// encoded tick reports bridged from another host.
 pub struct Listener {
     ticks: Subscriber<Tick>,
     reports: Option<EncodedSubscriber<TickReport>>,
@@ -24,6 +27,8 @@ pub struct Listener {
 }
 
 impl Listener {
+    /// Subscribes to the tick topic and, when `args.report_topic` is set, to that encoded report
+    /// topic.
     pub fn build(setup: &mut Setup<'_>, args: &ListenerArgs) -> Result<Self, ActorError> {
         let reports = match &args.report_topic {
             Some(name) => Some(setup.subscribe_encoded(&tick_report_topic(name))?),

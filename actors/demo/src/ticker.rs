@@ -6,8 +6,10 @@ use flotilla_messages::demo::{tick_report_topic, tick_topic, Tick, TickReport};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, Publisher};
 
+/// Command-line arguments of the ticker actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct TickerArgs {
+    /// Time between ticks (ms); 0 is taken as 1.
     #[arg(long, default_value_t = 100)]
     pub period_ms: u64,
     /// Also publish each tick as an encoded report on this topic (bridged to other hosts).
@@ -15,6 +17,8 @@ pub struct TickerArgs {
     pub report_topic: Option<String>,
 }
 
+/// Publishes a numbered tick every period and, optionally, each tick as an encoded report for other
+/// hosts.
 pub struct Ticker {
     seq: u64,
     ticks: Publisher<Tick>,
@@ -23,6 +27,8 @@ pub struct Ticker {
 }
 
 impl Ticker {
+    /// Opens the tick topic (and the report topic, when asked) and schedules a wake every
+    /// `args.period_ms`.
     pub fn build(setup: &mut Setup<'_>, args: &TickerArgs) -> Result<Self, ActorError> {
         setup.every(Duration::from_millis(args.period_ms.max(1)));
         let reports = match &args.report_topic {

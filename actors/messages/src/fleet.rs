@@ -23,7 +23,9 @@ const BOAT_MESSAGE_LEN: usize = 1024;
 /// Ground truth of every hull, for the cameras only (pool host).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TruthFrame {
+    /// Simulation time of the frame (s).
     pub time_s: f64,
+    /// The true state of every boat's hull.
     pub boats: Vec<GroundTruth>,
     /// What happened during the steps since the previous frame (docks, contacts).
     pub events: Vec<WorldEvent>,
@@ -32,6 +34,7 @@ pub struct TruthFrame {
     pub modules: Vec<Pose2>,
 }
 
+/// The pool's ground truth (pool → cameras).
 pub fn truth_topic() -> EncodedTopic<TruthFrame> {
     EncodedTopic::new("flotilla/pool/truth", TopicLimits::STATE, FLEET_MESSAGE_LEN)
 }
@@ -48,10 +51,13 @@ pub fn camera_topic(camera: u32) -> EncodedTopic<Frame> {
 /// Every boat's estimated world pose, at the camera rate (localizer → distributor, coordinator).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PoseBatch {
+    /// Simulation time of the camera frames the poses come from (s).
     pub time_s: f64,
+    /// Every boat's estimated world pose.
     pub poses: Vec<WorldPose>,
 }
 
+/// Every boat's estimated world pose (localizer → distributor, coordinator).
 pub fn poses_topic() -> EncodedTopic<PoseBatch> {
     EncodedTopic::new(
         "flotilla/fleet/poses",
@@ -64,10 +70,15 @@ pub fn poses_topic() -> EncodedTopic<PoseBatch> {
 /// mechanism set as `mechanism`. A newer `seq` replaces an older plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BoatPlan {
+    /// The boat the plan is for.
     pub boat: u32,
+    /// Sequence number of the plan: a newer plan has a greater one.
     pub seq: u64,
+    /// Fleet time at which the coordinator issued the plan (s).
     pub issued_s: f64,
+    /// The trajectory to follow, in time order; a single waypoint holds station there.
     pub trajectory: Vec<Waypoint>,
+    /// How to set the boat's hooks and winches while it follows the trajectory.
     pub mechanism: flotilla_physics::docking::MechanismCommand,
 }
 
@@ -85,10 +96,13 @@ pub fn plans_topic() -> EncodedTopic<BoatPlan> {
 /// One boat's own estimated pose (distributor → that boat, across the link).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BoatPose {
+    /// Simulation time of the camera frames the pose comes from (s).
     pub time_s: f64,
+    /// The boat's estimated world pose.
     pub pose: WorldPose,
 }
 
+/// One boat's own estimated pose (distributor → that boat, across the link).
 pub fn boat_pose_topic(boat: u32) -> EncodedTopic<BoatPose> {
     EncodedTopic::new(
         format!("flotilla/boat/{boat}/pose"),
@@ -109,11 +123,15 @@ pub fn boat_plan_topic(boat: u32) -> EncodedTopic<BoatPlan> {
 /// A boat's thrusters, hooks and winches (boat → pool through its hardware interface).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BoatActuation {
+    /// The boat that sends it.
     pub boat: u32,
+    /// Fleet time of the control step that produced it (s).
     pub time_s: f64,
+    /// The jets' thrusts and the docking mechanism's setting.
     pub command: BoatCommand,
 }
 
+/// One boat's actuation (that boat → pool).
 pub fn boat_actuation_topic(boat: u32) -> EncodedTopic<BoatActuation> {
     EncodedTopic::new(
         format!("flotilla/boat/{boat}/actuation"),
@@ -127,11 +145,14 @@ pub fn boat_actuation_topic(boat: u32) -> EncodedTopic<BoatActuation> {
 /// boat itself is put back at `to` with its connectors released (coordinator → pool).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Recycle {
+    /// The docked motile boat to replace.
     pub boat: u32,
     /// Fleet time of the request: in lock step the pool performs it [`RECYCLE_DELAY_S`] later,
     /// whenever it arrived.
     pub issued_s: f64,
+    /// Where the boat floats, docked: the passive module takes this pose.
     pub at: Pose2,
+    /// Where the boat is put back, free of the structure.
     pub to: Pose2,
 }
 
@@ -143,6 +164,7 @@ pub const RECYCLE_DELAY_S: f64 = 1.0;
 /// request repeated until the swap is seen does it once.
 pub const RECYCLE_REACH_M: f64 = 0.1;
 
+/// Recycle requests (coordinator → pool).
 pub fn recycle_topic() -> EncodedTopic<Recycle> {
     EncodedTopic::new(
         "flotilla/pool/recycle",
@@ -156,10 +178,13 @@ pub fn recycle_topic() -> EncodedTopic<Recycle> {
 /// is put at `to` (launcher → pool).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PullOut {
+    /// Where the boat or module to take out floats.
     pub at: Pose2,
+    /// Where a boat taken out is put back (a module leaves the pool instead).
     pub to: Pose2,
 }
 
+/// Pull-out faults (launcher → pool).
 pub fn pull_out_topic() -> EncodedTopic<PullOut> {
     EncodedTopic::new(
         "flotilla/pool/pull-out",
@@ -173,9 +198,11 @@ pub fn pull_out_topic() -> EncodedTopic<PullOut> {
 /// then, so the plans of a round never depend on how fast the coordinator ran.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Planned {
+    /// Simulation time of the pose batch the coordinator has acted on (s).
     pub time_s: f64,
 }
 
+/// The coordinator's word that a round is acted on (coordinator → lock-step pool).
 pub fn planned_topic() -> EncodedTopic<Planned> {
     EncodedTopic::new(
         "flotilla/fleet/planned",
@@ -188,16 +215,23 @@ pub fn planned_topic() -> EncodedTopic<Planned> {
 /// filled.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct AssemblyProgress {
+    /// Dock sites in the blueprint.
     pub sites: u32,
+    /// Sites the coordinator holds filled.
     pub filled: u32,
+    /// Docking attempts judged so far.
     pub dock_attempts: u64,
+    /// Docking attempts judged failed so far.
     pub dock_failures: u64,
     /// Filled sites found empty in the world since, and fills of such sites.
     pub sites_lost: u64,
+    /// Sites filled again after being found empty.
     pub refills: u64,
+    /// Every site is filled: the assembly is complete.
     pub done: bool,
 }
 
+/// The assembly's progress (coordinator → launcher, dashboard).
 pub fn progress_topic() -> EncodedTopic<AssemblyProgress> {
     EncodedTopic::new(
         "flotilla/fleet/progress",
@@ -211,26 +245,49 @@ pub fn progress_topic() -> EncodedTopic<AssemblyProgress> {
 pub enum SiteWait {
     /// Boat `boat` is docking there: its `attempt`, in `stage` for `for_s` seconds.
     Docking {
+        /// The boat that docks.
         boat: u32,
+        /// Which attempt at this site it is (0 is the first).
         attempt: u32,
+        /// The docking routine's current stage, as its debug name.
         stage: String,
+        /// Time spent in that stage so far (s).
         for_s: f64,
     },
     /// Boat `boat` is on its way, `distance_m` from the site's target point.
-    OnItsWay { boat: u32, distance_m: f64 },
+    OnItsWay {
+        /// The boat sent to the site.
+        boat: u32,
+        /// Its distance from the site's target point (m).
+        distance_m: f64,
+    },
     /// No boat is free: the others are docked, returning home or not seen by the cameras.
     NoFreeBoat {
+        /// Boats docked in the structure.
         docked: u32,
+        /// Boats returning home.
         returning: u32,
+        /// Boats the cameras do not see.
         unseen: u32,
     },
     /// The site's target point lies inside the structure's clearance: no boat can be sent.
-    TargetBlocked { x: f64, y: f64 },
+    TargetBlocked {
+        /// World x of the target point (m).
+        x: f64,
+        /// World y of the target point (m).
+        y: f64,
+    },
     /// Its target is within the safety distance of open site `site`'s, which goes first.
-    TargetCrowded { site: u32 },
+    TargetCrowded {
+        /// The open site whose target point is too near.
+        site: u32,
+    },
     /// `free` boats are free, but REPLAN sent none here: held back by the safety subset, or
     /// no collision-free schedule was found.
-    NotPlanned { free: u32 },
+    NotPlanned {
+        /// Boats free to be sent.
+        free: u32,
+    },
 }
 
 impl std::fmt::Display for SiteWait {
@@ -278,7 +335,9 @@ impl std::fmt::Display for SiteWait {
 /// One open site and why it waits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OpenSite {
+    /// The open site.
     pub site: u32,
+    /// Why it has no module yet.
     pub wait: SiteWait,
 }
 
@@ -286,6 +345,7 @@ pub struct OpenSite {
 /// (coordinator → launcher, dashboard).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AssemblyDiagnosis {
+    /// Fleet time of the account (s).
     pub time_s: f64,
     /// The sites the coordinator holds filled.
     pub filled: Vec<u32>,
@@ -296,6 +356,7 @@ pub struct AssemblyDiagnosis {
     pub lanes_crossed: Vec<(u32, u32)>,
 }
 
+/// The coordinator's account of the assembly (coordinator → launcher, dashboard).
 pub fn diagnosis_topic() -> EncodedTopic<AssemblyDiagnosis> {
     EncodedTopic::new(
         "flotilla/fleet/diagnosis",

@@ -5,5 +5,7 @@
 //! with [`TopicLimits::STATE`](flotilla_transports::TopicLimits::STATE) limits, which is what the
 //! gateway opens them with.
 
+#![warn(missing_docs)]
+
 pub mod demo;
 pub mod fleet;
