@@ -20,8 +20,11 @@ use crate::helm::Helm;
 /// Wall time between a lock-step boat's greetings before its first pose.
 const GREET_EVERY: Duration = Duration::from_millis(250);
 
+/// Command-line arguments of the boat actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct BoatArgs {
+    /// The boat's id: which per-boat pose and plan topics it reads and which actuation topic it
+    /// drives.
     #[arg(long)]
     pub id: u32,
     /// Control steps per fleet second.
@@ -41,6 +44,8 @@ struct Lockstep {
     plans: PlanDelay,
 }
 
+/// The boat actor: takes its own poses and plans, steps the helm at the control rate (or once per
+/// pose in lock step) and drives the simulated hardware.
 pub struct BoatActor {
     id: u32,
     helm: Helm<SimHardware>,
@@ -52,6 +57,8 @@ pub struct BoatActor {
 }
 
 impl BoatActor {
+    /// Opens the boat's topics and hardware and schedules its control steps; fails if `control_hz`
+    /// times `speed` is not a usable rate.
     pub fn build(setup: &mut Setup<'_>, args: &BoatArgs) -> Result<Self, ActorError> {
         let rate = args.control_hz * args.speed;
         // The control period must be a Duration: a rate of 1e-300 Hz is positive but is not.

@@ -6,6 +6,7 @@
 
 use std::time::Instant;
 
+/// The boat's running estimate of fleet time, anchored at the newest stamp it has received.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FleetTime {
     rate: f64,
@@ -13,6 +14,7 @@ pub struct FleetTime {
 }
 
 impl FleetTime {
+    /// An estimate that advances `rate` fleet seconds per local second, with no stamp yet.
     pub fn new(rate: f64) -> Self {
         Self { rate, anchor: None }
     }

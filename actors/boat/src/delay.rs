@@ -8,6 +8,8 @@ use flotilla_messages::fleet::BoatPlan;
 /// shorter than the lead the planners give before a boat must move.
 pub const PLAN_DELAY_S: f64 = 1.0;
 
+/// The plans a lock-step boat has received but that are not yet due, and a count of those that came
+/// late.
 #[derive(Debug, Clone, Default)]
 pub struct PlanDelay {
     pending: Vec<BoatPlan>,
@@ -16,6 +18,7 @@ pub struct PlanDelay {
 }
 
 impl PlanDelay {
+    /// No plans pending, none released yet.
     pub fn new() -> Self {
         Self {
             pending: Vec::new(),
@@ -24,6 +27,7 @@ impl PlanDelay {
         }
     }
 
+    /// Holds `plan` until it is due; one that arrives after its due time is counted as late.
     pub fn push(&mut self, plan: BoatPlan) {
         if plan.issued_s + PLAN_DELAY_S < self.released_to_s {
             // It takes effect at the next step instead of its own: the run is no longer the same.

@@ -7,10 +7,13 @@ use flotilla_runtime::{ActorError, Setup};
 use flotilla_transports::EncodedPublisher;
 use thiserror::Error;
 
+/// The actuators of a boat could not be driven.
 #[derive(Debug, Error)]
 #[error("boat {boat}: actuators not driven: {reason}")]
 pub struct HardwareError {
+    /// The boat whose actuators failed.
     pub boat: u32,
+    /// Why they could not be driven.
     pub reason: String,
 }
 
@@ -27,6 +30,7 @@ pub struct SimHardware {
 }
 
 impl SimHardware {
+    /// Opens boat `boat`'s actuation topic.
     pub fn open(setup: &Setup<'_>, boat: u32) -> Result<Self, ActorError> {
         Ok(Self {
             boat,

@@ -8,10 +8,13 @@ use flotilla_physics::{BoatCommand, HookCommand, MechanismCommand, WinchCommand}
 
 use crate::hardware::{HardwareError, HardwareInterface};
 
+/// Why a control step failed.
 #[derive(Debug, thiserror::Error)]
 pub enum HelmError {
+    /// The trajectory tracker could not compute the jets' thrusts.
     #[error("controller failed: {0}")]
     Tracking(#[from] TrackingError),
+    /// The hardware did not take the command.
     #[error(transparent)]
     Hardware(#[from] HardwareError),
 }
@@ -24,6 +27,8 @@ const CONNECTORS_AT_REST: MechanismCommand = MechanismCommand {
     winches: [WinchCommand::Close { tension: 1.0 }; 2],
 };
 
+/// A boat's pilot and its hardware: takes its poses and plans, and at every step drives the jets
+/// and the docking mechanism.
 pub struct Helm<H> {
     boat: u32,
     pilot: Pilot,
@@ -48,6 +53,7 @@ impl<H: HardwareInterface> Helm<H> {
         })
     }
 
+    /// The hardware the helm drives.
     pub fn hardware(&self) -> &H {
         &self.hardware
     }

@@ -4,6 +4,8 @@
 //! hooks and winches through a [`HardwareInterface`]; in simulation that interface publishes the
 //! commands to the pool.
 
+#![warn(missing_docs)]
+
 pub mod boat;
 pub mod clock;
 pub mod delay;

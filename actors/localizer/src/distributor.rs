@@ -16,6 +16,7 @@ use crate::traffic::Traffic;
 /// Simulated seconds between traffic reports in the log.
 const REPORT_EVERY_S: f64 = 10.0;
 
+/// Command-line arguments of the distributor actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct DistributorArgs {
     /// Boats 0 .. N-1 get topics.
@@ -28,6 +29,8 @@ struct BoatPorts {
     plan: BytesPublisher,
 }
 
+/// The distributor actor: splits the fleet's pose batches and plans into one pose topic and one
+/// plan topic per boat, and counts what each boat was sent.
 pub struct DistributorActor {
     poses: EncodedSubscriber<PoseBatch>,
     plans: EncodedSubscriber<BoatPlan>,
@@ -67,6 +70,8 @@ fn send(publisher: &BytesPublisher, message: &impl Serialize) -> Option<usize> {
 }
 
 impl DistributorActor {
+    /// Subscribes to the fleet's poses and plans and opens the per-boat topics of boats 0 ..
+    /// `args.boats` - 1.
     pub fn build(setup: &mut Setup<'_>, args: &DistributorArgs) -> Result<Self, ActorError> {
         let mut boats = Vec::with_capacity(args.boats as usize);
         for boat in 0..args.boats {

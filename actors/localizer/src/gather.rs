@@ -13,13 +13,19 @@ pub enum Gathered {
     Repeat(f64),
     /// Every camera has answered `time_s`: fuse `frames` in this order, then publish at `time_s`.
     /// Captures left incomplete before it come first (a camera restarted and missed them).
-    Complete { time_s: f64, frames: Vec<Frame> },
+    Complete {
+        /// The capture time every camera has answered (s).
+        time_s: f64,
+        /// The frames to fuse, in order.
+        frames: Vec<Frame>,
+    },
 }
 
 /// Incomplete captures kept at most: a camera that stays dead must not grow the backlog without
 /// bound (the oldest are dropped; the run is then not repeatable anyway).
 const MAX_PENDING: usize = 64;
 
+/// The frames of lock-step captures not yet complete, grouped by capture time.
 #[derive(Debug, Clone)]
 pub struct Gather {
     cameras: Vec<u32>,
@@ -38,6 +44,8 @@ impl Gather {
         }
     }
 
+    /// Adds one camera's frame and says what it completes; frames of cameras not waited for are
+    /// ignored.
     pub fn push(&mut self, frame: Frame) -> Gathered {
         let time_s = frame.capture_time_s;
         if time_s == self.last_fused_s {

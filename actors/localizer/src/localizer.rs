@@ -12,6 +12,7 @@ use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
 use crate::gather::{Gather, Gathered};
 
+/// Command-line arguments of the localizer actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct LocalizerArgs {
     /// Pose batches per simulated second.
@@ -25,6 +26,8 @@ pub struct LocalizerArgs {
     pub lockstep: bool,
 }
 
+/// The localizer actor: fuses every camera's detections into every boat's world pose and publishes
+/// them as pose batches.
 pub struct LocalizerActor {
     localizer: Localizer,
     cameras: Vec<EncodedSubscriber<Frame>>,
@@ -51,6 +54,8 @@ pub fn rig_calibration() -> Calibration {
 }
 
 impl LocalizerActor {
+    /// Subscribes to every camera of the rig and opens the poses topic; fails if `args.rate_hz` is
+    /// not positive.
     pub fn build(setup: &mut Setup<'_>, args: &LocalizerArgs) -> Result<Self, ActorError> {
         if !(args.rate_hz.is_finite() && args.rate_hz > 0.0) {
             return Err(ActorError::failed(format!(

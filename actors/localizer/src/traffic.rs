@@ -4,10 +4,14 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+/// What one boat was sent by the distributor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub struct BoatTraffic {
+    /// Pose messages sent.
     pub poses: u64,
+    /// Plan messages sent.
     pub plans: u64,
+    /// Encoded bytes sent, poses and plans together.
     pub bytes: u64,
 }
 
@@ -18,22 +22,26 @@ pub struct Traffic {
 }
 
 impl Traffic {
+    /// Counts a pose message of `bytes` bytes sent to `boat`.
     pub fn pose_sent(&mut self, boat: u32, bytes: usize) {
         let entry = self.boats.entry(boat).or_default();
         entry.poses += 1;
         entry.bytes += bytes as u64;
     }
 
+    /// Counts a plan message of `bytes` bytes sent to `boat`.
     pub fn plan_sent(&mut self, boat: u32, bytes: usize) {
         let entry = self.boats.entry(boat).or_default();
         entry.plans += 1;
         entry.bytes += bytes as u64;
     }
 
+    /// What `boat` was sent so far (zero for a boat never sent anything).
     pub fn boat(&self, boat: u32) -> BoatTraffic {
         self.boats.get(&boat).copied().unwrap_or_default()
     }
 
+    /// What all boats together were sent so far.
     pub fn total(&self) -> BoatTraffic {
         self.boats
             .values()
@@ -44,6 +52,7 @@ impl Traffic {
             })
     }
 
+    /// Every boat's counters, by boat id in ascending order.
     pub fn iter(&self) -> impl Iterator<Item = (u32, BoatTraffic)> + '_ {
         self.boats.iter().map(|(&boat, &traffic)| (boat, traffic))
     }
