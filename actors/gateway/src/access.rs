@@ -27,18 +27,33 @@ pub const OPERATOR: &str = "operator";
 /// Why a fleet's rule set cannot be made.
 #[derive(Debug, thiserror::Error)]
 pub enum FleetAccessError {
+    /// A manifest of the fleet does not load.
     #[error("fleet manifest: {0}")]
     Load(#[from] ManifestError),
+    /// Two manifests name the same host.
     #[error("host {host:?} is named by both {} and {}", first.display(), second.display())]
     DuplicateHost {
+        /// The host named twice.
         host: String,
+        /// The first manifest that names it.
         first: PathBuf,
+        /// The second manifest that names it.
         second: PathBuf,
     },
+    /// A manifest names its host as the operator, whose name is reserved.
     #[error("{}: the host name {OPERATOR:?} is reserved for the operator's certificate", path.display())]
-    ReservedName { path: PathBuf },
+    ReservedName {
+        /// The manifest that uses the name.
+        path: PathBuf,
+    },
+    /// A manifest bridges a topic that is not a plain zenoh key.
     #[error("{}: topic {topic:?} is not a plain zenoh key (chunks must be non-empty, without '*', '$', '?' or '#')", path.display())]
-    TopicNotPlain { path: PathBuf, topic: String },
+    TopicNotPlain {
+        /// The manifest that bridges the topic.
+        path: PathBuf,
+        /// The topic that is not a plain key.
+        topic: String,
+    },
 }
 
 #[derive(Debug, Default, Clone, PartialEq, Eq)]

@@ -2,31 +2,40 @@
 
 use serde::{Deserialize, Serialize};
 
+/// One local message on the wire, with the host it came from.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Frame {
     /// Wire format version; a frame of another version is dropped as malformed.
     pub version: u8,
+    /// The host whose gateway sent the frame.
     pub origin_host: String,
+    /// The sending gateway's count of frames sent, from 1.
     pub seq: u64,
     /// The local topic's message bytes, forwarded without decoding.
     pub payload: Vec<u8>,
 }
 
+/// The wire format version this build writes and accepts.
 pub const FRAME_VERSION: u8 = 1;
 
+/// Why received bytes are not a frame.
 #[derive(Debug, thiserror::Error)]
 pub enum FrameError {
+    /// The bytes are not a postcard frame.
     #[error("frame does not decode: {0}")]
     Decode(#[from] postcard::Error),
+    /// The frame is of another wire format version.
     #[error("frame version {0} is not {FRAME_VERSION}")]
     Version(u8),
 }
 
 impl Frame {
+    /// The frame's postcard bytes.
     pub fn encode(&self) -> Result<Vec<u8>, postcard::Error> {
         postcard::to_stdvec(self)
     }
 
+    /// The frame in `bytes`; fails if they do not decode or are of another version.
     pub fn decode(bytes: &[u8]) -> Result<Self, FrameError> {
         let frame: Frame = postcard::from_bytes(bytes)?;
         if frame.version != FRAME_VERSION {

@@ -20,6 +20,7 @@ const INITIAL_MAX_LEN: usize = 4096;
 /// How long an in-bound thread blocks before it checks whether the process is stopping.
 const RECEIVE_POLL: Duration = Duration::from_millis(200);
 
+/// Command-line arguments of the gateway actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct GatewayArgs {
     /// The host's manifest (link and bridges); the supervisor passes it in FLOTILLA_MANIFEST.
@@ -33,8 +34,11 @@ pub struct GatewayArgs {
 /// Counters shared with the in-bound threads.
 #[derive(Debug, Default)]
 pub struct GatewayStats {
+    /// Frames sent from local topics to zenoh.
     pub forwarded_out: AtomicU64,
+    /// Frames received from zenoh and published on local topics.
     pub forwarded_in: AtomicU64,
+    /// Frames that did not decode or were of another version.
     pub malformed: AtomicU64,
     /// Frames whose origin is not the publisher their key names, or not a host that may
     /// publish the topic.
@@ -64,6 +68,8 @@ struct Inbound {
     access: Option<Arc<FleetAccess>>,
 }
 
+/// The gateway actor: bridges the manifest's out-bound topics from iceoryx2 to zenoh and its
+/// in-bound ones back, and keeps the host's liveliness tokens.
 pub struct Gateway {
     host: String,
     session: RemoteSession,
@@ -77,6 +83,9 @@ pub struct Gateway {
 }
 
 impl Gateway {
+    /// Loads the host's manifest and the fleet's access rules, opens the zenoh session and every
+    /// bridged topic, and starts the in-bound threads; fails if the manifest has no `[link]`
+    /// section.
     pub fn build(setup: &mut Setup<'_>, args: &GatewayArgs) -> Result<Self, ActorError> {
         let manifest = Manifest::load(&args.manifest).map_err(ActorError::failed)?;
         let link = manifest.link.as_ref().ok_or_else(|| {

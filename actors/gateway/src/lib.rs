@@ -10,6 +10,8 @@
 //! topic) is counted and dropped. A router given the fleet's manifests also enforces the
 //! default-deny zenoh access control [`access::FleetAccess`] derives from them.
 
+#![warn(missing_docs)]
+
 pub mod access;
 pub mod frame;
 pub mod gateway;

@@ -14,10 +14,12 @@ pub fn host_key(host: &str) -> String {
     format!("flotilla/alive/{host}")
 }
 
+/// The liveliness key of actor `actor` on host `host`.
 pub fn actor_key(host: &str, actor: &str) -> String {
     format!("flotilla/alive/{host}/actor/{actor}")
 }
 
+/// The liveliness tokens this host holds: its own and one per live actor.
 pub struct Liveliness {
     host: String,
     _host_token: LivelinessToken,
@@ -25,6 +27,7 @@ pub struct Liveliness {
 }
 
 impl Liveliness {
+    /// Declares the host's own token on `session`; actor tokens come with [`Liveliness::refresh`].
     pub fn declare(
         session: &RemoteSession,
         host: &str,
