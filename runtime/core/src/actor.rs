@@ -17,13 +17,16 @@ use crate::environment::ActorEnvironment;
 /// An actor's own failure; the process exits non-zero with it and the supervisor decides.
 #[derive(Debug, thiserror::Error)]
 pub enum ActorError {
+    /// A topic could not be opened.
     #[error(transparent)]
     Topic(#[from] OpenTopicError),
+    /// The actor itself failed, for the reason given.
     #[error("{0}")]
     Failed(String),
 }
 
 impl ActorError {
+    /// An [`ActorError::Failed`] with `reason` as its message.
     pub fn failed(reason: impl std::fmt::Display) -> Self {
         ActorError::Failed(reason.to_string())
     }
@@ -38,18 +41,22 @@ pub struct TimerId(pub(crate) usize);
 pub enum Wake {
     /// One or more subscribed topics have new messages; drain them.
     Messages,
+    /// A periodic timer made with [`Setup::every`] is due.
     Timer(TimerId),
 }
 
 /// Whether the actor keeps running after a wake-up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Flow {
+    /// Keeps the event loop running.
     Continue,
     /// Ends the process with exit code 0 (a clean stop: not restarted when transient).
     Stop,
 }
 
+/// An actor's behaviour: what it does each time its event loop wakes it.
 pub trait Actor {
+    /// Handles one wake-up: drains the topics or does the timer's work, and says whether to go on.
     fn on_wake(&mut self, ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError>;
 
     /// Called once when the loop ends on SIGTERM or after [`Flow::Stop`].
@@ -73,10 +80,12 @@ impl Context<'_> {
         }
     }
 
+    /// The actor's identity and wiring, as its supervisor set them.
     pub fn env(&self) -> &ActorEnvironment {
         self.env
     }
 
+    /// The actor's iceoryx2 node, for opening ports while it runs.
     pub fn node(&self) -> &LocalNode {
         self.node
     }
@@ -91,14 +100,17 @@ pub struct Setup<'a> {
 }
 
 impl<'a> Setup<'a> {
+    /// The actor's identity and wiring, as its supervisor set them.
     pub fn env(&self) -> &ActorEnvironment {
         self.env
     }
 
+    /// The actor's iceoryx2 node, for ports the other methods do not make.
     pub fn node(&self) -> &LocalNode {
         self.node
     }
 
+    /// A publisher on the local zero-copy `topic`.
     pub fn publish<T: Debug + ZeroCopySend + 'static>(
         &self,
         topic: &Topic<T>,
@@ -106,6 +118,7 @@ impl<'a> Setup<'a> {
         Ok(Publisher::open(self.node, topic)?)
     }
 
+    /// A publisher of postcard-encoded messages on `topic`.
     pub fn publish_encoded<M: Serialize>(
         &self,
         topic: &EncodedTopic<M>,
@@ -123,6 +136,7 @@ impl<'a> Setup<'a> {
         Ok(subscriber)
     }
 
+    /// A subscriber to the encoded `topic` whose messages wake this actor.
     pub fn subscribe_encoded<M: DeserializeOwned>(
         &mut self,
         topic: &EncodedTopic<M>,

@@ -8,14 +8,19 @@ use crate::environment::ActorEnvironment;
 use crate::heartbeat::Heartbeat;
 use crate::telemetry;
 
+/// Why [`run_blocking`] ended other than with a clean stop.
 #[derive(Debug, thiserror::Error)]
 pub enum BlockingRunError {
+    /// The SIGTERM and SIGINT handlers could not be installed.
     #[error("cannot handle SIGTERM: {0}")]
     Signals(std::io::Error),
+    /// The thread that runs the work could not be started.
     #[error("cannot start the actor's thread: {0}")]
     Thread(std::io::Error),
+    /// The work's thread panicked.
     #[error("actor thread panicked")]
     Panicked,
+    /// The work returned an error, given as text.
     #[error("actor failed: {0}")]
     Actor(String),
 }

@@ -10,15 +10,28 @@ pub const MAX_INPUT_BYTES: u64 = 64 * 1024 * 1024;
 /// Why a bounded read failed.
 #[derive(Debug, thiserror::Error)]
 pub enum BoundedReadError {
+    /// The file could not be opened or read.
     #[error("cannot read {}: {source}", path.display())]
     Io {
+        /// The file read.
         path: PathBuf,
+        /// The error the read failed with.
         source: std::io::Error,
     },
+    /// More than `limit` bytes arrived.
     #[error("{} is larger than {limit} bytes ({mib} MiB), the most accepted", path.display(), mib = limit / (1024 * 1024))]
-    TooLarge { path: PathBuf, limit: u64 },
+    TooLarge {
+        /// The file read.
+        path: PathBuf,
+        /// The most bytes accepted.
+        limit: u64,
+    },
+    /// The file is not UTF-8 text.
     #[error("{} is not UTF-8 text", path.display())]
-    NotText { path: PathBuf },
+    NotText {
+        /// The file read.
+        path: PathBuf,
+    },
 }
 
 /// The bytes of `path`, or [`BoundedReadError::TooLarge`] once more than `limit` bytes arrive

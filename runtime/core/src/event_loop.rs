@@ -19,16 +19,22 @@ pub enum Stopped {
     Finished,
 }
 
+/// Why [`run`] ended other than with a clean stop.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// The actor's iceoryx2 node could not be made.
     #[error(transparent)]
     Node(#[from] flotilla_transports::deployment::NodeCreateError),
+    /// The host's iceoryx2 deployment (its prefix) is not usable.
     #[error(transparent)]
     Deployment(#[from] flotilla_transports::deployment::DeploymentError),
+    /// The actor's `build` failed.
     #[error("actor failed to start: {0}")]
     Build(ActorError),
+    /// The actor failed while handling a wake-up.
     #[error("actor failed: {0}")]
     Actor(ActorError),
+    /// The iceoryx2 WaitSet the loop blocks in failed.
     #[error("event loop failed: {0}")]
     WaitSet(String),
 }

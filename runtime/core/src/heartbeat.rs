@@ -10,6 +10,8 @@ pub struct Heartbeat {
 }
 
 impl Heartbeat {
+    /// Beats on `fd`, made non-blocking so a supervisor that stops reading never blocks the actor;
+    /// `None`, or an fd that is not open, gives a heartbeat that does nothing.
     pub fn new(fd: Option<RawFd>) -> Self {
         if let Some(fd) = fd {
             // SAFETY: fcntl on an fd number only reads and sets its flags; a bad fd gives EBADF.
@@ -25,6 +27,7 @@ impl Heartbeat {
         Self { fd }
     }
 
+    /// Writes one beat to the pipe; a full pipe or a gone supervisor is ignored.
     pub fn beat(&self) {
         if let Some(fd) = self.fd {
             let byte = [1u8];

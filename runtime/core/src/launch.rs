@@ -78,6 +78,7 @@ pub struct DeadNodeCleanup {
 }
 
 impl DeadNodeCleanup {
+    /// Cleans up the dead nodes of `deployment`.
     pub fn new(deployment: Deployment) -> Self {
         Self { deployment }
     }

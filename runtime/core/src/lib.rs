@@ -5,6 +5,8 @@
 //! The loop beats a heartbeat to the supervisor on every turn, so a hung actor is noticed, and
 //! forwards the actor's `tracing` output to the host's telemetry topic.
 
+#![warn(missing_docs)]
+
 pub mod actor;
 pub mod blocking;
 pub mod bounded_read;

@@ -50,28 +50,39 @@ use toml::Spanned;
 #[derive(Debug, thiserror::Error)]
 #[error("{}:{line}: {field}: {message}", file.display())]
 pub struct ManifestError {
+    /// The manifest file.
     pub file: PathBuf,
+    /// The line of the offending field, from 1 (0 when the file could not be read at all).
     pub line: usize,
+    /// The field at fault, as the manifest spells it.
     pub field: String,
+    /// What is wrong with it.
     pub message: String,
 }
 
 pub use flotilla_supervisor::{RestartType as Restart, Strategy};
 
+/// Which way a bridged topic crosses the host's gateway.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Direction {
+    /// From zenoh to the local topic.
     In,
+    /// From the local topic to zenoh.
     Out,
 }
 
+/// A supervisor's settings (`[root]` or a child's `supervisor = { ... }`).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SupervisorSettings {
+    /// Which children it restarts when one fails.
     #[serde(default = "default_strategy")]
     pub strategy: Strategy,
+    /// More restarts than this within `within_s` and the supervisor gives up.
     #[serde(default = "default_max_restarts")]
     pub max_restarts: u32,
+    /// The window the restarts are counted in (s).
     #[serde(default = "default_within_s")]
     pub within_s: f64,
 }
@@ -96,13 +107,17 @@ fn default_within_s() -> f64 {
     30.0
 }
 
+/// An actor's restart backoff (`backoff = { ... }`): see `flotilla_supervisor::Backoff`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BackoffSettings {
+    /// Delay of the first delayed restart, doubled at each further early failure (ms).
     #[serde(default = "default_backoff_initial_ms")]
     pub initial_ms: u64,
+    /// The longest delay between restarts (ms).
     #[serde(default = "default_backoff_max_ms")]
     pub max_ms: u64,
+    /// Run time after which the actor counts as healthy and the backoff starts over (ms).
     #[serde(default = "default_backoff_reset_after_ms")]
     pub reset_after_ms: u64,
 }
@@ -199,48 +214,68 @@ struct RawManifest {
 /// A worker: one actor process.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActorChild {
+    /// The actor kind, as in `flotilla actor <kind>`.
     pub kind: String,
+    /// Arguments after the kind.
     pub args: Vec<String>,
+    /// When it is started again after it stopped on its own.
     pub restart: Restart,
     /// `None` when heartbeats are off (`heartbeat_ms = 0`).
     pub heartbeat_ms: Option<u64>,
+    /// Time between SIGTERM and SIGKILL at shutdown (ms).
     pub shutdown_ms: u64,
+    /// How its restarts after repeated failures are delayed.
     pub backoff: BackoffSettings,
 }
 
+/// What a child of the tree is.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ChildKind {
+    /// An actor process.
     Actor(ActorChild),
+    /// A supervisor of further children.
     Supervisor(SupervisorSettings),
 }
 
+/// One `[[child]]` of the manifest.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Child {
+    /// Its name, unique in the manifest.
     pub name: String,
     /// `"root"` or the name of a supervisor child.
     pub parent: String,
+    /// An actor or a supervisor.
     pub kind: ChildKind,
 }
 
+/// One `[[bridge]]` of the manifest: a topic the host's gateway forwards.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bridge {
+    /// The local topic's name; on the wire it travels under a key naming its publisher.
     pub topic: String,
+    /// Which way it is forwarded.
     pub direction: Direction,
 }
 
 /// A validated manifest.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Manifest {
+    /// The file the manifest was read from.
     pub path: PathBuf,
+    /// The host's name.
     pub host: String,
+    /// The host's iceoryx2 file prefix (the host name when not given).
     pub prefix: String,
+    /// The zenoh link; `None` for a host that talks to nobody.
     pub link: Option<LinkConfig>,
     /// `[link] fleet`: the other hosts' manifests (resolved against this file's folder), whose
     /// bridges say who may publish and subscribe what. `None` when not given.
     pub fleet: Option<Vec<PathBuf>>,
+    /// The root supervisor's settings.
     pub root: SupervisorSettings,
     /// In start order.
     pub children: Vec<Child>,
+    /// The topics the host's gateway forwards.
     pub bridges: Vec<Bridge>,
 }
 

@@ -21,18 +21,25 @@ pub const LOG_TOPIC: &str = "flotilla/telemetry/logs";
 /// Log records waiting for the event loop; beyond this, the oldest are dropped.
 const QUEUE_LIMIT: usize = 1024;
 
+/// The telemetry topic every actor of a host publishes its log records on.
 pub fn log_topic() -> EncodedTopic<LogRecord> {
     EncodedTopic::new(LOG_TOPIC, TopicLimits::FAN_IN, 512)
 }
 
+/// One `tracing` event of an actor, as published on the telemetry topic.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LogRecord {
+    /// The host the actor runs on.
     pub host: String,
+    /// The actor's name.
     pub actor: String,
+    /// The event's level (`INFO`, `WARN`, ...).
     pub level: String,
+    /// The event's target (`flotilla::...`).
     pub target: String,
     /// The message and its fields, `key=value` after the message.
     pub text: String,
+    /// Wall-clock time of the event (ns since the Unix epoch).
     pub unix_ns: u64,
     /// Fleet time and its uncertainty bound, once the host's fleet clock is synced.
     pub fleet: Option<FleetTime>,
@@ -161,6 +168,7 @@ pub struct TelemetryForwarder {
 }
 
 impl TelemetryForwarder {
+    /// A forwarder that publishes `queue`'s records through `node`.
     pub fn open(
         node: &LocalNode,
         queue: TelemetryQueue,
@@ -171,6 +179,7 @@ impl TelemetryForwarder {
         })
     }
 
+    /// Publishes every queued record; a failed publish drops the record.
     pub fn flush(&mut self) {
         for record in self.queue.take() {
             // Logging a failed log publish would only queue another record; drop it quietly.
