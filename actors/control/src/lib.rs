@@ -1,6 +1,8 @@
 //! The code a real boat runs (paper IV-A, VI): trajectories, 3-DOF trajectory tracking with thrust
 //! allocation, and the policy for stale inputs. No processes, no I/O: the boat actor wraps `Pilot`.
 
+#![warn(missing_docs)]
+
 pub mod pilot;
 pub mod staleness;
 pub mod tracking;

@@ -14,12 +14,16 @@ use crate::trajectory::{Reference, Trajectory};
 /// What the pilot decided in one step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PilotOutput {
+    /// The mode the step ran in.
     pub mode: Mode,
+    /// The reference the tracker steered to; `None` when off.
     pub reference: Option<Reference>,
     /// Jet forces (N); all zero when off.
     pub thrust_n: [f64; 4],
 }
 
+/// A boat's pilot: follows the commanded trajectory from its pose estimates, holds station when an
+/// input goes stale and stops the jets when it stays stale.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pilot {
     tracker: Tracker,
@@ -31,6 +35,7 @@ pub struct Pilot {
 }
 
 impl Pilot {
+    /// A pilot with no command and no pose yet (off until both arrive).
     pub fn new(tracker: Tracker, staleness: Staleness) -> Self {
         Self {
             tracker,
@@ -59,6 +64,7 @@ impl Pilot {
         self.staleness.pose_received(time_s);
     }
 
+    /// The mode the staleness policy gives at `time_s`.
     pub fn mode_at(&self, time_s: f64) -> Mode {
         self.staleness.mode_at(time_s)
     }

@@ -16,11 +16,17 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+/// How long each input may go unheard before the boat holds station, and before its thrusters go
+/// off (s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StalenessPolicy {
+    /// Age of the last pose estimate after which the boat holds station (s).
     pub pose_hold_after_s: f64,
+    /// Age of the last pose estimate after which the thrusters go off (s).
     pub pose_off_after_s: f64,
+    /// Age of the last command after which the boat holds station (s).
     pub command_hold_after_s: f64,
+    /// Age of the last command after which the thrusters go off (s).
     pub command_off_after_s: f64,
 }
 
@@ -35,14 +41,25 @@ impl Default for StalenessPolicy {
     }
 }
 
+/// Why a [`StalenessPolicy`] is not usable.
 #[derive(Debug, Error, PartialEq)]
 pub enum PolicyError {
+    /// A duration is not finite and positive.
     #[error("staleness duration {name} is {value} s, it must be finite and positive")]
-    NotPositive { name: &'static str, value: f64 },
+    NotPositive {
+        /// The policy field at fault.
+        name: &'static str,
+        /// Its value (s).
+        value: f64,
+    },
+    /// An input's thrusters-off duration does not come after its hold duration.
     #[error("{input}: holding ({hold} s) must start before the thrusters go off ({off} s)")]
     OffBeforeHold {
+        /// The input, `poses` or `commands`.
         input: &'static str,
+        /// Its hold duration (s).
         hold: f64,
+        /// Its thrusters-off duration (s).
         off: f64,
     },
 }
@@ -58,6 +75,7 @@ pub enum Mode {
     Off,
 }
 
+/// When the boat last heard each input, judged against a [`StalenessPolicy`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Staleness {
     policy: StalenessPolicy,
@@ -66,6 +84,8 @@ pub struct Staleness {
 }
 
 impl Staleness {
+    /// Nothing heard yet under `policy`; fails unless every duration is finite and positive and
+    /// each input's hold comes before its off.
     pub fn new(policy: StalenessPolicy) -> Result<Self, PolicyError> {
         for (name, value) in [
             ("pose_hold_after_s", policy.pose_hold_after_s),
@@ -96,18 +116,23 @@ impl Staleness {
         })
     }
 
+    /// The policy the inputs are judged by.
     pub fn policy(&self) -> &StalenessPolicy {
         &self.policy
     }
 
+    /// A pose estimate arrived at `time_s`; an older time than the last is ignored.
     pub fn pose_received(&mut self, time_s: f64) {
         self.last_pose_s = Some(self.last_pose_s.map_or(time_s, |t| t.max(time_s)));
     }
 
+    /// A command arrived at `time_s`; an older time than the last is ignored.
     pub fn command_received(&mut self, time_s: f64) {
         self.last_command_s = Some(self.last_command_s.map_or(time_s, |t| t.max(time_s)));
     }
 
+    /// What the boat should do at `time_s`: off until both inputs have arrived, then by the age of
+    /// the staler one.
     pub fn mode_at(&self, time_s: f64) -> Mode {
         let (Some(pose), Some(command)) = (self.last_pose_s, self.last_command_s) else {
             return Mode::Off;

@@ -15,8 +15,11 @@ use crate::trajectory::Reference;
 /// Gains per body axis: surge, sway, yaw.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TrackingGains {
+    /// Proportional gains (N/m, N/m, N m/rad).
     pub kp: [f64; 3],
+    /// Derivative gains (N s/m, N s/m, N m s/rad).
     pub kd: [f64; 3],
+    /// Integral gains (N/(m s), N/(m s), N m/(rad s)).
     pub ki: [f64; 3],
     /// Largest wrench the integral term may contribute (N, N, N m).
     pub integral_limit: [f64; 3],
@@ -51,14 +54,19 @@ impl TrackingGains {
     }
 }
 
+/// Why a control step could not be computed.
 #[derive(Debug, Error, PartialEq)]
 pub enum TrackingError {
+    /// A gain is not finite or is negative.
     #[error("gains must be finite and not negative")]
     BadGains,
+    /// The time step is not finite or is negative (s).
     #[error("time step {0} s must be finite and not negative")]
     BadStep(f64),
+    /// The pose, velocity or reference is not finite.
     #[error("pose, velocity or reference is not finite")]
     NonFinite,
+    /// The thrust allocation was handed a non-finite wrench.
     #[error(transparent)]
     Allocation(#[from] NonFiniteWrench),
 }
@@ -72,6 +80,8 @@ pub struct Actuation {
     pub thrust_n: [f64; 4],
 }
 
+/// A 3-DOF trajectory tracker: PID on the body-frame pose error with drag feed-forward, its wrench
+/// allocated to the four jets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tracker {
     gains: TrackingGains,
@@ -81,6 +91,8 @@ pub struct Tracker {
 }
 
 impl Tracker {
+    /// A tracker with `gains` for `hull` driving the jets of `layout`; fails if a gain is not
+    /// finite or is negative.
     pub fn new(
         gains: TrackingGains,
         hull: HullParams,
@@ -108,6 +120,7 @@ impl Tracker {
         }
     }
 
+    /// The jets the tracker allocates to.
     pub fn layout(&self) -> &ThrusterLayout {
         &self.layout
     }

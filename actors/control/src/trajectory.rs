@@ -8,31 +8,43 @@ use flotilla_physics::{wrap_angle, Pose2, Twist2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+/// A pose the boat should have at a time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Waypoint {
+    /// When the boat should be there (s).
     pub time_s: f64,
+    /// Where the boat should be (world frame).
     pub pose: Pose2,
 }
 
 /// Where the boat should be and how fast it should move (world frame).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Reference {
+    /// The pose to steer to.
     pub pose: Pose2,
+    /// The velocity to move at.
     pub velocity: Twist2,
 }
 
+/// Why waypoints do not make a trajectory.
 #[derive(Debug, Error, PartialEq)]
 pub enum TrajectoryError {
+    /// There are no waypoints.
     #[error("a trajectory needs at least one waypoint")]
     Empty,
+    /// The waypoint of this index has a time or pose that is not finite.
     #[error("waypoint {0} is not finite")]
     NonFinite(usize),
+    /// The waypoint of this index is not later than the one before it.
     #[error("waypoint {0} is not later than the one before it")]
     NotIncreasing(usize),
+    /// A straight line's speed is not finite and positive (m/s).
     #[error("speed {0} m/s must be finite and positive")]
     BadSpeed(f64),
 }
 
+/// A time-parameterised piecewise-linear path of at least one waypoint, in strictly increasing
+/// time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "Vec<Waypoint>", into = "Vec<Waypoint>")]
 pub struct Trajectory {
@@ -53,6 +65,8 @@ impl From<Trajectory> for Vec<Waypoint> {
 }
 
 impl Trajectory {
+    /// The trajectory through `waypoints`; fails if there are none, one is not finite or their
+    /// times do not increase.
     pub fn new(waypoints: Vec<Waypoint>) -> Result<Self, TrajectoryError> {
         if waypoints.is_empty() {
             return Err(TrajectoryError::Empty);
@@ -100,14 +114,17 @@ impl Trajectory {
         ])
     }
 
+    /// The waypoints, in time order.
     pub fn waypoints(&self) -> &[Waypoint] {
         &self.waypoints
     }
 
+    /// The time of the last waypoint (s).
     pub fn end_time_s(&self) -> f64 {
         self.last().time_s
     }
 
+    /// The pose of the last waypoint, held after it.
     pub fn final_pose(&self) -> Pose2 {
         self.last().pose
     }

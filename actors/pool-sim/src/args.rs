@@ -5,16 +5,37 @@ use flotilla_physics::camera::Occlusion;
 use flotilla_physics::{Pose2, Rect};
 use thiserror::Error;
 
+/// Why a command-line value is not the numbers it should be.
 #[derive(Debug, Error, PartialEq)]
 pub enum ParseArgError {
+    /// The value does not have the number of fields it should.
     #[error("`{text}`: expected {expected} comma-separated numbers")]
-    Count { text: String, expected: usize },
+    Count {
+        /// The value given.
+        text: String,
+        /// How many numbers it should have.
+        expected: usize,
+    },
+    /// A field is not a finite number.
     #[error("`{text}`: `{field}` is not a finite number")]
-    Number { text: String, field: String },
+    Number {
+        /// The value given.
+        text: String,
+        /// The field that is not a number.
+        field: String,
+    },
+    /// A rectangle has no area.
     #[error("`{text}`: width and height must be positive")]
-    Empty { text: String },
+    Empty {
+        /// The value given.
+        text: String,
+    },
+    /// An occlusion's time window is empty.
     #[error("`{text}`: the occlusion must end after it starts")]
-    Window { text: String },
+    Window {
+        /// The value given.
+        text: String,
+    },
 }
 
 fn numbers<const N: usize>(text: &str) -> Result<[f64; N], ParseArgError> {

@@ -16,6 +16,7 @@ use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 use crate::args::parse_occlusion;
 use crate::status::{camera_status_topic, CameraStatus};
 
+/// Command-line arguments of the camera actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct CameraArgs {
     /// Which of the rig's four cameras (0 to 3, west to east).
@@ -24,6 +25,7 @@ pub struct CameraArgs {
     /// Mount the camera off its calibration as in the paper (only camera 1 is off).
     #[arg(long)]
     pub calibration_error: bool,
+    /// Seed of the camera's detection noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// A shadow `centre_x,centre_y,width,height,from_s,to_s` (m, s of pool time) in which the
@@ -35,6 +37,8 @@ pub struct CameraArgs {
     pub lockstep: bool,
 }
 
+/// The camera actor: turns each truth frame into the camera's noisy detections in its own frame,
+/// and reports what its occlusions hid.
 pub struct CameraActor {
     camera: Camera,
     occlusions: Vec<Occlusion>,
@@ -89,6 +93,8 @@ fn fiducials(truth: &TruthFrame) -> Vec<GroundTruth> {
 }
 
 impl CameraActor {
+    /// Builds camera `args.id` of the paper's rig and opens its topics; fails for an id not in the
+    /// rig.
     pub fn build(setup: &mut Setup<'_>, args: &CameraArgs) -> Result<Self, ActorError> {
         let params = paper_rig(args.calibration_error)
             .into_iter()

@@ -6,6 +6,8 @@
 //! `--speed` simulation seconds per wall second (two runs differ), or with `--lockstep` advances
 //! only when the whole loop has answered its last truth frame (a seed gives the same run).
 
+#![warn(missing_docs)]
+
 pub mod args;
 pub mod camera;
 pub mod lockstep;

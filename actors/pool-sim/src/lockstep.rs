@@ -31,7 +31,10 @@ pub enum Next {
     /// Send the round's truth frame again.
     Resend,
     /// Step the world; `stalled` when the round gave up on a boat.
-    Step { stalled: bool },
+    Step {
+        /// Whether the round stepped without every boat's answer.
+        stalled: bool,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -59,6 +62,7 @@ pub struct Lockstep {
 }
 
 impl Lockstep {
+    /// The protocol for `boats` boats, none greeted yet, not waiting for a planner.
     pub fn new(boats: usize) -> Self {
         Self {
             greeted: vec![false; boats],

@@ -5,10 +5,12 @@ use std::time::Duration;
 
 use thiserror::Error;
 
+/// A simulation speed that is not finite and positive.
 #[derive(Debug, Error, PartialEq)]
 #[error("speed {0} must be finite and positive (simulation seconds per wall second)")]
 pub struct BadSpeed(pub f64);
 
+/// Paces the world against wall time at a fixed speed, with a cap on each advance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pacer {
     speed: f64,
@@ -24,6 +26,7 @@ impl Pacer {
         Ok(Self { speed, max_step_s })
     }
 
+    /// Simulation seconds per wall second.
     pub fn speed(&self) -> f64 {
         self.speed
     }

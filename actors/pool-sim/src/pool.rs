@@ -26,6 +26,7 @@ const MAX_TICK_S: f64 = 0.1;
 /// How often a lock-step pool looks for rounds to send again or give up on.
 const LOCKSTEP_CHECK: Duration = Duration::from_millis(20);
 
+/// Command-line arguments of the pool actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct PoolArgs {
     /// A boat's start pose `x,y,heading` (m, m, rad); repeat per boat, boat ids in order from 0.
@@ -61,6 +62,7 @@ pub struct PoolArgs {
     /// Still water: no current, gusts or waves.
     #[arg(long)]
     pub calm: bool,
+    /// Seed of the pool's random disturbances.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
 }
@@ -82,6 +84,8 @@ fn applied(last: BoatCommand, received_s: f64, time_s: f64, timeout_s: f64) -> B
     }
 }
 
+/// The pool actor: integrates the world from the boats' actuations, publishes ground truth and
+/// status, and performs recycle and pull-out requests.
 pub struct PoolActor {
     world: World,
     pacer: Pacer,
@@ -115,6 +119,8 @@ struct LockstepPorts {
 }
 
 impl PoolActor {
+    /// Builds the world of `args` and opens the pool's topics; fails on a bad speed, truth period
+    /// or start pose.
     pub fn build(setup: &mut Setup<'_>, args: &PoolArgs) -> Result<Self, ActorError> {
         let pacer = Pacer::new(args.speed, MAX_TICK_S).map_err(ActorError::failed)?;
         if !(args.truth_period_s.is_finite() && args.truth_period_s > 0.0) {

@@ -10,7 +10,9 @@ const STATUS_LEN: usize = 256;
 /// The pool's state after each truth frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PoolStatus {
+    /// Simulation time of the truth frame (s).
     pub time_s: f64,
+    /// Whether the pool runs in lock step.
     pub lockstep: bool,
     /// Lock-step rounds stepped without every boat's answer (each one loses determinism).
     pub stalls: u64,
@@ -18,6 +20,7 @@ pub struct PoolStatus {
     pub until_s: Option<f64>,
 }
 
+/// The pool's status after each truth frame (pool → the simulation's monitor).
 pub fn pool_status_topic() -> EncodedTopic<PoolStatus> {
     EncodedTopic::new("flotilla/pool/status", TopicLimits::STATE, STATUS_LEN)
 }
@@ -25,10 +28,13 @@ pub fn pool_status_topic() -> EncodedTopic<PoolStatus> {
 /// Detections one camera lost to occlusions so far.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct CameraStatus {
+    /// The camera reporting.
     pub camera: u32,
+    /// Detections lost to occlusions so far.
     pub occluded: u64,
 }
 
+/// Camera `camera`'s occlusion count (camera → the simulation's monitor).
 pub fn camera_status_topic(camera: u32) -> EncodedTopic<CameraStatus> {
     EncodedTopic::new(
         format!("flotilla/camera/{camera}/status"),
