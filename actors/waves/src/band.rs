@@ -26,17 +26,30 @@ pub struct BandMatrix {
 /// Why a band system could not be solved.
 #[derive(Debug, Error, PartialEq)]
 pub enum BandError {
+    /// An entry was added outside the matrix's band.
     #[error("entry ({row}, {col}) lies outside the band (kl {kl}, ku {ku})")]
     OutsideBand {
+        /// The entry's row.
         row: usize,
+        /// The entry's column.
         col: usize,
+        /// The matrix's sub-diagonals.
         kl: usize,
+        /// The matrix's super-diagonals.
         ku: usize,
     },
+    /// A zero pivot at this step of the elimination: the matrix is singular.
     #[error("the matrix is singular at pivot {0}")]
     Singular(usize),
+    /// The right-hand side's length is not the matrix's order.
     #[error("right-hand side has {got} entries, the matrix {want} rows")]
-    WrongLength { got: usize, want: usize },
+    WrongLength {
+        /// Entries in the right-hand side.
+        got: usize,
+        /// Rows of the matrix.
+        want: usize,
+    },
+    /// A solve was asked of a matrix not yet factorised.
     #[error("the matrix is not factorised yet")]
     NotFactored,
 }

@@ -54,10 +54,18 @@ pub struct JointStiffness {
 /// Why a bumper or a tension was rejected.
 #[derive(Debug, Error, PartialEq)]
 pub enum BumperError {
+    /// A parameter is not finite and positive.
     #[error("bumper parameter {name} is {value}; it must be finite and positive")]
-    NotPositive { name: &'static str, value: f64 },
+    NotPositive {
+        /// The parameter at fault.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A winch tension fraction is not finite or outside [0, 1].
     #[error("tension fraction {0} must be finite and in [0, 1]")]
     BadTension(f64),
+    /// A roll stiffness is not finite or is negative (N m/rad).
     #[error("roll stiffness {0} N m/rad must be finite and not negative")]
     BadStiffness(f64),
 }

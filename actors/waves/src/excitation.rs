@@ -32,12 +32,16 @@ pub struct Wave {
 /// Why a wave was rejected.
 #[derive(Debug, Error, PartialEq)]
 pub enum WaveError {
+    /// The wave period is not finite or outside its range (s).
     #[error("wave period {0} s must be finite and in (0, {MAX_PERIOD_S}]")]
     BadPeriod(f64),
+    /// The wave height is not finite or outside its range (m).
     #[error("wave height {0} m must be finite and in (0, {MAX_HEIGHT_M}]")]
     BadHeight(f64),
+    /// The wave heading is not finite or outside [-360, 360] (degrees).
     #[error("wave heading {0} degrees must be finite and in [-360, 360]")]
     BadHeading(f64),
+    /// The wavelength is not finite and positive (m).
     #[error("wavelength {0} m must be finite and positive")]
     BadWavelength(f64),
 }

@@ -13,6 +13,8 @@
 //! horizontal plane, where linear theory decouples it from the vertical motions that a flat
 //! deck is about. No I/O; the only Flotilla dependency is the blueprint of `flotilla-planning`.
 
+#![warn(missing_docs)]
+
 pub mod band;
 pub mod bumper;
 pub mod connection;

@@ -50,18 +50,40 @@ pub struct ModuleParams {
 /// Why module parameters were rejected.
 #[derive(Debug, Error, PartialEq)]
 pub enum ModuleError {
+    /// A parameter is not finite and positive.
     #[error("module parameter {name} is {value}; it must be finite and positive")]
-    NotPositive { name: &'static str, value: f64 },
+    NotPositive {
+        /// The parameter at fault.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The damping ratio is not finite or outside [0, 1).
     #[error("damping ratio {value} must be finite and in [0, 1)")]
-    BadDamping { value: f64 },
+    BadDamping {
+        /// The damping ratio given.
+        value: f64,
+    },
+    /// The module's metacentric height in an axis is not positive: it capsizes.
     #[error(
         "the module is unstable: metacentric height {gm_m:.4} m in {axis} (centre of gravity too high)"
     )]
-    Unstable { axis: &'static str, gm_m: f64 },
+    Unstable {
+        /// The axis, `roll` or `pitch`.
+        axis: &'static str,
+        /// The metacentric height (m).
+        gm_m: f64,
+    },
+    /// The module's draft reaches its hull's height: it sinks.
     #[error(
         "draft {draft_m:.3} m is deeper than the hull's height {height_m:.3} m: the module sinks"
     )]
-    Sinks { draft_m: f64, height_m: f64 },
+    Sinks {
+        /// The draft the mass needs (m).
+        draft_m: f64,
+        /// The hull's height (m).
+        height_m: f64,
+    },
 }
 
 /// The per-module diagonal matrices in (heave, roll, pitch), SI units.

@@ -128,8 +128,10 @@ impl Model {
 /// Why a sweep of periods failed.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum SweepError {
+    /// A wave of the sweep is not valid.
     #[error(transparent)]
     Wave(#[from] crate::excitation::WaveError),
+    /// A frequency of the sweep could not be solved.
     #[error(transparent)]
     Solve(#[from] SolveError),
 }

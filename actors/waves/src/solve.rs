@@ -28,23 +28,42 @@ pub type Motions = Vec<[C; 3]>;
 /// Why a model could not be built.
 #[derive(Debug, Error, PartialEq)]
 pub enum ModelError {
+    /// The module parameters are not valid.
     #[error("module parameters: {0}")]
     Module(#[from] ModuleError),
+    /// A joint stiffness is not finite or is negative.
     #[error("joint stiffness {name} is {value}; it must be finite and not negative")]
-    BadStiffness { name: &'static str, value: f64 },
+    BadStiffness {
+        /// The stiffness at fault.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
 }
 
 /// Why a frequency could not be solved.
 #[derive(Debug, Error, PartialEq)]
 pub enum SolveError {
+    /// The angular frequency is not finite and positive (rad/s).
     #[error("angular frequency {0} rad/s must be finite and positive")]
     BadFrequency(f64),
+    /// The wave heading is not finite (rad).
     #[error("heading {0} rad is not finite")]
     BadHeading(f64),
+    /// The band solver failed at a frequency.
     #[error("at {omega} rad/s: {source}")]
-    Band { omega: f64, source: BandError },
+    Band {
+        /// The angular frequency (rad/s).
+        omega: f64,
+        /// Why the band solver failed.
+        source: BandError,
+    },
+    /// The dense system is singular at a frequency.
     #[error("at {omega} rad/s the dense system is singular")]
-    DenseSingular { omega: f64 },
+    DenseSingular {
+        /// The angular frequency (rad/s).
+        omega: f64,
+    },
 }
 
 /// A structure of identical modules with identical joints, ready to solve at any frequency.

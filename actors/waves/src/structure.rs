@@ -56,26 +56,39 @@ pub struct Structure {
 /// Why a structure was rejected.
 #[derive(Debug, Error, PartialEq)]
 pub enum StructureError {
+    /// The structure has no modules.
     #[error("the structure has no modules")]
     Empty,
+    /// The module of this index has a centre that is not finite.
     #[error("module {0} has a centre that is not finite")]
     BadCentre(usize),
+    /// The fixed piece of this index has a centre that is not finite.
     #[error("fixed piece {0} has a centre that is not finite")]
     BadFixedCentre(usize),
+    /// A joint names a fixed piece that does not exist.
     #[error("joint {joint} names fixed piece {piece}, but there are only {pieces} fixed pieces")]
     UnknownFixed {
+        /// The joint's index.
         joint: usize,
+        /// The fixed piece it names.
         piece: usize,
+        /// How many fixed pieces there are.
         pieces: usize,
     },
+    /// A joint names a module that does not exist.
     #[error("joint {joint} names module {module}, but there are only {modules} modules")]
     UnknownModule {
+        /// The joint's index.
         joint: usize,
+        /// The module it names.
         module: usize,
+        /// How many modules there are.
         modules: usize,
     },
+    /// The joint of this index joins a piece to itself, or two fixed pieces.
     #[error("joint {0} joins a piece to itself or two fixed pieces")]
     Degenerate(usize),
+    /// The joint of this index has an empty or non-finite overlap.
     #[error("joint {0} has an empty or non-finite overlap")]
     BadOverlap(usize),
 }
