@@ -6,12 +6,16 @@ use flotilla_physics::camera::Detection;
 use flotilla_physics::Pose2;
 use thiserror::Error;
 
+/// Why a calibration cannot be made or used.
 #[derive(Debug, Error, PartialEq)]
 pub enum CalibrationError {
+    /// The camera of this id is calibrated twice.
     #[error("camera {0} is calibrated twice")]
     Duplicate(u32),
+    /// The camera of this id has a pose that is not finite.
     #[error("camera {0} has a non-finite calibration")]
     NonFinite(u32),
+    /// A detection names a camera of this id that has no calibration.
     #[error("no calibration for camera {0}")]
     UnknownCamera(u32),
 }
@@ -23,6 +27,8 @@ pub struct Calibration {
 }
 
 impl Calibration {
+    /// A calibration from each camera's id and its pose in the world frame; fails on a camera given
+    /// twice or a pose that is not finite.
     pub fn new(cameras: impl IntoIterator<Item = (u32, Pose2)>) -> Result<Self, CalibrationError> {
         let mut map = BTreeMap::new();
         for (camera, pose) in cameras {
@@ -36,6 +42,7 @@ impl Calibration {
         Ok(Self { cameras: map })
     }
 
+    /// The world pose of camera `camera`, if it is calibrated.
     pub fn camera(&self, camera: u32) -> Option<&Pose2> {
         self.cameras.get(&camera)
     }

@@ -27,18 +27,28 @@ type Matrix3x6 = SMatrix<f64, 3, 6>;
 /// The chi-square 99.9 % quantile for 3 degrees of freedom.
 pub const CHI2_3DOF_999: f64 = 16.266;
 
+/// The Kalman filter's noise model, outlier gate and track handling.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct KalmanConfig {
     /// Measurement noise of each position coordinate (m) and of the heading (rad).
     pub position_sigma_m: f64,
+    /// Measurement noise of the heading (rad).
     pub heading_sigma_rad: f64,
+    /// Spectral density of the white acceleration noise in x and y (m^2/s^3).
     pub acceleration_noise: f64,
+    /// Spectral density of the white yaw acceleration noise (rad^2/s^3).
     pub yaw_acceleration_noise: f64,
+    /// Mahalanobis gate on the innovation: a measurement whose squared distance exceeds it is an
+    /// outlier.
     pub gate_chi2: f64,
+    /// How late a measurement may arrive and still be fused, predicted back to its capture time
+    /// (s).
     pub max_lag_s: f64,
+    /// Rejections in a row after which the track is taken as lost and restarted.
     pub reinitialise_after: u32,
     /// Velocity uncertainty of a new track (m/s, rad/s).
     pub initial_velocity_sigma_m_s: f64,
+    /// Yaw-rate uncertainty of a new track (rad/s).
     pub initial_yaw_rate_sigma_rad_s: f64,
 }
 
@@ -59,14 +69,18 @@ impl Default for KalmanConfig {
     }
 }
 
+/// A [`KalmanConfig`] parameter that is not finite and positive.
 #[derive(Debug, Error, PartialEq)]
 #[error("Kalman parameter {name} is {value}, it must be finite and positive")]
 pub struct KalmanConfigError {
+    /// The parameter at fault.
     pub name: &'static str,
+    /// Its value.
     pub value: f64,
 }
 
 impl KalmanConfig {
+    /// Checks that every parameter is finite and positive.
     pub fn validate(&self) -> Result<(), KalmanConfigError> {
         for (name, value) in [
             ("position_sigma_m", self.position_sigma_m),
@@ -142,6 +156,7 @@ fn process_noise(config: &KalmanConfig, dt: f64) -> Matrix6 {
 }
 
 impl KalmanFilter {
+    /// A filter with no track yet; fails if `config` is not valid.
     pub fn new(config: KalmanConfig) -> Result<Self, KalmanConfigError> {
         config.validate()?;
         Ok(Self {

@@ -4,6 +4,8 @@
 //! paper proposed as future work, `lowpass` the ad hoc filter it used, and `localizer` the piece the
 //! localizer actor calls. No processes, no I/O.
 
+#![warn(missing_docs)]
+
 pub mod calibration;
 pub mod estimate;
 pub mod kalman;

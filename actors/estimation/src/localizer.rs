@@ -19,14 +19,20 @@ use crate::lowpass::{LowPassConfig, LowPassConfigError, LowPassFilter};
 /// Which filter runs per boat.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum FilterConfig {
+    /// The Kalman filter with these settings.
     Kalman(KalmanConfig),
+    /// The paper's low-pass filter with these settings.
     LowPass(LowPassConfig),
 }
 
+/// The localizer's settings: the filter per boat and when a track coasts and is forgotten.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LocalizerConfig {
+    /// Which filter runs per boat.
     pub filter: FilterConfig,
+    /// Age of the last accepted measurement after which a pose is flagged as coasting (s).
     pub coasting_after_s: f64,
+    /// Age of the last accepted measurement after which a boat is no longer reported (s).
     pub forget_after_s: f64,
 }
 
@@ -50,28 +56,47 @@ impl LocalizerConfig {
     }
 }
 
+/// Why a localizer cannot be made.
 #[derive(Debug, Error, PartialEq)]
 pub enum LocalizerError {
+    /// The Kalman filter's settings are not valid.
     #[error(transparent)]
     Kalman(#[from] KalmanConfigError),
+    /// The low-pass filter's settings are not valid.
     #[error(transparent)]
     LowPass(#[from] LowPassConfigError),
+    /// A localizer duration is not finite and positive.
     #[error("localizer parameter {name} is {value}, it must be finite and positive")]
-    NotPositive { name: &'static str, value: f64 },
+    NotPositive {
+        /// The parameter at fault.
+        name: &'static str,
+        /// Its value (s).
+        value: f64,
+    },
 }
 
+/// Why a detection could not be fused.
 #[derive(Debug, Error, PartialEq)]
 pub enum IngestError {
+    /// The detection's camera has no calibration.
     #[error(transparent)]
     Calibration(#[from] CalibrationError),
+    /// The detection's pose or capture time is not finite.
     #[error("detection of boat {boat} by camera {camera} is not finite")]
-    NonFinite { camera: u32, boat: u32 },
+    NonFinite {
+        /// The camera that made it.
+        camera: u32,
+        /// The boat it is of.
+        boat: u32,
+    },
 }
 
 /// One boat's pose as the localizer publishes it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WorldPose {
+    /// The boat.
     pub boat: u32,
+    /// Its filter's estimate, predicted to the time asked.
     pub estimate: Estimate,
     /// Capture time of the last accepted measurement.
     pub last_update_s: f64,
@@ -82,9 +107,13 @@ pub struct WorldPose {
 /// Counts of what happened to the detections.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct LocalizerStats {
+    /// Detections that started (or restarted) a track.
     pub initialised: u64,
+    /// Detections fused into a track.
     pub accepted: u64,
+    /// Detections gated out as outliers.
     pub rejected: u64,
+    /// Detections older than the filter accepts.
     pub too_old: u64,
 }
 
@@ -101,6 +130,8 @@ struct Track {
     last_update_s: f64,
 }
 
+/// Every boat's track from every camera's detections: world poses from camera-local ones, one
+/// filter per boat.
 #[derive(Debug, Clone)]
 pub struct Localizer {
     calibration: Calibration,
@@ -112,6 +143,7 @@ pub struct Localizer {
 }
 
 impl Localizer {
+    /// A localizer with no tracks yet; fails if `config` is not valid.
     pub fn new(calibration: Calibration, config: LocalizerConfig) -> Result<Self, LocalizerError> {
         let blank = match config.filter {
             FilterConfig::Kalman(k) => Filter::Kalman(Box::new(KalmanFilter::new(k)?)),
@@ -134,6 +166,7 @@ impl Localizer {
         })
     }
 
+    /// What happened to the detections so far.
     pub fn stats(&self) -> LocalizerStats {
         self.stats
     }

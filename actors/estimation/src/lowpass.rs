@@ -13,14 +13,20 @@ use thiserror::Error;
 
 use crate::estimate::{Estimate, UpdateOutcome};
 
+/// The low-pass filter's time constant, outlier gates and reset count.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LowPassConfig {
+    /// Time constant of the first-order low-pass (s).
     pub time_constant_s: f64,
+    /// A measurement further than this from the estimate is an outlier (m).
     pub gate_position_m: f64,
+    /// A measurement whose heading is further than this from the estimate's is an outlier (rad).
     pub gate_heading_rad: f64,
+    /// Rejections in a row after which the filter restarts at the measurement.
     pub reset_after: u32,
     /// Measurement noise it reports as its uncertainty (it keeps no covariance).
     pub position_sigma_m: f64,
+    /// Heading noise it reports as its uncertainty (rad).
     pub heading_sigma_rad: f64,
 }
 
@@ -37,10 +43,13 @@ impl Default for LowPassConfig {
     }
 }
 
+/// A [`LowPassConfig`] parameter that is not finite and positive.
 #[derive(Debug, Error, PartialEq)]
 #[error("low-pass parameter {name} is {value}, it must be finite and positive")]
 pub struct LowPassConfigError {
+    /// The parameter at fault.
     pub name: &'static str,
+    /// Its value.
     pub value: f64,
 }
 
@@ -51,6 +60,7 @@ struct State {
     velocity: Twist2,
 }
 
+/// One boat's low-pass filter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LowPassFilter {
     config: LowPassConfig,
@@ -59,6 +69,7 @@ pub struct LowPassFilter {
 }
 
 impl LowPassFilter {
+    /// A filter with no estimate yet; fails if a parameter of `config` is not finite and positive.
     pub fn new(config: LowPassConfig) -> Result<Self, LowPassConfigError> {
         for (name, value) in [
             ("time_constant_s", config.time_constant_s),
@@ -79,6 +90,7 @@ impl LowPassFilter {
         })
     }
 
+    /// Moves the estimate towards measurement `z` taken at `time_s`, or rejects it as an outlier.
     pub fn update(&mut self, time_s: f64, z: &Pose2) -> UpdateOutcome {
         if !(time_s.is_finite() && z.is_finite()) {
             return UpdateOutcome::Rejected {
