@@ -23,13 +23,21 @@ pub enum Flow {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Message {
+    /// A sample put on a key.
     Put,
+    /// A subscriber's declaration.
     DeclareSubscriber,
+    /// A query (a get).
     Query,
+    /// A queryable's declaration.
     DeclareQueryable,
+    /// A reply to a query.
     Reply,
+    /// A liveliness token's declaration.
     LivelinessToken,
+    /// A liveliness query (listing the live tokens).
     LivelinessQuery,
+    /// A liveliness subscriber's declaration.
     DeclareLivelinessSubscriber,
 }
 
@@ -39,14 +47,18 @@ pub enum Message {
 pub struct Grant {
     /// The common name of the peer's TLS certificate.
     pub subject: String,
+    /// Which way through the router the messages may pass.
     pub flow: Flow,
+    /// The kinds of message allowed.
     pub messages: Vec<Message>,
+    /// The key expressions the messages may be on.
     pub key_exprs: Vec<String>,
 }
 
 /// A router's whole access control: the grants; everything else is denied.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct AccessPolicy {
+    /// Every permission; whatever none covers is denied.
     pub grants: Vec<Grant>,
 }
 

@@ -30,18 +30,28 @@ fn belongs_to(file_name: &str, prefix: &str) -> bool {
         .is_some_and(|rest| rest.starts_with(SEPARATOR))
 }
 
+/// Why a deployment cannot be made.
 #[derive(Debug, thiserror::Error)]
 pub enum DeploymentError {
+    /// The prefix is empty, longer than 32 characters or has a character outside `[A-Za-z0-9_-]`.
     #[error("iceoryx2 prefix {0:?} must be 1 to 32 characters of [A-Za-z0-9_-]")]
     InvalidPrefix(String),
 }
 
+/// Why an actor's node cannot be created.
 #[derive(Debug, thiserror::Error)]
 pub enum NodeCreateError {
+    /// The actor's name is not a valid iceoryx2 node name.
     #[error("actor name {0:?} is not a valid iceoryx2 node name")]
     InvalidName(String),
+    /// iceoryx2 refused to create the node.
     #[error("cannot create iceoryx2 node {name:?}: {reason}")]
-    Iceoryx2 { name: String, reason: String },
+    Iceoryx2 {
+        /// The node's name.
+        name: String,
+        /// What iceoryx2 said.
+        reason: String,
+    },
 }
 
 /// One host's iceoryx2 namespace.
@@ -52,6 +62,8 @@ pub struct Deployment {
 }
 
 impl Deployment {
+    /// The deployment of `prefix`, its iceoryx2 files apart from every other prefix's; fails unless
+    /// the prefix is 1 to 32 characters of `[A-Za-z0-9_-]`.
     pub fn new(prefix: &str) -> Result<Self, DeploymentError> {
         if prefix.is_empty() || prefix.len() > 32 || !prefix.chars().all(is_prefix_char) {
             return Err(DeploymentError::InvalidPrefix(prefix.to_owned()));
@@ -73,10 +85,12 @@ impl Deployment {
         })
     }
 
+    /// The deployment's iceoryx2 file prefix.
     pub fn prefix(&self) -> &str {
         &self.prefix
     }
 
+    /// The iceoryx2 configuration every node of the deployment is made with.
     pub fn iceoryx2_config(&self) -> &Config {
         &self.config
     }
@@ -196,10 +210,12 @@ pub struct LocalNode {
 }
 
 impl LocalNode {
+    /// The underlying iceoryx2 node.
     pub fn iceoryx2(&self) -> &Node<ipc::Service> {
         &self.node
     }
 
+    /// The deployment the node belongs to.
     pub fn deployment(&self) -> &Deployment {
         &self.deployment
     }

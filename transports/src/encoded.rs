@@ -22,6 +22,8 @@ pub struct EncodedPublisher<M> {
 }
 
 impl<M: Serialize> EncodedPublisher<M> {
+    /// Opens a publisher on `topic`, its first segment sized for the topic's initial message
+    /// length.
     pub fn open(node: &LocalNode, topic: &EncodedTopic<M>) -> Result<Self, OpenTopicError> {
         let bytes =
             BytesPublisher::open(node, topic.name(), topic.limits(), topic.initial_max_len())?;
@@ -32,6 +34,7 @@ impl<M: Serialize> EncodedPublisher<M> {
         })
     }
 
+    /// Encodes `message` and sends it, waking the topic's subscribers.
     pub fn send(&mut self, message: &M) -> Result<(), SendError<()>> {
         self.buffer.clear();
         let encoded =
@@ -55,6 +58,8 @@ pub struct BytesPublisher {
 }
 
 impl BytesPublisher {
+    /// Opens a publisher of byte messages on topic `name`, its first segment sized for
+    /// `initial_max_len` bytes (larger messages reallocate).
     pub fn open(
         node: &LocalNode,
         name: &str,
@@ -78,6 +83,7 @@ impl BytesPublisher {
         })
     }
 
+    /// Sends `bytes` as one message, waking the topic's subscribers.
     pub fn send(&self, bytes: &[u8]) -> Result<(), SendError<()>> {
         let sample = self
             .port
@@ -100,6 +106,7 @@ impl BytesPublisher {
         Ok(())
     }
 
+    /// The topic's name.
     pub fn topic(&self) -> &str {
         &self.topic
     }
@@ -108,10 +115,17 @@ impl BytesPublisher {
 /// Why an encoded message could not be taken.
 #[derive(Debug, thiserror::Error)]
 pub enum EncodedReceiveError {
+    /// The port itself failed.
     #[error(transparent)]
     Receive(#[from] ReceiveError),
+    /// A message did not decode as the topic's type.
     #[error("malformed message on topic {topic:?}: {reason}")]
-    Malformed { topic: String, reason: String },
+    Malformed {
+        /// The topic's name.
+        topic: String,
+        /// Why it did not decode.
+        reason: String,
+    },
 }
 
 /// Subscribes to postcard-encoded `M`.
@@ -121,6 +135,7 @@ pub struct EncodedSubscriber<M> {
 }
 
 impl<M: DeserializeOwned> EncodedSubscriber<M> {
+    /// Opens a subscriber to `topic`.
     pub fn open(node: &LocalNode, topic: &EncodedTopic<M>) -> Result<Self, OpenTopicError> {
         Ok(Self {
             bytes: BytesSubscriber::open(node, topic.name(), topic.limits())?,
@@ -159,10 +174,12 @@ impl<M: DeserializeOwned> EncodedSubscriber<M> {
         }
     }
 
+    /// What an event loop blocks on until a message arrives.
     pub fn wakeup(&self) -> &Wakeup {
         &self.bytes.wakeup
     }
 
+    /// The topic's name.
     pub fn topic(&self) -> &str {
         &self.bytes.topic
     }
@@ -176,6 +193,7 @@ pub struct BytesSubscriber {
 }
 
 impl BytesSubscriber {
+    /// Opens a subscriber to the byte messages of topic `name`.
     pub fn open(
         node: &LocalNode,
         name: &str,
@@ -204,10 +222,12 @@ impl BytesSubscriber {
         Ok(sample.map(|sample| take(sample.payload())))
     }
 
+    /// What an event loop blocks on until a message arrives.
     pub fn wakeup(&self) -> &Wakeup {
         &self.wakeup
     }
 
+    /// The topic's name.
     pub fn topic(&self) -> &str {
         &self.topic
     }

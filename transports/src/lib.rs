@@ -6,6 +6,8 @@
 //! `[u8]` slice. Across hosts, [`remote`] carries postcard bytes over zenoh. This crate knows no
 //! boat, camera or planner.
 
+#![warn(missing_docs)]
+
 pub mod access;
 pub mod deployment;
 pub mod encoded;

@@ -13,8 +13,11 @@ use crate::topic::{Topic, TopicLimits};
 #[derive(Debug, thiserror::Error)]
 #[error("cannot open topic {topic:?} ({what}): {reason}")]
 pub struct OpenTopicError {
+    /// The topic's name.
     pub topic: String,
+    /// What could not be opened (the service, the publisher, the subscriber, ...).
     pub what: &'static str,
+    /// What iceoryx2 said.
     pub reason: String,
 }
 
@@ -34,13 +37,21 @@ pub enum SendError<T> {
     /// No shared-memory sample could be loaned (all in use); the message was not touched.
     #[error("no sample to loan on topic {topic:?}: {reason}")]
     Loan {
+        /// The message, handed back.
         message: T,
+        /// The topic's name.
         topic: String,
+        /// What iceoryx2 said.
         reason: String,
     },
     /// The sample was written but iceoryx2 refused to deliver it.
     #[error("could not deliver on topic {topic:?}: {reason}")]
-    Delivery { topic: String, reason: String },
+    Delivery {
+        /// The topic's name.
+        topic: String,
+        /// What iceoryx2 said.
+        reason: String,
+    },
 }
 
 impl<T> SendError<T> {
@@ -113,6 +124,7 @@ pub struct Publisher<T: Debug + ZeroCopySend + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
+    /// Opens a publisher on `topic`.
     pub fn open(node: &LocalNode, topic: &Topic<T>) -> Result<Self, OpenTopicError> {
         let name = topic.name();
         let port = open_pubsub!(node, name, topic.limits(), T)?
@@ -180,6 +192,7 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
         }
     }
 
+    /// The topic's name.
     pub fn topic(&self) -> &str {
         &self.topic
     }

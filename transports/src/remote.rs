@@ -43,8 +43,11 @@ impl LinkRole {
 /// How a host reaches the others: its role and endpoints (`tcp/<ip>:<port>`, `tls/...`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LinkConfig {
+    /// How the host takes part in the zenoh network.
     pub role: LinkRole,
+    /// Endpoints the host listens on.
     pub listen: Vec<String>,
+    /// Endpoints the host dials.
     pub connect: Vec<String>,
     /// Mutual TLS: when set, every endpoint must be `tls/...`.
     pub tls: Option<LinkTls>,
@@ -76,23 +79,38 @@ pub struct LinkTls {
 /// The link protocol that carries TLS, as an endpoint prefix.
 pub const TLS_SCHEME: &str = "tls/";
 
+/// Why a zenoh session cannot be opened.
 #[derive(Debug, thiserror::Error)]
 pub enum OpenSessionError {
+    /// A setting could not be put into zenoh's configuration.
     #[error("invalid zenoh setting {key}: {reason}")]
-    Config { key: &'static str, reason: String },
+    Config {
+        /// The configuration key.
+        key: &'static str,
+        /// Why it was refused.
+        reason: String,
+    },
+    /// zenoh could not open the session.
     #[error("cannot open zenoh session (listen {listen:?}, connect {connect:?}): {reason}")]
     Open {
+        /// Endpoints the host was to listen on.
         listen: Vec<String>,
+        /// Endpoints the host was to dial.
         connect: Vec<String>,
+        /// What zenoh said.
         reason: String,
     },
 }
 
+/// A zenoh operation on a key failed.
 #[derive(Debug, thiserror::Error)]
 #[error("zenoh {what} on {key:?} failed: {reason}")]
 pub struct RemoteError {
+    /// The operation (publisher, subscriber, put, receive, liveliness token or query).
     pub what: &'static str,
+    /// The key it was on.
     pub key: String,
+    /// What zenoh said.
     pub reason: String,
 }
 
@@ -218,6 +236,7 @@ impl RemoteSession {
         Ok(Self { session })
     }
 
+    /// Declares a publisher on `key`.
     pub fn publisher(&self, key: &str) -> Result<RemotePublisher, RemoteError> {
         let publisher = self
             .session
@@ -230,6 +249,7 @@ impl RemoteSession {
         })
     }
 
+    /// Declares a subscriber to `key` (a key expression; wildcards match many keys).
     pub fn subscriber(&self, key: &str) -> Result<RemoteSubscriber, RemoteError> {
         let subscriber = self
             .session
@@ -325,12 +345,14 @@ fn serde_json_array(values: &[String]) -> String {
     format!("[{}]", quoted.join(","))
 }
 
+/// Puts byte messages on one zenoh key.
 pub struct RemotePublisher {
     key: String,
     publisher: ZenohPublisher<'static>,
 }
 
 impl RemotePublisher {
+    /// Puts `bytes` on the key.
     pub fn put(&self, bytes: &[u8]) -> Result<(), RemoteError> {
         self.publisher
             .put(bytes.to_vec())
@@ -338,11 +360,13 @@ impl RemotePublisher {
             .map_err(|e| RemoteError::new("put", &self.key, e))
     }
 
+    /// The key it puts on.
     pub fn key(&self) -> &str {
         &self.key
     }
 }
 
+/// Receives byte messages on one zenoh key expression.
 pub struct RemoteSubscriber {
     key: String,
     subscriber: ZenohSubscriber<FifoChannelHandler<Sample>>,
@@ -364,6 +388,7 @@ impl RemoteSubscriber {
         }
     }
 
+    /// The next message's key and bytes, if one is waiting.
     pub fn try_recv(&self) -> Result<Option<(String, Vec<u8>)>, RemoteError> {
         match self.subscriber.try_recv() {
             Ok(Some(sample)) => Ok(Some((
@@ -375,6 +400,7 @@ impl RemoteSubscriber {
         }
     }
 
+    /// The key expression it subscribes to.
     pub fn key(&self) -> &str {
         &self.key
     }

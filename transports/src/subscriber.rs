@@ -12,10 +12,13 @@ use crate::deployment::LocalNode;
 use crate::publisher::{open_pubsub, open_wakeup, OpenTopicError};
 use crate::topic::Topic;
 
+/// A port failed while receiving.
 #[derive(Debug, thiserror::Error)]
 #[error("could not receive on topic {topic:?}: {reason}")]
 pub struct ReceiveError {
+    /// The topic's name.
     pub topic: String,
+    /// What iceoryx2 said.
     pub reason: String,
 }
 
@@ -30,6 +33,7 @@ pub struct Subscriber<T: Debug + ZeroCopySend + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
+    /// Opens a subscriber to `topic`.
     pub fn open(node: &LocalNode, topic: &Topic<T>) -> Result<Self, OpenTopicError> {
         let name = topic.name();
         let port = open_pubsub!(node, name, topic.limits(), T)?
@@ -61,10 +65,12 @@ impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
         Ok(newest)
     }
 
+    /// What an event loop blocks on until a message arrives.
     pub fn wakeup(&self) -> &Wakeup {
         &self.wakeup
     }
 
+    /// The topic's name.
     pub fn topic(&self) -> &str {
         &self.topic
     }

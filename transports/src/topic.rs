@@ -7,12 +7,15 @@ use std::marker::PhantomData;
 /// only two publishers).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TopicLimits {
+    /// Publishers the topic admits at once.
     pub max_publishers: usize,
+    /// Subscribers the topic admits at once.
     pub max_subscribers: usize,
     /// Samples a subscriber can hold before the oldest is overwritten.
     pub subscriber_buffer: usize,
     /// Samples a late-joining subscriber receives on connect.
     pub history: usize,
+    /// Nodes that may hold ports of the topic at once.
     pub max_nodes: usize,
 }
 
@@ -61,6 +64,7 @@ pub struct Topic<T> {
 }
 
 impl<T> Topic<T> {
+    /// A topic named `name` with `limits`.
     pub fn new(name: impl Into<String>, limits: TopicLimits) -> Self {
         Self {
             name: name.into(),
@@ -69,10 +73,12 @@ impl<T> Topic<T> {
         }
     }
 
+    /// The topic's name.
     pub fn name(&self) -> &str {
         &self.name
     }
 
+    /// The limits its service is opened with.
     pub fn limits(&self) -> TopicLimits {
         self.limits
     }
@@ -95,6 +101,8 @@ pub struct EncodedTopic<M> {
 }
 
 impl<M> EncodedTopic<M> {
+    /// A topic named `name` with `limits`, whose publishers size their first segment for
+    /// `initial_max_len` bytes.
     pub fn new(name: impl Into<String>, limits: TopicLimits, initial_max_len: usize) -> Self {
         Self {
             name: name.into(),
@@ -104,14 +112,18 @@ impl<M> EncodedTopic<M> {
         }
     }
 
+    /// The topic's name.
     pub fn name(&self) -> &str {
         &self.name
     }
 
+    /// The limits its service is opened with.
     pub fn limits(&self) -> TopicLimits {
         self.limits
     }
 
+    /// Largest encoded message (bytes) the publisher sizes its first segment for; larger ones
+    /// reallocate.
     pub fn initial_max_len(&self) -> usize {
         self.initial_max_len
     }
