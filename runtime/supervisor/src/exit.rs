@@ -62,6 +62,7 @@ impl fmt::Display for ExitReason {
 /// the intensity window than allowed.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct GiveUp {
+    /// The supervisor that gave up.
     pub supervisor: String,
     /// The child whose failure exceeded the limit.
     pub child: String,
@@ -70,7 +71,9 @@ pub struct GiveUp {
     /// From the oldest counted restart to the refused one.
     #[serde(rename = "elapsed_s", serialize_with = "crate::serde_secs::serialize")]
     pub elapsed: Duration,
+    /// The supervisor's limit on restarts within the window.
     pub max_restarts: u32,
+    /// The supervisor's intensity window.
     #[serde(rename = "within_s", serialize_with = "crate::serde_secs::serialize")]
     pub within: Duration,
 }

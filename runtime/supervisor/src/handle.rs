@@ -23,6 +23,7 @@ pub struct SupervisorOptions {
     pub log_dir: PathBuf,
     /// Lines of output kept in memory per worker for [`SupervisorHandle::log_tail`].
     pub ring_lines: usize,
+    /// What to call around each worker's start and exit.
     pub hooks: Arc<dyn ChildHooks>,
 }
 
@@ -36,11 +37,13 @@ impl SupervisorOptions {
         }
     }
 
+    /// Keeps `lines` lines of output in memory per worker.
     pub fn ring_lines(mut self, lines: usize) -> Self {
         self.ring_lines = lines;
         self
     }
 
+    /// Calls `hooks` around each worker's start and exit.
     pub fn hooks(mut self, hooks: Arc<dyn ChildHooks>) -> Self {
         self.hooks = hooks;
         self

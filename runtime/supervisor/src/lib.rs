@@ -64,6 +64,8 @@
 //! The supervisor thread blocks in `poll(2)` on every child's pidfd and pipes and an eventfd for
 //! commands, with a timeout at the nearest deadline: idle trees cost no CPU. Linux ≥ 5.3 only.
 
+#![warn(missing_docs)]
+
 mod backoff;
 mod engine;
 mod error;

@@ -37,7 +37,9 @@ pub enum Strategy {
 /// give up, stop all its children and fail to its parent.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Intensity {
+    /// Restarts allowed within the window; one more makes the supervisor give up.
     pub max_restarts: u32,
+    /// The window restarts are counted in.
     pub within: Duration,
 }
 
@@ -61,8 +63,11 @@ impl Default for Intensity {
 /// operator are not delayed and leave the count alone.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Backoff {
+    /// Delay of the second restart in a row of early failures, doubled for each further one.
     pub initial: Duration,
+    /// The longest delay.
     pub max: Duration,
+    /// Run time after which the child counts as healthy and the delays start over.
     pub reset_after: Duration,
 }
 
@@ -82,10 +87,13 @@ impl Default for Backoff {
 pub struct WorkerSpec {
     /// Unique in the whole tree; also the log file's name (`<log_dir>/<name>.log`).
     pub name: String,
+    /// The program to run.
     pub program: PathBuf,
+    /// Its arguments.
     pub args: Vec<OsString>,
     /// Added to the supervisor's own environment.
     pub env: Vec<(OsString, OsString)>,
+    /// When it is started again after it stopped on its own.
     pub restart: RestartType,
     /// Time between SIGTERM and SIGKILL when the child is stopped. Zero kills at once.
     pub shutdown_timeout: Duration,
@@ -93,6 +101,7 @@ pub struct WorkerSpec {
     /// `FLOTILLA_HEARTBEAT_FD` at least this often, or it is killed and handled as failed.
     /// The first deadline counts from the spawn, so start-up gets the same allowance.
     pub heartbeat: Option<Duration>,
+    /// How its restarts after repeated early failures are delayed.
     pub backoff: Backoff,
 }
 
@@ -112,6 +121,7 @@ impl WorkerSpec {
         }
     }
 
+    /// Appends `args` to the program's arguments.
     pub fn args<I, S>(mut self, args: I) -> Self
     where
         I: IntoIterator<Item = S>,
@@ -121,26 +131,31 @@ impl WorkerSpec {
         self
     }
 
+    /// Adds `key=value` to the child's environment.
     pub fn env(mut self, key: impl Into<OsString>, value: impl Into<OsString>) -> Self {
         self.env.push((key.into(), value.into()));
         self
     }
 
+    /// Sets when the worker is started again after it stopped on its own.
     pub fn restart(mut self, restart: RestartType) -> Self {
         self.restart = restart;
         self
     }
 
+    /// Sets the time between SIGTERM and SIGKILL when the worker is stopped.
     pub fn shutdown_timeout(mut self, timeout: Duration) -> Self {
         self.shutdown_timeout = timeout;
         self
     }
 
+    /// Kills and restarts the worker when it does not beat within `deadline`.
     pub fn heartbeat(mut self, deadline: Duration) -> Self {
         self.heartbeat = Some(deadline);
         self
     }
 
+    /// Sets how the worker's restarts after repeated early failures are delayed.
     pub fn backoff(mut self, backoff: Backoff) -> Self {
         self.backoff = backoff;
         self
@@ -155,7 +170,9 @@ impl WorkerSpec {
 pub struct SupervisorSpec {
     /// Unique in the whole tree.
     pub name: String,
+    /// Which children it restarts when one fails.
     pub strategy: Strategy,
+    /// How many restarts it allows within a window before it gives up.
     pub intensity: Intensity,
     /// In start order.
     pub children: Vec<ChildSpec>,
@@ -172,6 +189,7 @@ impl SupervisorSpec {
         }
     }
 
+    /// Allows `max_restarts` restarts within `within` before the supervisor gives up.
     pub fn intensity(mut self, max_restarts: u32, within: Duration) -> Self {
         self.intensity = Intensity {
             max_restarts,
@@ -187,13 +205,17 @@ impl SupervisorSpec {
     }
 }
 
+/// A node of the tree below a supervisor.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ChildSpec {
+    /// A worker: one OS process.
     Worker(WorkerSpec),
+    /// A supervisor of further children.
     Supervisor(SupervisorSpec),
 }
 
 impl ChildSpec {
+    /// The child's name, unique in the tree.
     pub fn name(&self) -> &str {
         match self {
             ChildSpec::Worker(worker) => &worker.name,

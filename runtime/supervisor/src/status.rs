@@ -10,14 +10,17 @@ use crate::spec::RestartType;
 /// Every node of the tree in pre-order: a supervisor, then its children in start order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TreeStatus {
+    /// The nodes, a supervisor before its children.
     pub nodes: Vec<NodeStatus>,
 }
 
 impl TreeStatus {
+    /// The node named `name`, if there is one.
     pub fn node(&self, name: &str) -> Option<&NodeStatus> {
         self.nodes.iter().find(|node| node.name == name)
     }
 
+    /// The workers, in pre-order.
     pub fn workers(&self) -> impl Iterator<Item = &NodeStatus> {
         self.nodes
             .iter()
@@ -25,14 +28,18 @@ impl TreeStatus {
     }
 }
 
+/// One node's state, as [`SupervisorHandle::status`](crate::SupervisorHandle::status) reports it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct NodeStatus {
+    /// The node's name.
     pub name: String,
     /// Names from the root down to this node, joined by `/`.
     pub path: String,
     /// The supervising node; `None` for the root.
     pub parent: Option<String>,
+    /// Worker or supervisor.
     pub kind: NodeKind,
+    /// Where it is in its life cycle.
     pub state: NodeState,
     /// Set while a worker's process exists (until it is reaped).
     pub pid: Option<u32>,
@@ -50,22 +57,28 @@ pub struct NodeStatus {
     pub uptime: Option<Duration>,
     /// `last_exit_reason` as a sentence.
     pub last_exit: Option<String>,
+    /// Why its last process ended; `None` before it ended once.
     pub last_exit_reason: Option<ExitReason>,
 }
 
+/// Whether a node is a worker or a supervisor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NodeKind {
+    /// An OS process.
     Worker,
+    /// A supervisor of further children.
     Supervisor,
 }
 
+/// Where a node is in its life cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NodeState {
     /// Waiting for earlier siblings to start, or (for a worker with a heartbeat deadline)
     /// spawned but not yet beating.
     Starting,
+    /// Started and, for a worker with a heartbeat deadline, beating.
     Running,
     /// Waiting for its backoff delay before a restart.
     Backoff,
