@@ -18,6 +18,7 @@ use crate::assembly::{choose_seed, Assembly, SeedChoice};
 use crate::journal::{Genesis, Seeding};
 use crate::machine::MachineConfig;
 
+/// Command-line arguments of the coordinator actor.
 #[derive(Debug, Clone, clap::Args)]
 pub struct CoordinatorArgs {
     /// The blueprint to assemble.
@@ -37,6 +38,7 @@ pub struct CoordinatorArgs {
     /// Where the seed site lies in the pool frame (m).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub seed_x: f64,
+    /// The seed site's y in the pool frame (m), with `seed_x` its x.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub seed_y: f64,
     /// Machine and docking parameters (TOML; missing keys take the defaults).
@@ -66,6 +68,8 @@ fn parse_home(text: &str) -> Result<Pose2, String> {
     }
 }
 
+/// The coordinator actor: runs the journaled assembly on the fleet's pose batches and publishes its
+/// plans, recycle requests, progress and diagnosis.
 pub struct Coordinator {
     assembly: Assembly,
     poses: EncodedSubscriber<PoseBatch>,
@@ -96,6 +100,8 @@ const REPEAT_PERIOD: Duration = Duration::from_millis(500);
 const DIAGNOSE_EVERY_S: f64 = 1.0;
 
 impl Coordinator {
+    /// Reads the blueprint and configuration, chooses the seed site and opens (or resumes) the
+    /// journaled assembly and the fleet's topics.
     pub fn build(setup: &mut Setup<'_>, args: &CoordinatorArgs) -> Result<Self, ActorError> {
         let text = std::fs::read_to_string(&args.blueprint).map_err(|e| {
             ActorError::failed(format!(

@@ -18,8 +18,11 @@ use crate::state::{BoatState, Change, State};
 /// height beside the fixed pieces at one end of the blueprint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SeedChoice {
+    /// The seed site whose plan has the least height.
     Auto,
+    /// The site of least plan height beside the fixed pieces at one end; no boat starts docked.
     Fixed,
+    /// This site.
     Site(SiteId),
 }
 
@@ -37,24 +40,38 @@ impl std::str::FromStr for SeedChoice {
     }
 }
 
+/// Why an assembly cannot be begun or resumed.
 #[derive(Debug, Error)]
 pub enum AssemblyError {
+    /// The blueprint does not parse.
     #[error("blueprint: {0}")]
     Blueprint(#[from] ParseError),
+    /// The blueprint has no assembly plan from the seed.
     #[error("assembly plan: {0}")]
     Plan(#[from] PlanError),
+    /// The fleet has no boats.
     #[error("an assembly needs at least one boat")]
     NoBoats,
+    /// A seed fixed at one end was asked, but no site lies beside the blueprint's fixed pieces.
     #[error("a seed fixed at one end needs a site sharing a long side with the blueprint's first fixed piece `##` or the pieces it touches; this blueprint has none")]
     NoFixedSeed,
+    /// The number of home poses is neither zero nor one per boat (and homes are needed).
     #[error("{homes} home poses given for {boats} boats: give one per boat (in boat-id order), or none when there are at least as many boats as the {sites} sites")]
     Homes {
+        /// Home poses given.
         homes: usize,
+        /// Boats in the fleet.
         boats: u32,
+        /// Sites in the blueprint.
         sites: usize,
     },
+    /// An island assembled in phases has only its seed boat, which must stay docked.
     #[error("an island of {sites} sites needs at least two boats: its seed boat stays docked, holding it on station, while the others fill it in phases")]
-    SeedBoatAlone { sites: usize },
+    SeedBoatAlone {
+        /// Sites in the blueprint.
+        sites: usize,
+    },
+    /// The journal cannot be opened, read or written.
     #[error(transparent)]
     Journal(#[from] JournalError),
 }
@@ -63,6 +80,8 @@ pub enum AssemblyError {
 /// end).
 pub const SEED_BOAT: u32 = 0;
 
+/// One assembly run: the state machine, its state and its journal, each step's changes journaled
+/// before they are applied.
 pub struct Assembly {
     machine: Machine,
     state: State,
@@ -201,6 +220,7 @@ impl Assembly {
         Ok(plans)
     }
 
+    /// The coordinator's model of boats and sites now.
     pub fn state(&self) -> &State {
         &self.state
     }
@@ -232,6 +252,7 @@ impl Assembly {
             })
     }
 
+    /// How far the assembly has come.
     pub fn progress(&self) -> AssemblyProgress {
         AssemblyProgress {
             sites: self.state.sites.len() as u32,

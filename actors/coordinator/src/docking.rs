@@ -74,6 +74,7 @@ pub struct DockingConfig {
     pub stage_timeout_s: f64,
     /// Outward spiral of standoff points: radius growth and turn per retry.
     pub spiral_step_m: f64,
+    /// Turn of the spiral per retry (rad).
     pub spiral_turn_rad: f64,
     /// The search is bounded: a retry that would step farther than this from the nominal
     /// standoff point begins the spiral again there. Farther out the point can lie inside the
@@ -164,8 +165,11 @@ pub fn judge(boat: Pose2, neighbour: Pose2, expected: Point, config: &DockingCon
 /// What a docking boat sees at one instant.
 #[derive(Clone, Debug)]
 pub struct DockView {
+    /// The boat's pose.
     pub pose: Pose2,
+    /// The dock-site centroid it closes on.
     pub centroid: Point,
+    /// Its standoff point for this attempt.
     pub standoff: Point,
     /// Each neighbour's pose and its expected offset (first, then the zero-distance one).
     pub neighbours: Vec<(Pose2, Point)>,
@@ -174,17 +178,22 @@ pub struct DockView {
 /// What the routine does next.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Next {
+    /// Carry on in the current stage.
     Stay,
+    /// Go on to this stage.
     Enter(Stage),
     /// Judged a failure or timed out: release and retry from the next standoff point.
     Retry,
+    /// Judged docked to every neighbour: the site is filled.
     Docked,
 }
 
 /// One decision of the routine: the next step and, if a dock was judged, its result.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Decision {
+    /// The step to take.
     pub next: Next,
+    /// Whether the dock was judged a success, when it was judged at all.
     pub judged: Option<bool>,
 }
 

@@ -31,57 +31,94 @@ pub enum Seeding {
 /// What the journal assembles: a restarted coordinator must be given the same.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Genesis {
+    /// The blueprint's text.
     pub blueprint: String,
+    /// The seed site of the assembly plan.
     pub seed: SiteId,
+    /// Where the seed site lies in the pool frame (m).
     pub seed_location: Point,
+    /// Boats in the fleet.
     pub boats: u32,
+    /// How the structure is begun.
     pub seeding: Seeding,
     /// Where each boat (by id) returns when it is recycled; empty if there is nothing to
     /// recycle (at least as many boats as sites).
     pub homes: Vec<Pose2>,
 }
 
+/// Why the journal cannot be opened, read or written.
 #[derive(Debug, Error)]
 pub enum JournalError {
+    /// The file is not a redb database.
     #[error("journal {path}: cannot open it as a redb database (torn or not a journal): {source}")]
     Open {
+        /// The journal file.
         path: PathBuf,
+        /// What redb said.
         source: Box<redb::Error>,
     },
+    /// The file's header describes more pages than the file holds.
     #[error("journal {path} is torn: its header describes more pages than the file holds")]
-    Torn { path: PathBuf },
+    Torn {
+        /// The journal file.
+        path: PathBuf,
+    },
+    /// redb failed while reading or writing.
     #[error("journal {path}: {source}")]
     Store {
+        /// The journal file.
         path: PathBuf,
+        /// What redb said.
         source: Box<redb::Error>,
     },
+    /// A record does not decode.
     #[error("journal {path}: record {key} is not a valid record ({reason})")]
     Corrupt {
+        /// The journal file.
         path: PathBuf,
+        /// The record's key.
         key: u64,
+        /// Why it does not decode.
         reason: String,
     },
+    /// A record is missing: the keys are not consecutive.
     #[error(
         "journal {path}: found record {key} where record {expected} belongs; records are missing"
     )]
     Gap {
+        /// The journal file.
         path: PathBuf,
+        /// The key found.
         key: u64,
+        /// The key that belongs there.
         expected: u64,
     },
+    /// The journal has steps but no genesis record.
     #[error("journal {path} has steps but no genesis record")]
-    NoGenesis { path: PathBuf },
+    NoGenesis {
+        /// The journal file.
+        path: PathBuf,
+    },
+    /// The journal was begun for another assembly.
     #[error("journal {path} was written for another assembly ({what} differs); use another journal file")]
-    Mismatch { path: PathBuf, what: &'static str },
+    Mismatch {
+        /// The journal file.
+        path: PathBuf,
+        /// What differs from the genesis given.
+        what: &'static str,
+    },
 }
 
 /// What a journal held when it was opened.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Replay {
+    /// The genesis record, if the journal has one.
     pub genesis: Option<Genesis>,
+    /// Every step's changes, in commit order.
     pub steps: Vec<Vec<Change>>,
 }
 
+/// The durable journal: a redb file of the genesis and every committed step.
 pub struct Journal {
     db: Database,
     path: PathBuf,
@@ -191,6 +228,7 @@ impl Journal {
         Ok(())
     }
 
+    /// The journal file.
     pub fn path(&self) -> &Path {
         &self.path
     }

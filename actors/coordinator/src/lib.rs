@@ -5,6 +5,8 @@
 //!
 //! Everything but [`actor`] is pure: no processes, no transport.
 
+#![warn(missing_docs)]
+
 pub mod actor;
 pub mod assembly;
 pub mod docking;

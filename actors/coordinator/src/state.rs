@@ -15,24 +15,41 @@ use crate::docking::Stage;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum BoatState {
     /// Managed by the trajectory planner; `site` is the active site it was last sent towards.
-    Free { site: Option<SiteId> },
+    Free {
+        /// The active site it was last sent towards, if any.
+        site: Option<SiteId>,
+    },
     /// Managed by the docking routine.
     Docking {
+        /// The site it docks at.
         site: SiteId,
+        /// Which attempt it is at this site (0 is the first).
         attempt: u32,
+        /// Where it is in the routine.
         stage: Stage,
+        /// When it entered that stage (s of fleet time).
         since_s: f64,
     },
     /// In the structure, holding its site.
-    Docked { site: SiteId },
+    Docked {
+        /// The site it holds.
+        site: SiteId,
+    },
     /// To be replaced at `site` by a passive module and put back at `home` (by the pool, as the
     /// paper's operator did by hand); it holds its site until then, and is free once seen at
     /// home.
-    Returning { site: SiteId, home: Pose2 },
+    Returning {
+        /// The site it holds until it is replaced.
+        site: SiteId,
+        /// Where it is put back.
+        home: Pose2,
+    },
 }
 
+/// A boat as the coordinator knows it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Boat {
+    /// Where it is in the assembly.
     pub state: BoatState,
     /// Latest pose estimate; not durable.
     pub pose: Option<Pose2>,
@@ -45,6 +62,7 @@ pub struct Boat {
 /// What holds a filled site.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Holder {
+    /// The motile boat of this id.
     Boat(u32),
     /// A passive module (no thrusters) that replaced a recycled boat.
     Module,
@@ -53,6 +71,7 @@ pub enum Holder {
 /// A piece in the structure that a docking boat joins.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Neighbour {
+    /// The boat of this id, docked in the structure.
     Boat(u32),
     /// A fixed piece `##`, by index into [`Blueprint::fixed_pieces`].
     Fixed(usize),
@@ -65,9 +84,13 @@ pub enum Neighbour {
 /// free side).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Approach {
+    /// Across the south long side.
     FromSouth,
+    /// Across the north long side.
     FromNorth,
+    /// Along the row from the west end.
     FromWest,
+    /// Along the row from the east end.
     FromEast,
 }
 
@@ -91,22 +114,31 @@ impl Approach {
 /// A dock site's state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum SiteState {
+    /// Not open yet: some of its plan parents are not filled.
     Inactive,
     /// Open for occupancy: where a free boat is sent, the side it docks from and the neighbours
     /// it must join (one or two; the second is joined at zero distance).
     Active {
+        /// The target point a free boat is sent to.
         target: Point,
+        /// The side the boat docks from.
         approach: Approach,
+        /// The pieces to join, the second (if any) at zero distance.
         neighbours: Vec<Neighbour>,
+        /// The boat docking there now, if any.
         docking: Option<u32>,
     },
+    /// A module is docked there.
     Filled {
+        /// What holds it.
         by: Holder,
     },
 }
 
+/// A dock site of the blueprint.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Site {
+    /// Whether it is open, filled or neither.
     pub state: SiteState,
     /// Where a module docked here sits (heading 0: long axis east-west, hooks north).
     pub location: Point,
@@ -115,7 +147,9 @@ pub struct Site {
 /// Docking statistics.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Counters {
+    /// Dock attempts judged.
     pub dock_attempts: u64,
+    /// Dock attempts judged failed.
     pub dock_failures: u64,
     /// Filled sites whose module was sensed gone from them.
     pub sites_lost: u64,
@@ -126,18 +160,27 @@ pub struct Counters {
 /// One durable change; the journal holds them in order.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Change {
+    /// A boat's state changed.
     Boat {
+        /// The boat.
         boat: u32,
+        /// Its new state.
         state: BoatState,
     },
+    /// A site's state changed.
     Site {
+        /// The site.
         site: SiteId,
+        /// Its new state.
         state: SiteState,
     },
     /// A dock attempt was judged.
     Judged {
+        /// The boat that docked.
         boat: u32,
+        /// The site it docked at.
         site: SiteId,
+        /// Whether it was judged docked.
         success: bool,
     },
     /// A REPLAN result or docking command: this plan is issued to its boat.
@@ -145,13 +188,17 @@ pub enum Change {
     /// The docked `boat` is replaced at `site` by a passive module and returns to its home
     /// (a phase of the assembly is over).
     Recycled {
+        /// The boat replaced.
         boat: u32,
+        /// The site it held.
         site: SiteId,
     },
     /// The filled `site`'s module was not sensed there for a while (drifted, knocked off,
     /// taken out): the site is open again and a boat that held it is free.
     Lost {
+        /// The site lost.
         site: SiteId,
+        /// What held it.
         holder: Holder,
     },
 }
@@ -159,12 +206,17 @@ pub enum Change {
 /// Boats, sites and what was issued.
 #[derive(Clone, Debug, PartialEq)]
 pub struct State {
+    /// Every boat, by id.
     pub boats: Vec<Boat>,
+    /// Every dock site, by site id.
     pub sites: Vec<Site>,
     /// Fixed pieces `##` of the blueprint: in the structure from the start.
     pub fixed: Vec<Point>,
+    /// Docking statistics.
     pub counters: Counters,
+    /// The sequence number the next issued plan gets.
     pub next_seq: u64,
+    /// The module's size, which sets the sites' spacing.
     pub module: ModuleSize,
     /// Sites lost once; a fill of one is a refill.
     pub lost: Vec<bool>,
@@ -213,6 +265,7 @@ impl State {
         }
     }
 
+    /// Applies one journaled change.
     pub fn apply(&mut self, change: &Change) {
         match change {
             Change::Boat { boat, state } => {
@@ -274,6 +327,7 @@ impl State {
         }
     }
 
+    /// Sites filled now.
     pub fn filled(&self) -> usize {
         self.sites
             .iter()
@@ -281,6 +335,7 @@ impl State {
             .count()
     }
 
+    /// Whether every site is filled.
     pub fn is_complete(&self) -> bool {
         self.filled() == self.sites.len()
     }

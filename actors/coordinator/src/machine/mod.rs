@@ -59,7 +59,9 @@ const ESCAPE_REACH_M: f64 = 1.0;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct MachineConfig {
+    /// The docking routine's tolerances, times and spiral.
     pub docking: DockingConfig,
+    /// The trajectory planner's parameters.
     pub trajectory: TrajectoryParams,
     /// Target candidates sit this far east or west of the site centre...
     pub target_dx_m: f64,
@@ -97,6 +99,7 @@ pub struct Machine {
 }
 
 impl Machine {
+    /// The machine for `blueprint` and its assembly `plan`, tuned with `config`.
     pub fn new(blueprint: Blueprint, plan: &Plan, config: MachineConfig) -> Machine {
         let mut parents = vec![Vec::new(); blueprint.sites().len()];
         for &[parent, child] in &plan.edges {
