@@ -21,14 +21,17 @@ const MAX_REPLY_WAIT_NS: i64 = 1_000_000_000;
 /// Without a good sample for this long the client logs that it is holding over.
 const HOLDOVER_NOTICE_NS: i64 = 2_000_000_000;
 
+/// What the clock client probes, where it publishes, and how it estimates.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClientConfig {
     /// The clock server (or whatever relays to it).
     pub server: SocketAddr,
     /// The deployment prefix naming the shared model, `/dev/shm/flotilla_<prefix>_clock`.
     pub prefix: String,
+    /// Probes sent per second (Hz).
     #[serde(default = "default_rate_hz")]
     pub rate_hz: f64,
+    /// The host's local clock (plain `CLOCK_MONOTONIC`, or a synthetic skew in tests).
     #[serde(default)]
     pub local_clock: LocalClock,
     /// Window, rejection and slew tuning (`window`, `max_slew_ppm`, ...), flattened into this config.
@@ -41,6 +44,8 @@ fn default_rate_hz() -> f64 {
 }
 
 impl ClientConfig {
+    /// Probes `server` at the default rate and publishes under `prefix`, with the monotonic local
+    /// clock and the default estimator.
     pub fn new(server: SocketAddr, prefix: impl Into<String>) -> Self {
         Self {
             server,
@@ -52,30 +57,43 @@ impl ClientConfig {
     }
 }
 
+/// What the client did, counted over its run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ClientStats {
+    /// Probes sent.
     pub probes_sent: u64,
+    /// Probes the socket would not send.
     pub send_errors: u64,
     /// Probes whose reply never came in time.
     pub lost: u64,
+    /// Samples the estimator accepted.
     pub accepted: u64,
+    /// Samples rejected for a round trip far above the window's minimum.
     pub delayed: u64,
+    /// Samples rejected for a leg below its fitted floor.
     pub asymmetric: u64,
+    /// Times persistent asymmetric samples restarted the estimator's window.
     pub restarts: u64,
+    /// Samples with impossible timestamps.
     pub invalid: u64,
     /// Replies to an earlier probe, or from another address.
     pub stale: u64,
+    /// Datagrams that were not a valid clock message.
     pub malformed: u64,
     /// Times the server's time line changed (it rebooted) and the client started over.
     pub epoch_changes: u64,
 }
 
+/// Why the clock client could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum ClientError {
+    /// The configuration is not usable, for the reason given.
     #[error("invalid clock client config: {0}")]
     InvalidConfig(String),
+    /// The client's UDP socket could not be made or used.
     #[error("clock client socket: {0}")]
     Socket(io::Error),
+    /// The clock model could not be published to shared memory.
     #[error(transparent)]
     Publish(#[from] ShmError),
 }

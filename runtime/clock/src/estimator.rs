@@ -30,9 +30,13 @@ use crate::model::ClockModel;
 /// server send in fleet time, all in nanoseconds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Sample {
+    /// Client send time, local (ns).
     pub t1_ns: i64,
+    /// Server receive time, fleet (ns).
     pub t2_ns: i64,
+    /// Server send time, fleet (ns).
     pub t3_ns: i64,
+    /// Client receive time, local (ns).
     pub t4_ns: i64,
 }
 
@@ -93,6 +97,7 @@ impl Default for EstimatorConfig {
 /// What the estimator did with a sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Verdict {
+    /// The sample joined the window and the line was refitted.
     Accepted,
     /// Its round trip was far above the window's minimum.
     Delayed,
@@ -107,13 +112,21 @@ pub enum Verdict {
 /// The estimator's current line: `fleet = local + offset + drift·(local − local_ref)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimate {
+    /// The local time the line is referred to (ns).
     pub local_ref_ns: i64,
+    /// Fleet time minus local time at `local_ref_ns` (ns).
     pub offset_ns: f64,
+    /// The slope of fleet minus local time against local time (dimensionless: 1e-6 is 1 ppm).
     pub drift: f64,
+    /// Error bound at `local_ref_ns` (ns).
     pub bound_ns: f64,
+    /// Linear widening of the bound away from `local_ref_ns`: the slope's uncertainty (ns/s).
     pub bound_growth_ns_per_s: f64,
+    /// Quadratic widening of the bound (`½·w·Δ²`) for oscillator wander (ns/s²).
     pub wander_ns_per_s2: f64,
+    /// Samples in the window the fit used.
     pub samples_used: usize,
+    /// The smallest round trip delay in the window (ns).
     pub min_delay_ns: i64,
 }
 
@@ -135,6 +148,7 @@ const FLOOR_RESOLUTION_RANK: usize = 4;
 const DELAY_REJECT_SLACK_NS: f64 = 100_000.0;
 const SEARCH_ITERATIONS: usize = 64;
 
+/// Fits the offset and drift of the local clock against fleet time over a window of samples.
 pub struct Estimator {
     config: EstimatorConfig,
     samples: VecDeque<Sample>,
@@ -144,6 +158,7 @@ pub struct Estimator {
 }
 
 impl Estimator {
+    /// An estimator with no samples yet.
     pub fn new(config: EstimatorConfig) -> Self {
         Self {
             config,
@@ -154,6 +169,7 @@ impl Estimator {
         }
     }
 
+    /// The estimator's tuning.
     pub fn config(&self) -> &EstimatorConfig {
         &self.config
     }
@@ -171,6 +187,7 @@ impl Estimator {
         self.estimate = None;
     }
 
+    /// Judges one sample and, when it is accepted, adds it to the window and refits the line.
     pub fn add(&mut self, sample: Sample) -> Verdict {
         let newest = self.samples.back().map(|last| last.t4_ns);
         if sample.delay_ns() < 0

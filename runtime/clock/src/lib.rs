@@ -7,6 +7,8 @@
 //! [`FleetClock::now`], which costs two clock reads and a seqlock, no IPC. The OS clock is never
 //! touched. See `README.md` for the choices made and why.
 
+#![warn(missing_docs)]
+
 mod client;
 mod estimator;
 mod local_clock;

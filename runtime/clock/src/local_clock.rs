@@ -39,10 +39,12 @@ impl LocalClock {
         }
     }
 
+    /// The synthetic offset (ns).
     pub fn offset_ns(&self) -> i64 {
         self.offset_ns
     }
 
+    /// The synthetic drift (ppm).
     pub fn drift_ppm(&self) -> f64 {
         self.drift_ppm
     }

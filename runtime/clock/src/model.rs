@@ -8,7 +8,9 @@ use crate::local_clock::LocalClock;
 /// A fleet time reading: `ns` is within `bound_ns` of the server's clock.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FleetTime {
+    /// Fleet time (ns).
     pub ns: i64,
+    /// How far it may be from the server's clock (ns).
     pub bound_ns: u64,
 }
 
@@ -20,11 +22,15 @@ pub struct FleetTime {
 /// time never goes backwards.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ClockModel {
+    /// The local time the line starts at (ns).
     pub local_ref_ns: i64,
+    /// Fleet time at `local_ref_ns` (ns).
     pub fleet_ref_ns: i64,
     /// d(fleet)/d(local): 1 + the estimated drift of fleet time against the local clock.
     pub rate: f64,
+    /// Extra rate, positive or negative, while the line slews toward the estimate.
     pub slew_rate: f64,
+    /// Local time at which the slew ends (ns).
     pub slew_until_ns: i64,
     /// Error bound at `local_ref_ns`.
     pub bound_ns: f64,
@@ -32,11 +38,13 @@ pub struct ClockModel {
     pub bound_growth_ns_per_s: f64,
     /// Quadratic widening of the bound (`½·w·Δ²`): how fast a real oscillator's frequency may wander.
     pub bound_wander_ns_per_s2: f64,
+    /// Samples the estimate behind this model used.
     pub samples_used: u32,
     /// The smallest round trip delay in the estimator's window.
     pub min_delay_ns: i64,
     /// Local time of the newest sample behind this model.
     pub last_sync_ns: i64,
+    /// Whether the model comes from an estimate; an unsynced one gives no fleet time.
     pub synced: bool,
     /// The local clock every reader must apply to get `local` (synthetic skew in tests).
     pub local_clock: LocalClock,

@@ -20,18 +20,24 @@ use crate::wire::{Message, Reply, MAX_DATAGRAM};
 /// How often the server looks at its stop flag while idle.
 const STOP_POLL: Duration = Duration::from_millis(50);
 
+/// What the server did, counted over its run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ServerStats {
+    /// Probes answered.
     pub probes_answered: u64,
     /// Datagrams that were not a valid probe (counted and dropped).
     pub malformed: u64,
+    /// Replies the socket would not send.
     pub send_errors: u64,
 }
 
+/// Why the clock server stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum ServerError {
+    /// The socket could not be configured.
     #[error("configuring the clock server socket: {0}")]
     Socket(io::Error),
+    /// Receiving on the socket failed.
     #[error("receiving on the clock server socket: {0}")]
     Receive(io::Error),
 }

@@ -44,27 +44,51 @@ struct Shared {
 
 const FILE_LEN: usize = std::mem::size_of::<Shared>();
 
+/// Why the shared clock model could not be opened or published.
 #[derive(Debug, thiserror::Error)]
 pub enum ShmError {
+    /// The prefix is not 1 to 64 ASCII letters, digits, '-' or '_'.
     #[error("invalid clock prefix {0:?}: use 1 to 64 ASCII letters, digits, '-' or '_'")]
     InvalidPrefix(String),
+    /// The model file could not be opened.
     #[error("opening the clock model {path}: {source}")]
-    Open { path: PathBuf, source: io::Error },
+    Open {
+        /// The model file.
+        path: PathBuf,
+        /// Why it could not be opened.
+        source: io::Error,
+    },
+    /// Another clock client already publishes this model file.
     #[error("another clock client already publishes {0}")]
     AlreadyPublished(PathBuf),
+    /// The model file could not be mapped.
     #[error("mapping the clock model {path}: {source}")]
-    Map { path: PathBuf, source: io::Error },
+    Map {
+        /// The model file.
+        path: PathBuf,
+        /// Why it could not be mapped.
+        source: io::Error,
+    },
 }
 
 /// Why there is no fleet time to read.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum NotSynced {
+    /// No clock client has published this model file yet.
     #[error("no clock client has published {0} yet")]
     NoModel(PathBuf),
+    /// The client has published a model, but has not synchronised yet.
     #[error("the clock client has not synchronised with the clock server yet")]
     AwaitingFirstSync,
+    /// The model file cannot be read as a clock model of this build.
     #[error("{path} is not a fleet clock model this build can read: {reason}")]
-    Incompatible { path: PathBuf, reason: String },
+    Incompatible {
+        /// The model file.
+        path: PathBuf,
+        /// Why it cannot be read.
+        reason: String,
+    },
+    /// The model stayed mid-update longer than a reader waits.
     #[error("the clock model stayed mid-update (its publisher died while writing?)")]
     Torn,
 }
@@ -72,17 +96,25 @@ pub enum NotSynced {
 /// The figures `flotilla clock status` prints for one host.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ClockStatus {
+    /// The model file.
     pub path: PathBuf,
+    /// Whether the model is synced.
     pub synced: bool,
+    /// Whether a clock client holds the model file now.
     pub publisher_running: bool,
     /// Local time minus fleet time now (positive: the local clock is ahead).
     pub offset_ns: i64,
     /// How fast the local clock runs against fleet time.
     pub drift_ppm: f64,
+    /// The error bound now (ns); `u64::MAX` when not synced.
     pub bound_ns: u64,
+    /// Samples the estimate behind the model used.
     pub samples_used: u32,
+    /// The smallest round trip delay in the estimator's window (ns).
     pub min_delay_ns: i64,
+    /// Time since the newest sample behind the model (s); infinite when not synced.
     pub since_last_sync_s: f64,
+    /// The local clock readers apply.
     pub local_clock: LocalClock,
 }
 
@@ -323,6 +355,7 @@ impl ClockPublisher {
         }
     }
 
+    /// The model file.
     pub fn path(&self) -> &Path {
         &self.path
     }

@@ -15,36 +15,49 @@ pub const MAX_DATAGRAM: usize = 64;
 /// A client's time probe. The client keeps its own send time; the server only echoes `seq`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Probe {
+    /// The probe's sequence number, echoed in the reply.
     pub seq: u64,
 }
 
 /// The server's answer: when it received the probe and when it sent this reply, in fleet time.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Reply {
+    /// The sequence number of the probe answered.
     pub seq: u64,
+    /// When the server received the probe (fleet time, ns).
     pub receive_ns: i64,
+    /// When the server sent this reply (fleet time, ns).
     pub transmit_ns: i64,
     /// Identifies the server's boot: fleet time is the server's monotonic clock, so a new epoch
     /// means a new time line and the client starts over.
     pub epoch: u64,
 }
 
+/// A clock datagram's body.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Message {
+    /// A client's probe.
     Probe(Probe),
+    /// The server's reply.
     Reply(Reply),
 }
 
+/// Why a datagram is not a clock message.
 #[derive(Debug, thiserror::Error)]
 pub enum WireError {
+    /// The datagram of this length is shorter than the header.
     #[error("datagram of {0} bytes is too short for the clock header")]
     TooShort(usize),
+    /// The datagram does not start with the clock magic.
     #[error("datagram does not start with the fleet clock magic")]
     BadMagic,
+    /// The datagram is of this protocol version, which this build does not speak.
     #[error("fleet clock protocol version {0} is not supported (this build speaks {VERSION})")]
     UnsupportedVersion(u8),
+    /// The body does not decode.
     #[error("malformed fleet clock message: {0}")]
     Malformed(#[from] postcard::Error),
+    /// This many bytes follow the message.
     #[error("{0} trailing bytes after the fleet clock message")]
     TrailingBytes(usize),
 }
@@ -59,6 +72,7 @@ impl Message {
         Ok(&buf[..header + body])
     }
 
+    /// The message in `datagram`; fails on anything that is not exactly one clock message.
     pub fn decode(datagram: &[u8]) -> Result<Self, WireError> {
         let header = MAGIC.len() + 1;
         if datagram.len() < header {

@@ -18,9 +18,13 @@ const CLIENT_ADDR: Ipv4Addr = Ipv4Addr::new(10, 77, 2, 2);
 
 static NEXT_NETWORK: AtomicU32 = AtomicU32::new(0);
 
+/// The three emulated hosts, each a network namespace: server, relay and client.
 pub struct EmulatedHosts {
+    /// The server's host.
     pub server: NetNs,
+    /// The relay's host, between the other two.
     pub relay: NetNs,
+    /// The client's host.
     pub client: NetNs,
 }
 

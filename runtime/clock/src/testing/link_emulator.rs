@@ -24,19 +24,25 @@ use crate::socket::{wait_readable_any, TimestampedSocket};
 /// with probability `loss`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Direction {
+    /// Mean one-way delay (ns).
     pub delay_ns: u64,
+    /// Half-width of the uniform jitter around the delay (ns).
     pub jitter_ns: u64,
+    /// Probability that a datagram is lost, in [0, 1].
     pub loss: f64,
 }
 
 /// `up` is client to server, `down` server to client.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LinkProfile {
+    /// Client to server.
     pub up: Direction,
+    /// Server to client.
     pub down: Direction,
 }
 
 impl LinkProfile {
+    /// The same delay, jitter and loss both ways.
     pub fn symmetric(delay_ns: u64, jitter_ns: u64, loss: f64) -> Self {
         let direction = Direction {
             delay_ns,
@@ -76,11 +82,16 @@ impl LinkProfile {
     }
 }
 
+/// What the relay forwarded and dropped, per direction.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RelayStats {
+    /// Datagrams forwarded client to server.
     pub forwarded_up: u64,
+    /// Datagrams forwarded server to client.
     pub forwarded_down: u64,
+    /// Datagrams dropped client to server.
     pub dropped_up: u64,
+    /// Datagrams dropped server to client.
     pub dropped_down: u64,
 }
 
@@ -111,6 +122,8 @@ const SPIN_BEFORE_RELEASE_NS: i64 = 200_000;
 const ALWAYS_SPIN_BELOW_NS: u64 = 1_000_000;
 
 impl Relay {
+    /// Starts the relay's thread: datagrams on `client_side` go to `server` through `server_side`,
+    /// and back, under `profile`, with jitter and loss drawn from `seed`.
     pub fn start(
         client_side: UdpSocket,
         server_side: UdpSocket,
@@ -149,6 +162,7 @@ impl Relay {
             .store(partitioned, Ordering::Relaxed);
     }
 
+    /// What the relay forwarded and dropped so far.
     pub fn stats(&self) -> RelayStats {
         let load = |counter: &AtomicU64| counter.load(Ordering::Relaxed);
         RelayStats {

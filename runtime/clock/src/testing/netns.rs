@@ -8,16 +8,37 @@ use std::os::fd::AsRawFd;
 use std::process::Command;
 use std::thread::{self, JoinHandle};
 
+/// Why a network namespace could not be made or used.
 #[derive(Debug, thiserror::Error)]
 pub enum NetNsError {
+    /// A command could not be run.
     #[error("running `{command}`: {source}")]
-    Spawn { command: String, source: io::Error },
+    Spawn {
+        /// The command line.
+        command: String,
+        /// Why it could not be run.
+        source: io::Error,
+    },
+    /// A command exited with an error.
     #[error("`{command}` failed: {stderr}")]
-    Failed { command: String, stderr: String },
+    Failed {
+        /// The command line.
+        command: String,
+        /// What it printed on stderr.
+        stderr: String,
+    },
+    /// A thread could not enter a namespace.
     #[error("entering network namespace {name}: {source}")]
-    Enter { name: String, source: io::Error },
+    Enter {
+        /// The namespace.
+        name: String,
+        /// Why it could not enter.
+        source: io::Error,
+    },
+    /// A thread in the namespace of this name panicked.
     #[error("a thread in network namespace {0} panicked")]
     Panicked(String),
+    /// A socket could not be opened in a namespace.
     #[error("opening a socket in a network namespace: {0}")]
     Socket(#[from] io::Error),
 }
@@ -48,6 +69,7 @@ pub(crate) fn ip(args: &[&str]) -> Result<(), NetNsError> {
     }
 }
 
+/// A network namespace, deleted with its veth ends on drop.
 pub struct NetNs {
     name: String,
 }
@@ -63,6 +85,7 @@ impl NetNs {
         Ok(namespace)
     }
 
+    /// The namespace's name.
     pub fn name(&self) -> &str {
         &self.name
     }

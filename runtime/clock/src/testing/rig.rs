@@ -24,12 +24,16 @@ static NEXT_RIG: AtomicU32 = AtomicU32::new(0);
 const TIGHT_READ_NS: i64 = 5_000;
 const MAX_READ_RETRIES: usize = 100;
 
+/// Why a clock rig could not be started.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
+    /// The emulated hosts could not be made.
     #[error(transparent)]
     Hosts(#[from] NetNsError),
+    /// The client's clock model could not be opened.
     #[error(transparent)]
     Model(#[from] ShmError),
+    /// A clock thread could not be started.
     #[error("starting a clock thread: {0}")]
     Thread(#[from] std::io::Error),
 }
@@ -42,12 +46,14 @@ pub struct Reading {
     /// Fleet time minus the truth. The truth is the server's monotonic clock, which is this
     /// process's too: every namespace shares the kernel's clock.
     pub error_ns: i64,
+    /// The bound the fleet clock gave with the reading (ns).
     pub bound_ns: u64,
     /// Half the time the read took: the truth is known only to within this.
     pub read_uncertainty_ns: i64,
 }
 
 impl Reading {
+    /// Whether the error lies within the bound, allowing for the read's own uncertainty.
     pub fn inside_bound(&self) -> bool {
         self.error_ns.unsigned_abs() <= self.bound_ns + self.read_uncertainty_ns.unsigned_abs()
     }
@@ -63,6 +69,8 @@ fn join<T>(handle: Option<Handle<T>>) -> Result<T, String> {
         .map_err(|e| e.to_string())?
 }
 
+/// A running fleet clock deployment on emulated hosts: server, relay and a client, and a reader of
+/// the client's fleet clock.
 pub struct ClockRig {
     // Threads first: they stop before the namespaces they run in are deleted.
     stop: Arc<AtomicBool>,
@@ -117,14 +125,17 @@ impl ClockRig {
         })
     }
 
+    /// The emulated hosts.
     pub fn hosts(&self) -> &EmulatedHosts {
         &self.hosts
     }
 
+    /// The link emulator between client and server.
     pub fn relay(&self) -> &Relay {
         &self.relay
     }
 
+    /// The client's fleet clock, as an actor on its host reads it.
     pub fn clock(&self) -> &FleetClock {
         &self.clock
     }
