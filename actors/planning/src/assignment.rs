@@ -16,29 +16,49 @@ use thiserror::Error;
 /// A row-major cost matrix.
 #[derive(Clone, Copy, Debug)]
 pub struct Costs<'a> {
+    /// The costs, row after row.
     pub values: &'a [f64],
+    /// Rows (boats).
     pub rows: usize,
+    /// Columns (goals).
     pub cols: usize,
 }
 
 /// The chosen column of every row (`None` for rows left out when there are more rows than columns).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Assignment {
+    /// The chosen column of each row, by row.
     pub columns: Vec<Option<usize>>,
+    /// Sum of the chosen costs.
     pub total_cost: f64,
+    /// The largest chosen cost.
     pub max_cost: f64,
 }
 
+/// Why an assignment could not be made.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum AssignmentError {
+    /// The values do not fill a `rows` x `cols` matrix.
     #[error("a {rows} x {cols} matrix needs {} values, got {values}", rows * cols)]
     WrongSize {
+        /// Rows of the matrix.
         rows: usize,
+        /// Columns of the matrix.
         cols: usize,
+        /// Values given.
         values: usize,
     },
+    /// A cost is not a usable number.
     #[error("cost at row {row}, column {col} is {value}: costs must be finite numbers (or +inf for a forbidden pair in the bottleneck objective)")]
-    BadCost { row: usize, col: usize, value: f64 },
+    BadCost {
+        /// Its row.
+        row: usize,
+        /// Its column.
+        col: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// Too many forbidden (infinite) costs: no complete assignment exists.
     #[error("no complete assignment: too many forbidden (infinite) costs")]
     Infeasible,
 }

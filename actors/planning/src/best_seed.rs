@@ -24,6 +24,7 @@ use crate::plan::{Plan, PlanError, Planner};
 /// The best seed's plan and how close its height is to the eccentricity bound.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct BestSeed {
+    /// The plan of the chosen seed.
     pub plan: Plan,
     /// Eccentricity of the chosen seed (its plan's height is at least this).
     pub eccentricity: usize,

@@ -16,21 +16,27 @@ pub type SiteId = usize;
 /// (0 = first character of the line; a piece spans `col` and `col + 1`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Place {
+    /// Row of the piece (0 = the first row line).
     pub row: usize,
+    /// First of the two text columns it spans (0 = the line's first character).
     pub col: usize,
 }
 
 /// A neighbour of a site: another site or a fixed piece (index into [`Blueprint::fixed_pieces`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Cell {
+    /// A dock site.
     Site(SiteId),
+    /// A fixed piece, by index into [`Blueprint::fixed_pieces`].
     Fixed(usize),
 }
 
 /// Module footprint in metres: `length` along a row (east-west), `width` across rows.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModuleSize {
+    /// Along a row, east-west (m).
     pub length: f64,
+    /// Across rows, north-south (m).
     pub width: f64,
 }
 
@@ -57,42 +63,70 @@ impl Default for ModuleSize {
 /// western edge of column 0 and the southern edge of the last row).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Position {
+    /// East of the blueprint's western edge (m).
     pub x: f64,
+    /// North of the blueprint's southern edge (m).
     pub y: f64,
 }
 
 /// Why a blueprint was rejected. Lines and columns are 1-based positions in the text.
 #[derive(Debug, Error, PartialEq, Eq)]
 pub enum ParseError {
+    /// A byte that is not printable UTF-8 text.
     #[error(
         "line {line}, column {column}: not a text file (byte that is not printable UTF-8 text)"
     )]
-    NotText { line: usize, column: usize },
+    NotText {
+        /// Its line.
+        line: usize,
+        /// Its column.
+        column: usize,
+    },
+    /// A character that has no place in a row.
     #[error(
         "line {line}, column {column}: unexpected character {found:?} (a row holds only `[]`, `##`, space and `.`)"
     )]
     UnexpectedCharacter {
+        /// Its line.
         line: usize,
+        /// Its column.
         column: usize,
+        /// The character.
         found: char,
     },
+    /// A `[` or `]` that is not half of a module `[]`.
     #[error("line {line}, column {column}: `{found}` is not part of a whole module `[]`")]
     BrokenModule {
+        /// Its line.
         line: usize,
+        /// Its column.
         column: usize,
+        /// The character.
         found: char,
     },
+    /// A `#` that is not half of a fixed piece `##`.
     #[error("line {line}, column {column}: `#` is not part of a whole fixed piece `##`")]
-    BrokenFixed { line: usize, column: usize },
+    BrokenFixed {
+        /// Its line.
+        line: usize,
+        /// Its column.
+        column: usize,
+    },
+    /// The blueprint has no modules.
     #[error("the blueprint has no modules `[]`")]
     NoModules,
+    /// A module not connected to the first module: the structure is not one piece.
     #[error(
         "line {line}, column {column}: this module is not connected to the module at line {first_line}, column {first_column} (the structure must be one piece)"
     )]
     Disconnected {
+        /// The module's line.
         line: usize,
+        /// The module's column.
         column: usize,
+        /// The first module's line.
         first_line: usize,
+        /// The first module's column.
         first_column: usize,
     },
 }

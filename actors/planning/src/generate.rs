@@ -12,9 +12,13 @@ use crate::blueprint::Blueprint;
 /// of each of those rows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Basin {
+    /// The basin's first row.
     pub row: usize,
+    /// Its first cell in each of its rows.
     pub module: usize,
+    /// Rows it spans.
     pub rows: usize,
+    /// Cells it spans in each row.
     pub modules: usize,
 }
 

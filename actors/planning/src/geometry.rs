@@ -6,15 +6,19 @@ use thiserror::Error;
 /// A point or vector in metres.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Point {
+    /// East (m).
     pub x: f64,
+    /// North (m).
     pub y: f64,
 }
 
 impl Point {
+    /// The point (`x`, `y`).
     pub const fn new(x: f64, y: f64) -> Point {
         Point { x, y }
     }
 
+    /// Euclidean distance to `other` (m).
     pub fn distance(self, other: Point) -> f64 {
         (self.x - other.x).hypot(self.y - other.y)
     }
@@ -31,10 +35,13 @@ impl Point {
 /// Why a polygon was rejected.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum PolygonError {
+    /// A polygon of this many vertices, fewer than three.
     #[error("a polygon needs at least three vertices, got {0}")]
     TooFewVertices(usize),
+    /// The vertex of this index is not finite.
     #[error("polygon vertex {0} is not a finite number")]
     NotFinite(usize),
+    /// The vertices are not convex or enclose no area.
     #[error("the polygon is not convex or has no area")]
     NotConvex,
 }
@@ -94,6 +101,7 @@ impl ConvexPolygon {
         ])
     }
 
+    /// The vertices, counter-clockwise.
     pub fn vertices(&self) -> &[Point] {
         &self.vertices
     }

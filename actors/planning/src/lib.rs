@@ -11,6 +11,8 @@
 //!
 //! No I/O beyond parsing the text it is given; no runtime or transport dependencies.
 
+#![warn(missing_docs)]
+
 pub mod assignment;
 pub mod best_seed;
 pub mod blueprint;

@@ -28,10 +28,16 @@ use crate::rules::{Growth, Hopeless, Refusal, Topology};
 /// neighbours on both long sides because one side is all fixed pieces.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Plan {
+    /// The site filled first.
     pub seed: SiteId,
+    /// Precedences, `[parent, child]`: the child is filled only after the parent.
     pub edges: Vec<[SiteId; 2]>,
+    /// The sites by level: `levels[k]` holds those whose longest chain from the seed has k edges.
     pub levels: Vec<Vec<SiteId>>,
+    /// The number of levels minus one.
     pub height: usize,
+    /// The sites that may be filled with neighbours on both long sides, one side being all fixed
+    /// pieces.
     pub closing: Vec<SiteId>,
 }
 
@@ -53,22 +59,49 @@ impl Plan {
 /// Why there is no plan.
 #[derive(Clone, Debug, Error, PartialEq, Eq)]
 pub enum PlanError {
+    /// The seed is not a site of the blueprint.
     #[error("site {seed} does not exist: the blueprint has {sites} sites (0 to {})", sites.saturating_sub(1))]
-    UnknownSeed { seed: SiteId, sites: usize },
+    UnknownSeed {
+        /// The seed asked.
+        seed: SiteId,
+        /// Sites in the blueprint.
+        sites: usize,
+    },
+    /// A site can never be filled, whatever the seed.
     #[error("no valid plan exists for any seed because site {site} (line {line}, column {column}) {reason}")]
     Hopeless {
+        /// The site.
         site: SiteId,
+        /// Its line in the blueprint.
         line: usize,
+        /// Its column in the blueprint.
         column: usize,
+        /// Why it can never be filled.
         reason: HopelessReason,
     },
+    /// No valid plan exists from this seed.
     #[error("no valid plan exists for seed {seed} because {reason}")]
-    NoPlan { seed: SiteId, reason: DeadEnd },
+    NoPlan {
+        /// The seed.
+        seed: SiteId,
+        /// Why no order works from it.
+        reason: DeadEnd,
+    },
+    /// The disassembly search hit its limit before it found a plan.
     #[error("no plan found for seed {seed}: the disassembly search gave up after {states} structures (raise or remove the search limit)")]
-    GaveUp { seed: SiteId, states: usize },
+    GaveUp {
+        /// The seed.
+        seed: SiteId,
+        /// Structures searched.
+        states: usize,
+    },
+    /// No seed has a plan.
     #[error("{} for any seed; for example: {example}", if *.proven { "no valid plan exists" } else { "no plan found" })]
     NoSeed {
+        /// Whether that is proven (every seed tried and none can have one), not only that none was
+        /// found.
         proven: bool,
+        /// The error of one seed.
         example: Box<PlanError>,
     },
 }
@@ -76,7 +109,11 @@ pub enum PlanError {
 /// Why a site can never be filled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HopelessReason {
+    /// It lies in its row between fixed pieces: the last module between them would slot in end to
+    /// end.
     BetweenFixedInRow,
+    /// It has fixed pieces on both long sides and neither side is all fixed: it would slide in
+    /// between two rows.
     FixedOnBothSides,
 }
 
@@ -100,13 +137,19 @@ pub enum DeadEnd {
     /// The seed's row run holds fixed pieces the seed does not touch end to end.
     SeedApartFromFixedInRow,
     /// The seed alone already leaves a site with filled neighbours on both long sides.
-    SeedTraps { site: SiteId },
+    SeedTraps {
+        /// The site trapped.
+        site: SiteId,
+    },
     /// Exhaustive disassembly: taking the complete structure apart in reverse fill order never
     /// gets down to the seed. `remaining` sites are left at best, and none of them (but the
     /// seed) could have been filled last, for the reasons given.
     EveryOrderStops {
+        /// Sites left, at best.
         remaining: usize,
+        /// Sites in the blueprint.
         sites: usize,
+        /// The sites left that could not have been filled last, and why.
         stuck: Vec<(SiteId, StuckReason)>,
     },
 }
@@ -189,6 +232,7 @@ pub enum Method {
 }
 
 impl<'a> Planner<'a> {
+    /// A planner for `blueprint`, with unlimited search and the automatic method.
     pub fn new(blueprint: &'a Blueprint) -> Planner<'a> {
         let topology = Topology::new(blueprint);
         let hopeless = topology.hopeless_sites(blueprint).first().copied();
@@ -216,6 +260,7 @@ impl<'a> Planner<'a> {
         self
     }
 
+    /// The blueprint it plans for.
     pub fn blueprint(&self) -> &'a Blueprint {
         self.blueprint
     }

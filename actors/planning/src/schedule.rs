@@ -17,7 +17,9 @@ use crate::geometry::Point;
 /// A position at a time (seconds).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimedPoint {
+    /// The time (s).
     pub t: f64,
+    /// The position.
     pub point: Point,
 }
 
@@ -25,6 +27,7 @@ pub struct TimedPoint {
 /// point before the first time and at the last point after the last time.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Trajectory {
+    /// The waypoints, times increasing.
     pub waypoints: Vec<TimedPoint>,
 }
 
@@ -44,6 +47,7 @@ impl Trajectory {
         self.waypoints.get(1).map_or(0.0, |p| p.t)
     }
 
+    /// When the boat reaches its goal (the last waypoint's time, s).
     pub fn arrival(&self) -> f64 {
         self.waypoints.last().map_or(0.0, |p| p.t)
     }
@@ -60,16 +64,22 @@ pub struct ScheduleParams {
     pub delay_step: f64,
 }
 
+/// Why trajectories could not be scheduled.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ScheduleError {
+    /// The speed, safety distance or delay step is not positive and finite.
     #[error("speed, safety distance and delay step must be positive and finite")]
     BadParams,
+    /// The boat of this index has an empty path.
     #[error("boat {0} has an empty path")]
     EmptyPath(usize),
+    /// These two boats start closer than the safety distance.
     #[error("boats {0} and {1} start closer than the safety distance")]
     StartsTooClose(usize, usize),
+    /// The goals of these two boats are closer than the safety distance.
     #[error("the goals of boats {0} and {1} are closer than the safety distance")]
     GoalsTooClose(usize, usize),
+    /// These two boats block each other: each path passes the other's start or goal.
     #[error(
         "boats {0} and {1} block each other (each path passes the other's start or goal); no delay can separate them"
     )]

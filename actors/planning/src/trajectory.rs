@@ -37,36 +37,47 @@ impl Default for TrajectoryParams {
 /// One boat's part of the plan.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BoatTrajectory {
+    /// The boat, by index into the boats given.
     pub boat: usize,
     /// The goal it goes to; `None` if there were fewer goals than boats and it stays.
     pub goal: Option<usize>,
     /// Shortest path around the obstacles (corners of the inflated obstacles).
     pub path: Vec<Point>,
+    /// Length of the path (m).
     pub length: f64,
+    /// The timed trajectory along the path.
     pub trajectory: Trajectory,
 }
 
 /// Assigned, scheduled trajectories for every boat.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrajectoryPlan {
+    /// Every boat's part, by boat.
     pub boats: Vec<BoatTrajectory>,
     /// The longest path (what the assignment minimises).
     pub max_length: f64,
+    /// Sum of the squared path lengths (m^2).
     pub sum_of_squared_lengths: f64,
     /// When the last boat arrives, seconds.
     pub makespan: f64,
 }
 
+/// Why trajectories could not be planned.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum TrajectoryError {
+    /// The boat of this index is inside an inflated obstacle, at this point.
     #[error("boat {0} at ({x:.3}, {y:.3}) is inside an obstacle (inflated by the boat radius)", x = .1.x, y = .1.y)]
     BoatBlocked(usize, Point),
+    /// The goal of this index is inside an inflated obstacle, at this point.
     #[error("goal {0} at ({x:.3}, {y:.3}) is inside an obstacle (inflated by the boat radius)", x = .1.x, y = .1.y)]
     GoalBlocked(usize, Point),
+    /// The boat radius is not finite or is negative.
     #[error("boat radius must be finite and not negative")]
     BadRadius,
+    /// Boats could not be assigned to goals.
     #[error("assignment failed: {0}")]
     Assignment(#[from] AssignmentError),
+    /// The assigned paths could not be scheduled.
     #[error("schedule failed: {0}")]
     Schedule(#[from] ScheduleError),
 }

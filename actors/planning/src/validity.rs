@@ -16,32 +16,77 @@ use crate::rules::Topology;
 /// What is wrong with a plan.
 #[derive(Clone, Debug, Error, PartialEq, Eq)]
 pub enum Violation {
+    /// The plan names a site the blueprint does not have.
     #[error("the plan names site {site}, but the blueprint has {sites} sites")]
-    UnknownSite { site: SiteId, sites: usize },
+    UnknownSite {
+        /// The site named.
+        site: SiteId,
+        /// Sites in the blueprint.
+        sites: usize,
+    },
+    /// The edges have a cycle.
     #[error("the edges have a cycle through site {site}")]
-    Cycle { site: SiteId },
+    Cycle {
+        /// A site on the cycle.
+        site: SiteId,
+    },
+    /// A site is not reachable from the seed.
     #[error("site {site} is not reachable from the seed {seed}")]
-    NotRooted { site: SiteId, seed: SiteId },
+    NotRooted {
+        /// The site.
+        site: SiteId,
+        /// The seed.
+        seed: SiteId,
+    },
+    /// A site is listed at the wrong level.
     #[error("site {site} is listed at level {listed}, but its longest chain from the seed has {actual} edges")]
     WrongLevel {
+        /// The site.
         site: SiteId,
+        /// The level it is listed at.
         listed: usize,
+        /// The edges in its longest chain from the seed.
         actual: usize,
     },
+    /// The height does not match the levels.
     #[error("height {listed} does not match the {levels} levels")]
-    WrongHeight { listed: usize, levels: usize },
+    WrongHeight {
+        /// The height listed.
+        listed: usize,
+        /// Levels listed.
+        levels: usize,
+    },
+    /// Rule 1 (growth) fails: in some order the site is filled with no neighbour in the structure.
     #[error(
         "rule 1 (growth): in some order site {site} is filled with no neighbour in the structure"
     )]
-    NoGrowth { site: SiteId },
+    NoGrowth {
+        /// The site.
+        site: SiteId,
+    },
+    /// Rule 2 (no corridor) fails: in some order the site slides in between neighbours north and
+    /// south.
     #[error("rule 2 (no corridor): in some order site {site} slides in between neighbours north and south")]
-    Corridor { site: SiteId },
+    Corridor {
+        /// The site.
+        site: SiteId,
+    },
+    /// Rule 3 (no slot) fails: in some order the site is filled with both end neighbours in place.
     #[error(
         "rule 3 (no slot): in some order site {site} is filled with both end neighbours in place"
     )]
-    Slot { site: SiteId },
+    Slot {
+        /// The site.
+        site: SiteId,
+    },
+    /// The site's place on the closing list is wrong.
     #[error("site {site} {} closing list", if *.listed { "is wrongly on the" } else { "uses the closing exception but is missing from the" })]
-    Closing { site: SiteId, listed: bool },
+    Closing {
+        /// The site.
+        site: SiteId,
+        /// Whether it is on the list.
+        listed: bool,
+    },
 }
 
 /// Checks `plan` for `blueprint`: a DAG rooted at the seed, levels and height as defined, and
