@@ -21,8 +21,10 @@ use crate::world::GroundTruth;
 /// Side of the square fiducial on each module (m).
 pub const FIDUCIAL_SIDE_M: f64 = 0.145;
 
+/// One overhead camera: what it sees, where it is mounted, how often it captures and its clock.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CameraParams {
+    /// The camera's id.
     pub id: u32,
     /// The part of the world the camera sees.
     pub coverage: Rect,
@@ -30,6 +32,7 @@ pub struct CameraParams {
     pub calibration: Pose2,
     /// Where it really is relative to its calibration.
     pub calibration_error: Pose2,
+    /// Frames per second (Hz).
     pub rate_hz: f64,
     /// The camera host's clock minus pool time (s): frames are stamped in the host's time.
     pub clock_offset_s: f64,
@@ -40,11 +43,13 @@ pub struct CameraParams {
 pub struct CameraNoise {
     /// Standard deviation of each position coordinate (m): 1.4 cm per axis is about 2 cm in the plane.
     pub position_sigma_m: f64,
+    /// Standard deviation of the heading (rad).
     pub heading_sigma_rad: f64,
     /// Chance that a visible fiducial is missed in one frame.
     pub dropout_probability: f64,
     /// Chance that a detection is wild: off by up to `outlier_range_m` per axis, any heading.
     pub outlier_probability: f64,
+    /// How far off a wild detection may be, per axis (m).
     pub outlier_range_m: f64,
     /// Standard deviation of the time between frames around the nominal period (s).
     pub frame_jitter_s: f64,
@@ -66,8 +71,11 @@ impl Default for CameraNoise {
 /// A region in which no camera sees a fiducial for a while (the quadrotor's shadow).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Occlusion {
+    /// The world rectangle no camera sees into.
     pub region: Rect,
+    /// Pool time the occlusion begins (s).
     pub start_s: f64,
+    /// Pool time it ends (s).
     pub end_s: f64,
 }
 
@@ -76,7 +84,9 @@ pub struct Occlusion {
 /// alike and its consumers tell them apart by id.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum Fiducial {
+    /// A motile boat, by boat id.
     Boat(u32),
+    /// A passive module, by module id.
     Module(u32),
 }
 
@@ -104,6 +114,7 @@ impl Fiducial {
 /// One fiducial detected by one camera.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Detection {
+    /// The camera that made it.
     pub camera: u32,
     /// The fiducial's id (see [`Fiducial`]): a boat's id, or a passive module's.
     pub boat: u32,
@@ -116,23 +127,45 @@ pub struct Detection {
 /// Everything one camera detected in one image.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Frame {
+    /// The camera that made it.
     pub camera: u32,
+    /// Capture time in the camera host's clock (s).
     pub capture_time_s: f64,
+    /// Every fiducial detected.
     pub detections: Vec<Detection>,
 }
 
+/// Why a camera cannot be made.
 #[derive(Debug, Error, PartialEq)]
 pub enum CameraError {
+    /// The frame rate is not finite and positive.
     #[error("camera {camera}: rate {rate} Hz must be finite and positive")]
-    BadRate { camera: u32, rate: f64 },
+    BadRate {
+        /// The camera.
+        camera: u32,
+        /// Its rate (Hz).
+        rate: f64,
+    },
+    /// The coverage rectangle is empty or not finite.
     #[error("camera {camera}: coverage rectangle is empty or not finite")]
-    BadCoverage { camera: u32 },
+    BadCoverage {
+        /// The camera.
+        camera: u32,
+    },
+    /// The calibration, its error or the clock offset is not finite.
     #[error("camera {camera}: calibration, error or clock offset is not finite")]
-    NonFinite { camera: u32 },
+    NonFinite {
+        /// The camera.
+        camera: u32,
+    },
+    /// A noise parameter is out of its range.
     #[error("camera noise parameter {name} is {value}: {expected}")]
     BadNoise {
+        /// The parameter at fault.
         name: &'static str,
+        /// Its value.
         value: f64,
+        /// The range it must lie in.
         expected: &'static str,
     },
 }
@@ -181,6 +214,8 @@ pub struct Camera {
 }
 
 impl Camera {
+    /// A camera with `params`, `noise` and `occlusions`, its noise drawn from `seed`; fails on
+    /// parameters out of range.
     pub fn new(
         params: CameraParams,
         noise: CameraNoise,
@@ -216,6 +251,7 @@ impl Camera {
         })
     }
 
+    /// The camera's parameters.
     pub fn params(&self) -> &CameraParams {
         &self.params
     }

@@ -16,6 +16,7 @@ use thiserror::Error;
 use crate::geometry::{Pose2, Wrench2};
 use crate::noise::{standard_normal, stream, streams};
 
+/// Wind gusts: an Ornstein-Uhlenbeck force uniform over the pool.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GustParams {
     /// Mean gust force on one hull (N, world frame).
@@ -26,23 +27,29 @@ pub struct GustParams {
     pub correlation_s: f64,
 }
 
+/// Waves: a travelling sinusoid of force and a yaw moment that turns a hull broadside.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WaveParams {
     /// Peak wave force on one hull (N).
     pub force_amplitude_n: f64,
     /// Peak wave yaw moment on a hull at 45 degrees to the waves (N m).
     pub moment_amplitude_n_m: f64,
+    /// Wave period (s).
     pub period_s: f64,
+    /// Wavelength (m).
     pub wavelength_m: f64,
     /// Direction the waves travel (rad).
     pub direction_rad: f64,
 }
 
+/// The pool's disturbances: current, gusts and waves.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DisturbanceParams {
     /// Water velocity (m/s, world frame).
     pub current_m_s: [f64; 2],
+    /// The wind gusts.
     pub gusts: GustParams,
+    /// The waves.
     pub waves: WaveParams,
 }
 
@@ -86,6 +93,7 @@ impl DisturbanceParams {
         }
     }
 
+    /// Checks that every parameter is finite and that those that must be are positive.
     pub fn validate(&self) -> Result<(), DisturbanceError> {
         let finite = self
             .current_m_s
@@ -118,12 +126,20 @@ impl DisturbanceParams {
     }
 }
 
+/// Why disturbance parameters were rejected.
 #[derive(Debug, Error, PartialEq)]
 pub enum DisturbanceError {
+    /// A parameter is not finite.
     #[error("a disturbance parameter is not finite")]
     NonFinite,
+    /// A parameter that must be positive is not.
     #[error("disturbance parameter {name} is {value}, it must be positive")]
-    NotPositive { name: &'static str, value: f64 },
+    NotPositive {
+        /// The parameter at fault.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
 }
 
 /// The disturbances' state: the gust vector, the wave phase and the time.
@@ -137,6 +153,8 @@ pub struct Disturbances {
 }
 
 impl Disturbances {
+    /// The disturbances of `params` at time 0, their gusts and wave phase drawn from `seed`; fails
+    /// if `params` is not valid.
     pub fn new(params: DisturbanceParams, seed: u64) -> Result<Self, DisturbanceError> {
         params.validate()?;
         let mut gust_rng = stream(seed, streams::GUSTS);
@@ -158,6 +176,7 @@ impl Disturbances {
         })
     }
 
+    /// The parameters they run with.
     pub fn params(&self) -> &DisturbanceParams {
         &self.params
     }

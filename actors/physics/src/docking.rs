@@ -36,13 +36,19 @@ use crate::hull::HullParams;
 pub struct DockingParams {
     /// Hull footprint the connectors sit on.
     pub hull_length_m: f64,
+    /// Width of that footprint, across the long sides (m).
     pub hull_width_m: f64,
     /// Distance of each connector from the hull centre along the long side.
     pub connector_offset_m: f64,
+    /// Radius of the sector a hook sweeps (m).
     pub hook_reach_m: f64,
+    /// Angle a hook sweeps out from the edge, in (0, pi] (rad).
     pub hook_sweep_rad: f64,
+    /// Half the width of a loop (m).
     pub loop_half_width_m: f64,
+    /// How far a loop reaches beyond the south edge (m).
     pub loop_reach_m: f64,
+    /// How far inside the south edge a loop starts, in the bumper slot (m).
     pub loop_inset_m: f64,
     /// Largest relative heading at which a hook still catches a loop.
     pub max_relative_heading_rad: f64,
@@ -50,6 +56,7 @@ pub struct DockingParams {
     pub strike_allowance_m: f64,
     /// Gap and heading within which two hulls count as aligned at zero distance.
     pub zero_distance_gap_m: f64,
+    /// Heading difference within which two hulls count as aligned at zero distance (rad).
     pub zero_distance_heading_rad: f64,
     /// Repulsion per metre of a struck hook's overlap.
     pub strike_stiffness_n_m: f64,
@@ -61,14 +68,18 @@ pub struct DockingParams {
     pub closing_time_s: f64,
     /// Stiffness of the rope alone (winch extended or closing) and at full tension.
     pub rope_stiffness_n_m: f64,
+    /// Stiffness of a connection at full tension (N/m).
     pub max_stiffness_n_m: f64,
+    /// Damping of a connection (N s/m).
     pub damping_n_s_m: f64,
     /// Yaw stiffness of the bumpers at full tension, and its damping.
     pub max_yaw_stiffness_n_m_rad: f64,
+    /// Yaw damping of a connection (N m s/rad).
     pub yaw_damping_n_m_s: f64,
 }
 
 impl DockingParams {
+    /// The connectors of the paper's module, laid out on `hull`'s footprint.
     pub fn for_hull(hull: &HullParams) -> Self {
         Self {
             hull_length_m: hull.length_m,
@@ -102,12 +113,21 @@ impl Default for DockingParams {
     }
 }
 
+/// Why docking parameters were rejected.
 #[derive(Debug, Error, PartialEq)]
 pub enum DockingError {
+    /// A parameter is not finite and positive.
     #[error("docking parameter {name} is {value}, it must be finite and positive")]
-    NotPositive { name: &'static str, value: f64 },
+    NotPositive {
+        /// The parameter at fault.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The hook sweep is outside (0, pi] (rad).
     #[error("hook sweep {0} rad must lie in (0, pi] so the swept area is convex")]
     BadSweep(f64),
+    /// A connector's shape has no area.
     #[error("connector shape is degenerate: {0}")]
     Shape(#[from] PolygonError),
 }
@@ -115,8 +135,10 @@ pub enum DockingError {
 /// Hook connector state (paper IV-B).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum HookState {
+    /// Lying along the edge: catches nothing.
     #[default]
     Retracted,
+    /// Swept out: catches a loop in its area of acceptance, and strikes a hull too close.
     Swept,
     /// Swept but folded back by a neighbour at zero distance; it still catches a loop there.
     CompliantRetraction,
@@ -134,44 +156,60 @@ pub enum WinchState {
     Tensioned,
 }
 
+/// What a hook is told to do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum HookCommand {
+    /// Lie along the edge.
     #[default]
     Retract,
+    /// Sweep out.
     Sweep,
 }
 
+/// What a loop's winch is told to do.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub enum WinchCommand {
+    /// Arms out, rope paid out, so the loop can be caught (releases a caught one).
     #[default]
     Extend,
     /// Close and hold `tension`, a fraction of the winch's maximum in [0, 1].
-    Close { tension: f64 },
+    Close {
+        /// The tension fraction, in [0, 1].
+        tension: f64,
+    },
 }
 
 /// Commands for both hooks and both winches of one module.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct MechanismCommand {
+    /// The two hooks, at x = -offset then +offset along the long axis.
     pub hooks: [HookCommand; 2],
+    /// The two winches, at x = -offset then +offset along the long axis.
     pub winches: [WinchCommand; 2],
 }
 
 /// One winch: its state, the rope it has paid out and its tension fraction.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Winch {
+    /// Extended, closing or tensioned.
     pub state: WinchState,
+    /// Rope paid out between the dock points (m).
     pub rope_m: f64,
+    /// Tension, a fraction of the winch's maximum in [0, 1].
     pub tension: f64,
 }
 
 /// The state of one module's connectors.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Mechanism {
+    /// The two hooks, at x = -offset then +offset along the long axis.
     pub hooks: [HookState; 2],
+    /// The two winches, at x = -offset then +offset along the long axis.
     pub winches: [Winch; 2],
 }
 
 impl Mechanism {
+    /// Hooks retracted, winches extended with their rope paid out.
     pub fn new(params: &DockingParams) -> Self {
         let winch = Winch {
             state: WinchState::Extended,
@@ -184,10 +222,12 @@ impl Mechanism {
         }
     }
 
+    /// Whether hook `hook` is out (swept or compliantly retracted) and can catch a loop.
     pub fn hook_ready(&self, hook: usize) -> bool {
         self.hooks[hook] != HookState::Retracted
     }
 
+    /// Whether loop `loop_index` is held out and can be caught.
     pub fn loop_catchable(&self, loop_index: usize) -> bool {
         self.winches[loop_index].state == WinchState::Extended
     }
@@ -249,13 +289,16 @@ pub enum HookDrive {
 /// What a swept hook does to a hull near it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum HookContact {
+    /// The hook does not touch the hull.
     Clear,
     /// Aligned at zero distance: the hook folds back compliantly.
     Compliant,
     /// The hook strikes the hull: overlap beyond the allowance, along `normal` (male frame,
     /// pointing from the hook towards the other hull).
     Strike {
+        /// Direction of the strike (unit vector).
         normal: Vector2<f64>,
+        /// Overlap beyond the allowance (m).
         depth: f64,
     },
 }
@@ -270,6 +313,7 @@ pub struct DockingModel {
 }
 
 impl DockingModel {
+    /// The connector shapes of `params`; fails on a parameter out of range or a degenerate shape.
     pub fn new(params: DockingParams) -> Result<Self, DockingError> {
         for (name, value) in [
             ("hull_length_m", params.hull_length_m),
@@ -331,6 +375,7 @@ impl DockingModel {
         }
     }
 
+    /// The parameters the shapes come from.
     pub fn params(&self) -> &DockingParams {
         &self.params
     }

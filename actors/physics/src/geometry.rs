@@ -19,20 +19,26 @@ pub fn wrap_angle(angle: f64) -> f64 {
 /// A planar pose: position in metres, heading in radians counter-clockwise from the x axis.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Pose2 {
+    /// Position along x (m).
     pub x: f64,
+    /// Position along y (m).
     pub y: f64,
+    /// Heading, counter-clockwise from the x axis (rad).
     pub heading: f64,
 }
 
 impl Pose2 {
+    /// The pose at (`x`, `y`) with `heading`.
     pub const fn new(x: f64, y: f64, heading: f64) -> Self {
         Self { x, y, heading }
     }
 
+    /// The position as a vector (m).
     pub fn position(&self) -> Vector2<f64> {
         Vector2::new(self.x, self.y)
     }
 
+    /// Whether every component is finite.
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.heading.is_finite()
     }
@@ -65,6 +71,7 @@ impl Pose2 {
         Pose2::new(p.x, p.y, wrap_angle(self.heading + other.heading))
     }
 
+    /// The pose that undoes this one: `self.compose(&self.inverse())` is the identity.
     pub fn inverse(&self) -> Pose2 {
         let p = self.unrotate(-self.position());
         Pose2::new(p.x, p.y, wrap_angle(-self.heading))
@@ -79,20 +86,26 @@ impl Pose2 {
 /// A planar velocity: linear (m/s) and yaw rate (rad/s); the frame (world or body) is named where used.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Twist2 {
+    /// Velocity along x (m/s).
     pub x: f64,
+    /// Velocity along y (m/s).
     pub y: f64,
+    /// Yaw rate, counter-clockwise (rad/s).
     pub yaw: f64,
 }
 
 impl Twist2 {
+    /// The twist (`x`, `y`, `yaw`).
     pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
         Self { x, y, yaw }
     }
 
+    /// The linear velocity as a vector (m/s).
     pub fn linear(&self) -> Vector2<f64> {
         Vector2::new(self.x, self.y)
     }
 
+    /// Whether every component is finite.
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.yaw.is_finite()
     }
@@ -101,20 +114,26 @@ impl Twist2 {
 /// A planar wrench: force (N) and yaw moment (N m); the frame is named where used.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Wrench2 {
+    /// Force along x (N).
     pub x: f64,
+    /// Force along y (N).
     pub y: f64,
+    /// Yaw moment, counter-clockwise (N m).
     pub yaw: f64,
 }
 
 impl Wrench2 {
+    /// The wrench (`x`, `y`, `yaw`).
     pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
         Self { x, y, yaw }
     }
 
+    /// The force as a vector (N).
     pub fn force(&self) -> Vector2<f64> {
         Vector2::new(self.x, self.y)
     }
 
+    /// Whether every component is finite.
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.yaw.is_finite()
     }
@@ -146,9 +165,13 @@ pub fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
 /// An axis-aligned rectangle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Rect {
+    /// West edge (m).
     pub min_x: f64,
+    /// South edge (m).
     pub min_y: f64,
+    /// East edge (m).
     pub max_x: f64,
+    /// North edge (m).
     pub max_y: f64,
 }
 
@@ -163,10 +186,12 @@ impl Rect {
         }
     }
 
+    /// Whether (`x`, `y`) lies inside or on the edge.
     pub fn contains(&self, x: f64, y: f64) -> bool {
         x >= self.min_x && x <= self.max_x && y >= self.min_y && y <= self.max_y
     }
 
+    /// Whether the two rectangles share a point, edges included.
     pub fn overlaps(&self, other: &Rect) -> bool {
         self.min_x <= other.max_x
             && other.min_x <= self.max_x
@@ -174,6 +199,7 @@ impl Rect {
             && other.min_y <= self.max_y
     }
 
+    /// Whether the edges are finite and the rectangle has an area.
     pub fn is_valid(&self) -> bool {
         [self.min_x, self.min_y, self.max_x, self.max_y]
             .iter()
@@ -200,10 +226,13 @@ impl Rect {
     }
 }
 
+/// Why points do not make a convex polygon.
 #[derive(Debug, Error, PartialEq)]
 pub enum PolygonError {
+    /// A vertex is not finite.
     #[error("polygon has a non-finite vertex")]
     NonFinite,
+    /// The polygon has no area: this many points, fewer than three or all on one line.
     #[error("polygon has no area: its {0} points are fewer than three or all on one line")]
     Degenerate(usize),
 }
@@ -217,7 +246,9 @@ pub struct ConvexPolygon {
 /// How deep two convex shapes overlap, and along which unit normal (pointing from the first to the second).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Penetration {
+    /// Unit normal of the overlap, from the first shape to the second.
     pub normal: Vector2<f64>,
+    /// How deep the shapes overlap along the normal (m).
     pub depth: f64,
 }
 
@@ -245,6 +276,7 @@ impl ConvexPolygon {
         ])
     }
 
+    /// The vertices, counter-clockwise.
     pub fn vertices(&self) -> &[Vector2<f64>] {
         &self.vertices
     }
@@ -290,10 +322,12 @@ impl ConvexPolygon {
         })
     }
 
+    /// The mean of the vertices (see [`centroid`]).
     pub fn centroid(&self) -> Vector2<f64> {
         centroid(&self.vertices)
     }
 
+    /// The axis-aligned bounding box.
     pub fn bounds(&self) -> Rect {
         Rect::bounding(&self.vertices, 0.0)
     }

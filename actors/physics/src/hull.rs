@@ -31,8 +31,11 @@ use crate::geometry::{wrap_angle, ConvexPolygon, Pose2, Twist2, Wrench2};
 /// 0.14 m/s, and the hull turns at up to about 0.8 rad/s.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HullParams {
+    /// Length along the long axis (m).
     pub length_m: f64,
+    /// Width across the long axis (m).
     pub width_m: f64,
+    /// Mass (kg).
     pub mass_kg: f64,
     /// Rigid-body yaw inertia about the centre.
     pub yaw_inertia_kg_m2: f64,
@@ -66,17 +69,35 @@ impl Default for HullParams {
     }
 }
 
+/// Why hull parameters were rejected.
 #[derive(Debug, Error, PartialEq)]
 pub enum HullParamsError {
+    /// A parameter is not finite and positive.
     #[error("hull parameter {name} is {value}, it must be finite and positive")]
-    NotPositive { name: &'static str, value: f64 },
+    NotPositive {
+        /// The parameter at fault.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// An added-mass or drag coefficient is not finite or is negative.
     #[error("hull parameter {name} is {value}, it must be finite and not negative")]
-    Negative { name: &'static str, value: f64 },
+    Negative {
+        /// The parameter at fault.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The corner chamfer is not finite, is negative or is not under half the width.
     #[error("hull corner chamfer {value} m must be finite, not negative and under half the hull's width")]
-    Chamfer { value: f64 },
+    Chamfer {
+        /// The chamfer given (m).
+        value: f64,
+    },
 }
 
 impl HullParams {
+    /// Checks that every parameter is finite and in range.
     pub fn validate(&self) -> Result<(), HullParamsError> {
         for (name, value) in [
             ("length_m", self.length_m),
@@ -175,12 +196,14 @@ impl HullParams {
 /// A hull's state: world pose and body-frame velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct HullState {
+    /// The world pose.
     pub pose: Pose2,
     /// Surge, sway (m/s) and yaw rate (rad/s) in the body frame.
     pub velocity: Twist2,
 }
 
 impl HullState {
+    /// At `pose`, not moving.
     pub fn at_rest(pose: Pose2) -> Self {
         Self {
             pose,

@@ -4,6 +4,8 @@
 //!
 //! No processes, no I/O: the pool, boat and camera actors wrap these types.
 
+#![warn(missing_docs)]
+
 mod broad_phase;
 pub mod camera;
 pub mod disturbance;

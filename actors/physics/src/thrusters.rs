@@ -25,23 +25,31 @@ pub struct Jet {
     pub direction_rad: f64,
 }
 
+/// Why a jet layout was rejected.
 #[derive(Debug, Error, PartialEq)]
 pub enum LayoutError {
+    /// The force limit is not finite and positive (N).
     #[error("jet force limit {0} N must be finite and positive")]
     BadForceLimit(f64),
+    /// The jet of this index has a position or direction that is not finite.
     #[error("jet {0} has a non-finite position or direction")]
     NonFiniteJet(usize),
+    /// The jets cannot produce every planar wrench: the allocation matrix has rank below 3.
     #[error(
         "these jets cannot produce every planar wrench (the allocation matrix has rank below 3)"
     )]
     NotHolonomic,
 }
 
+/// A wrench handed to the allocation has a component that is not finite.
 #[derive(Debug, Error, PartialEq)]
 #[error("desired wrench ({x}, {y}, {yaw}) has a non-finite component")]
 pub struct NonFiniteWrench {
+    /// Its surge force (N).
     pub x: f64,
+    /// Its sway force (N).
     pub y: f64,
+    /// Its yaw moment (N m).
     pub yaw: f64,
 }
 
@@ -82,6 +90,8 @@ impl Default for ThrusterLayout {
 }
 
 impl ThrusterLayout {
+    /// The layout of `jets`, each limited to `force_limit_n` (N); fails on a bad limit, a
+    /// non-finite jet or jets that cannot produce every wrench.
     pub fn new(jets: [Jet; 4], force_limit_n: f64) -> Result<Self, LayoutError> {
         Self::build(jets, force_limit_n)
     }
@@ -124,10 +134,12 @@ impl ThrusterLayout {
         })
     }
 
+    /// The four jets.
     pub fn jets(&self) -> &[Jet; 4] {
         &self.jets
     }
 
+    /// Each jet's force limit (N).
     pub fn force_limit_n(&self) -> f64 {
         self.force_limit_n
     }

@@ -31,7 +31,9 @@ use crate::thrusters::ThrusterLayout;
 /// A body in the pool.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum BodyId {
+    /// A motile boat, by boat id.
     Boat(u32),
+    /// A land-anchored piece, by the order it was added in.
     Anchored(u32),
     /// A passive module, created by `World::recycle`.
     Module(u32),
@@ -52,6 +54,7 @@ impl BodyId {
 pub struct BoatCommand {
     /// Force of each jet (N), in `ThrusterLayout` order; clamped to the jets' limit.
     pub thrust_n: [f64; 4],
+    /// What the hooks and winches are told.
     pub mechanism: MechanismCommand,
 }
 
@@ -72,39 +75,76 @@ impl BoatCommand {
 pub enum WorldEvent {
     /// Hook `hook` of `male` caught loop `loop_index` of `female`.
     Captured {
+        /// The body whose hook caught.
         male: BodyId,
+        /// The body whose loop was caught.
         female: BodyId,
+        /// Which of the male's two hooks.
         hook: u8,
+        /// Which of the female's two loops.
         loop_index: u8,
     },
     /// The caught loop's winch reached its tension: the two are docked.
-    Docked { male: BodyId, female: BodyId },
+    Docked {
+        /// The body whose hook holds the loop.
+        male: BodyId,
+        /// The body whose loop is held.
+        female: BodyId,
+    },
     /// The hook let go.
-    Released { male: BodyId, female: BodyId },
+    Released {
+        /// The body whose hook let go.
+        male: BodyId,
+        /// The body whose loop it held.
+        female: BodyId,
+    },
     /// A swept hook started striking another hull, pushing the two apart.
-    HookStruck { male: BodyId, struck: BodyId },
+    HookStruck {
+        /// The body whose hook struck.
+        male: BodyId,
+        /// The hull it struck.
+        struck: BodyId,
+    },
     /// Two hulls not joined by a connection started touching, `a < b`.
     ContactBegan {
+        /// One hull.
         a: BodyId,
+        /// The other hull.
         b: BodyId,
         /// How fast the hulls approached along the contact normal, at the contact point, in the
         /// substep they first overlapped (>= 0).
         closing_speed_m_s: f64,
     },
     /// A boat started touching the pool wall.
-    WallContact { boat: u32 },
+    WallContact {
+        /// The boat.
+        boat: u32,
+    },
     /// A boat started touching a fixed obstacle.
-    ObstacleContact { boat: u32, obstacle: u32 },
+    ObstacleContact {
+        /// The boat.
+        boat: u32,
+        /// The obstacle, by index.
+        obstacle: u32,
+    },
     /// `World::recycle` replaced boat `boat` by passive module `module`; reported with the next
     /// step's events.
-    Recycled { boat: u32, module: u32 },
+    Recycled {
+        /// The boat recycled.
+        boat: u32,
+        /// The passive module that took its place.
+        module: u32,
+    },
 }
 
 /// Ground truth of one boat: for the cameras only.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GroundTruth {
+    /// The boat.
     pub boat: u32,
+    /// Pool time of the truth (s).
     pub time_s: f64,
+    /// The hull's world pose.
     pub pose: Pose2,
     /// World-frame velocity.
     pub velocity: Twist2,
@@ -113,7 +153,9 @@ pub struct GroundTruth {
 /// Penalty contact between hulls, walls and obstacles.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ContactParams {
+    /// Stiffness of the penalty spring per metre of overlap (N/m).
     pub stiffness_n_m: f64,
+    /// Damping of the penalty spring (N s/m).
     pub damping_n_s_m: f64,
 }
 
@@ -127,17 +169,25 @@ impl Default for ContactParams {
     }
 }
 
+/// Everything the pool is made with: walls, substep, hull, jets, connectors, disturbances, contact
+/// and seed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorldConfig {
     /// The pool walls.
     pub pool: Rect,
     /// Largest integration substep (s).
     pub step_s: f64,
+    /// Every hull's parameters (boats, anchored pieces and modules alike).
     pub hull: HullParams,
+    /// Every boat's jets.
     pub thrusters: ThrusterLayout,
+    /// The connectors' geometry and stiffness.
     pub docking: DockingParams,
+    /// Current, gusts and waves.
     pub disturbances: DisturbanceParams,
+    /// Contact between hulls, walls and obstacles.
     pub contact: ContactParams,
+    /// Seed of the disturbances' random streams (gusts, wave phase).
     pub seed: u64,
 }
 
@@ -159,67 +209,130 @@ impl Default for WorldConfig {
     }
 }
 
+/// Why a world cannot be made.
 #[derive(Debug, Error, PartialEq)]
 pub enum WorldError {
+    /// The pool rectangle is empty or not finite.
     #[error("pool rectangle is empty or not finite")]
     BadPool,
+    /// The integration substep is not finite and positive (s).
     #[error("integration step {0} s must be finite and positive")]
     BadStep(f64),
+    /// A contact parameter is not finite or is negative.
     #[error("contact parameters must be finite and not negative")]
     BadContact,
+    /// The hull parameters are not valid.
     #[error(transparent)]
     Hull(#[from] HullParamsError),
+    /// The docking parameters are not valid.
     #[error(transparent)]
     Docking(#[from] DockingError),
+    /// The disturbance parameters are not valid.
     #[error(transparent)]
     Disturbance(#[from] DisturbanceError),
 }
 
+/// Why a body cannot be placed.
 #[derive(Debug, Error, PartialEq)]
 pub enum PlaceError {
+    /// The pose is not finite.
     #[error("pose {0:?} is not finite")]
     NonFinite(Pose2),
+    /// The pose lies outside the pool.
     #[error("pose ({x}, {y}) lies outside the pool")]
-    OutsidePool { x: f64, y: f64 },
+    OutsidePool {
+        /// Its x (m).
+        x: f64,
+        /// Its y (m).
+        y: f64,
+    },
+    /// The world already holds this many bodies of the kind.
     #[error("the world already holds {0} bodies of this kind")]
     TooMany(usize),
 }
 
+/// Why a boat cannot be recycled.
 #[derive(Debug, Error, PartialEq)]
 pub enum RecycleError {
+    /// There is no boat of this id.
     #[error("there is no boat {0} to recycle")]
     UnknownBoat(u32),
+    /// The boat's new pose is not finite.
     #[error("recycled boat's new pose {0:?} is not finite")]
     NonFinite(Pose2),
+    /// The boat's hull at its new pose would not lie wholly inside the pool.
     #[error("recycled boat's hull at ({x}, {y}) would not lie wholly inside the pool")]
-    OutsidePool { x: f64, y: f64 },
+    OutsidePool {
+        /// The new pose's x (m).
+        x: f64,
+        /// Its y (m).
+        y: f64,
+    },
     /// `body` is the boat itself when `to` overlaps its current place, where the module goes.
     #[error("recycled boat's hull at ({x}, {y}) would overlap {body:?}")]
-    OverlapsBody { x: f64, y: f64, body: BodyId },
+    OverlapsBody {
+        /// The new pose's x (m).
+        x: f64,
+        /// Its y (m).
+        y: f64,
+        /// The body it would overlap.
+        body: BodyId,
+    },
+    /// The boat's hull at its new pose would overlap an obstacle.
     #[error("recycled boat's hull at ({x}, {y}) would overlap obstacle {obstacle}")]
-    OverlapsObstacle { x: f64, y: f64, obstacle: u32 },
+    OverlapsObstacle {
+        /// The new pose's x (m).
+        x: f64,
+        /// Its y (m).
+        y: f64,
+        /// The obstacle, by index.
+        obstacle: u32,
+    },
+    /// The world already holds this many modules.
     #[error("the world already holds {0} modules")]
     TooMany(usize),
 }
 
+/// Why a step was refused.
 #[derive(Debug, Error, PartialEq)]
 pub enum StepError {
+    /// The step is not finite and positive (s).
     #[error("step {0} s must be finite and positive")]
     BadDuration(f64),
+    /// There is not one command per boat.
     #[error("{got} commands for {expected} boats")]
-    CommandCount { expected: usize, got: usize },
+    CommandCount {
+        /// Boats in the world.
+        expected: usize,
+        /// Commands given.
+        got: usize,
+    },
+    /// A boat's jet force is not finite.
     #[error("boat {boat} commanded a non-finite thrust")]
-    NonFiniteThrust { boat: u32 },
+    NonFiniteThrust {
+        /// The boat.
+        boat: u32,
+    },
+    /// A boat's winch tension lies outside [0, 1].
     #[error("boat {boat} commanded winch tension {tension}, it must lie in [0, 1]")]
-    BadTension { boat: u32, tension: f64 },
+    BadTension {
+        /// The boat.
+        boat: u32,
+        /// The tension.
+        tension: f64,
+    },
 }
 
 /// A hook holding a loop.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Connection {
+    /// The body whose hook holds.
     pub male: BodyId,
+    /// The body whose loop is held.
     pub female: BodyId,
+    /// Which of the male's two hooks.
     pub hook: u8,
+    /// Which of the female's two loops.
     pub loop_index: u8,
     /// Whether `Docked` was reported for it.
     pub docked: bool,
@@ -310,6 +423,7 @@ fn connector_margin(params: &DockingParams) -> f64 {
 }
 
 impl World {
+    /// An empty pool of `config`; fails if a parameter of it is not valid.
     pub fn new(config: WorldConfig) -> Result<Self, WorldError> {
         if !config.pool.is_valid() {
             return Err(WorldError::BadPool);
@@ -401,27 +515,33 @@ impl World {
         u32::try_from(self.obstacles.len() - 1).unwrap_or(u32::MAX)
     }
 
+    /// What the world was made with.
     pub fn config(&self) -> &WorldConfig {
         &self.config
     }
 
+    /// The connector shapes.
     pub fn docking(&self) -> &DockingModel {
         &self.docking
     }
 
+    /// Pool time (s).
     pub fn time_s(&self) -> f64 {
         self.time_s
     }
 
+    /// Boats in the pool.
     pub fn boat_count(&self) -> usize {
         self.index.boats.len()
     }
 
+    /// Boat `boat`'s hull state, if there is such a boat.
     pub fn boat(&self, boat: u32) -> Option<&HullState> {
         let index = self.index.of(BodyId::Boat(boat))?;
         Some(&self.bodies[index].state)
     }
 
+    /// `body`'s connectors, if there is such a body.
     pub fn mechanism(&self, body: BodyId) -> Option<&Mechanism> {
         let index = self.index.of(body)?;
         Some(&self.bodies[index].mechanism)
@@ -530,6 +650,7 @@ impl World {
         Ok(())
     }
 
+    /// Every hook holding a loop now.
     pub fn connections(&self) -> &[Connection] {
         &self.connections
     }

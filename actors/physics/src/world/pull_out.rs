@@ -9,8 +9,17 @@ use crate::geometry::Pose2;
 /// Why nothing was pulled out.
 #[derive(Debug, Error, PartialEq)]
 pub enum PullError {
+    /// No boat or passive module floats within reach.
     #[error("no boat or passive module floats within {reach_m} m of ({x}, {y})")]
-    NothingThere { x: f64, y: f64, reach_m: f64 },
+    NothingThere {
+        /// The x asked (m).
+        x: f64,
+        /// The y asked (m).
+        y: f64,
+        /// The reach (m).
+        reach_m: f64,
+    },
+    /// A pulled-out boat's new pose is not finite or lies outside the pool.
     #[error("a pulled-out boat's new pose {0:?} is not finite or outside the pool")]
     BadPlace(Pose2),
 }
