@@ -217,6 +217,8 @@ fn a_planted_symlink_for_an_actor_log_is_refused_and_its_target_untouched() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The part about a directory that is not ours needs root (to give a directory to another
+/// user): without root the test fails, saying so, rather than passing without it.
 #[test]
 fn a_run_directory_others_may_write_or_that_is_a_link_or_not_ours_is_refused() {
     let base = scratch("rundir");
@@ -232,15 +234,17 @@ fn a_run_directory_others_may_write_or_that_is_a_link_or_not_ours_is_refused() {
     std::os::unix::fs::symlink(&real, &link).expect("link");
     refused(&flotilla(&["up", &manifest], &link), "symbolic link");
     // SAFETY: geteuid has no preconditions.
-    if unsafe { libc::geteuid() } == 0 {
-        let theirs = base.join("theirs");
-        std::fs::create_dir(&theirs).expect("dir");
-        std::os::unix::fs::chown(&theirs, Some(4242), Some(4242)).expect("chown");
-        refused(
-            &flotilla(&["up", &manifest], &theirs),
-            "belongs to uid 4242",
-        );
+    if unsafe { libc::geteuid() } != 0 {
+        let _ = std::fs::remove_dir_all(&base);
+        panic!("needs root: chown of a run directory to another user (run the tests as root, as CI does)");
     }
+    let theirs = base.join("theirs");
+    std::fs::create_dir(&theirs).expect("dir");
+    std::os::unix::fs::chown(&theirs, Some(4242), Some(4242)).expect("chown");
+    refused(
+        &flotilla(&["up", &manifest], &theirs),
+        "belongs to uid 4242",
+    );
     let _ = std::fs::remove_dir_all(&base);
 }
 

@@ -1,6 +1,6 @@
 //! Fleet clock accuracy over real UDP between network namespaces, through the link emulator, with
 //! the client's local clock skewed by +37 ms and 40 ppm so that the truth is known. The tests that
-//! need namespaces skip (saying so) when not run as root.
+//! need namespaces fail, saying they need root, when not run as root (CI runs as root).
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
@@ -31,12 +31,13 @@ impl Drop for Prefix {
     }
 }
 
-fn rig(test: &str, profile: LinkProfile) -> Option<ClockRig> {
-    if !is_root() {
-        eprintln!("skipping {test}: network namespaces need root");
-        return None;
-    }
-    Some(ClockRig::start(profile, 6, RATE_HZ, skewed_clock()).expect("emulated hosts start"))
+/// The emulated hosts for `test`; fails the test when not run as root, never skips it.
+fn rig(test: &str, profile: LinkProfile) -> ClockRig {
+    assert!(
+        is_root(),
+        "{test} needs root: network namespaces (run the tests as root, as CI does)"
+    );
+    ClockRig::start(profile, 6, RATE_HZ, skewed_clock()).expect("emulated hosts start")
 }
 
 fn wait_for_sync(rig: &ClockRig) {
@@ -180,12 +181,10 @@ fn readers_in_other_threads_see_every_published_model_whole_and_in_order() {
 
 #[test]
 fn error_stays_inside_the_bound_after_convergence_on_a_wifi_like_link() {
-    let Some(rig) = rig(
+    let rig = rig(
         "error_stays_inside_the_bound_after_convergence_on_a_wifi_like_link",
         LinkProfile::wifi(),
-    ) else {
-        return;
-    };
+    );
     wait_for_sync(&rig);
     let mut last = i64::MIN;
     watch(
@@ -221,12 +220,10 @@ fn error_stays_inside_the_bound_after_convergence_on_a_wifi_like_link() {
 
 #[test]
 fn error_on_an_asymmetric_link_is_the_hidden_asymmetry_and_stays_inside_the_bound() {
-    let Some(rig) = rig(
+    let rig = rig(
         "error_on_an_asymmetric_link_is_the_hidden_asymmetry_and_stays_inside_the_bound",
         LinkProfile::asymmetric(),
-    ) else {
-        return;
-    };
+    );
     wait_for_sync(&rig);
     let mut last = i64::MIN;
     watch(
@@ -252,12 +249,10 @@ fn error_on_an_asymmetric_link_is_the_hidden_asymmetry_and_stays_inside_the_boun
 
 #[test]
 fn thirty_second_partition_is_held_over_inside_the_bound_and_reconverges() {
-    let Some(rig) = rig(
+    let rig = rig(
         "thirty_second_partition_is_held_over_inside_the_bound_and_reconverges",
         LinkProfile::wifi(),
-    ) else {
-        return;
-    };
+    );
     wait_for_sync(&rig);
     let mut last = i64::MIN;
     let before = watch(
