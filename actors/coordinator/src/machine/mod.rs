@@ -1043,6 +1043,9 @@ impl Machine {
             command.winches = [close; 2];
         }
         command.hooks = [HookCommand::Sweep; 2];
+        if stage.is_none() {
+            self.let_go_of_failed_attempts(state, site, &mut command);
+        }
         let here = state.sites[site].location;
         for (cell, is_north) in long_side_cells(&self.blueprint, site) {
             // This boat's loops are on its south side.
@@ -1064,6 +1067,45 @@ impl Machine {
             }
         }
         command
+    }
+
+    /// A piece in the structure at `site` retracts the hook facing a site to its north whose
+    /// boat backs out after a failed attempt: a caught loop is held until its hook retracts, so
+    /// the boat, judged off its site, would stay tethered there for good.
+    fn let_go_of_failed_attempts(
+        &self,
+        state: &State,
+        site: SiteId,
+        command: &mut MechanismCommand,
+    ) {
+        let here = state.sites[site].location;
+        for (cell, is_north) in long_side_cells(&self.blueprint, site) {
+            let Cell::Site(north) = cell else { continue };
+            if !is_north {
+                continue;
+            }
+            let SiteState::Active {
+                docking: Some(boat),
+                ..
+            } = state.sites[north].state
+            else {
+                continue;
+            };
+            let backing_out = matches!(
+                state.boats[boat as usize].state,
+                BoatState::Docking { stage: Stage::Standoff, attempt, .. } if attempt > 0
+            );
+            if !backing_out {
+                continue;
+            }
+            // The hook under that site: west, east, or both for a site right above.
+            let dx = state.sites[north].location.x - here.x;
+            if dx.abs() < state.module.length / 4.0 {
+                command.hooks = [HookCommand::Retract; 2];
+            } else {
+                command.hooks[if dx > 0.0 { 1 } else { 0 }] = HookCommand::Retract;
+            }
+        }
     }
 
     /// Whether every piece on the south side of `site` (facing its loops) is passive: a fixed
@@ -1406,6 +1448,55 @@ mod tests {
             state.sites[31].state,
             SiteState::Active { docking: None, .. }
         ));
+    }
+
+    #[test]
+    fn a_docked_boat_lets_go_of_a_boat_backing_out_of_the_site_north_of_it_after_a_failed_attempt()
+    {
+        let blueprint = Blueprint::parse(BRIDGE).unwrap();
+        let plan = plan(&blueprint, 2).unwrap();
+        let mut state = State::new(&blueprint, 2, Point::new(2.7, 1.59), 33, &[]);
+        for site in 0..33 {
+            state.sites[site].state = SiteState::Filled {
+                by: Holder::Boat(site as u32),
+            };
+            state.boats[site].state = BoatState::Docked { site };
+        }
+        let failed = 28;
+        state.sites[failed].state = SiteState::Active {
+            target: state.sites[failed].location,
+            approach: Approach::FromNorth,
+            neighbours: Vec::new(),
+            docking: Some(failed as u32),
+        };
+        let below: Vec<SiteId> = (0..33)
+            .filter(|&s| {
+                long_side_cells(&blueprint, s).any(|(c, north)| north && c == Cell::Site(failed))
+            })
+            .collect();
+        assert!(!below.is_empty());
+        let machine = Machine::new(blueprint, &plan, MachineConfig::default());
+        let hooks = |state: &State, attempt: u32| {
+            let mut state = state.clone();
+            state.boats[failed].state = BoatState::Docking {
+                site: failed,
+                attempt,
+                stage: Stage::Standoff,
+                since_s: 0.0,
+            };
+            below
+                .iter()
+                .map(|&s| machine.mechanism_for(&state, s as u32).hooks)
+                .collect::<Vec<_>>()
+        };
+        for hooks in hooks(&state, 0) {
+            assert_eq!(hooks, [HookCommand::Sweep; 2], "a boat coming in is caught");
+        }
+        for hooks in hooks(&state, 1) {
+            // Brick rows: one hook faces the site, the other holds the next piece north.
+            assert!(hooks.contains(&HookCommand::Retract), "{hooks:?}");
+            assert!(hooks.contains(&HookCommand::Sweep), "{hooks:?}");
+        }
     }
 
     #[test]
