@@ -192,6 +192,7 @@ impl Machine {
         now: f64,
     ) -> Vec<u32> {
         let mut freed = Vec::new();
+        let mut lost_any = false;
         for site in 0..next.sites.len() {
             let SiteState::Filled { by: holder } = next.sites[site].state else {
                 continue;
@@ -202,7 +203,35 @@ impl Machine {
             }
             tracing::warn!(target: "flotilla::coordinator", site, ?holder, time_s = now, "site lost: its module is no longer sensed in place");
             push(next, changes, Change::Lost { site, holder });
+            lost_any = true;
             if let Holder::Boat(boat) = holder {
+                freed.push(boat);
+            }
+        }
+        if lost_any {
+            freed.extend(self.close_orphaned_sites(next, changes));
+        }
+        freed
+    }
+
+    /// Active sites that a loss left with a parent open close again, and a boat docking at one
+    /// is free: its neighbour may be the piece that is gone, and it would wait on it for good.
+    /// Returns the boats freed.
+    fn close_orphaned_sites(&self, next: &mut State, changes: &mut Vec<Change>) -> Vec<u32> {
+        let mut freed = Vec::new();
+        for site in 0..next.sites.len() {
+            let SiteState::Active { docking, .. } = next.sites[site].state else {
+                continue;
+            };
+            if self.parents[site].iter().all(|&p| next.is_filled(p)) {
+                continue;
+            }
+            tracing::info!(target: "flotilla::coordinator", site, ?docking, "site closed again: a site it depends on was lost");
+            let state = SiteState::Inactive;
+            push(next, changes, Change::Site { site, state });
+            if let Some(boat) = docking {
+                let state = BoatState::Free { site: None };
+                push(next, changes, Change::Boat { boat, state });
                 freed.push(boat);
             }
         }
@@ -1497,6 +1526,34 @@ mod tests {
             assert!(hooks.contains(&HookCommand::Retract), "{hooks:?}");
             assert!(hooks.contains(&HookCommand::Sweep), "{hooks:?}");
         }
+    }
+
+    #[test]
+    fn a_site_whose_parent_is_lost_closes_again_and_frees_the_boat_docking_there() {
+        let (machine, mut state) = last_row_open();
+        activate(&machine, &mut state);
+        let docking_at = 31;
+        let parent = machine.parents[docking_at][0];
+        if let SiteState::Active { docking, .. } = &mut state.sites[docking_at].state {
+            *docking = Some(30);
+        }
+        state.boats[30].state = BoatState::Docking {
+            site: docking_at,
+            attempt: 0,
+            stage: Stage::Approach,
+            since_s: 0.0,
+        };
+        state.missing_since[parent] = Some(0.0);
+        let mut changes = Vec::new();
+        let freed =
+            machine.lose_missing_sites(&mut state, &mut changes, machine.config.lost_after_s + 1.0);
+        assert!(changes.contains(&Change::Lost {
+            site: parent,
+            holder: Holder::Boat(parent as u32),
+        }));
+        assert_eq!(state.sites[docking_at].state, SiteState::Inactive);
+        assert_eq!(state.boats[30].state, BoatState::Free { site: None });
+        assert!(freed.contains(&30) && freed.contains(&(parent as u32)));
     }
 
     #[test]
