@@ -17,7 +17,7 @@ use flotilla_coordinator::{
     choose_seed, fixed_locations, site_locations, AssemblyError, SeedChoice,
 };
 use flotilla_physics::{Pose2, Rect};
-use flotilla_planning::{Blueprint, ModuleSize, Point, Position, SiteId};
+use flotilla_planning::{Blueprint, ModuleSize, Place, Point, Position, SiteId};
 
 /// The island's bounding box centre: north of the middle, clear of the free boats' rows.
 pub const ISLAND_CENTRE: Point = Point::new(0.0, 0.6);
@@ -125,9 +125,21 @@ struct Walls {
     east: bool,
 }
 
-fn walls(blueprint: &Blueprint, module: ModuleSize, bounds: &Rect) -> Walls {
+impl Walls {
+    fn any(&self) -> bool {
+        self.north || self.south || self.west || self.east
+    }
+}
+
+/// The edges of the bounding box that the pieces at `places` lie on.
+fn edges_touched(
+    blueprint: &Blueprint,
+    places: &[Place],
+    module: ModuleSize,
+    bounds: &Rect,
+) -> Walls {
     let mut walls = Walls::default();
-    for &place in blueprint.fixed_pieces() {
+    for &place in places {
         let p = blueprint.position_of(place, module);
         walls.north |= p.y + module.width / 2.0 >= bounds.max_y - EPS;
         walls.south |= p.y - module.width / 2.0 <= bounds.min_y + EPS;
@@ -135,6 +147,26 @@ fn walls(blueprint: &Blueprint, module: ModuleSize, bounds: &Rect) -> Walls {
         walls.east |= p.x + module.length / 2.0 >= bounds.max_x - EPS;
     }
     walls
+}
+
+/// The walls the ramps stand against: the edges only fixed pieces touch (a pier's ramp at the
+/// west end of its southern row touches the south edge too, where its modules lie, and that
+/// wall would leave them no water to be docked from); failing that, every edge a fixed piece
+/// touches.
+fn walls(blueprint: &Blueprint, module: ModuleSize, bounds: &Rect) -> Walls {
+    let fixed = edges_touched(blueprint, blueprint.fixed_pieces(), module, bounds);
+    let sites = edges_touched(blueprint, blueprint.sites(), module, bounds);
+    let only_fixed = Walls {
+        north: fixed.north && !sites.north,
+        south: fixed.south && !sites.south,
+        west: fixed.west && !sites.west,
+        east: fixed.east && !sites.east,
+    };
+    if only_fixed.any() {
+        only_fixed
+    } else {
+        fixed
+    }
 }
 
 /// `value` moved into `[low, high]`, or `None` when the range is empty.
@@ -435,6 +467,11 @@ mod tests {
             .fold(f64::NEG_INFINITY, f64::max);
         assert!((north - pool().max_y).abs() < 1e-9);
         assert_clear_and_inside(&bridge);
+        // A ramp at the west end of the southern row: the west wall, not the south one, where
+        // the row's modules would have no water to be docked from.
+        let pier = layout(include_str!("../../blueprints/pier.txt"), None).unwrap();
+        assert!((pier.fixed[0].x - module.length / 2.0 - pool().min_x).abs() < 1e-9);
+        assert_clear_and_inside(&pier);
         let south = layout("[][][]\n ######", None).unwrap();
         assert!((south.fixed[0].y - module.width / 2.0 - pool().min_y).abs() < 1e-9);
         assert_clear_and_inside(&south);
