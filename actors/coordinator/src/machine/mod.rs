@@ -384,9 +384,10 @@ impl Machine {
         }
     }
 
-    /// The end of a phase: when every boat is docked and sites remain, each docked boat (but an
-    /// island's seed boat) is replaced by a passive module and sent home, and the open sites'
-    /// neighbour lists name the modules instead. Returns the recycled boats.
+    /// The end of a phase: when every boat is docked and sites remain, as many docked boats as
+    /// there are open sites (never an island's seed boat) are replaced by passive modules and
+    /// sent home, and the open sites' neighbour lists name the modules instead. Returns the
+    /// recycled boats.
     fn recycle_if_phase_is_over(&self, next: &mut State, changes: &mut Vec<Change>) -> Vec<u32> {
         let docked: Vec<(u32, SiteId)> = next
             .boats
@@ -406,10 +407,29 @@ impl Machine {
         }
         // An island floats free: the boat on its seed site stays, holding it on station.
         let island = next.fixed.is_empty();
-        let recycled: Vec<(u32, SiteId)> = docked
+        let mut recycled: Vec<(u32, SiteId)> = docked
             .into_iter()
             .filter(|&(_, site)| !(island && site == self.seed))
             .collect();
+        // Only as many as the open sites need, innermost first: the boats left docked keep
+        // holding the structure on station against the pool's currents, where passive modules
+        // and one seed boat would let a large island drift off its sites.
+        let open = next
+            .sites
+            .iter()
+            .filter(|s| !matches!(s.state, SiteState::Filled { .. }))
+            .count();
+        let seed_at = next.sites[self.seed].location;
+        let from_seed = |site: SiteId| {
+            let at = next.sites[site].location;
+            (at.x - seed_at.x).hypot(at.y - seed_at.y)
+        };
+        recycled.sort_by(|a, b| {
+            from_seed(a.1)
+                .total_cmp(&from_seed(b.1))
+                .then(a.0.cmp(&b.0))
+        });
+        recycled.truncate(open);
         if recycled.is_empty() {
             tracing::warn!(target: "flotilla::coordinator", "every boat is docked and only the seed boat could be recycled; the assembly cannot go on");
             return Vec::new();
@@ -1554,6 +1574,42 @@ mod tests {
         assert_eq!(state.sites[docking_at].state, SiteState::Inactive);
         assert_eq!(state.boats[30].state, BoatState::Free { site: None });
         assert!(freed.contains(&30) && freed.contains(&(parent as u32)));
+    }
+
+    #[test]
+    fn a_phase_ends_by_recycling_only_as_many_boats_as_sites_remain_innermost_first() {
+        let blueprint = Blueprint::parse(BRIDGE).unwrap();
+        let plan = plan(&blueprint, 2).unwrap();
+        let homes: Vec<Pose2> = (0..30)
+            .map(|b| Pose2::new(-5.0, b as f64 * 0.1, 0.0))
+            .collect();
+        let mut state = State::new(&blueprint, 2, Point::new(2.7, 1.59), 30, &homes);
+        for site in 0..30 {
+            state.sites[site].state = SiteState::Filled {
+                by: Holder::Boat(site as u32),
+            };
+            state.boats[site].state = BoatState::Docked { site };
+        }
+        let machine = Machine::new(blueprint, &plan, MachineConfig::default());
+        let mut changes = Vec::new();
+        let recycled = machine.recycle_if_phase_is_over(&mut state, &mut changes);
+        assert_eq!(recycled.len(), 3, "three sites remain: {recycled:?}");
+        let seed_at = state.sites[2].location;
+        let from_seed = |site: usize| {
+            distance(
+                Pose2::new(seed_at.x, seed_at.y, 0.0),
+                state.sites[site].location,
+            )
+        };
+        let farthest_recycled = recycled
+            .iter()
+            .map(|&b| from_seed(b as usize))
+            .fold(0.0, f64::max);
+        let nearest_kept = (0..30)
+            .filter(|b| !recycled.contains(&(*b as u32)))
+            .map(from_seed)
+            .fold(f64::INFINITY, f64::min);
+        assert!(farthest_recycled <= nearest_kept + 1e-9);
     }
 
     #[test]
