@@ -59,6 +59,9 @@ pub struct DockingParams {
     pub rope_length_m: f64,
     /// Time for a winch to draw its rope in from extended to tensioned.
     pub closing_time_s: f64,
+    /// Time for a tensioned winch to change its tension from none to full (or back): the paper's
+    /// active stiffness changes "in under a second" (VIII-4).
+    pub tension_time_s: f64,
     /// Stiffness of the rope alone (winch extended or closing) and at full tension.
     pub rope_stiffness_n_m: f64,
     pub max_stiffness_n_m: f64,
@@ -87,6 +90,7 @@ impl DockingParams {
             compliant_force_n: 0.2,
             rope_length_m: 0.12,
             closing_time_s: 0.8,
+            tension_time_s: 0.5,
             rope_stiffness_n_m: 100.0,
             max_stiffness_n_m: 2000.0,
             damping_n_s_m: 30.0,
@@ -217,9 +221,9 @@ impl Mechanism {
                     if winch.rope_m > 0.0 {
                         winch.state = WinchState::Closing;
                     } else {
-                        // Tension follows the command within a closing time, like the paper's
+                        // Tension follows the command within the tension time, like the paper's
                         // sub-second stiffness changes.
-                        let step = dt / params.closing_time_s;
+                        let step = dt / params.tension_time_s;
                         winch.tension += (target - winch.tension).clamp(-step, step);
                         winch.state = WinchState::Tensioned;
                     }
@@ -280,6 +284,7 @@ impl DockingModel {
             ("max_relative_heading_rad", params.max_relative_heading_rad),
             ("rope_length_m", params.rope_length_m),
             ("closing_time_s", params.closing_time_s),
+            ("tension_time_s", params.tension_time_s),
             ("max_stiffness_n_m", params.max_stiffness_n_m),
         ] {
             if !(value.is_finite() && value > 0.0) {

@@ -60,6 +60,8 @@ pub enum BumperError {
     BadTension(f64),
     #[error("roll stiffness {0} N m/rad must be finite and not negative")]
     BadStiffness(f64),
+    #[error("roll stiffness {value} N m/rad is outside the connector's range {min} to {max} N m/rad (no to full pretension)")]
+    OutOfRange { value: f64, min: f64, max: f64 },
 }
 
 impl Bumper {
@@ -120,6 +122,30 @@ impl Bumper {
         Ok(self.joint_of_normal(12.0 * roll_per_m / self.height_m.powi(2)))
     }
 
+    /// The tension fraction (0 to 1) whose tangent gives a roll stiffness of `roll_per_m` (N m/rad
+    /// per metre of overlap): the inverse of [`Bumper::at_tension`]. Stiffness the pad cannot
+    /// reach, below its floor without pretension or beyond full pretension, is an error that
+    /// says the range.
+    pub fn tension_for_roll_stiffness(&self, roll_per_m: f64) -> Result<f64, BumperError> {
+        self.validate()?;
+        if !(roll_per_m.is_finite() && roll_per_m >= 0.0) {
+            return Err(BumperError::BadStiffness(roll_per_m));
+        }
+        let modulus = 12.0 * roll_per_m * self.thickness_m / self.height_m.powi(3);
+        let stress = modulus * self.strain_scale - self.stress_scale_pa;
+        let tension = stress * self.height_m / self.max_tension_n_per_m;
+        // A rounding hair outside the range is the range's end, not an error.
+        const SLACK: f64 = 1e-9;
+        if !(-SLACK..=1.0 + SLACK).contains(&tension) {
+            return Err(BumperError::OutOfRange {
+                value: roll_per_m,
+                min: self.at_tension(0.0)?.roll_per_m,
+                max: self.at_tension(1.0)?.roll_per_m,
+            });
+        }
+        Ok(tension.clamp(0.0, 1.0))
+    }
+
     /// Factor from normal pad stiffness to vertical slip stiffness.
     pub fn shear_factor(&self) -> f64 {
         match self.docking_cone_rad {
@@ -157,6 +183,7 @@ impl JointStiffness {
 
 #[cfg(test)]
 mod tests {
+    use super::BumperError;
     use crate::scale::Scale;
 
     #[test]
@@ -190,6 +217,26 @@ mod tests {
         assert!((joint.roll_per_m - 1234.0).abs() < 1e-9);
         assert!(bumper.with_roll_stiffness(-1.0).is_err());
         assert!(bumper.at_tension(1.5).is_err());
+    }
+
+    #[test]
+    fn the_tension_for_a_roll_stiffness_inverts_the_curve_and_refuses_what_the_pad_cannot_reach() {
+        let bumper = Scale::Pool.bumper();
+        for tension in [0.0, 0.25, 0.5, 1.0] {
+            let roll = bumper.at_tension(tension).unwrap().roll_per_m;
+            let back = bumper.tension_for_roll_stiffness(roll).unwrap();
+            assert!((back - tension).abs() < 1e-9, "{tension} -> {roll} -> {back}");
+        }
+        let max = bumper.at_tension(1.0).unwrap().roll_per_m;
+        assert!(matches!(
+            bumper.tension_for_roll_stiffness(2.0 * max),
+            Err(BumperError::OutOfRange { .. })
+        ));
+        assert!(matches!(
+            bumper.tension_for_roll_stiffness(0.0),
+            Err(BumperError::OutOfRange { .. })
+        ));
+        assert!(bumper.tension_for_roll_stiffness(f64::NAN).is_err());
     }
 
     #[test]

@@ -158,6 +158,31 @@ impl Scale {
         }
     }
 
+    /// The tension fraction that gives a brick joint (half a module's length of overlap) a roll
+    /// stiffness of `roll_nm_rad`, with this scale's bumper (see
+    /// [`Bumper::tension_for_roll_stiffness`]).
+    pub fn tension_for_roll_per_joint(self, roll_nm_rad: f64) -> Result<f64, BumperError> {
+        if !(roll_nm_rad.is_finite() && roll_nm_rad >= 0.0) {
+            return Err(BumperError::BadStiffness(roll_nm_rad));
+        }
+        let overlap = self.module_size().length / 2.0;
+        self.bumper()
+            .tension_for_roll_stiffness(roll_nm_rad / overlap)
+            .map_err(|e| match e {
+                BumperError::OutOfRange { min, max, .. } => BumperError::OutOfRange {
+                    value: roll_nm_rad,
+                    min: min * overlap,
+                    max: max * overlap,
+                },
+                other => other,
+            })
+    }
+
+    /// The roll stiffness of a brick joint (N m/rad) at a tension fraction.
+    pub fn roll_per_joint_at_tension(self, tension: f64) -> Result<f64, BumperError> {
+        Ok(self.bumper().at_tension(tension)?.roll_per_m * self.module_size().length / 2.0)
+    }
+
     /// The paper's sea at this scale.
     pub fn reference_sea(self) -> ReferenceSea {
         let s = self.to_full();

@@ -32,6 +32,8 @@ pub enum ModelError {
     Module(#[from] ModuleError),
     #[error("joint stiffness {name} is {value}; it must be finite and not negative")]
     BadStiffness { name: &'static str, value: f64 },
+    #[error("{given} joint stiffnesses given for {joints} joints")]
+    JointCount { joints: usize, given: usize },
 }
 
 /// Why a frequency could not be solved.
@@ -64,21 +66,41 @@ impl Model {
         params: ModuleParams,
         stiffness: JointStiffness,
     ) -> Result<Model, ModelError> {
+        let each = vec![stiffness; structure.joints().len()];
+        Model::with_joints(structure, params, &each)
+    }
+
+    /// Builds the matrices of `structure` with each joint's own stiffness (`stiffness[j]` for
+    /// the structure's joint `j`), as when every connector's winch holds its own pretension.
+    pub fn with_joints(
+        structure: Structure,
+        params: ModuleParams,
+        stiffness: &[JointStiffness],
+    ) -> Result<Model, ModelError> {
         params.validate()?;
-        for (name, value) in [
-            ("roll_per_m", stiffness.roll_per_m),
-            ("shear_per_m", stiffness.shear_per_m),
-            ("loss_factor", stiffness.loss_factor),
-        ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(ModelError::BadStiffness { name, value });
+        if stiffness.len() != structure.joints().len() {
+            return Err(ModelError::JointCount {
+                joints: structure.joints().len(),
+                given: stiffness.len(),
+            });
+        }
+        for joint in stiffness {
+            for (name, value) in [
+                ("roll_per_m", joint.roll_per_m),
+                ("shear_per_m", joint.shear_per_m),
+                ("loss_factor", joint.loss_factor),
+            ] {
+                if !(value.is_finite() && value >= 0.0) {
+                    return Err(ModelError::BadStiffness { name, value });
+                }
             }
         }
         let fixed = structure.fixed_centres().to_vec();
         let springs: Vec<JointSprings> = structure
             .joints()
             .iter()
-            .map(|joint| JointSprings::new(joint, &stiffness, structure.centres(), |i| fixed[i]))
+            .zip(stiffness)
+            .map(|(joint, k)| JointSprings::new(joint, k, structure.centres(), |i| fixed[i]))
             .collect();
         let edges: Vec<(usize, usize)> = springs
             .iter()

@@ -534,6 +534,64 @@ impl World {
         &self.connections
     }
 
+    /// Docks every pair of bodies placed within `tolerance_m` (and 2 degrees) of a docked pose
+    /// (a raft laid out already assembled): each such hook holds its loop, swept, and the loop's
+    /// winch is drawn in and held at `tension` (a fraction, clamped to [0, 1]). Returns how many
+    /// connections were made; `Docked` is reported with the next step's events.
+    pub fn dock_placed(&mut self, tolerance_m: f64, tension: f64) -> usize {
+        let tension = if tension.is_finite() {
+            tension.clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let mut made = 0;
+        for male in 0..self.bodies.len() {
+            for female in 0..self.bodies.len() {
+                if male == female || (self.bodies[male].fixed && self.bodies[female].fixed) {
+                    continue;
+                }
+                let relative = self.bodies[female]
+                    .state
+                    .pose
+                    .relative_to(&self.bodies[male].state.pose);
+                let (male_id, female_id) = (self.bodies[male].id, self.bodies[female].id);
+                for hook in 0..2u8 {
+                    for loop_index in 0..2u8 {
+                        let docked = self.docking.docked_pose(hook as usize, loop_index as usize);
+                        let close = (relative.x - docked.x).hypot(relative.y - docked.y)
+                            <= tolerance_m
+                            && (relative.heading - docked.heading).abs() <= 2f64.to_radians();
+                        let taken = self.connections.iter().any(|c| {
+                            (c.male == male_id && c.hook == hook)
+                                || (c.female == female_id && c.loop_index == loop_index)
+                        });
+                        if !close || taken {
+                            continue;
+                        }
+                        self.connections.push(Connection {
+                            male: male_id,
+                            female: female_id,
+                            hook,
+                            loop_index,
+                            docked: true,
+                        });
+                        self.bodies[male].mechanism.hooks[hook as usize] = HookState::Swept;
+                        let winch = &mut self.bodies[female].mechanism.winches[loop_index as usize];
+                        winch.state = WinchState::Tensioned;
+                        winch.rope_m = 0.0;
+                        winch.tension = tension;
+                        self.pending.push(WorldEvent::Docked {
+                            male: male_id,
+                            female: female_id,
+                        });
+                        made += 1;
+                    }
+                }
+            }
+        }
+        made
+    }
+
     /// Whether two bodies are joined by a connection (either way round).
     pub fn connected(&self, a: BodyId, b: BodyId) -> bool {
         self.connections
@@ -1068,6 +1126,32 @@ mod tests {
         }
         let x = world.boat(0).unwrap().pose.x;
         assert!(hit && x < -0.2 - 0.24 + 0.02, "boat at x = {x}");
+    }
+
+    #[test]
+    fn boats_placed_at_their_docked_poses_start_docked_and_stay_joined() {
+        let mut world = docking_pair(0.0);
+        assert_eq!(world.dock_placed(0.005, 0.2), 1);
+        let female = world.mechanism(BodyId::Boat(1)).unwrap();
+        assert_eq!(female.winches[0].state, WinchState::Tensioned);
+        assert!((female.winches[0].tension - 0.2).abs() < 1e-12);
+        let hold = [
+            BoatCommand {
+                mechanism: MechanismCommand {
+                    hooks: [HookCommand::Sweep; 2],
+                    winches: [WinchCommand::Close { tension: 0.2 }; 2],
+                },
+                ..BoatCommand::default()
+            };
+            2
+        ];
+        for _ in 0..100 {
+            world.step(0.01, &hold).unwrap();
+        }
+        assert!(world.connected(BodyId::Boat(0), BodyId::Boat(1)));
+        // Placed apart, nothing docks.
+        let mut apart = docking_pair(0.05);
+        assert_eq!(apart.dock_placed(0.005, 0.2), 0);
     }
 
     /// A female boat north of a male one, offset by half a module (brick pattern), `gap` apart.

@@ -1,0 +1,132 @@
+//! Active stiffness (paper VIII-4): how a stiffness map reaches every docked boat's winches and
+//! what the pool reports of the out-of-plane motion it gives.
+//!
+//! ```text
+//! control plane / launcher ──fleet/stiffness──▶ stiffness actor ──boat/N/tension──▶ boat N
+//!                                                     │                                 │ winch set points
+//!                                                     └──fleet/tension──▶ pool ◀────────┘ actuation
+//! pool ──pool/out_of_plane──▶ stiffness actor (docked joints, pool time), launcher (figures)
+//! ```
+
+use flotilla_transports::{EncodedTopic, TopicLimits};
+use serde::{Deserialize, Serialize};
+
+const FLEET_MESSAGE_LEN: usize = 16 * 1024;
+const BOAT_MESSAGE_LEN: usize = 256;
+
+/// One connection's roll stiffness in a map: the connection whose male (hooks, south) side is
+/// boat `male` and whose female (loop, north) side is boat `female`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ConnectionStiffness {
+    pub male: u32,
+    pub female: u32,
+    /// Roll stiffness of the joint (N m/rad at pool scale, per brick joint).
+    pub roll_nm_rad: f64,
+}
+
+/// A stiffness map for every docked connection: `uniform` where `connections` says nothing
+/// (`None`: those connections keep their set point).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StiffnessCommand {
+    /// Roll stiffness of every connection not listed (N m/rad per brick joint).
+    pub uniform: Option<f64>,
+    pub connections: Vec<ConnectionStiffness>,
+}
+
+/// Stiffness maps for the stiffness actor (control plane or launcher → stiffness actor).
+pub fn stiffness_command_topic() -> EncodedTopic<StiffnessCommand> {
+    EncodedTopic::new(
+        "flotilla/fleet/stiffness",
+        TopicLimits::COMMANDS,
+        FLEET_MESSAGE_LEN,
+    )
+}
+
+/// One boat's winch tension set points, fractions of the winch's maximum (stiffness actor →
+/// that boat). A newer `seq` replaces an older one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TensionSetPoint {
+    pub boat: u32,
+    pub seq: u64,
+    /// Per winch (loop), in [0, 1].
+    pub winches: [f64; 2],
+}
+
+/// A boat's tension set points (stiffness actor → that boat, across the link).
+pub fn boat_tension_topic(boat: u32) -> EncodedTopic<TensionSetPoint> {
+    EncodedTopic::new(
+        format!("flotilla/boat/{boat}/tension"),
+        TopicLimits::STATE,
+        BOAT_MESSAGE_LEN,
+    )
+}
+
+/// Every set point of one stiffness command, with the pool time it was commanded at, so the pool
+/// can tell when the command is in effect (stiffness actor → pool).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TensionOrder {
+    pub seq: u64,
+    /// Pool time the stiffness actor received the command (its latest out-of-plane frame's).
+    pub commanded_s: f64,
+    pub set_points: Vec<TensionSetPoint>,
+}
+
+pub fn tension_order_topic() -> EncodedTopic<TensionOrder> {
+    EncodedTopic::new(
+        "flotilla/fleet/tension",
+        TopicLimits::COMMANDS,
+        FLEET_MESSAGE_LEN,
+    )
+}
+
+/// One floating body's out-of-plane state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ModuleMotion {
+    /// Boat id (passive modules are not reported).
+    pub boat: u32,
+    pub heave_m: f64,
+    pub roll_rad: f64,
+    pub pitch_rad: f64,
+}
+
+/// One docked joint between two boats.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointMotion {
+    pub male: u32,
+    pub female: u32,
+    /// The female's winch holding the male's hook.
+    pub loop_index: u8,
+    /// The winch's tension fraction now.
+    pub tension: f64,
+    /// The joint's roll stiffness at that tension (N m/rad).
+    pub roll_nm_rad: f64,
+    /// Relative vertical motion across the joint now, the larger of its two ends (m, signed).
+    pub relative_m: f64,
+}
+
+/// When the pool's connections reached a tension order's set points.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TensionApplied {
+    pub seq: u64,
+    pub commanded_s: f64,
+    pub applied_s: f64,
+}
+
+/// The pool's out-of-plane state: heave, roll and pitch of every boat in the regular wave and the
+/// relative motion of every docked joint (pool → stiffness actor, launcher).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OutOfPlaneFrame {
+    pub time_s: f64,
+    pub modules: Vec<ModuleMotion>,
+    pub joints: Vec<JointMotion>,
+    /// The latest order the connections have reached, if any.
+    pub applied: Option<TensionApplied>,
+}
+
+pub fn out_of_plane_topic() -> EncodedTopic<OutOfPlaneFrame> {
+    EncodedTopic::new(
+        "flotilla/pool/out_of_plane",
+        TopicLimits::STATE,
+        FLEET_MESSAGE_LEN,
+    )
+}
