@@ -9,6 +9,7 @@
 pub mod args;
 pub mod camera;
 pub mod lockstep;
+pub mod out_of_plane;
 pub mod pacer;
 pub mod pool;
 pub mod recycle;

@@ -15,7 +15,12 @@ use flotilla_physics::{
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
+use flotilla_messages::stiffness::{
+    out_of_plane_topic, tension_order_topic, OutOfPlaneFrame, TensionOrder,
+};
+
 use crate::args::{parse_pose, parse_rect};
+use crate::out_of_plane::{OutOfPlane, WaveField};
 use crate::lockstep::{Lockstep, Next};
 use crate::pacer::Pacer;
 use crate::recycle::in_reach;
@@ -63,6 +68,28 @@ pub struct PoolArgs {
     pub calm: bool,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Out-of-plane motion: regular waves of this height (m, crest to trough) heave, roll and
+    /// pitch the hulls, docked ones through their connections' stiffness; 0: not modelled.
+    #[arg(long, default_value_t = 0.0)]
+    pub wave_height_m: f64,
+    /// The boats start docked wherever they are placed at a docked pose (a raft laid out
+    /// assembled), their winches held at `--docked-tension`.
+    #[arg(long)]
+    pub docked_start: bool,
+    /// Tension fraction of the winches of a raft placed docked, until the boats command theirs.
+    #[arg(long, default_value_t = 1.0)]
+    pub docked_tension: f64,
+}
+
+/// What a boat of a raft placed docked holds until it is heard from: hooks out, loops held.
+fn docked_hold(tension: f64) -> BoatCommand {
+    BoatCommand {
+        thrust_n: [0.0; 4],
+        mechanism: flotilla_physics::MechanismCommand {
+            hooks: [flotilla_physics::HookCommand::Sweep; 2],
+            winches: [flotilla_physics::WinchCommand::Close { tension }; 2],
+        },
+    }
 }
 
 struct BoatInput {
@@ -100,6 +127,14 @@ pub struct PoolActor {
     last_tick: Instant,
     frames: u64,
     lockstep: Option<LockstepPorts>,
+    out_of_plane: Option<OutOfPlanePorts>,
+}
+
+/// The out-of-plane model and its topics, when waves are modelled.
+struct OutOfPlanePorts {
+    model: OutOfPlane,
+    frames: EncodedPublisher<OutOfPlaneFrame>,
+    orders: EncodedSubscriber<TensionOrder>,
 }
 
 /// What only a lock-step pool has: the pose batches it waits on and the frame it may repeat.
@@ -155,12 +190,42 @@ impl PoolActor {
                     ));
             world.add_obstacle(polygon);
         }
+        if !(args.docked_tension.is_finite() && (0.0..=1.0).contains(&args.docked_tension)) {
+            return Err(ActorError::failed(format!(
+                "--docked-tension {} must be in [0, 1]",
+                args.docked_tension
+            )));
+        }
+        let initial = if args.docked_start {
+            let docked = world.dock_placed(0.01, args.docked_tension);
+            tracing::info!(target: "flotilla::pool", connections = docked, "raft placed docked");
+            docked_hold(args.docked_tension)
+        } else {
+            BoatCommand::default()
+        };
+        let out_of_plane = if args.wave_height_m > 0.0 {
+            let waves = &world.config().disturbances.waves;
+            let field = WaveField::new(waves.wavelength_m, args.wave_height_m, waves.direction_rad)
+                .map_err(|e| ActorError::failed(format!("--wave-height-m: {e}")))?;
+            Some(OutOfPlanePorts {
+                model: OutOfPlane::new(field),
+                frames: setup.publish_encoded(&out_of_plane_topic())?,
+                orders: setup.subscribe_encoded(&tension_order_topic())?,
+            })
+        } else if args.wave_height_m == 0.0 {
+            None
+        } else {
+            return Err(ActorError::failed(format!(
+                "--wave-height-m {} must be 0 or positive",
+                args.wave_height_m
+            )));
+        };
         let mut inputs = Vec::with_capacity(args.boats.len());
         for boat in 0..args.boats.len() as u32 {
             let actuation = setup.subscribe_encoded(&boat_actuation_topic(boat))?;
             inputs.push(BoatInput {
                 actuation,
-                command: BoatCommand::default(),
+                command: initial,
                 received_s: f64::NEG_INFINITY,
             });
         }
@@ -215,6 +280,7 @@ impl PoolActor {
             last_tick: Instant::now(),
             frames: 0,
             lockstep,
+            out_of_plane,
         })
     }
 
@@ -365,6 +431,18 @@ impl PoolActor {
         if let Err(e) = self.status.send(&status) {
             tracing::warn!(target: "flotilla::pool", error = %e, "status not sent");
         }
+        if let Some(ports) = self.out_of_plane.as_mut() {
+            match ports.model.frame(&self.world) {
+                Ok(frame) => {
+                    if let Err(e) = ports.frames.send(&frame) {
+                        tracing::warn!(target: "flotilla::pool", error = %e, "out-of-plane frame not sent");
+                    }
+                }
+                Err(e) => {
+                    tracing::warn!(target: "flotilla::pool", error = %e, "out-of-plane motion not solved")
+                }
+            }
+        }
         if self.frames % 500 == 1 {
             tracing::info!(target: "flotilla::pool", time_s = frame.time_s, speed = self.pacer.speed(), stalls = status.stalls, "stepping");
         }
@@ -445,6 +523,11 @@ impl Actor for PoolActor {
         self.take_actuations()?;
         self.take_recycles()?;
         self.take_pull_outs()?;
+        if let Some(ports) = self.out_of_plane.as_mut() {
+            while let Some(order) = ports.orders.next().map_err(ActorError::failed)? {
+                ports.model.order(order);
+            }
+        }
         if self.lockstep.is_some() {
             self.lockstep()?;
         } else if let Wake::Timer(_) = wake {
