@@ -9,13 +9,14 @@ use std::time::{Duration, Instant};
 
 use flotilla_control::{Mode, StalenessPolicy};
 use flotilla_messages::fleet::{boat_plan_topic, boat_pose_topic, BoatPlan, BoatPose};
+use flotilla_messages::stiffness::{boat_tension_topic, TensionSetPoint};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::EncodedSubscriber;
 
 use crate::clock::FleetTime;
 use crate::delay::PlanDelay;
 use crate::hardware::SimHardware;
-use crate::helm::Helm;
+use crate::helm::{Helm, CONNECTORS_DOCKED};
 
 /// Wall time between a lock-step boat's greetings before its first pose.
 const GREET_EVERY: Duration = Duration::from_millis(250);
@@ -33,6 +34,9 @@ pub struct BoatArgs {
     /// Step once per pose, on its time (lock-step simulation).
     #[arg(long)]
     pub lockstep: bool,
+    /// Laid out docked in a raft: hooks out and loops held from the start, not at rest.
+    #[arg(long)]
+    pub docked: bool,
 }
 
 /// A lock-step boat's state: where it is in the rounds and the plans not yet due.
@@ -47,6 +51,7 @@ pub struct BoatActor {
     clock: FleetTime,
     poses: EncodedSubscriber<BoatPose>,
     plans: EncodedSubscriber<BoatPlan>,
+    tensions: EncodedSubscriber<TensionSetPoint>,
     mode: Mode,
     lockstep: Option<Lockstep>,
 }
@@ -65,8 +70,11 @@ impl BoatActor {
                 ))
             })?;
         let hardware = SimHardware::open(setup, args.id)?;
-        let helm =
+        let mut helm =
             Helm::new(args.id, hardware, StalenessPolicy::default()).map_err(ActorError::failed)?;
+        if args.docked {
+            helm = helm.with_mechanism(CONNECTORS_DOCKED);
+        }
         let lockstep = if args.lockstep {
             setup.every(GREET_EVERY);
             Some(Lockstep {
@@ -83,9 +91,21 @@ impl BoatActor {
             clock: FleetTime::new(args.speed),
             poses: setup.subscribe_encoded(&boat_pose_topic(args.id))?,
             plans: setup.subscribe_encoded(&boat_plan_topic(args.id))?,
+            tensions: setup.subscribe_encoded(&boat_tension_topic(args.id))?,
             mode: Mode::Off,
             lockstep,
         })
+    }
+
+    /// Tension set points take effect as they come, in lock step too: the stiffness actor acts
+    /// on commands from outside the loop.
+    fn take_tensions(&mut self) -> Result<(), ActorError> {
+        while let Some(set) = self.tensions.next().map_err(ActorError::failed)? {
+            if set.boat == self.id {
+                self.helm.tension(set.seq, set.winches);
+            }
+        }
+        Ok(())
     }
 
     fn take_inputs(&mut self) -> Result<(), ActorError> {
@@ -163,6 +183,7 @@ impl BoatActor {
 
 impl Actor for BoatActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, wake: Wake) -> Result<Flow, ActorError> {
+        self.take_tensions()?;
         if self.lockstep.is_some() {
             self.lockstep(wake)?;
             return Ok(Flow::Continue);

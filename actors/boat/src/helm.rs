@@ -24,11 +24,20 @@ const CONNECTORS_AT_REST: MechanismCommand = MechanismCommand {
     winches: [WinchCommand::Close { tension: 1.0 }; 2],
 };
 
+/// The connectors of a boat laid out docked in a raft: hooks out holding their loops, loops held.
+pub const CONNECTORS_DOCKED: MechanismCommand = MechanismCommand {
+    hooks: [HookCommand::Sweep; 2],
+    winches: [WinchCommand::Close { tension: 1.0 }; 2],
+};
+
 pub struct Helm<H> {
     boat: u32,
     pilot: Pilot,
     mechanism: MechanismCommand,
     plan_seq: Option<u64>,
+    /// The latest tension set point per winch and its `seq`: it replaces the tension of every
+    /// closed winch the plans command (active stiffness).
+    tension: Option<(u64, [f64; 2])>,
     /// The last command driven and its time, to drive again when a round repeats.
     last_driven: Option<(f64, BoatCommand)>,
     hardware: H,
@@ -43,6 +52,7 @@ impl<H: HardwareInterface> Helm<H> {
             pilot,
             mechanism: CONNECTORS_AT_REST,
             plan_seq: None,
+            tension: None,
             last_driven: None,
             hardware,
         })
@@ -83,12 +93,44 @@ impl<H: HardwareInterface> Helm<H> {
         }
     }
 
+    /// Starts with `mechanism` instead of the connectors at rest (a boat laid out docked).
+    pub fn with_mechanism(mut self, mechanism: MechanismCommand) -> Self {
+        self.mechanism = mechanism;
+        self
+    }
+
+    /// A tension set point: a newer `seq` replaces the one held; values are clamped to [0, 1]
+    /// (a non-finite one is ignored).
+    pub fn tension(&mut self, seq: u64, winches: [f64; 2]) {
+        if self.tension.is_some_and(|(held, _)| seq <= held) {
+            return;
+        }
+        if winches.iter().any(|t| !t.is_finite()) {
+            tracing::warn!(target: "flotilla::boat", boat = self.boat, seq, "tension set point not finite: ignored");
+            return;
+        }
+        self.tension = Some((seq, winches.map(|t| t.clamp(0.0, 1.0))));
+    }
+
+    /// The mechanism command with the held tension set point on every closed winch.
+    fn mechanism(&self) -> MechanismCommand {
+        let mut mechanism = self.mechanism;
+        if let Some((_, set)) = self.tension {
+            for (winch, tension) in mechanism.winches.iter_mut().zip(set) {
+                if let WinchCommand::Close { .. } = winch {
+                    *winch = WinchCommand::Close { tension };
+                }
+            }
+        }
+        mechanism
+    }
+
     /// One control step at fleet time `now_s`: decides the jets and drives the hardware.
     pub fn step(&mut self, now_s: f64) -> Result<PilotOutput, HelmError> {
         let output = self.pilot.step(now_s)?;
         let command = BoatCommand {
             thrust_n: output.thrust_n,
-            mechanism: self.mechanism,
+            mechanism: self.mechanism(),
         };
         self.hardware.drive(now_s, &command)?;
         self.last_driven = Some((now_s, command));
@@ -107,7 +149,7 @@ impl<H: HardwareInterface> Helm<H> {
     pub fn greet(&mut self) -> Result<(), HardwareError> {
         let command = BoatCommand {
             thrust_n: [0.0; 4],
-            mechanism: self.mechanism,
+            mechanism: self.mechanism(),
         };
         self.hardware.drive(f64::NEG_INFINITY, &command)
     }
@@ -211,6 +253,36 @@ mod tests {
                 "a loop paid out before the first plan: {command:?}"
             );
         }
+    }
+
+    #[test]
+    fn a_tension_set_point_is_held_and_put_on_every_closed_winch_until_a_newer_one() {
+        let mut helm = helm().with_mechanism(CONNECTORS_DOCKED);
+        helm.tension(2, [0.25, 0.5]);
+        helm.tension(1, [1.0, 1.0]);
+        helm.tension(3, [f64::NAN, 0.0]);
+        helm.pose(0.0, &pose_of(3, 0.0, 0.0));
+        helm.step(0.0).unwrap();
+        let (_, command) = helm.hardware().driven[0];
+        assert_eq!(command.mechanism.hooks, [HookCommand::Sweep; 2]);
+        assert_eq!(
+            command.mechanism.winches,
+            [
+                WinchCommand::Close { tension: 0.25 },
+                WinchCommand::Close { tension: 0.5 }
+            ]
+        );
+        // A plan that pays a loop out keeps it out; the closed one takes the set point.
+        let mut plan = plan_to(3, 1, 1.0);
+        plan.mechanism.winches = [WinchCommand::Extend, WinchCommand::Close { tension: 1.0 }];
+        helm.plan(0.0, &plan);
+        helm.tension(4, [2.0, -1.0]);
+        helm.step(0.1).unwrap();
+        let (_, command) = helm.hardware().driven[1];
+        assert_eq!(
+            command.mechanism.winches,
+            [WinchCommand::Extend, WinchCommand::Close { tension: 0.0 }]
+        );
     }
 
     #[test]
