@@ -54,6 +54,8 @@ pub enum Kind {
     StationPlanner(crate::sim::station::StationPlannerArgs),
     /// The central computer's coordinator: assembles a blueprint, journaled so it resumes.
     Coordinator(CoordinatorArgs),
+    /// Active stiffness (central): stiffness maps to every docked boat's winch tension.
+    Stiffness(flotilla_stiffness::StiffnessArgs),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -92,6 +94,7 @@ pub const KINDS: &[&str] = &[
     "free10-planner",
     "station-planner",
     "coordinator",
+    "stiffness",
 ];
 
 pub fn run_kind(kind: Kind) -> ExitCode {
@@ -152,6 +155,9 @@ pub fn run_kind(kind: Kind) -> ExitCode {
             crate::sim::station::StationPlanner::build(setup, &args)
         }),
         Kind::Coordinator(args) => run("coordinator", |setup| Coordinator::build(setup, &args)),
+        Kind::Stiffness(args) => run("stiffness", |setup| {
+            flotilla_stiffness::StiffnessActor::build(setup, &args)
+        }),
     };
     exit_code(result)
 }

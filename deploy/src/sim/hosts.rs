@@ -51,6 +51,9 @@ pub struct Fleet {
     pub no_occlusion: bool,
     /// Mutual TLS and access control (`--secure`): see `secure.rs`.
     pub secure: bool,
+    /// The scenario's own arguments to the pool and to every boat.
+    pub pool_args: Vec<String>,
+    pub boat_args: Vec<String>,
 }
 
 impl Fleet {
@@ -132,6 +135,7 @@ impl Fleet {
         if let Some(until) = self.sim_seconds {
             pool.extend(["--until-s".to_owned(), until.to_string()]);
         }
+        pool.extend(self.pool_args.iter().cloned());
         let occlusions = self.camera_occlusions();
         child(&mut toml, "pool", "pool", &pool);
         for camera in paper_rig(false) {
@@ -183,6 +187,7 @@ impl Fleet {
         for boat in 0..self.starts.len() {
             bridge(&mut toml, &format!("flotilla/boat/{boat}/pose"), "out");
             bridge(&mut toml, &format!("flotilla/boat/{boat}/plan"), "out");
+            bridge(&mut toml, &format!("flotilla/boat/{boat}/tension"), "out");
             bridge(&mut toml, &format!("flotilla/boat/{boat}/actuation"), "in");
         }
         toml
@@ -231,6 +236,7 @@ impl Fleet {
             if self.lockstep {
                 args.push("--lockstep".to_owned());
             }
+            args.extend(self.boat_args.iter().cloned());
             let name = if shared {
                 format!("boat-{boat}")
             } else {
@@ -241,6 +247,7 @@ impl Fleet {
         for boat in boats {
             bridge(&mut toml, &format!("flotilla/boat/{boat}/pose"), "in");
             bridge(&mut toml, &format!("flotilla/boat/{boat}/plan"), "in");
+            bridge(&mut toml, &format!("flotilla/boat/{boat}/tension"), "in");
             bridge(&mut toml, &format!("flotilla/boat/{boat}/actuation"), "out");
         }
         toml
@@ -308,6 +315,8 @@ mod tests {
             }],
             default_occlusions: Vec::new(),
             no_occlusion: false,
+            pool_args: Vec::new(),
+            boat_args: Vec::new(),
             secure: false,
         }
     }
@@ -394,7 +403,7 @@ mod tests {
             "{:?}",
             pool.args
         );
-        assert_eq!(manifest.bridges.len(), 6);
+        assert_eq!(manifest.bridges.len(), 8);
         let inbound: Vec<&str> = manifest
             .bridges
             .iter()
@@ -449,7 +458,7 @@ mod tests {
         let manifest = Manifest::parse(Path::new("boat.toml"), &fleet.boat_manifest(1)).unwrap();
         let names: Vec<&str> = manifest.children.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(names, ["gateway", "boat-2", "boat-3"]);
-        assert_eq!(manifest.bridges.len(), 6);
+        assert_eq!(manifest.bridges.len(), 8);
         let last = Manifest::parse(Path::new("boat.toml"), &fleet.boat_manifest(2)).unwrap();
         assert_eq!(
             last.children.len(),

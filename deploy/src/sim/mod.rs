@@ -23,6 +23,7 @@ mod scenario;
 mod secure;
 mod stall;
 pub mod station;
+pub mod stiffness20;
 mod svg;
 
 use std::io::Write as _;
@@ -57,6 +58,9 @@ pub enum ScenarioName {
     Assembly,
     /// Load test: up to 100 boats on a grid, each shuttling on its own line for a minute.
     Station,
+    /// Active stiffness (paper VIII-4): 20 boats placed docked in waves of 1 m wavelength,
+    /// stiffness switched from low to high halfway.
+    Stiffness20,
 }
 
 #[derive(clap::Args)]
@@ -160,6 +164,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             &out.join("journal"),
         )?),
         ScenarioName::Station => Box::new(station::Station::new(args.boats.unwrap_or(10))?),
+        ScenarioName::Stiffness20 => Box::new(stiffness20::Stiffness20::new(
+            args.boats.unwrap_or(stiffness20::BOATS),
+            args.sim_seconds,
+        )?),
     };
     let fleet = Fleet {
         run: format!("sim{}", std::process::id()),
@@ -180,6 +188,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         default_occlusions: scenario.occlusions(),
         no_occlusion: args.no_occlusion,
         secure: args.secure,
+        pool_args: scenario.pool_args(),
+        boat_args: scenario.boat_args(),
     };
     if args.secure {
         secure::issue_certificates(&out, &fleet)?;
@@ -228,6 +238,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut pulls = pull::Pulls::new(&args.pulls);
     let mut stall = stall::StallWatch::new(args.stall_after);
     let mut stalled = false;
+    let mut stiffness_command = scenario.stiffness_command();
     // `--sim-seconds` reached: the run was as long as asked, whether or not the scenario is done.
     let mut at_limit = false;
     while outcome.is_ok() && !stop.load(Ordering::Relaxed) && started.elapsed() < timeout {
@@ -259,6 +270,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         if last_progress.elapsed() >= PROGRESS_EVERY {
             last_progress = Instant::now();
             progress(scenario.as_ref(), &monitor, started.elapsed(), restarts);
+        }
+        if let Some((at_s, command)) = &stiffness_command {
+            if monitor.observed.time_s >= *at_s {
+                monitor.command_stiffness(command);
+                stiffness_command = None;
+            }
         }
         let done = scenario.done(&monitor.observed);
         for site in pulls.due(monitor.observed.time_s, done) {
@@ -325,6 +342,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 ),
             )
         });
+    let written = written.and_then(|()| {
+        scenario
+            .figures(observed)
+            .into_iter()
+            .try_for_each(|(name, text)| std::fs::write(out.join(name), text))
+    });
     drop(monitor);
     for host in &hosts {
         remove_files(&host.name);

@@ -24,6 +24,9 @@ use flotilla_messages::fleet::{
     camera_topic, diagnosis_topic, plans_topic, poses_topic, progress_topic, pull_out_topic,
     truth_topic, AssemblyDiagnosis, AssemblyProgress, BoatPlan, PoseBatch, PullOut, TruthFrame,
 };
+use flotilla_messages::stiffness::{
+    out_of_plane_topic, stiffness_command_topic, OutOfPlaneFrame, StiffnessCommand,
+};
 use flotilla_physics::camera::{paper_rig, Detection, Frame};
 use flotilla_physics::{GroundTruth, Pose2, WorldEvent};
 use flotilla_pool_sim::status::{camera_status_topic, pool_status_topic, CameraStatus, PoolStatus};
@@ -101,6 +104,8 @@ pub struct Observed {
     pub sensed: BTreeMap<u32, Vec<Vec<(f64, f64)>>>,
     /// The collisions, in the order they happened.
     pub collision_log: Vec<Collision>,
+    /// The pool's out-of-plane motion and stiffness changes, when it models waves.
+    pub stiffness: super::stiffness20::StiffnessTrace,
 }
 
 impl Observed {
@@ -175,6 +180,8 @@ pub struct Monitor {
     diagnosis: EncodedSubscriber<AssemblyDiagnosis>,
     pool: EncodedSubscriber<PoolStatus>,
     pull_outs: EncodedPublisher<PullOut>,
+    out_of_plane: EncodedSubscriber<OutOfPlaneFrame>,
+    stiffness: EncodedPublisher<StiffnessCommand>,
     cameras: Vec<EncodedSubscriber<Frame>>,
     camera_status: Vec<EncodedSubscriber<CameraStatus>>,
     /// Lock step: plans not yet applied, frames and batches waiting for their turn.
@@ -215,6 +222,8 @@ impl Monitor {
             diagnosis: EncodedSubscriber::open(&node, &diagnosis_topic())?,
             pool: EncodedSubscriber::open(&node, &pool_status_topic())?,
             pull_outs: EncodedPublisher::open(&node, &pull_out_topic())?,
+            out_of_plane: EncodedSubscriber::open(&node, &out_of_plane_topic())?,
+            stiffness: EncodedPublisher::open(&node, &stiffness_command_topic())?,
             cameras,
             camera_status,
             plan_delay: PlanDelay::new(),
@@ -243,8 +252,22 @@ impl Monitor {
         }
     }
 
+    /// Commands a stiffness map, as `flotilla stiffness set` does through the control plane.
+    pub fn command_stiffness(&mut self, command: &StiffnessCommand) {
+        match self.stiffness.send(command) {
+            Ok(()) => {
+                self.observed.stiffness.commanded(self.observed.time_s, command);
+                tracing::info!(time_s = self.observed.time_s, uniform = ?command.uniform, "stiffness commanded")
+            }
+            Err(e) => tracing::warn!(error = ?e, "stiffness command not sent"),
+        }
+    }
+
     /// Takes everything that arrived since the last poll.
     pub fn poll(&mut self, complete: &dyn Fn(&Observed) -> bool) {
+        while let Some(frame) = take(&self.out_of_plane) {
+            self.observed.stiffness.frame(&frame);
+        }
         // The pool's status first: it says whether the run is in lock step.
         while let Some(status) = take(&self.pool) {
             self.observed.pool = Some(status);

@@ -7,6 +7,7 @@
 //! `ScenarioName` in `mod.rs`.
 
 use flotilla_messages::fleet::PullOut;
+use flotilla_messages::stiffness::StiffnessCommand;
 use flotilla_physics::{Occlusion, Pose2, Rect};
 use serde_json::{Map, Value};
 
@@ -119,5 +120,26 @@ pub trait Scenario {
 
     fn marks(&self) -> Marks {
         Marks::default()
+    }
+
+    /// The scenario's own arguments to the pool actor.
+    fn pool_args(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// The scenario's own arguments to every boat actor.
+    fn boat_args(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// A stiffness map the launcher commands at a pool time, on the topic the control plane's
+    /// `flotilla stiffness set` uses.
+    fn stiffness_command(&self) -> Option<(f64, StiffnessCommand)> {
+        None
+    }
+
+    /// Figures written to the results folder besides the summary: (file name, contents).
+    fn figures(&self, _observed: &Observed) -> Vec<(String, String)> {
+        Vec::new()
     }
 }
