@@ -33,11 +33,12 @@ pub struct StiffnessCommand {
     pub connections: Vec<ConnectionStiffness>,
 }
 
-/// Stiffness maps for the stiffness actor (control plane or launcher → stiffness actor).
+/// Stiffness maps for the stiffness actor (control plane or launcher → stiffness actor). A state
+/// topic: a restarted stiffness actor gets the latest map again on connecting.
 pub fn stiffness_command_topic() -> EncodedTopic<StiffnessCommand> {
     EncodedTopic::new(
         "flotilla/fleet/stiffness",
-        TopicLimits::COMMANDS,
+        TopicLimits::STATE,
         FLEET_MESSAGE_LEN,
     )
 }

@@ -391,6 +391,48 @@ mod tests {
     }
 
     #[test]
+    fn a_twenty_module_brick_raft_in_the_pools_waves_moves_less_between_neighbours_when_stiff() {
+        use flotilla_physics::{DockingModel, DockingParams};
+        let docking = DockingModel::new(DockingParams::default()).unwrap();
+        let (east, west) = (docking.docked_pose(1, 0), docking.docked_pose(0, 1));
+        let mut centres = Vec::new();
+        for k in 0..20 {
+            let (row, col) = (k / 5, k % 5);
+            let shift = if row % 2 == 1 { east.x } else { 0.0 };
+            centres.push((col as f64 * (east.x - west.x) + shift, row as f64 * east.y));
+        }
+        let joints_at = |tension: f64| {
+            let mut joints = Vec::new();
+            for (m, &(xm, ym)) in centres.iter().enumerate() {
+                for (f, &(xf, yf)) in centres.iter().enumerate() {
+                    for (loop_index, pose) in [(0u8, east), (1u8, west)] {
+                        if ((xf - xm) - pose.x).abs() < 1e-6 && ((yf - ym) - pose.y).abs() < 1e-6 {
+                            joints.push(DockedJoint { male: m, female: f, loop_index, tension });
+                        }
+                    }
+                }
+            }
+            joints
+        };
+        assert_eq!(joints_at(0.0).len(), 27);
+        let field = field();
+        let max = |v: Vec<f64>| v.into_iter().fold(0.0, f64::max);
+        let soft = field.solve(&centres, &joints_at(0.0)).unwrap();
+        let stiff = field.solve(&centres, &joints_at(1.0)).unwrap();
+        let (soft_rel, stiff_rel) = (max(soft.relative_amplitudes()), max(stiff.relative_amplitudes()));
+        let roll = |raft: &Raft| {
+            (0..64)
+                .flat_map(|k| (0..20).map(move |i| (k, i)))
+                .map(|(k, i)| raft.module(i, k as f64 * 0.8 / 64.0)[1].abs())
+                .fold(0.0, f64::max)
+        };
+        let (soft_roll, stiff_roll) = (roll(&soft), roll(&stiff));
+        println!("relative {soft_rel} -> {stiff_rel} m, roll {soft_roll} -> {stiff_roll} rad");
+        assert!(soft_rel > 2.0 * stiff_rel, "relative {soft_rel} -> {stiff_rel} m");
+        assert!(soft_roll > stiff_roll, "roll {soft_roll} -> {stiff_roll} rad");
+    }
+
+    #[test]
     fn the_time_series_has_the_frequency_models_amplitude() {
         let (centres, joints) = raft(0.3);
         let field = field();

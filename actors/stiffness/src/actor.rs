@@ -118,7 +118,11 @@ impl StiffnessActor {
             tensions,
             pool: None,
             held: SetPoints::default(),
-            seq: 0,
+            // Sequence numbers go on from a restart: the boats keep only newer set points.
+            seq: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_millis() as u64)
+                * 1000,
             sent: None,
             waiting: Vec::new(),
         })
@@ -178,17 +182,21 @@ impl StiffnessActor {
 
 impl Actor for StiffnessActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
+        // Commands first: a restarted actor's first one is the latest map (the topic's history),
+        // which then replaces `--initial`.
+        while let Some(command) = self.commands.next().map_err(ActorError::failed)? {
+            self.command(&command);
+        }
         while let Some(frame) = self.frames.next().map_err(ActorError::failed)? {
             let first = self.pool.is_none();
             self.pool = Some((frame.time_s, frame.joints));
             if first {
-                for command in self.initial.take().into_iter().chain(std::mem::take(&mut self.waiting)) {
+                let waiting = std::mem::take(&mut self.waiting);
+                let initial = self.initial.take().filter(|_| waiting.is_empty());
+                for command in initial.into_iter().chain(waiting) {
                     self.command(&command);
                 }
             }
-        }
-        while let Some(command) = self.commands.next().map_err(ActorError::failed)? {
-            self.command(&command);
         }
         if self.sent.is_some_and(|at| at.elapsed() >= REPEAT) {
             let set_points = self.set_points();

@@ -229,6 +229,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .map(|spec| chaos::Chaos::new(spec, &manifests, args.seed));
     let timeout = Duration::from_secs_f64(args.timeout);
     let mut restarts = 0u64;
+    // Restarts by actor name (the same name on every boat host counts together).
+    let mut restarted: std::collections::BTreeMap<String, u64> = Default::default();
     let mut last_progress = Instant::now();
     let mut finished = false;
     anyhow::ensure!(
@@ -238,21 +240,20 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut pulls = pull::Pulls::new(&args.pulls);
     let mut stall = stall::StallWatch::new(args.stall_after);
     let mut stalled = false;
-    let mut stiffness_command = scenario.stiffness_command();
+    let mut stiffness_commanded = false;
     // `--sim-seconds` reached: the run was as long as asked, whether or not the scenario is done.
     let mut at_limit = false;
     while outcome.is_ok() && !stop.load(Ordering::Relaxed) && started.elapsed() < timeout {
         std::thread::sleep(POLL);
         monitor.poll(&|o| scenario.complete_in_truth(o));
-        restarts += hosts
-            .iter()
-            .map(|h| {
-                h.events
-                    .try_iter()
-                    .filter(|e| matches!(e, SupervisorEvent::Restarted { .. }))
-                    .count() as u64
-            })
-            .sum::<u64>();
+        for host in &hosts {
+            for event in host.events.try_iter() {
+                if let SupervisorEvent::Restarted { name, .. } = event {
+                    restarts += 1;
+                    *restarted.entry(name).or_insert(0u64) += 1;
+                }
+            }
+        }
         if let Some((down, ended)) = hosts
             .iter()
             .find_map(|h| h.tree.wait_timeout(Duration::ZERO).map(|ended| (h, ended)))
@@ -271,10 +272,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             last_progress = Instant::now();
             progress(scenario.as_ref(), &monitor, started.elapsed(), restarts);
         }
-        if let Some((at_s, command)) = &stiffness_command {
-            if monitor.observed.time_s >= *at_s {
-                monitor.command_stiffness(command);
-                stiffness_command = None;
+        if !stiffness_commanded {
+            if let Some(command) = scenario.stiffness_command(&monitor.observed) {
+                monitor.command_stiffness(&command);
+                stiffness_commanded = true;
             }
         }
         let done = scenario.done(&monitor.observed);
@@ -319,6 +320,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         Vec::new()
     };
     summary["stalled"] = json!(stalled);
+    summary["restarts_by_actor"] = json!(restarted);
     summary["pulled_out"] = json!(pulls.performed());
     if stalled {
         summary["stalled_since_s"] = json!(stall.since_s());

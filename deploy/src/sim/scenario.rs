@@ -132,9 +132,9 @@ pub trait Scenario {
         Vec::new()
     }
 
-    /// A stiffness map the launcher commands at a pool time, on the topic the control plane's
-    /// `flotilla stiffness set` uses.
-    fn stiffness_command(&self) -> Option<(f64, StiffnessCommand)> {
+    /// A stiffness map for the launcher to command now, on the topic the control plane's
+    /// `flotilla stiffness set` uses (asked after every poll; the launcher sends one once).
+    fn stiffness_command(&self, _observed: &Observed) -> Option<StiffnessCommand> {
         None
     }
 

@@ -149,26 +149,31 @@ impl Stiffness20 {
         })
     }
 
-    fn switch_s(&self) -> f64 {
-        self.duration_s / 2.0
+    /// When the launcher commands the high stiffness: halfway between the first out-of-plane
+    /// frame it saw (the pool runs while the boats' hosts start) and the run's end.
+    fn switch_s(&self, trace: &StiffnessTrace) -> Option<f64> {
+        let first = trace.samples.first()?.time_s;
+        Some(first + (self.duration_s - first).max(0.0) / 2.0)
     }
 
-    /// The halves' windows: from the low order (or the start) and the high one being in effect,
-    /// plus the settling time, to the switch and the end.
+    /// The halves' windows: from the low order (or the first frame) and the high one being in
+    /// effect, plus the settling time, to the high command and the end.
     fn halves(&self, trace: &StiffnessTrace) -> ([f64; 2], [f64; 2], Option<TensionApplied>) {
+        let switch = trace.commanded_s.first().copied().unwrap_or(f64::INFINITY);
+        let first = trace.samples.first().map_or(0.0, |s| s.time_s);
         let low_from = trace
             .applied
             .iter()
-            .find(|a| a.commanded_s < self.switch_s())
-            .map_or(0.0, |a| a.applied_s);
+            .find(|a| a.commanded_s < switch - 0.5)
+            .map_or(first, |a| a.applied_s.max(first));
         let high = trace
             .applied
             .iter()
-            .find(|a| a.commanded_s >= self.switch_s() - 0.5)
+            .find(|a| a.commanded_s >= switch - 0.5)
             .copied();
         let high_from = high.map_or(f64::INFINITY, |a| a.applied_s);
         (
-            [low_from + SETTLE_S, self.switch_s()],
+            [low_from + SETTLE_S, switch],
             [high_from + SETTLE_S, f64::INFINITY],
             high,
         )
@@ -207,14 +212,14 @@ impl Scenario for Stiffness20 {
         vec!["--docked".into()]
     }
 
-    fn stiffness_command(&self) -> Option<(f64, StiffnessCommand)> {
-        Some((
-            self.switch_s(),
-            StiffnessCommand {
-                uniform: Some(HIGH_NM_RAD),
-                connections: Vec::new(),
-            },
-        ))
+    fn stiffness_command(&self, observed: &Observed) -> Option<StiffnessCommand> {
+        let due = self
+            .switch_s(&observed.stiffness)
+            .is_some_and(|switch| observed.time_s >= switch);
+        due.then(|| StiffnessCommand {
+            uniform: Some(HIGH_NM_RAD),
+            connections: Vec::new(),
+        })
     }
 
     fn done(&self, observed: &Observed) -> bool {
@@ -267,10 +272,15 @@ impl Scenario for Stiffness20 {
         };
         let mut map = Map::new();
         map.insert("stiffness_low_nm_rad".into(), json!(self.low_nm_rad));
+        map.insert("out_of_plane_frames".into(), json!(trace.samples.len()));
+        map.insert(
+            "out_of_plane_from_s".into(),
+            json!(trace.samples.first().map(|s| s.time_s)),
+        );
         map.insert("stiffness_high_nm_rad".into(), json!(HIGH_NM_RAD));
         map.insert("wave_height_m".into(), json!(WAVE_HEIGHT_M));
         map.insert("wavelength_m".into(), json!(1.0));
-        map.insert("switch_s".into(), json!(self.switch_s()));
+        map.insert("switch_s".into(), json!(trace.commanded_s.first()));
         map.insert("low_window_s".into(), json!(low));
         map.insert(
             "high_window_s".into(),
@@ -307,7 +317,10 @@ impl Scenario for Stiffness20 {
     fn figures(&self, observed: &Observed) -> Vec<(String, String)> {
         vec![(
             "stiffness.svg".into(),
-            plot(&observed.stiffness, self.switch_s()),
+            plot(
+                &observed.stiffness,
+                observed.stiffness.commanded_s.first().copied().unwrap_or(f64::NAN),
+            ),
         )]
     }
 }
@@ -401,6 +414,7 @@ mod tests {
     fn each_half_is_judged_after_its_stiffness_is_in_effect() {
         let scenario = Stiffness20::new(20, Some(20.0)).unwrap();
         let mut trace = StiffnessTrace::default();
+        trace.commanded_s = vec![10.0];
         trace.applied = vec![
             TensionApplied {
                 seq: 1,
