@@ -56,6 +56,9 @@ enum Command {
     Certs(commands::certs::Command),
     /// An assembled structure's linear response to regular waves: RAOs and connection loads.
     Waves(commands::waves::Args),
+    /// Active stiffness of a running fleet's connections (through the control plane).
+    #[command(subcommand)]
+    Stiffness(commands::stiffness::Command),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +81,7 @@ fn main() -> ExitCode {
         Command::Sim(args) => sim::run(args),
         Command::Certs(command) => commands::certs::run(command),
         Command::Waves(args) => commands::waves::run(args),
+        Command::Stiffness(command) => commands::stiffness::run(command),
     };
     match result {
         Ok(code) => code,

@@ -352,7 +352,10 @@ mod tests {
         let mut centres = Vec::new();
         for row in 0..2 {
             for col in 0..5 {
-                centres.push((col as f64 * length + row as f64 * length / 2.0, row as f64 * pitch_y));
+                centres.push((
+                    col as f64 * length + row as f64 * length / 2.0,
+                    row as f64 * pitch_y,
+                ));
             }
         }
         let mut joints = Vec::new();
@@ -407,7 +410,12 @@ mod tests {
                 for (f, &(xf, yf)) in centres.iter().enumerate() {
                     for (loop_index, pose) in [(0u8, east), (1u8, west)] {
                         if ((xf - xm) - pose.x).abs() < 1e-6 && ((yf - ym) - pose.y).abs() < 1e-6 {
-                            joints.push(DockedJoint { male: m, female: f, loop_index, tension });
+                            joints.push(DockedJoint {
+                                male: m,
+                                female: f,
+                                loop_index,
+                                tension,
+                            });
                         }
                     }
                 }
@@ -419,7 +427,10 @@ mod tests {
         let max = |v: Vec<f64>| v.into_iter().fold(0.0, f64::max);
         let soft = field.solve(&centres, &joints_at(0.0)).unwrap();
         let stiff = field.solve(&centres, &joints_at(1.0)).unwrap();
-        let (soft_rel, stiff_rel) = (max(soft.relative_amplitudes()), max(stiff.relative_amplitudes()));
+        let (soft_rel, stiff_rel) = (
+            max(soft.relative_amplitudes()),
+            max(stiff.relative_amplitudes()),
+        );
         let roll = |raft: &Raft| {
             (0..64)
                 .flat_map(|k| (0..20).map(move |i| (k, i)))
@@ -428,8 +439,14 @@ mod tests {
         };
         let (soft_roll, stiff_roll) = (roll(&soft), roll(&stiff));
         println!("relative {soft_rel} -> {stiff_rel} m, roll {soft_roll} -> {stiff_roll} rad");
-        assert!(soft_rel > 2.0 * stiff_rel, "relative {soft_rel} -> {stiff_rel} m");
-        assert!(soft_roll > stiff_roll, "roll {soft_roll} -> {stiff_roll} rad");
+        assert!(
+            soft_rel > 2.0 * stiff_rel,
+            "relative {soft_rel} -> {stiff_rel} m"
+        );
+        assert!(
+            soft_roll > stiff_roll,
+            "roll {soft_roll} -> {stiff_roll} rad"
+        );
     }
 
     #[test]
@@ -480,6 +497,9 @@ mod tests {
             .map(|k| rigid.module(0, k as f64 * 0.025)[0].abs())
             .fold(0.0, f64::max);
         let relative = rigid.relative_amplitudes()[0];
-        assert!(relative < 0.2 * heave, "relative {relative} m, heave {heave} m");
+        assert!(
+            relative < 0.2 * heave,
+            "relative {relative} m, heave {heave} m"
+        );
     }
 }

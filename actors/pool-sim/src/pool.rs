@@ -20,8 +20,8 @@ use flotilla_messages::stiffness::{
 };
 
 use crate::args::{parse_pose, parse_rect};
-use crate::out_of_plane::{OutOfPlane, WaveField};
 use crate::lockstep::{Lockstep, Next};
+use crate::out_of_plane::{OutOfPlane, WaveField};
 use crate::pacer::Pacer;
 use crate::recycle::in_reach;
 use crate::status::{pool_status_topic, PoolStatus};

@@ -119,9 +119,10 @@ mod tests {
 
     #[test]
     fn a_map_reads_uniform_and_per_connection_stiffness() {
-        let command =
-            parse_map("uniform = 500.0\n[[connection]]\nmale = 0\nfemale = 5\nroll_nm_rad = 2000\n")
-                .unwrap();
+        let command = parse_map(
+            "uniform = 500.0\n[[connection]]\nmale = 0\nfemale = 5\nroll_nm_rad = 2000\n",
+        )
+        .unwrap();
         assert_eq!(command.uniform, Some(500.0));
         assert_eq!(
             command.connections,
@@ -136,10 +137,24 @@ mod tests {
     #[test]
     fn out_of_range_malformed_or_empty_maps_are_refused_with_the_reason() {
         let too_stiff = parse_map("uniform = 5000.0\n").unwrap_err();
-        assert!(too_stiff.to_string().contains("outside the connector's range"), "{too_stiff}");
-        assert!(matches!(parse_map("uniform = -1.0\n"), Err(MapError::Stiffness { .. })));
-        assert!(matches!(parse_map("uniform = \"x\"\n"), Err(MapError::Toml(_))));
-        assert!(matches!(parse_map("unifrom = 100.0\n"), Err(MapError::Toml(_))));
+        assert!(
+            too_stiff
+                .to_string()
+                .contains("outside the connector's range"),
+            "{too_stiff}"
+        );
+        assert!(matches!(
+            parse_map("uniform = -1.0\n"),
+            Err(MapError::Stiffness { .. })
+        ));
+        assert!(matches!(
+            parse_map("uniform = \"x\"\n"),
+            Err(MapError::Toml(_))
+        ));
+        assert!(matches!(
+            parse_map("unifrom = 100.0\n"),
+            Err(MapError::Toml(_))
+        ));
         assert_eq!(parse_map(""), Err(MapError::Empty));
         let twice = "[[connection]]\nmale = 1\nfemale = 2\nroll_nm_rad = 100\n".repeat(2);
         assert_eq!(

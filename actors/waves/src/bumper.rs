@@ -225,7 +225,10 @@ mod tests {
         for tension in [0.0, 0.25, 0.5, 1.0] {
             let roll = bumper.at_tension(tension).unwrap().roll_per_m;
             let back = bumper.tension_for_roll_stiffness(roll).unwrap();
-            assert!((back - tension).abs() < 1e-9, "{tension} -> {roll} -> {back}");
+            assert!(
+                (back - tension).abs() < 1e-9,
+                "{tension} -> {roll} -> {back}"
+            );
         }
         let max = bumper.at_tension(1.0).unwrap().roll_per_m;
         assert!(matches!(

@@ -5,6 +5,7 @@ pub mod certs;
 pub mod clock;
 pub mod cost_file;
 pub mod plan;
+pub mod stiffness;
 pub mod tree;
 pub mod up;
 pub mod waves;

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// What a client asks of a tree.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "request", rename_all = "snake_case")]
 pub enum Request {
     Status,
@@ -27,6 +27,10 @@ pub enum Request {
     Down,
     /// The host's fleet-clock model.
     Clock,
+    /// A stiffness map for the stiffness actor on this host (`flotilla stiffness set`).
+    Stiffness {
+        command: flotilla_messages::stiffness::StiffnessCommand,
+    },
 }
 
 /// The longest request line the local socket reads; a longer one is answered with an error.

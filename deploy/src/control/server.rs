@@ -56,6 +56,10 @@ pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentit
             tree.shutdown();
             Reply::Done
         }
+        Request::Stiffness { command } => match publish_stiffness(&identity.prefix, command) {
+            Ok(()) => Reply::Done,
+            Err(message) => Reply::Error { message },
+        },
         Request::Clock => match flotilla_clock::FleetClock::open(&identity.prefix)
             .map_err(|e| e.to_string())
             .and_then(|clock| clock.status().map_err(|e| e.to_string()))
@@ -69,6 +73,33 @@ pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentit
             },
         },
     }
+}
+
+/// How long the control plane's stiffness publisher stays up after sending, so the stiffness
+/// actor takes the map before the publisher's connection goes.
+const STIFFNESS_LINGER: std::time::Duration = std::time::Duration::from_millis(300);
+
+/// Checks a stiffness map and puts it on the stiffness actor's command topic on this host.
+fn publish_stiffness(
+    prefix: &str,
+    command: &flotilla_messages::stiffness::StiffnessCommand,
+) -> Result<(), String> {
+    flotilla_stiffness::map::validate(command).map_err(|e| e.to_string())?;
+    let deployment = flotilla_transports::Deployment::new(prefix).map_err(|e| e.to_string())?;
+    let node = deployment
+        .node("control-stiffness")
+        .map_err(|e| format!("cannot open an iceoryx2 node: {e}"))?;
+    let mut publisher = flotilla_transports::EncodedPublisher::open(
+        &node,
+        &flotilla_messages::stiffness::stiffness_command_topic(),
+    )
+    .map_err(|e| format!("cannot open the stiffness topic: {e}"))?;
+    publisher
+        .send(command)
+        .map_err(|e| format!("stiffness map not sent: {e}"))?;
+    tracing::info!(uniform = ?command.uniform, connections = command.connections.len(), "stiffness map sent");
+    std::thread::sleep(STIFFNESS_LINGER);
+    Ok(())
 }
 
 /// `{"actors": [...], "nodes": [...]}`: the workers for scripts, and every node of the tree

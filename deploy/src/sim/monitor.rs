@@ -256,7 +256,9 @@ impl Monitor {
     pub fn command_stiffness(&mut self, command: &StiffnessCommand) {
         match self.stiffness.send(command) {
             Ok(()) => {
-                self.observed.stiffness.commanded(self.observed.time_s, command);
+                self.observed
+                    .stiffness
+                    .commanded(self.observed.time_s, command);
                 tracing::info!(time_s = self.observed.time_s, uniform = ?command.uniform, "stiffness commanded")
             }
             Err(e) => tracing::warn!(error = ?e, "stiffness command not sent"),

@@ -61,7 +61,11 @@ pub struct StiffnessTrace {
 
 impl StiffnessTrace {
     pub fn frame(&mut self, frame: &OutOfPlaneFrame) {
-        if self.samples.last().is_some_and(|s| frame.time_s <= s.time_s) {
+        if self
+            .samples
+            .last()
+            .is_some_and(|s| frame.time_s <= s.time_s)
+        {
             return;
         }
         let max = |values: &mut dyn Iterator<Item = f64>| values.fold(0.0, f64::max);
@@ -263,9 +267,12 @@ impl Scenario for Stiffness20 {
     fn summary(&self, observed: &Observed) -> Map<String, Value> {
         let trace = &observed.stiffness;
         let (low, high, applied) = self.halves(trace);
-        let [rel_low, roll_low, pitch_low] = trace.amplitudes(low[0], low[1]).map_or([None; 3], |a| a.map(Some));
-        let [rel_high, roll_high, pitch_high] =
-            trace.amplitudes(high[0], high[1]).map_or([None; 3], |a| a.map(Some));
+        let [rel_low, roll_low, pitch_low] = trace
+            .amplitudes(low[0], low[1])
+            .map_or([None; 3], |a| a.map(Some));
+        let [rel_high, roll_high, pitch_high] = trace
+            .amplitudes(high[0], high[1])
+            .map_or([None; 3], |a| a.map(Some));
         let ratio = |a: Option<f64>, b: Option<f64>| match (a, b) {
             (Some(a), Some(b)) if b > 0.0 => Some(a / b),
             _ => None,
@@ -282,17 +289,17 @@ impl Scenario for Stiffness20 {
         map.insert("wavelength_m".into(), json!(1.0));
         map.insert("switch_s".into(), json!(trace.commanded_s.first()));
         map.insert("low_window_s".into(), json!(low));
-        map.insert(
-            "high_window_s".into(),
-            json!([high[0], observed.time_s]),
-        );
+        map.insert("high_window_s".into(), json!([high[0], observed.time_s]));
         map.insert(
             "docked_joints".into(),
             json!(trace.samples.last().map_or(0, |s| s.joints)),
         );
         map.insert("relative_motion_low_m".into(), json!(rel_low));
         map.insert("relative_motion_high_m".into(), json!(rel_high));
-        map.insert("relative_motion_ratio".into(), json!(ratio(rel_low, rel_high)));
+        map.insert(
+            "relative_motion_ratio".into(),
+            json!(ratio(rel_low, rel_high)),
+        );
         map.insert("roll_low_rad".into(), json!(roll_low));
         map.insert("roll_high_rad".into(), json!(roll_high));
         map.insert("roll_ratio".into(), json!(ratio(roll_low, roll_high)));
@@ -319,7 +326,12 @@ impl Scenario for Stiffness20 {
             "stiffness.svg".into(),
             plot(
                 &observed.stiffness,
-                observed.stiffness.commanded_s.first().copied().unwrap_or(f64::NAN),
+                observed
+                    .stiffness
+                    .commanded_s
+                    .first()
+                    .copied()
+                    .unwrap_or(f64::NAN),
             ),
         )]
     }
@@ -329,7 +341,12 @@ impl Scenario for Stiffness20 {
 fn plot(trace: &StiffnessTrace, switch_s: f64) -> String {
     let (width, height, margin) = (900.0, 420.0, 60.0);
     let end = trace.samples.last().map_or(1.0, |s| s.time_s).max(1.0);
-    let rel_max = trace.samples.iter().map(|s| s.relative_m).fold(1e-6, f64::max) * 1e3;
+    let rel_max = trace
+        .samples
+        .iter()
+        .map(|s| s.relative_m)
+        .fold(1e-6, f64::max)
+        * 1e3;
     let roll_max = trace
         .samples
         .iter()

@@ -1135,16 +1135,13 @@ mod tests {
         let female = world.mechanism(BodyId::Boat(1)).unwrap();
         assert_eq!(female.winches[0].state, WinchState::Tensioned);
         assert!((female.winches[0].tension - 0.2).abs() < 1e-12);
-        let hold = [
-            BoatCommand {
-                mechanism: MechanismCommand {
-                    hooks: [HookCommand::Sweep; 2],
-                    winches: [WinchCommand::Close { tension: 0.2 }; 2],
-                },
-                ..BoatCommand::default()
-            };
-            2
-        ];
+        let hold = [BoatCommand {
+            mechanism: MechanismCommand {
+                hooks: [HookCommand::Sweep; 2],
+                winches: [WinchCommand::Close { tension: 0.2 }; 2],
+            },
+            ..BoatCommand::default()
+        }; 2];
         for _ in 0..100 {
             world.step(0.01, &hold).unwrap();
         }
