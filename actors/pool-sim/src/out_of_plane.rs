@@ -194,11 +194,14 @@ impl Raft {
     }
 }
 
+/// What the raft was last solved for (centres, joints, bodies in order) and its solution.
+type Solved = (Vec<(f64, f64)>, Vec<DockedJoint>, Vec<BodyId>, Raft);
+
 /// The pool's out-of-plane state, kept between frames: the solved raft and the tension order
 /// being awaited.
 pub struct OutOfPlane {
     field: WaveField,
-    solved: Option<(Vec<(f64, f64)>, Vec<DockedJoint>, Vec<BodyId>, Raft)>,
+    solved: Option<Solved>,
     order: Option<TensionOrder>,
     applied: Option<TensionApplied>,
 }

@@ -140,7 +140,7 @@ impl Stiffness20 {
             return Err(Stiffness20Error::FleetSize(boats));
         }
         let duration_s = sim_seconds.unwrap_or(DEFAULT_SECONDS);
-        if !(duration_s >= 4.0) {
+        if duration_s.is_nan() || duration_s < 4.0 {
             return Err(Stiffness20Error::TooShort(duration_s));
         }
         Ok(Self {
@@ -430,20 +430,22 @@ mod tests {
     #[test]
     fn each_half_is_judged_after_its_stiffness_is_in_effect() {
         let scenario = Stiffness20::new(20, Some(20.0)).unwrap();
-        let mut trace = StiffnessTrace::default();
-        trace.commanded_s = vec![10.0];
-        trace.applied = vec![
-            TensionApplied {
-                seq: 1,
-                commanded_s: 0.5,
-                applied_s: 0.9,
-            },
-            TensionApplied {
-                seq: 2,
-                commanded_s: 10.0,
-                applied_s: 10.6,
-            },
-        ];
+        let trace = StiffnessTrace {
+            commanded_s: vec![10.0],
+            applied: vec![
+                TensionApplied {
+                    seq: 1,
+                    commanded_s: 0.5,
+                    applied_s: 0.9,
+                },
+                TensionApplied {
+                    seq: 2,
+                    commanded_s: 10.0,
+                    applied_s: 10.6,
+                },
+            ],
+            samples: Vec::new(),
+        };
         let (low, high, applied) = scenario.halves(&trace);
         assert_eq!(low, [1.9, 10.0]);
         assert_eq!(high[0], 11.6);
