@@ -54,6 +54,9 @@ pub struct BoatActor {
     tensions: EncodedSubscriber<TensionSetPoint>,
     mode: Mode,
     lockstep: Option<Lockstep>,
+    /// Laid out docked: greets the pool until its first pose, so a pool awaiting the fleet
+    /// knows it is up (a pose sent before the boat was can be lost across the link).
+    greet_until_posed: Option<Instant>,
 }
 
 impl BoatActor {
@@ -94,6 +97,7 @@ impl BoatActor {
             tensions: setup.subscribe_encoded(&boat_tension_topic(args.id))?,
             mode: Mode::Off,
             lockstep,
+            greet_until_posed: (args.docked && !args.lockstep).then(Instant::now),
         })
     }
 
@@ -194,6 +198,14 @@ impl Actor for BoatActor {
         };
         // Until the first stamp the boat has no time, hence no inputs: its jets stay off.
         let Some(now) = self.clock.at(Instant::now()) else {
+            if let Some(last) = self.greet_until_posed {
+                if last.elapsed() >= GREET_EVERY {
+                    self.greet_until_posed = Some(Instant::now());
+                    if let Err(e) = self.helm.greet() {
+                        tracing::warn!(target: "flotilla::boat", boat = self.id, error = %e, "greeting not sent");
+                    }
+                }
+            }
             return Ok(Flow::Continue);
         };
         self.step(now);

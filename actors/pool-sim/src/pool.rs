@@ -79,6 +79,10 @@ pub struct PoolArgs {
     /// Tension fraction of the winches of a raft placed docked, until the boats command theirs.
     #[arg(long, default_value_t = 1.0)]
     pub docked_tension: f64,
+    /// Paced running: hold the clock at zero (publishing the truth, so the loop can start) until
+    /// every boat has sent an actuation, so an experiment's pool time starts with the fleet up.
+    #[arg(long)]
+    pub await_boats: bool,
 }
 
 /// What a boat of a raft placed docked holds until it is heard from: hooks out, loops held.
@@ -128,6 +132,7 @@ pub struct PoolActor {
     frames: u64,
     lockstep: Option<LockstepPorts>,
     out_of_plane: Option<OutOfPlanePorts>,
+    await_boats: bool,
 }
 
 /// The out-of-plane model and its topics, when waves are modelled.
@@ -281,6 +286,7 @@ impl PoolActor {
             frames: 0,
             lockstep,
             out_of_plane,
+            await_boats: args.await_boats,
         })
     }
 
@@ -374,6 +380,16 @@ impl PoolActor {
         let wall = now.duration_since(self.last_tick);
         self.last_tick = now;
         if self.finished() {
+            return Ok(());
+        }
+        if self.await_boats {
+            if self.inputs.iter().any(|i| !i.received_s.is_finite()) {
+                self.publish();
+                return Ok(());
+            }
+            self.await_boats = false;
+            tracing::info!(target: "flotilla::pool", "every boat is up: the clock starts");
+            // The wait is not simulated time.
             return Ok(());
         }
         let dt = self.pacer.advance(wall.max(Duration::from_micros(1)));

@@ -204,6 +204,7 @@ impl Scenario for Stiffness20 {
 
     fn pool_args(&self) -> Vec<String> {
         vec![
+            "--await-boats".into(),
             "--docked-start".into(),
             "--docked-tension".into(),
             "0".into(),
