@@ -245,7 +245,7 @@ impl Scenario for Stiffness20 {
         let summary = self.summary(observed);
         let f = |key: &str| summary.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN);
         format!(
-            "relative motion {:.1} mm soft, {:.1} mm stiff (x{:.1} less), roll {:.2} deg / {:.2} deg, stiffened in {:.2} s",
+            "relative motion {:.3} mm soft, {:.3} mm stiff (x{:.1} less), roll {:.2} deg / {:.2} deg, stiffened in {:.2} s",
             1e3 * f("relative_motion_low_m"),
             1e3 * f("relative_motion_high_m"),
             f("relative_motion_ratio"),
