@@ -58,6 +58,9 @@ enum Command {
     Waves(commands::waves::Args),
     /// What a coordinator decided: its journal, one JSON line per step (`--site`, `--boat`).
     Journal(commands::journal::Args),
+    /// Active stiffness of a running fleet's connections (through the control plane).
+    #[command(subcommand)]
+    Stiffness(commands::stiffness::Command),
 }
 
 fn main() -> ExitCode {
@@ -81,6 +84,7 @@ fn main() -> ExitCode {
         Command::Certs(command) => commands::certs::run(command),
         Command::Waves(args) => commands::waves::run(args),
         Command::Journal(args) => commands::journal::run(args),
+        Command::Stiffness(command) => commands::stiffness::run(command),
     };
     match result {
         Ok(code) => code,

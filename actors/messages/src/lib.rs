@@ -9,3 +9,4 @@
 
 pub mod demo;
 pub mod fleet;
+pub mod stiffness;

@@ -6,6 +6,7 @@ pub mod clock;
 pub mod cost_file;
 pub mod journal;
 pub mod plan;
+pub mod stiffness;
 pub mod tree;
 pub mod up;
 pub mod waves;

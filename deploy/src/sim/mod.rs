@@ -23,6 +23,7 @@ mod scenario;
 mod secure;
 mod stall;
 pub mod station;
+pub mod stiffness20;
 mod svg;
 
 use std::io::Write as _;
@@ -57,6 +58,9 @@ pub enum ScenarioName {
     Assembly,
     /// Load test: up to 100 boats on a grid, each shuttling on its own line for a minute.
     Station,
+    /// Active stiffness (paper VIII-4): 20 boats placed docked in waves of 1 m wavelength,
+    /// stiffness switched from low to high halfway.
+    Stiffness20,
 }
 
 #[derive(clap::Args)]
@@ -160,6 +164,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             &out.join("journal"),
         )?),
         ScenarioName::Station => Box::new(station::Station::new(args.boats.unwrap_or(10))?),
+        ScenarioName::Stiffness20 => Box::new(stiffness20::Stiffness20::new(
+            args.boats.unwrap_or(stiffness20::BOATS),
+            args.sim_seconds,
+        )?),
     };
     let fleet = Fleet {
         run: format!("sim{}", std::process::id()),
@@ -180,6 +188,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         default_occlusions: scenario.occlusions(),
         no_occlusion: args.no_occlusion,
         secure: args.secure,
+        pool_args: scenario.pool_args(),
+        boat_args: scenario.boat_args(),
     };
     if args.secure {
         secure::issue_certificates(&out, &fleet)?;
@@ -219,6 +229,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .map(|spec| chaos::Chaos::new(spec, &manifests, args.seed));
     let timeout = Duration::from_secs_f64(args.timeout);
     let mut restarts = 0u64;
+    // Restarts by actor name (the same name on every boat host counts together).
+    let mut restarted: std::collections::BTreeMap<String, u64> = Default::default();
     let mut last_progress = Instant::now();
     let mut finished = false;
     anyhow::ensure!(
@@ -228,20 +240,20 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut pulls = pull::Pulls::new(&args.pulls);
     let mut stall = stall::StallWatch::new(args.stall_after);
     let mut stalled = false;
+    let mut stiffness_commanded = false;
     // `--sim-seconds` reached: the run was as long as asked, whether or not the scenario is done.
     let mut at_limit = false;
     while outcome.is_ok() && !stop.load(Ordering::Relaxed) && started.elapsed() < timeout {
         std::thread::sleep(POLL);
         monitor.poll(&|o| scenario.complete_in_truth(o));
-        restarts += hosts
-            .iter()
-            .map(|h| {
-                h.events
-                    .try_iter()
-                    .filter(|e| matches!(e, SupervisorEvent::Restarted { .. }))
-                    .count() as u64
-            })
-            .sum::<u64>();
+        for host in &hosts {
+            for event in host.events.try_iter() {
+                if let SupervisorEvent::Restarted { name, .. } = event {
+                    restarts += 1;
+                    *restarted.entry(name).or_insert(0u64) += 1;
+                }
+            }
+        }
         if let Some((down, ended)) = hosts
             .iter()
             .find_map(|h| h.tree.wait_timeout(Duration::ZERO).map(|ended| (h, ended)))
@@ -259,6 +271,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         if last_progress.elapsed() >= PROGRESS_EVERY {
             last_progress = Instant::now();
             progress(scenario.as_ref(), &monitor, started.elapsed(), restarts);
+        }
+        if !stiffness_commanded {
+            if let Some(command) = scenario.stiffness_command(&monitor.observed) {
+                monitor.command_stiffness(&command);
+                stiffness_commanded = true;
+            }
         }
         let done = scenario.done(&monitor.observed);
         for site in pulls.due(monitor.observed.time_s, done) {
@@ -302,6 +320,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         Vec::new()
     };
     summary["stalled"] = json!(stalled);
+    summary["restarts_by_actor"] = json!(restarted);
     summary["pulled_out"] = json!(pulls.performed());
     if stalled {
         summary["stalled_since_s"] = json!(stall.since_s());
@@ -325,6 +344,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 ),
             )
         });
+    let written = written.and_then(|()| {
+        scenario
+            .figures(observed)
+            .into_iter()
+            .try_for_each(|(name, text)| std::fs::write(out.join(name), text))
+    });
     drop(monitor);
     for host in &hosts {
         remove_files(&host.name);
