@@ -433,10 +433,12 @@ fn bridge_in_phases_of_six_recycled_boats_assembles() {
         world.modules().len(),
         assembly.progress()
     );
+    // The last phase recycles only the three boats its three sites need: six boats end in the
+    // structure, beside 27 modules.
     assert_eq!(
         world.modules().len(),
-        30,
-        "six boats hold the last phase's sites"
+        27,
+        "six boats stay in the structure at the end"
     );
     assert_bridge_as_blueprint(&assembly, &world, &journal);
 }
@@ -488,7 +490,7 @@ fn a_bridge_coordinator_dropped_and_reopened_across_its_phases_still_completes()
         phase_restarts >= 5,
         "restarted in {phase_restarts} phase changes"
     );
-    assert_eq!(world.modules().len(), 30);
+    assert_eq!(world.modules().len(), 27, "six boats stay in the structure");
     assert_bridge_as_blueprint(&assembly, &world, &journal);
 }
 
