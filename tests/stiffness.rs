@@ -7,13 +7,7 @@ mod support;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use serde_json::Value;
-
-fn number(summary: &Value, key: &str) -> f64 {
-    summary[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} missing from {summary}"))
-}
+use support::number;
 
 #[test]
 fn stiffening_the_docked_raft_cuts_relative_motion_and_roll_and_the_change_takes_under_a_second() {

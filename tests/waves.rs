@@ -5,6 +5,7 @@ mod support;
 use std::process::Command;
 
 use serde_json::Value;
+use support::number;
 
 fn blueprint(name: &str) -> String {
     let path = support::deploy_dir().join("blueprints").join(name);
@@ -24,12 +25,6 @@ fn waves(args: &[&str]) -> (bool, String, String) {
         String::from_utf8_lossy(&run.stdout).into_owned(),
         String::from_utf8_lossy(&run.stderr).into_owned(),
     )
-}
-
-fn number(value: &Value, key: &str) -> f64 {
-    value[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} is a number: {value}"))
 }
 
 #[test]

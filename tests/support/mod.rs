@@ -64,6 +64,13 @@ pub fn sim(args: &[&str], out: &Path) -> SimRun {
     }
 }
 
+/// The number at `key` of a JSON summary; panics naming the key and the summary if it is not one.
+pub fn number(summary: &Value, key: &str) -> f64 {
+    summary[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is not a number in {summary}"))
+}
+
 /// A name unique to this test process and call, usable as host, prefix and file name.
 pub fn unique(stem: &str) -> String {
     format!(
