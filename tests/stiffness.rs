@@ -73,4 +73,29 @@ fn stiffness_set_refuses_out_of_range_and_malformed_maps_without_a_fleet() {
     assert!(!malformed.status.success());
     assert!(!String::from_utf8_lossy(&malformed.stderr).contains("panicked"));
     assert!(!set(&[]).status.success(), "a map is required");
+    let _ = std::fs::remove_file(&map);
+}
+
+#[test]
+fn stiffness_set_on_a_running_tree_reaches_its_stiffness_actor_through_the_control_plane() {
+    let tree = support::Tree::up(
+        "stiffset",
+        "[[child]]\nname = \"stiffness\"\nactor = \"stiffness\"\nargs = [\"--boats\", \"4\"]\n",
+    );
+    tree.wait_for(Duration::from_secs(20), "the stiffness actor running", |t| {
+        t.actor("stiffness")["state"] == "running"
+    });
+    let (ok, stdout, stderr) = tree.cli(&["stiffness", "set", "--uniform", "1500"]);
+    assert!(ok, "stiffness set fails: {stderr}");
+    assert!(stdout.contains("stiffness map sent"), "{stdout}");
+    // No pool runs in this tree: the actor holds the map for the pool's first frame, and says so.
+    tree.wait_for(Duration::from_secs(10), "the map in the actor's log", |t| {
+        t.log("stiffness")
+            .lines()
+            .any(|l| l.contains("held until the pool's first frame") && l.contains("1500"))
+    });
+    let (ok, _, stderr) = tree.cli(&["stiffness", "set", "--uniform", "-3"]);
+    assert!(!ok, "a negative stiffness is refused");
+    assert!(stderr.contains("not negative"), "{stderr}");
+    assert_eq!(tree.restarts("stiffness"), 0);
 }

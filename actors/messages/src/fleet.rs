@@ -270,7 +270,8 @@ pub enum SiteWait {
         /// Boats the cameras do not see.
         unseen: u32,
     },
-    /// The site's target point lies inside the structure's clearance: no boat can be sent.
+    /// The site's target point lies inside the structure's clearance, or in water no boat can
+    /// reach from open water: no boat can be sent.
     TargetBlocked {
         /// World x of the target point (m).
         x: f64,
@@ -318,7 +319,7 @@ impl std::fmt::Display for SiteWait {
             ),
             SiteWait::TargetBlocked { x, y } => write!(
                 f,
-                "target point ({x:.2}, {y:.2}) is inside the structure's clearance: no path"
+                "target point ({x:.2}, {y:.2}) is inside the structure's clearance or cut off from open water: no path"
             ),
             SiteWait::TargetCrowded { site } => write!(
                 f,

@@ -52,18 +52,18 @@ pub fn apply(
     validate(command)?;
     let mut next = held.clone();
     if let Some(uniform) = command.uniform {
-        let tension = tension_for(uniform).map_err(|source| MapError::Stiffness {
+        let tension = tension_for(uniform).map_err(|reason| MapError::Stiffness {
             what: "uniform".into(),
-            source,
+            reason,
         })?;
         for boat in 0..boats {
             next.winches.insert(boat, [Some(tension); 2]);
         }
     }
     for c in &command.connections {
-        let tension = tension_for(c.roll_nm_rad).map_err(|source| MapError::Stiffness {
+        let tension = tension_for(c.roll_nm_rad).map_err(|reason| MapError::Stiffness {
             what: format!("connection {} -> {}", c.male, c.female),
-            source,
+            reason,
         })?;
         let Some(joint) = joints
             .iter()
@@ -130,6 +130,7 @@ impl StiffnessActor {
 
     fn command(&mut self, command: &StiffnessCommand) {
         let Some((time_s, joints)) = &self.pool else {
+            tracing::info!(target: "flotilla::stiffness", uniform = ?command.uniform, connections = command.connections.len(), "stiffness map held until the pool's first frame");
             self.waiting.push(command.clone());
             return;
         };

@@ -21,11 +21,11 @@ use thiserror::Error;
 pub enum MapError {
     #[error("stiffness map: {0}")]
     Toml(String),
-    #[error("{what}: {source}")]
+    #[error("{what}: {reason}")]
     Stiffness {
         what: String,
-        #[source]
-        source: BumperError,
+        /// Why (not a `#[source]`: the message carries it, for replies that send only one).
+        reason: BumperError,
     },
     #[error("the map sets no stiffness: give `uniform` or at least one `[[connection]]`")]
     Empty,
@@ -62,15 +62,15 @@ pub fn validate(command: &StiffnessCommand) -> Result<(), MapError> {
         return Err(MapError::Empty);
     }
     if let Some(uniform) = command.uniform {
-        tension_for(uniform).map_err(|source| MapError::Stiffness {
+        tension_for(uniform).map_err(|reason| MapError::Stiffness {
             what: "uniform".into(),
-            source,
+            reason,
         })?;
     }
     for (k, c) in command.connections.iter().enumerate() {
-        tension_for(c.roll_nm_rad).map_err(|source| MapError::Stiffness {
+        tension_for(c.roll_nm_rad).map_err(|reason| MapError::Stiffness {
             what: format!("connection {} -> {}", c.male, c.female),
-            source,
+            reason,
         })?;
         if command.connections[..k]
             .iter()

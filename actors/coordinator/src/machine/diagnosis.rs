@@ -3,17 +3,16 @@
 use flotilla_messages::fleet::{AssemblyDiagnosis, OpenSite, SiteWait};
 use flotilla_planning::{Point, SiteId};
 
-use super::{distance, Machine};
+use super::{distance, reachable, Machine};
 use crate::state::{BoatState, SiteState, State};
 
 impl Machine {
     /// Every open site of `state` with why it has no module yet, the sites held filled, and
     /// the sites that could open but for a crossing lane.
     pub fn diagnose(&self, state: &State, time_s: f64) -> AssemblyDiagnosis {
-        let structure = flotilla_planning::VisibilityGraph::new(
-            &state.obstacles(),
-            self.config.trajectory.boat_radius,
-        );
+        let obstacles = state.obstacles();
+        let structure =
+            flotilla_planning::VisibilityGraph::new(&obstacles, self.config.trajectory.boat_radius);
         let count = |f: &dyn Fn(&BoatState) -> bool| {
             state.boats.iter().filter(|b| f(&b.state)).count() as u32
         };
@@ -68,7 +67,7 @@ impl Machine {
                         .filter(|b| matches!(b.state, BoatState::Free { .. }) && b.pose.is_none())
                         .count() as u32,
                 }
-            } else if !structure.is_free(target) {
+            } else if !reachable(&structure, &obstacles, target) {
                 SiteWait::TargetBlocked {
                     x: target.x,
                     y: target.y,
@@ -96,7 +95,8 @@ impl Machine {
             if !could_open {
                 continue;
             }
-            let lane = self.lane(state, site, self.approach_for(state, site));
+            let (approach, _) = self.approach_and_target(state, site, &structure, &obstacles);
+            let lane = self.lane(state, site, approach);
             let crossed = state
                 .sites
                 .iter()

@@ -54,6 +54,9 @@ const ROW_TARGET_SEARCH_M: f64 = 2.0;
 const ESCAPE_STEP_M: f64 = 0.05;
 /// ...out to this far (about a module's length and a boat's clearance).
 const ESCAPE_REACH_M: f64 = 1.0;
+/// How far beyond the structure's corner a point counts as open water: more than any boat
+/// radius the obstacles are inflated by.
+const OPEN_WATER_MARGIN_M: f64 = 2.0;
 
 /// Everything the machine can be tuned with (a TOML file; missing keys take the defaults).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -73,6 +76,9 @@ pub struct MachineConfig {
     pub lost_beyond_m: f64,
     /// ...for this long is lost: open again, to be refilled.
     pub lost_after_s: f64,
+    /// An island floats free: at the end of a phase, at least one boat per this many filled
+    /// sites stays docked to hold it on station (one boat cannot hold a large raft).
+    pub sites_per_holding_boat: usize,
 }
 
 impl Default for MachineConfig {
@@ -85,6 +91,7 @@ impl Default for MachineConfig {
             idle_replan_s: 5.0,
             lost_beyond_m: 0.3,
             lost_after_s: 5.0,
+            sites_per_holding_boat: 4,
         }
     }
 }
@@ -411,14 +418,25 @@ impl Machine {
             .into_iter()
             .filter(|&(_, site)| !(island && site == self.seed))
             .collect();
-        // Only as many as the open sites need, innermost first: the boats left docked keep
-        // holding the structure on station against the pool's currents, where passive modules
-        // and one seed boat would let a large island drift off its sites.
+        // Only as many as the open sites need, innermost first, and an island keeps one boat
+        // per `sites_per_holding_boat` filled sites: the boats left docked hold the structure
+        // on station against the pool's currents, where passive modules and one seed boat
+        // let a large island drift off its sites.
         let open = next
             .sites
             .iter()
             .filter(|s| !matches!(s.state, SiteState::Filled { .. }))
             .count();
+        let holders = if island {
+            let filled = next.sites.len() - open;
+            filled.div_ceil(self.config.sites_per_holding_boat.max(1))
+        } else {
+            0
+        };
+        // Never none while one could go: a fleet too small to hold the island still goes on.
+        let recyclable = (recycled.len() + usize::from(island))
+            .saturating_sub(holders)
+            .max(1);
         let seed_at = next.sites[self.seed].location;
         let from_seed = |site: SiteId| {
             let at = next.sites[site].location;
@@ -429,7 +447,7 @@ impl Machine {
                 .total_cmp(&from_seed(b.1))
                 .then(a.0.cmp(&b.0))
         });
-        recycled.truncate(open);
+        recycled.truncate(open.min(recyclable));
         if recycled.is_empty() {
             tracing::warn!(target: "flotilla::coordinator", "every boat is docked and only the seed boat could be recycled; the assembly cannot go on");
             return Vec::new();
@@ -497,29 +515,53 @@ impl Machine {
         })
     }
 
-    /// The side `site` is docked from as things stand: along the row from an open end if
-    /// pieces are on both long sides; otherwise across the free long side (from the south if
-    /// pieces are on the north side only), unless a boat could not wait at the standoff point
-    /// there (a piece in the way, as beside a ramp), when it too slides in along the row.
-    fn approach_for(&self, state: &State, site: SiteId) -> Approach {
+    /// The sides `site` could be docked from, best first: across the free long side (from the
+    /// south if pieces are on the north side only; north, then south, with neither), then
+    /// along the row from its open ends (fewest empty sites to cross first, east on a tie);
+    /// an across side where a boat could not wait at the standoff point (a piece in the way,
+    /// as beside a ramp) comes after the ends.
+    fn approaches(&self, state: &State, site: SiteId) -> Vec<Approach> {
         let filled = |cell: Cell| state.neighbour_at(cell).is_some();
         let north = self.blueprint.north(site).any(filled);
         let south = self.blueprint.south(site).any(filled);
-        let across = match (north, south) {
-            (true, true) => {
-                return self.open_end(state, site).unwrap_or_else(|| {
-                    tracing::warn!(target: "flotilla::coordinator", site, "closing site with no open end; approaching from the south");
-                    Approach::FromSouth
-                })
-            }
-            (true, false) => Approach::FromSouth,
-            (false, _) => Approach::FromNorth,
+        let across: &[Approach] = match (north, south) {
+            (true, true) => &[],
+            (true, false) => &[Approach::FromSouth],
+            (false, true) => &[Approach::FromNorth],
+            (false, false) => &[Approach::FromNorth, Approach::FromSouth],
         };
-        if self.standoff_clear(state, site, across) {
-            across
-        } else {
-            self.open_end(state, site).unwrap_or(across)
+        let (clear, waitless): (Vec<Approach>, Vec<Approach>) = across
+            .iter()
+            .partition(|&&a| self.standoff_clear(state, site, a));
+        let mut order = clear;
+        order.extend(self.open_ends(state, site));
+        order.extend(waitless);
+        if order.is_empty() {
+            tracing::warn!(target: "flotilla::coordinator", site, "closing site with no open end; approaching from the south");
+            order.push(Approach::FromSouth);
         }
+        order
+    }
+
+    /// The approach to dock `site` from and its target point: the first of
+    /// [`Machine::approaches`] whose target a boat can reach from open water (a side facing an
+    /// enclosed basin or a one-module gap has none), else the first with its target as it is.
+    fn approach_and_target(
+        &self,
+        state: &State,
+        site: SiteId,
+        graph: &VisibilityGraph,
+        obstacles: &[ConvexPolygon],
+    ) -> (Approach, Point) {
+        let mut first = None;
+        for approach in self.approaches(state, site) {
+            let target = self.target_for(state, site, approach, graph, obstacles);
+            if reachable(graph, obstacles, target) {
+                return (approach, target);
+            }
+            first.get_or_insert((approach, target));
+        }
+        first.unwrap_or((Approach::FromSouth, state.sites[site].location))
     }
 
     /// Whether a boat at the nominal standoff point of `site` from `approach` keeps clear of
@@ -534,19 +576,19 @@ impl Machine {
         })
     }
 
-    /// The end of `site`'s row to slide in from: the one with open water nearest (fewest empty
-    /// sites to cross before the row ends); east on a tie. `None` if both ends are blocked.
-    fn open_end(&self, state: &State, site: SiteId) -> Option<Approach> {
-        let crossed = |approach: Approach| {
-            let (sites, open) = self.along_row(state, site, approach);
-            open.then_some(sites.len())
-        };
-        match (crossed(Approach::FromWest), crossed(Approach::FromEast)) {
-            (Some(west), Some(east)) if west < east => Some(Approach::FromWest),
-            (_, Some(_)) => Some(Approach::FromEast),
-            (Some(_), None) => Some(Approach::FromWest),
-            (None, None) => None,
-        }
+    /// The ends of `site`'s row that reach open water, nearest first (fewest empty sites to
+    /// cross before the row ends); east on a tie.
+    fn open_ends(&self, state: &State, site: SiteId) -> Vec<Approach> {
+        let mut ends: Vec<(usize, Approach)> = [Approach::FromEast, Approach::FromWest]
+            .into_iter()
+            .filter_map(|approach| {
+                let (sites, open) = self.along_row(state, site, approach);
+                open.then_some((sites.len(), approach))
+            })
+            .collect();
+        // A stable sort keeps east first on a tie.
+        ends.sort_by_key(|&(crossed, _)| crossed);
+        ends.into_iter().map(|(_, approach)| approach).collect()
     }
 
     /// Walking `site`'s row towards the end an along-row `approach` comes from: the empty sites
@@ -620,7 +662,7 @@ impl Machine {
             if !open {
                 continue;
             }
-            let approach = self.approach_for(next, site);
+            let (approach, target) = self.approach_and_target(next, site, &graph, &obstacles);
             let lane = self.lane(next, site, approach);
             let crossing = next
                 .sites
@@ -636,7 +678,6 @@ impl Machine {
                 continue;
             }
             let neighbours = self.neighbours_for(next, site, approach);
-            let target = self.target_for(next, site, approach, &graph, &obstacles);
             push(
                 next,
                 changes,
@@ -905,8 +946,17 @@ impl Machine {
             if structure.is_free(target) {
                 continue;
             }
-            let neighbours = neighbours.clone();
-            let retarget = self.target_for(next, site, approach, structure, obstacles);
+            let mut neighbours = neighbours.clone();
+            let mut approach = approach;
+            let mut retarget = self.target_for(next, site, approach, structure, obstacles);
+            // The piece that blocked the target may have closed that side: choose it again.
+            if !reachable(structure, obstacles, retarget) {
+                let (again, target) = self.approach_and_target(next, site, structure, obstacles);
+                if again != approach {
+                    neighbours = self.neighbours_for(next, site, again);
+                }
+                (approach, retarget) = (again, target);
+            }
             if retarget == target {
                 continue;
             }
@@ -1224,6 +1274,18 @@ fn push(next: &mut State, changes: &mut Vec<Change>, change: Change) {
     changes.push(change);
 }
 
+/// Whether a boat can get to `target` from open water: it is free, and a path leads there from
+/// beyond every obstacle (not from inside an enclosed basin or a gap no boat fits).
+fn reachable(graph: &VisibilityGraph, obstacles: &[ConvexPolygon], target: Point) -> bool {
+    // The pool's walls are not obstacles here, so water past the structure's corner is open.
+    let corner = obstacles
+        .iter()
+        .flat_map(|o| o.vertices().iter())
+        .fold(target, |low, v| Point::new(low.x.min(v.x), low.y.min(v.y)));
+    let outside = Point::new(corner.x - OPEN_WATER_MARGIN_M, corner.y - OPEN_WATER_MARGIN_M);
+    graph.is_free(target) && graph.shortest_path(outside, target).is_some()
+}
+
 fn distance(pose: Pose2, point: Point) -> f64 {
     (pose.x - point.x).hypot(pose.y - point.y)
 }
@@ -1341,6 +1403,66 @@ mod tests {
     }
 
     #[test]
+    fn water_enclosed_by_the_structure_is_not_reachable_however_wide() {
+        let wall = |x0: f64, y0: f64, x1: f64, y1: f64| {
+            ConvexPolygon::rectangle(Point::new(x0, y0), Point::new(x1, y1)).unwrap()
+        };
+        // A 4 m square frame of 0.3 m walls around a basin a boat fits in.
+        let frame = [
+            wall(0.0, 0.0, 4.0, 0.3),
+            wall(0.0, 3.7, 4.0, 4.0),
+            wall(0.0, 0.0, 0.3, 4.0),
+            wall(3.7, 0.0, 4.0, 4.0),
+        ];
+        let graph = VisibilityGraph::new(&frame, 0.3);
+        let basin = Point::new(2.0, 2.0);
+        assert!(graph.is_free(basin));
+        assert!(!reachable(&graph, &frame, basin));
+        assert!(reachable(&graph, &frame, Point::new(5.0, 2.0)));
+        // Opened on one side, the basin is open water again.
+        let opened = [frame[0].clone(), frame[1].clone(), frame[2].clone()];
+        let graph = VisibilityGraph::new(&opened, 0.3);
+        assert!(reachable(&graph, &opened, basin));
+    }
+
+    #[test]
+    fn a_site_beside_a_one_module_gap_is_docked_from_the_side_a_boat_can_reach() {
+        // Site 4 (third row, west end): nothing to its north but a piece two rows up that
+        // leaves no room to wait there, a one-module gap to its east with site 5 beyond, open
+        // water to its west; every other site is filled (the two rows below link the gap's sides).
+        let blueprint =
+            Blueprint::parse("    [][]\n     [][]\n  []  [][]\n [][][][][]\n[][][][][][]").unwrap();
+        let plan = plan(&blueprint, 9).unwrap();
+        let mut state = State::new(&blueprint, 9, Point::new(0.0, 0.6), 18, &[]);
+        for site in (0..18).filter(|&s| s != 4) {
+            state.sites[site].state = SiteState::Filled {
+                by: Holder::Boat(site as u32),
+            };
+            state.boats[site].state = BoatState::Docked { site };
+        }
+        let machine = Machine::new(blueprint, &plan, MachineConfig::default());
+        let preferred = machine.approaches(&state, 4);
+        assert_eq!(
+            preferred.first(),
+            Some(&Approach::FromEast),
+            "the gap counts as the nearer open end: {preferred:?}"
+        );
+        activate(&machine, &mut state);
+        let SiteState::Active {
+            target, approach, ..
+        } = state.sites[4].state
+        else {
+            panic!("site 4 is not active: {:?}", state.sites[4].state);
+        };
+        let obstacles = state.obstacles();
+        let graph = VisibilityGraph::new(&obstacles, machine.config.trajectory.boat_radius);
+        assert_ne!(approach, Approach::FromEast, "no boat fits in the gap");
+        assert!(reachable(&graph, &obstacles, target), "{approach:?} {target:?}");
+        let centre = state.sites[4].location;
+        assert!(target.x < centre.x, "the target lies in the open water west: {target:?}");
+    }
+
+    #[test]
     fn a_site_whose_standoff_point_would_lie_on_the_ramp_slides_in_along_its_row() {
         let (machine, mut state) = last_row_open();
         for site in 24..30 {
@@ -1348,12 +1470,12 @@ mod tests {
             state.boats[site].state = BoatState::Free { site: None };
         }
         // Row 9 has open water down to the ramp: docked from the south.
-        assert_eq!(machine.approach_for(&state, 26), Approach::FromSouth);
+        assert_eq!(machine.approaches(&state, 26)[0], Approach::FromSouth);
         state.sites[26].state = SiteState::Filled {
             by: Holder::Boat(26),
         };
         // Site 29 below it is one row above the ramp: no room south of it to wait in.
-        assert_eq!(machine.approach_for(&state, 29), Approach::FromEast);
+        assert_eq!(machine.approaches(&state, 29)[0], Approach::FromEast);
     }
 
     #[test]
@@ -1610,6 +1732,58 @@ mod tests {
             .map(from_seed)
             .fold(f64::INFINITY, f64::min);
         assert!(farthest_recycled <= nearest_kept + 1e-9);
+    }
+
+    /// An island of 40 sites with its first `filled` filled by boats 0, 1, ... (all docked),
+    /// the seed at site 0, and every boat a home.
+    fn island_in_phases(filled: usize) -> (Machine, State) {
+        let blueprint =
+            Blueprint::parse(include_str!("../../../../deploy/blueprints/rectangle5x8.txt"))
+                .unwrap();
+        let plan = plan(&blueprint, 0).unwrap();
+        let homes: Vec<Pose2> = (0..filled)
+            .map(|b| Pose2::new(-5.0, b as f64 * 0.4, 0.0))
+            .collect();
+        let mut state = State::new(&blueprint, 0, Point::new(0.0, 0.6), filled as u32, &homes);
+        for site in 0..filled {
+            state.sites[site].state = SiteState::Filled {
+                by: Holder::Boat(site as u32),
+            };
+            state.boats[site].state = BoatState::Docked { site };
+        }
+        (
+            Machine::new(blueprint, &plan, MachineConfig::default()),
+            state,
+        )
+    }
+
+    #[test]
+    fn an_island_keeps_a_boat_per_four_filled_sites_docked_to_hold_it_outermost_and_the_seed() {
+        let (machine, mut state) = island_in_phases(20);
+        let recycled = machine.recycle_if_phase_is_over(&mut state, &mut Vec::new());
+        // 20 sites remain, but 5 of the 20 boats stay to hold the 20 filled.
+        assert_eq!(recycled.len(), 15, "{recycled:?}");
+        assert!(!recycled.contains(&0), "the seed boat stays");
+        let seed_at = state.sites[0].location;
+        let from_seed = |boat: u32| seed_at.distance(state.sites[boat as usize].location);
+        let farthest_recycled = recycled.iter().map(|&b| from_seed(b)).fold(0.0, f64::max);
+        let nearest_kept = (1..20)
+            .filter(|b| !recycled.contains(b))
+            .map(from_seed)
+            .fold(f64::INFINITY, f64::min);
+        assert!(farthest_recycled <= nearest_kept + 1e-9);
+    }
+
+    #[test]
+    fn a_fleet_too_small_to_hold_its_island_still_recycles_one_boat() {
+        let (machine, mut state) = island_in_phases(2);
+        for site in 2..12 {
+            state.sites[site].state = SiteState::Filled {
+                by: Holder::Module,
+            };
+        }
+        let recycled = machine.recycle_if_phase_is_over(&mut state, &mut Vec::new());
+        assert_eq!(recycled, vec![1]);
     }
 
     #[test]
