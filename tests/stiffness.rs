@@ -82,9 +82,11 @@ fn stiffness_set_on_a_running_tree_reaches_its_stiffness_actor_through_the_contr
         "stiffset",
         "[[child]]\nname = \"stiffness\"\nactor = \"stiffness\"\nargs = [\"--boats\", \"4\"]\n",
     );
-    tree.wait_for(Duration::from_secs(20), "the stiffness actor running", |t| {
-        t.actor("stiffness")["state"] == "running"
-    });
+    tree.wait_for(
+        Duration::from_secs(20),
+        "the stiffness actor running",
+        |t| t.actor("stiffness")["state"] == "running",
+    );
     let (ok, stdout, stderr) = tree.cli(&["stiffness", "set", "--uniform", "1500"]);
     assert!(ok, "stiffness set fails: {stderr}");
     assert!(stdout.contains("stiffness map sent"), "{stdout}");

@@ -4,12 +4,13 @@ mod actors;
 mod bench;
 mod commands;
 mod control;
-mod numbers;
 mod sim;
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+// The CLI checks its numbers as the actors do (`crate::numbers::...` in the value parsers).
+use flotilla_runtime::numbers;
 
 #[derive(Parser)]
 #[command(

@@ -29,10 +29,10 @@ pub struct BoatArgs {
     #[arg(long)]
     pub id: u32,
     /// Control steps per fleet second.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, value_parser = flotilla_runtime::numbers::rate_hz)]
     pub control_hz: f64,
     /// Fleet seconds per local second (the simulation's speed; 1 on a real boat).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = flotilla_runtime::numbers::speed)]
     pub speed: f64,
     /// Step once per pose, on its time (lock-step simulation).
     #[arg(long)]

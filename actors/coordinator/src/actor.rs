@@ -36,10 +36,10 @@ pub struct CoordinatorArgs {
     #[arg(long, default_value = "auto")]
     pub seed_site: SeedChoice,
     /// Where the seed site lies in the pool frame (m).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = flotilla_runtime::numbers::pool_coordinate)]
     pub seed_x: f64,
     /// The seed site's y in the pool frame (m), with `seed_x` its x.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = flotilla_runtime::numbers::pool_coordinate)]
     pub seed_y: f64,
     /// Machine and docking parameters (TOML; missing keys take the defaults).
     #[arg(long)]

@@ -16,7 +16,7 @@ use crate::gather::{Gather, Gathered};
 #[derive(Debug, Clone, clap::Args)]
 pub struct LocalizerArgs {
     /// Pose batches per simulated second.
-    #[arg(long, default_value_t = 25.0)]
+    #[arg(long, default_value_t = 25.0, value_parser = flotilla_runtime::numbers::rate_hz)]
     pub rate_hz: f64,
     /// Run the paper's ad hoc low-pass filter instead of the Kalman filter.
     #[arg(long)]

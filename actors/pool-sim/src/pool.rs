@@ -44,11 +44,11 @@ pub struct PoolArgs {
     #[arg(long = "obstacle", value_parser = parse_rect, allow_hyphen_values = true)]
     pub obstacles: Vec<Rect>,
     /// Simulation seconds per wall second (in lock step, the most).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = flotilla_runtime::numbers::speed)]
     pub speed: f64,
     /// Simulation seconds between truth frames (faster than the fastest camera); in lock step,
     /// the step of every round.
-    #[arg(long, default_value_t = 0.02)]
+    #[arg(long, default_value_t = 0.02, value_parser = flotilla_runtime::numbers::sim_seconds)]
     pub truth_period_s: f64,
     /// Advance only when every boat has answered the last truth frame's poses (deterministic).
     #[arg(long)]
@@ -58,11 +58,11 @@ pub struct PoolArgs {
     #[arg(long, requires = "lockstep")]
     pub await_coordinator: bool,
     /// Stop stepping at this simulated time.
-    #[arg(long)]
+    #[arg(long, value_parser = flotilla_runtime::numbers::sim_seconds)]
     pub until_s: Option<f64>,
     /// A boat whose last actuation is older than this (simulation seconds) gets its jets cut,
     /// as a real boat's do when its computer dies.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = flotilla_runtime::numbers::sim_seconds)]
     pub actuation_timeout_s: f64,
     /// Still water: no current, gusts or waves.
     #[arg(long)]
@@ -72,14 +72,14 @@ pub struct PoolArgs {
     pub seed: u64,
     /// Out-of-plane motion: regular waves of this height (m, crest to trough) heave, roll and
     /// pitch the hulls, docked ones through their connections' stiffness; 0: not modelled.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = flotilla_runtime::numbers::wave_height)]
     pub wave_height_m: f64,
     /// The boats start docked wherever they are placed at a docked pose (a raft laid out
     /// assembled), their winches held at `--docked-tension`.
     #[arg(long)]
     pub docked_start: bool,
     /// Tension fraction of the winches of a raft placed docked, until the boats command theirs.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = flotilla_runtime::numbers::fraction)]
     pub docked_tension: f64,
     /// Paced running: hold the clock at zero (publishing the truth, so the loop can start) until
     /// every boat has sent an actuation, so an experiment's pool time starts with the fleet up.
@@ -561,9 +561,37 @@ impl Actor for PoolActor {
 
 #[cfg(test)]
 mod tests {
+    use clap::Parser as _;
     use flotilla_physics::{MechanismCommand, WinchCommand};
 
     use super::*;
+
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        pool: PoolArgs,
+    }
+
+    #[test]
+    fn numbers_a_manifest_gives_the_pool_are_refused_out_of_range_with_the_range() {
+        for (flag, value, range) in [
+            ("--speed", "1e9", "[0.01, 100]"),
+            ("--speed", "nan", "[0.01, 100]"),
+            ("--truth-period-s", "0", "[0.001, 604800]"),
+            ("--until-s", "inf", "[0.001, 604800]"),
+            ("--actuation-timeout-s", "-1", "[0.001, 604800]"),
+            ("--wave-height-m", "1e300", "[0, 30]"),
+            ("--docked-tension", "2", "[0, 1]"),
+        ] {
+            let error = Cli::try_parse_from(["pool".to_owned(), format!("{flag}={value}")])
+                .err()
+                .unwrap_or_else(|| panic!("{flag} {value} is accepted"));
+            assert!(error.to_string().contains(range), "{flag} {value}: {error}");
+        }
+        let fine =
+            Cli::try_parse_from(["pool", "--speed", "8", "--wave-height-m", "0.02"]).unwrap();
+        assert_eq!((fine.pool.speed, fine.pool.wave_height_m), (8.0, 0.02));
+    }
 
     #[test]
     fn a_boat_gone_quiet_has_its_jets_cut_and_its_connectors_held() {

@@ -15,6 +15,7 @@ pub mod event_loop;
 pub mod heartbeat;
 pub mod launch;
 pub mod manifest;
+pub mod numbers;
 pub mod telemetry;
 
 pub use actor::{Actor, ActorError, Context, Flow, Setup, TimerId, Wake};

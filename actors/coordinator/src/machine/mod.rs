@@ -1282,7 +1282,10 @@ fn reachable(graph: &VisibilityGraph, obstacles: &[ConvexPolygon], target: Point
         .iter()
         .flat_map(|o| o.vertices().iter())
         .fold(target, |low, v| Point::new(low.x.min(v.x), low.y.min(v.y)));
-    let outside = Point::new(corner.x - OPEN_WATER_MARGIN_M, corner.y - OPEN_WATER_MARGIN_M);
+    let outside = Point::new(
+        corner.x - OPEN_WATER_MARGIN_M,
+        corner.y - OPEN_WATER_MARGIN_M,
+    );
     graph.is_free(target) && graph.shortest_path(outside, target).is_some()
 }
 
@@ -1457,9 +1460,15 @@ mod tests {
         let obstacles = state.obstacles();
         let graph = VisibilityGraph::new(&obstacles, machine.config.trajectory.boat_radius);
         assert_ne!(approach, Approach::FromEast, "no boat fits in the gap");
-        assert!(reachable(&graph, &obstacles, target), "{approach:?} {target:?}");
+        assert!(
+            reachable(&graph, &obstacles, target),
+            "{approach:?} {target:?}"
+        );
         let centre = state.sites[4].location;
-        assert!(target.x < centre.x, "the target lies in the open water west: {target:?}");
+        assert!(
+            target.x < centre.x,
+            "the target lies in the open water west: {target:?}"
+        );
     }
 
     #[test]
@@ -1737,9 +1746,10 @@ mod tests {
     /// An island of 40 sites with its first `filled` filled by boats 0, 1, ... (all docked),
     /// the seed at site 0, and every boat a home.
     fn island_in_phases(filled: usize) -> (Machine, State) {
-        let blueprint =
-            Blueprint::parse(include_str!("../../../../deploy/blueprints/rectangle5x8.txt"))
-                .unwrap();
+        let blueprint = Blueprint::parse(include_str!(
+            "../../../../deploy/blueprints/rectangle5x8.txt"
+        ))
+        .unwrap();
         let plan = plan(&blueprint, 0).unwrap();
         let homes: Vec<Pose2> = (0..filled)
             .map(|b| Pose2::new(-5.0, b as f64 * 0.4, 0.0))
@@ -1778,9 +1788,7 @@ mod tests {
     fn a_fleet_too_small_to_hold_its_island_still_recycles_one_boat() {
         let (machine, mut state) = island_in_phases(2);
         for site in 2..12 {
-            state.sites[site].state = SiteState::Filled {
-                by: Holder::Module,
-            };
+            state.sites[site].state = SiteState::Filled { by: Holder::Module };
         }
         let recycled = machine.recycle_if_phase_is_over(&mut state, &mut Vec::new());
         assert_eq!(recycled, vec![1]);

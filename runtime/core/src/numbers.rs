@@ -1,6 +1,6 @@
-//! Every number taken from the command line is checked here, once, by clap's `value_parser`:
-//! finite, in its range, with the range in the error. What passes is safe for
-//! `Duration::from_secs_f64`, deadlines and rates.
+//! Every number taken from the command line (the CLI's and every actor's, which a manifest
+//! gives) is checked here, once, by clap's `value_parser`: finite, in its range, with the range
+//! in the error. What passes is safe for `Duration::from_secs_f64`, deadlines and rates.
 
 use std::ops::RangeInclusive;
 
@@ -16,6 +16,13 @@ pub const CHAOS_PERIOD_SECONDS: RangeInclusive<f64> = 0.01..=86_400.0;
 pub const RATE_HZ: RangeInclusive<f64> = 0.001..=10_000.0;
 /// Boat speeds, m/s.
 pub const BOAT_SPEED: RangeInclusive<f64> = 0.001..=10.0;
+
+/// Positions in the pool frame, m: far beyond any pool, short of losing precision.
+pub const POOL_COORDINATE_M: RangeInclusive<f64> = -10_000.0..=10_000.0;
+/// Wave heights, m, crest to trough: 0 (none modelled) up to full-scale storms.
+pub const WAVE_HEIGHT_M: RangeInclusive<f64> = 0.0..=30.0;
+/// Fractions such as a winch's tension (0 slack, 1 full).
+pub const FRACTION: RangeInclusive<f64> = 0.0..=1.0;
 
 /// `text` as a finite number in `range`, or an error that names the range and `unit`.
 pub fn in_range(text: &str, range: &RangeInclusive<f64>, unit: &str) -> Result<f64, String> {
@@ -62,6 +69,21 @@ pub fn rate_hz(text: &str) -> Result<f64, String> {
 /// A boat speed in m/s.
 pub fn boat_speed(text: &str) -> Result<f64, String> {
     in_range(text, &BOAT_SPEED, "m/s")
+}
+
+/// A position in the pool frame (m).
+pub fn pool_coordinate(text: &str) -> Result<f64, String> {
+    in_range(text, &POOL_COORDINATE_M, "m")
+}
+
+/// A wave height (m, crest to trough).
+pub fn wave_height(text: &str) -> Result<f64, String> {
+    in_range(text, &WAVE_HEIGHT_M, "m")
+}
+
+/// A fraction from 0 to 1.
+pub fn fraction(text: &str) -> Result<f64, String> {
+    in_range(text, &FRACTION, "a fraction")
 }
 
 #[cfg(test)]
