@@ -8,6 +8,7 @@ still answers. Usage: control-plane-memory.py [FLOTILLA_BINARY]
 """
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -104,6 +105,7 @@ def main():
         except subprocess.TimeoutExpired:
             up.kill()
         subprocess.run([FLOTILLA, "down", "--host", HOST], env=env, capture_output=True)
+        shutil.rmtree(run_dir, ignore_errors=True)
 
 
 if __name__ == "__main__":
