@@ -4,6 +4,7 @@ mod actors;
 mod bench;
 mod commands;
 mod control;
+mod dashboard;
 mod numbers;
 mod sim;
 
@@ -58,6 +59,13 @@ enum Command {
     Waves(commands::waves::Args),
     /// What a coordinator decided: its journal, one JSON line per step (`--site`, `--boat`).
     Journal(commands::journal::Args),
+    /// A host's topics as its actors measure them: list, echo, hz, bw.
+    #[command(subcommand)]
+    Topic(commands::topic::Command),
+    /// Every local host's actors: state, restarts, CPU, memory and publish rates.
+    Top(commands::top::Args),
+    /// A live web page of the fleet and its JSON API, from every host's telemetry.
+    Dashboard(dashboard::Args),
     /// Active stiffness of a running fleet's connections (through the control plane).
     #[command(subcommand)]
     Stiffness(commands::stiffness::Command),
@@ -85,6 +93,9 @@ fn main() -> ExitCode {
         Command::Waves(args) => commands::waves::run(args),
         Command::Journal(args) => commands::journal::run(args),
         Command::Stiffness(command) => commands::stiffness::run(command),
+        Command::Dashboard(args) => dashboard::run(args),
+        Command::Topic(command) => commands::topic::run(command),
+        Command::Top(args) => commands::top::run(args),
     };
     match result {
         Ok(code) => code,

@@ -11,8 +11,12 @@ use serde::Serialize;
 
 use crate::deployment::LocalNode;
 use crate::publisher::{open_pubsub, open_wakeup, OpenTopicError, SendError};
+use crate::stats::{MessageHeader, ReceiveStats, SendStats};
 use crate::subscriber::{listener, ReceiveError, Wakeup};
 use crate::topic::EncodedTopic;
+
+/// A received sample with the Flotilla header.
+type RawSample<P> = iceoryx2::sample::Sample<ipc::Service, P, MessageHeader>;
 
 /// Publishes postcard-encoded `M`.
 pub struct EncodedPublisher<M> {
@@ -53,8 +57,9 @@ impl<M: Serialize> EncodedPublisher<M> {
 /// Publishes raw bytes (already encoded), for the gateway that forwards what it does not decode.
 pub struct BytesPublisher {
     topic: String,
-    port: RawPublisher<ipc::Service, [u8], ()>,
+    port: RawPublisher<ipc::Service, [u8], MessageHeader>,
     wakeup: Notifier<ipc::Service>,
+    stats: SendStats,
 }
 
 impl BytesPublisher {
@@ -80,12 +85,13 @@ impl BytesPublisher {
             topic: name.to_owned(),
             port,
             wakeup,
+            stats: SendStats::open(name),
         })
     }
 
     /// Sends `bytes` as one message, waking the topic's subscribers.
     pub fn send(&self, bytes: &[u8]) -> Result<(), SendError<()>> {
-        let sample = self
+        let mut sample = self
             .port
             .loan_slice_uninit(bytes.len())
             .map_err(|e| SendError::Loan {
@@ -93,6 +99,7 @@ impl BytesPublisher {
                 topic: self.topic.clone(),
                 reason: format!("{e:?}"),
             })?;
+        *sample.user_header_mut() = self.stats.next_header();
         sample
             .write_from_slice(bytes)
             .send()
@@ -100,6 +107,7 @@ impl BytesPublisher {
                 topic: self.topic.clone(),
                 reason: format!("{e:?}"),
             })?;
+        self.stats.sent(bytes.len());
         if let Err(e) = self.wakeup.notify() {
             tracing::debug!(topic = %self.topic, error = ?e, "wake-up notification failed");
         }
@@ -146,10 +154,7 @@ impl<M: DeserializeOwned> EncodedSubscriber<M> {
     /// The next message, if one is waiting. A malformed one is reported, and the next call moves on.
     pub fn try_recv(&self) -> Result<Option<M>, EncodedReceiveError> {
         let topic = &self.bytes.topic;
-        match self.bytes.port.receive().map_err(|e| ReceiveError {
-            topic: topic.clone(),
-            reason: format!("{e:?}"),
-        })? {
+        match self.bytes.receive()? {
             None => Ok(None),
             Some(sample) => postcard::from_bytes(sample.payload())
                 .map(Some)
@@ -188,8 +193,9 @@ impl<M: DeserializeOwned> EncodedSubscriber<M> {
 /// Subscribes to raw bytes, for the gateway.
 pub struct BytesSubscriber {
     topic: String,
-    port: RawSubscriber<ipc::Service, [u8], ()>,
+    port: RawSubscriber<ipc::Service, [u8], MessageHeader>,
     wakeup: Wakeup,
+    stats: ReceiveStats,
 }
 
 impl BytesSubscriber {
@@ -207,7 +213,21 @@ impl BytesSubscriber {
             topic: name.to_owned(),
             port,
             wakeup: listener(node, name, limits)?,
+            stats: ReceiveStats::open(name),
         })
+    }
+
+    /// The next sample, counted in the port's statistics.
+    fn receive(&self) -> Result<Option<RawSample<[u8]>>, ReceiveError> {
+        let sample = self.port.receive().map_err(|e| ReceiveError {
+            topic: self.topic.clone(),
+            reason: format!("{e:?}"),
+        })?;
+        if let Some(sample) = &sample {
+            self.stats
+                .received(sample.user_header(), sample.payload().len());
+        }
+        Ok(sample)
     }
 
     /// Hands the next waiting message's bytes to `take`, straight from shared memory.
@@ -215,10 +235,7 @@ impl BytesSubscriber {
         &self,
         take: impl FnOnce(&[u8]) -> R,
     ) -> Result<Option<R>, ReceiveError> {
-        let sample = self.port.receive().map_err(|e| ReceiveError {
-            topic: self.topic.clone(),
-            reason: format!("{e:?}"),
-        })?;
+        let sample = self.receive()?;
         Ok(sample.map(|sample| take(sample.payload())))
     }
 

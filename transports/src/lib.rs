@@ -13,6 +13,7 @@ pub mod deployment;
 pub mod encoded;
 pub mod publisher;
 pub mod remote;
+pub mod stats;
 pub mod subscriber;
 pub mod topic;
 

@@ -7,6 +7,7 @@ use iceoryx2::port::publisher::Publisher as RawPublisher;
 use iceoryx2::prelude::{ipc, ZeroCopySend};
 
 use crate::deployment::LocalNode;
+use crate::stats::{MessageHeader, SendStats};
 use crate::topic::{Topic, TopicLimits};
 
 /// Why a topic's ports could not be opened.
@@ -82,6 +83,7 @@ macro_rules! open_pubsub {
                 .iceoryx2()
                 .service_builder(&service_name)
                 .publish_subscribe::<$payload>()
+                .user_header::<$crate::stats::MessageHeader>()
                 .max_publishers(limits.max_publishers)
                 .max_subscribers(limits.max_subscribers)
                 .subscriber_max_buffer_size(limits.subscriber_buffer)
@@ -119,8 +121,9 @@ pub(crate) fn open_wakeup(
 /// Publishes `T` on one topic; every send wakes the topic's subscribers.
 pub struct Publisher<T: Debug + ZeroCopySend + 'static> {
     topic: String,
-    port: RawPublisher<ipc::Service, T, ()>,
+    port: RawPublisher<ipc::Service, T, MessageHeader>,
     wakeup: Notifier<ipc::Service>,
+    stats: SendStats,
 }
 
 impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
@@ -139,12 +142,13 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
             topic: name.to_owned(),
             port,
             wakeup,
+            stats: SendStats::open(name),
         })
     }
 
     /// Writes `message` straight into a loaned shared-memory sample and sends it.
     pub fn send(&self, message: T) -> Result<(), SendError<T>> {
-        let sample = match self.port.loan_uninit() {
+        let mut sample = match self.port.loan_uninit() {
             Ok(sample) => sample,
             Err(e) => {
                 return Err(SendError::Loan {
@@ -154,10 +158,12 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
                 })
             }
         };
+        *sample.user_header_mut() = self.stats.next_header();
         sample
             .write_payload(message)
             .send()
             .map_err(|e| self.delivery_error(e))?;
+        self.stats.sent(std::mem::size_of::<T>());
         self.wake();
         Ok(())
     }
@@ -167,14 +173,16 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
     where
         T: Default,
     {
-        let sample = self.port.loan_uninit().map_err(|e| SendError::Loan {
+        let mut sample = self.port.loan_uninit().map_err(|e| SendError::Loan {
             message: (),
             topic: self.topic.clone(),
             reason: format!("{e:?}"),
         })?;
+        *sample.user_header_mut() = self.stats.next_header();
         let mut sample = sample.write_payload(T::default());
         fill(sample.payload_mut());
         sample.send().map_err(|e| self.delivery_error(e))?;
+        self.stats.sent(std::mem::size_of::<T>());
         self.wake();
         Ok(())
     }

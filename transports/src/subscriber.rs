@@ -10,6 +10,7 @@ use iceoryx2::sample::Sample;
 
 use crate::deployment::LocalNode;
 use crate::publisher::{open_pubsub, open_wakeup, OpenTopicError};
+use crate::stats::{MessageHeader, ReceiveStats};
 use crate::topic::Topic;
 
 /// A port failed while receiving.
@@ -28,8 +29,9 @@ pub type Wakeup = Rc<Listener<ipc::Service>>;
 /// Subscribes to `T` on one topic. Samples borrow shared memory; nothing is copied.
 pub struct Subscriber<T: Debug + ZeroCopySend + 'static> {
     topic: String,
-    port: RawSubscriber<ipc::Service, T, ()>,
+    port: RawSubscriber<ipc::Service, T, MessageHeader>,
     wakeup: Wakeup,
+    stats: ReceiveStats,
 }
 
 impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
@@ -45,19 +47,25 @@ impl<T: Debug + ZeroCopySend + 'static> Subscriber<T> {
             topic: name.to_owned(),
             port,
             wakeup,
+            stats: ReceiveStats::open(name),
         })
     }
 
     /// The next sample, if one is waiting.
-    pub fn try_recv(&self) -> Result<Option<Sample<ipc::Service, T, ()>>, ReceiveError> {
-        self.port.receive().map_err(|e| ReceiveError {
+    pub fn try_recv(&self) -> Result<Option<Sample<ipc::Service, T, MessageHeader>>, ReceiveError> {
+        let sample = self.port.receive().map_err(|e| ReceiveError {
             topic: self.topic.clone(),
             reason: format!("{e:?}"),
-        })
+        })?;
+        if let Some(sample) = &sample {
+            self.stats
+                .received(sample.user_header(), std::mem::size_of::<T>());
+        }
+        Ok(sample)
     }
 
     /// The newest waiting sample, dropping older ones (for state streams such as poses).
-    pub fn latest(&self) -> Result<Option<Sample<ipc::Service, T, ()>>, ReceiveError> {
+    pub fn latest(&self) -> Result<Option<Sample<ipc::Service, T, MessageHeader>>, ReceiveError> {
         let mut newest = None;
         while let Some(sample) = self.try_recv()? {
             newest = Some(sample);

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use anyhow::Context as _;
 use flotilla_runtime::launch::{supervisor_spec, DeadNodeCleanup};
 use flotilla_runtime::manifest::Manifest;
+use flotilla_runtime::tree_telemetry::TreeTelemetry;
 use flotilla_supervisor::{Supervisor, SupervisorOptions};
 use flotilla_transports::remote::{LinkConfig, LinkRole, RemoteSession};
 use flotilla_transports::Deployment;
@@ -76,6 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let options =
         SupervisorOptions::new(&log_dir).hooks(Arc::new(DeadNodeCleanup::new(deployment.clone())));
     let tree = Supervisor::start(supervisor_spec(&manifest, &program), options)?;
+    let telemetry = TreeTelemetry::spawn(&tree, &deployment, &manifest.host);
 
     let identity = HostIdentity {
         host: manifest.host.clone(),
@@ -137,6 +139,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         log_dir.display()
     );
     let outcome = tree.wait();
+    telemetry.join();
     drop(remote);
     drop(local);
     if let Err(e) = deployment.remove_files() {

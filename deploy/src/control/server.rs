@@ -32,7 +32,12 @@ pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentit
     match request {
         Request::Status => Reply::Status {
             host: host.to_owned(),
-            status: status_json(tree),
+            status: {
+                // The prefix lets a local viewer (dashboard, top) find the host's telemetry.
+                let mut status = status_json(tree);
+                status["prefix"] = serde_json::Value::String(identity.prefix.clone());
+                status
+            },
         },
         Request::Logs { actor, lines } => match tree.log_tail(actor, *lines) {
             Ok(lines) => Reply::Lines { lines },

@@ -21,6 +21,7 @@ mod monitor;
 mod pull;
 mod scenario;
 mod secure;
+mod sim_dashboard;
 mod stall;
 pub mod station;
 pub mod stiffness20;
@@ -123,6 +124,9 @@ pub struct Args {
     /// the router's default-deny access control from the manifests.
     #[arg(long)]
     secure: bool,
+    /// Serve a live dashboard of the run on ADDR (e.g. 127.0.0.1:8080; see `flotilla dashboard`).
+    #[arg(long, value_name = "ADDR", value_parser = crate::dashboard::parse_addr)]
+    dashboard: Option<std::net::SocketAddr>,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -133,8 +137,10 @@ pub struct Args {
 
 struct Host {
     name: String,
+    prefix: String,
     tree: SupervisorHandle,
     events: Receiver<SupervisorEvent>,
+    _telemetry: flotilla_runtime::tree_telemetry::TreeTelemetry,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -223,6 +229,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
 
+    let mut dashboard = None;
+    if let (Some(addr), Ok(())) = (args.dashboard, &outcome) {
+        match sim_dashboard::start(addr, &hosts, &fleet, scenario.as_ref()) {
+            Ok(served) => dashboard = Some(served),
+            Err(e) => outcome = Err(e),
+        }
+    }
     let mut chaos = args
         .chaos
         .clone()
@@ -300,6 +313,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
     let wall_seconds = started.elapsed().as_secs_f64();
+    drop(dashboard);
     eprintln!();
     // `restarts` counts failures during the run: whatever the shutdown does is not one.
     for host in hosts.iter().rev() {
@@ -406,14 +420,18 @@ fn write_manifest(out: &Path, name: &str, text: &str) -> anyhow::Result<Manifest
 fn start_host(manifest: &Manifest, program: &Path, out: &Path) -> anyhow::Result<Host> {
     let deployment = Deployment::new(&manifest.prefix)?;
     let options = SupervisorOptions::new(out.join("logs").join(&manifest.host))
-        .hooks(Arc::new(DeadNodeCleanup::new(deployment)));
+        .hooks(Arc::new(DeadNodeCleanup::new(deployment.clone())));
     let tree = Supervisor::start(supervisor_spec(manifest, program), options)
         .with_context(|| format!("cannot start host {}", manifest.host))?;
     let events = tree.events();
+    let telemetry =
+        flotilla_runtime::tree_telemetry::TreeTelemetry::spawn(&tree, &deployment, &manifest.host);
     Ok(Host {
         name: manifest.host.clone(),
+        prefix: manifest.prefix.clone(),
         tree,
         events,
+        _telemetry: telemetry,
     })
 }
 

@@ -7,6 +7,7 @@ use crate::actor::{Actor, ActorError, Context, Flow, Setup, TimerId, Wake};
 use crate::environment::ActorEnvironment;
 use crate::heartbeat::Heartbeat;
 use crate::telemetry::{self, TelemetryForwarder};
+use crate::topic_stats::{StatsReporter, STATS_PERIOD};
 
 /// How the loop ended when the actor did not fail.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,6 +75,14 @@ pub fn run<A: Actor>(
         }
     };
 
+    let mut stats = match StatsReporter::open(&node, &env.host, &env.actor_name, &env.prefix) {
+        Ok(reporter) => Some(reporter),
+        Err(e) => {
+            tracing::warn!(target: "flotilla::runtime", error = %e, "statistics topic unavailable; no topic statistics");
+            None
+        }
+    };
+
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| RunError::WaitSet(format!("{e:?}")))?;
@@ -93,6 +102,9 @@ pub fn run<A: Actor>(
     let heartbeat_guard = waitset
         .attach_interval(env.heartbeat_interval)
         .map_err(attach_failed)?;
+    let stats_guard = waitset
+        .attach_interval(STATS_PERIOD)
+        .map_err(attach_failed)?;
 
     tracing::info!(target: "flotilla::runtime", actor = %env.actor_name, kind, "running");
     let clock = flotilla_clock::FleetClock::open(&env.prefix).ok();
@@ -105,6 +117,7 @@ pub fn run<A: Actor>(
     let mut finished = false;
     let stopped = loop {
         let mut messages = false;
+        let mut report_stats = false;
         let mut fired = Vec::new();
         let result = waitset.wait_and_process_once(|id| {
             for (wakeup, guard) in wakeups.iter().zip(&wakeup_guards) {
@@ -113,6 +126,9 @@ pub fn run<A: Actor>(
                     let _ = wakeup.try_wait(|_| {});
                     messages = true;
                 }
+            }
+            if id.has_event_from(&stats_guard) {
+                report_stats = true;
             }
             for (index, guard) in timer_guards.iter().enumerate() {
                 if id.has_event_from(guard) {
@@ -144,6 +160,11 @@ pub fn run<A: Actor>(
         }
         if let Some(forwarder) = telemetry.as_mut() {
             forwarder.flush();
+        }
+        if report_stats {
+            if let Some(reporter) = stats.as_mut() {
+                reporter.report();
+            }
         }
         if let Some(e) = failure.take() {
             tracing::error!(target: "flotilla::runtime", error = %e, "actor failed");

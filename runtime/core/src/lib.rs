@@ -16,6 +16,8 @@ pub mod heartbeat;
 pub mod launch;
 pub mod manifest;
 pub mod telemetry;
+pub mod topic_stats;
+pub mod tree_telemetry;
 
 pub use actor::{Actor, ActorError, Context, Flow, Setup, TimerId, Wake};
 pub use environment::ActorEnvironment;
