@@ -24,11 +24,14 @@ pub struct Args {
     /// "cpu_percent", "rss_bytes", "publishes": [{"topic", "rate_hz"}]}]}]}`.
     #[arg(long)]
     pub json: bool,
+    /// Only this host's tree (default: every tree running on this computer).
+    #[arg(long)]
+    pub host: Option<String>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     loop {
-        let view = view()?;
+        let view = view(args.host.as_deref())?;
         if args.json {
             println!("{view}");
         } else {
@@ -40,8 +43,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn view() -> anyhow::Result<Value> {
-    let trees = crate::dashboard::discover::local_trees();
+fn view(only: Option<&str>) -> anyhow::Result<Value> {
+    let trees: Vec<(String, String)> = match only {
+        Some(host) => match crate::dashboard::discover::prefix_of(host) {
+            Some(prefix) => vec![(host.to_owned(), prefix)],
+            None => bail!("host {host} has no tree answering on this computer"),
+        },
+        None => crate::dashboard::discover::local_trees(),
+    };
     if trees.is_empty() {
         bail!("no tree is running on this computer (start one with `flotilla up MANIFEST`)");
     }
