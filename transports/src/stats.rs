@@ -288,6 +288,29 @@ mod tests {
         assert_eq!(quantile_us(&[0; 4], 0.5), None);
     }
 
+    /// The cost of counting, per message sent and read (header, counters, histogram, gap
+    /// check): `cargo test --release -p flotilla-transports counting_cost -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "a measurement, not a check"]
+    fn counting_cost_per_message() {
+        let send = SendStats::open("bench/send");
+        let receive = ReceiveStats::open("bench/receive");
+        let n = 2_000_000u64;
+        let start = std::time::Instant::now();
+        for _ in 0..n {
+            let header = std::hint::black_box(send.next_header());
+            send.sent(64);
+            receive.received(&header, 64);
+        }
+        let per_message = start.elapsed().as_nanos() as f64 / n as f64;
+        let start = std::time::Instant::now();
+        for _ in 0..n {
+            std::hint::black_box(unix_ns());
+        }
+        let clock = start.elapsed().as_nanos() as f64 / n as f64;
+        println!("counting: {per_message:.1} ns per message sent and read ({clock:.1} ns of it per clock read, two reads)");
+    }
+
     #[test]
     fn a_gap_in_one_publishers_sequence_counts_as_drops_and_a_new_publisher_does_not() {
         let receive = ReceiveStats::open("test/gaps");
