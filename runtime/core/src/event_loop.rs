@@ -83,6 +83,10 @@ pub fn run<A: Actor>(
         }
     };
 
+    // Building the ports (a zenoh session, on a gateway) may take most of a deadline on a loaded
+    // machine: the actor is alive once they are open.
+    heartbeat.beat();
+
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| RunError::WaitSet(format!("{e:?}")))?;
