@@ -31,12 +31,22 @@ args = ["--log-every", "1000"]
 "#;
 const DECLARED_HZ: f64 = 20.0;
 
+/// One test of processes at a time: a simulation beside the ticker skews its timer on 2 cores.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 fn within_five_percent(measured: f64) -> bool {
     (measured - DECLARED_HZ).abs() <= 0.05 * DECLARED_HZ
 }
 
 #[test]
 fn top_once_json_and_topic_hz_give_the_rate_the_publisher_declared_within_five_percent() {
+    let _alone = one_at_a_time();
     let tree = Tree::up("dashrate", TICKER);
     // The source's rate is over its last five reports: let it fill the window.
     std::thread::sleep(Duration::from_secs(7));
@@ -156,6 +166,8 @@ fn playwright(browser_dir: &Path) -> bool {
 
 #[test]
 fn the_page_in_chromium_shows_the_true_boats_and_a_killed_actors_restart_within_two_seconds() {
+    let _alone = one_at_a_time();
+    // SAFETY: geteuid has no preconditions.
     let in_ci_as_root = std::env::var_os("CI").is_some() && unsafe { libc::geteuid() } == 0;
     let Some(chromium) = chromium() else {
         assert!(!in_ci_as_root, "CI must install chromium (.ci/run)");

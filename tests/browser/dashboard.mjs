@@ -61,8 +61,12 @@ try {
   await page.waitForSelector(row, { timeout: 20_000 });
   const restarts = async () => Number(await page.textContent(row));
   result.restarts_before = await restarts();
-  const killed = Date.now();
+  // The clock starts when the kill is done: the CLI's own start-up on a loaded machine is not
+  // the dashboard's delay (it is reported apart).
+  const asked = Date.now();
   execFileSync(flotilla, ["kill", "--host", host, actor], { stdio: ["ignore", "ignore", "inherit"] });
+  const killed = Date.now();
+  result.kill_command_ms = killed - asked;
   let after = result.restarts_before;
   while (after <= result.restarts_before && Date.now() - killed < 10_000) {
     await page.waitForTimeout(25);
