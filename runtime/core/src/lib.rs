@@ -17,6 +17,8 @@ pub mod launch;
 pub mod manifest;
 pub mod numbers;
 pub mod telemetry;
+pub mod topic_stats;
+pub mod tree_telemetry;
 
 pub use actor::{Actor, ActorError, Context, Flow, Setup, TimerId, Wake};
 pub use environment::ActorEnvironment;
