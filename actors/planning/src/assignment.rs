@@ -1,8 +1,8 @@
 //! Assignment of boats (rows) to goals (columns) on dense cost matrices.
 //!
-//! - Sum objective: the Jonker-Volgenant shortest augmenting path algorithm (column reduction,
-//!   reduction transfer, two rounds of augmenting row reduction, then Dijkstra-like augmentation
-//!   with the "all columns at the current minimum" batches), O(n^3) worst case.
+//! - Sum objective: column prices from an epsilon-scaling auction, then the Jonker-Volgenant
+//!   shortest augmenting path (Dijkstra-like augmentation with the "all columns at the current
+//!   minimum" batches) for every row, which makes it exact; O(n^3) worst case.
 //! - Bottleneck objective: the least threshold at which every row can be matched (search over the
 //!   distinct costs with Hopcroft-Karp feasibility checks), then, among assignments within it,
 //!   the least sum of squared costs.
@@ -64,8 +64,6 @@ pub enum AssignmentError {
 }
 
 const NONE: usize = usize::MAX;
-/// Steps of augmenting row reduction per free row and pass.
-const ROW_REDUCTION_STEPS: usize = 4;
 
 /// Minimum total cost. All costs must be finite.
 pub fn solve_sum(costs: Costs<'_>) -> Result<Assignment, AssignmentError> {
@@ -147,7 +145,7 @@ fn solve_rectangular(
             square[r * n + c] = transform(values[row * cols + col]);
         }
     }
-    let assigned = lapjv(n, &square).ok_or(AssignmentError::Infeasible)?;
+    let assigned = lapjv_warm(n, &square).ok_or(AssignmentError::Infeasible)?;
     let mut columns = vec![None; rows];
     for r in 0..small {
         if transposed {
@@ -159,119 +157,22 @@ fn solve_rectangular(
     Ok(columns)
 }
 
-/// Jonker-Volgenant on an n x n matrix (finite or +inf). Returns the column of every row, or
-/// `None` if no assignment avoids infinite costs.
-fn lapjv(n: usize, c: &[f64]) -> Option<Vec<usize>> {
-    if n == 0 {
-        return Some(Vec::new());
-    }
-    let mut v = vec![0.0f64; n];
-    let mut x = vec![NONE; n];
-    let mut y = vec![NONE; n];
-    let mut matches = vec![0u32; n];
-    // Column reduction (row by row, to read the matrix in order), last column first on ties.
-    let mut best = vec![f64::INFINITY; n];
-    let mut best_row = vec![0usize; n];
-    for i in 0..n {
-        let row = &c[i * n..(i + 1) * n];
-        for j in 0..n {
-            if row[j] < best[j] {
-                best[j] = row[j];
-                best_row[j] = i;
-            }
-        }
-    }
-    for j in (0..n).rev() {
-        if !best[j].is_finite() {
-            return None;
-        }
-        v[j] = best[j];
-        let i = best_row[j];
-        matches[i] += 1;
-        if matches[i] == 1 {
-            x[i] = j;
-            y[j] = i;
-        }
-    }
-    // Reduction transfer from rows assigned once.
-    let mut free = Vec::new();
-    for i in 0..n {
-        match matches[i] {
-            0 => free.push(i),
-            1 => {
-                let j1 = x[i];
-                let row = &c[i * n..(i + 1) * n];
-                let slack = (0..n)
-                    .filter(|&j| j != j1)
-                    .map(|j| row[j] - v[j])
-                    .fold(f64::INFINITY, f64::min);
-                if slack.is_finite() {
-                    v[j1] -= slack;
-                }
-            }
-            _ => {}
-        }
-    }
-    // Augmenting row reduction, twice. It is an auction without a minimum bid, so rows can
-    // outbid each other by tiny amounts for a long time: cap its steps and leave the rest to
-    // the augmentation, which is exact.
-    for _ in 0..2 {
-        let mut current = std::mem::take(&mut free);
-        let mut k = 0;
-        let mut budget = ROW_REDUCTION_STEPS * current.len();
-        while k < current.len() {
-            if budget == 0 {
-                free.extend_from_slice(&current[k..]);
-                break;
-            }
-            budget -= 1;
-            let i = current[k];
-            k += 1;
-            let row = &c[i * n..(i + 1) * n];
-            let (mut u1, mut j1, mut u2, mut j2) = (row[0] - v[0], 0, f64::INFINITY, NONE);
-            for j in 1..n {
-                let h = row[j] - v[j];
-                if h < u2 {
-                    if h >= u1 {
-                        u2 = h;
-                        j2 = j;
-                    } else {
-                        u2 = u1;
-                        j2 = j1;
-                        u1 = h;
-                        j1 = j;
-                    }
-                }
-            }
-            if !u1.is_finite() {
-                return None;
-            }
-            let mut i0 = y[j1];
-            let reduced = u1 < u2 && u2.is_finite();
-            if reduced {
-                v[j1] -= u2 - u1;
-            } else if i0 != NONE && j2 != NONE && u2.is_finite() {
-                j1 = j2;
-                i0 = y[j2];
-            }
-            x[i] = j1;
-            y[j1] = i;
-            if i0 != NONE {
-                x[i0] = NONE;
-                if reduced {
-                    k -= 1;
-                    current[k] = i0;
-                } else {
-                    free.push(i0);
-                }
-            }
-        }
-    }
-    // Augmentation for the rows still free.
+/// Dijkstra-like augmentation (with the "all columns at the current minimum" batches) for each
+/// row of `free`, from column prices `v` and a partial assignment in which every assigned row
+/// holds a column of least reduced cost. Exact whatever the prices: good ones only make the
+/// paths short. `None` if some row cannot avoid infinite costs.
+fn augment(
+    n: usize,
+    c: &[f64],
+    v: &mut [f64],
+    x: &mut [usize],
+    y: &mut [usize],
+    free: &[usize],
+) -> Option<()> {
     let mut d = vec![0.0f64; n];
     let mut pred = vec![0usize; n];
     let mut cols: Vec<usize> = (0..n).collect();
-    for &f in &free {
+    for &f in free {
         let row = &c[f * n..(f + 1) * n];
         for j in 0..n {
             d[j] = row[j] - v[j];
@@ -345,7 +246,99 @@ fn lapjv(n: usize, c: &[f64]) -> Option<Vec<usize>> {
             }
         }
     }
+    Some(())
+}
+
+/// Jonker-Volgenant's augmentation alone, from the column prices of an epsilon-scaling auction
+/// (Bertsekas) instead of its reduction heuristics. On the near-degenerate matrices of a fleet
+/// moving as a block (squared lengths are nearly a rank-two matrix, so thousands of columns tie
+/// within a hair) the reductions leave most rows free and each augmentation then scans almost
+/// every column; near-optimal prices make the augmenting paths a few columns long. The auction
+/// only proposes prices (its work is capped); the augmentation keeps the result exact.
+fn lapjv_warm(n: usize, c: &[f64]) -> Option<Vec<usize>> {
+    if n == 0 {
+        return Some(Vec::new());
+    }
+    let mut v = auction_prices(n, c);
+    let mut x = vec![NONE; n];
+    let mut y = vec![NONE; n];
+    let free: Vec<usize> = (0..n).collect();
+    augment(n, c, &mut v, &mut x, &mut y, &free)?;
     Some(x)
+}
+
+/// Phases of the auction's epsilon scaling: epsilon from a quarter of the cost range down by
+/// this factor each phase, to the range over `AUCTION_FINAL_DIVISOR`.
+const AUCTION_SCALE: f64 = 6.0;
+const AUCTION_FINAL_DIVISOR: f64 = 1e7;
+/// Bids per row and phase before the auction gives up on that phase (its prices still help).
+const AUCTION_BIDS_PER_ROW: usize = 64;
+
+/// Column prices (as `v`: higher is more attractive) from a forward auction with epsilon
+/// scaling, for the minimum-cost assignment of the n x n matrix `c` (+inf: forbidden).
+fn auction_prices(n: usize, c: &[f64]) -> Vec<f64> {
+    let (low, high) = c
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        });
+    let mut v = vec![0.0f64; n];
+    if high < low || high.is_nan() || low.is_nan() {
+        return v;
+    }
+    let range = (high - low).max(f64::MIN_POSITIVE);
+    // A bid where a row has one finite column: as if the second were a whole range worse.
+    let lone_bid = range;
+    let final_epsilon = range / AUCTION_FINAL_DIVISOR;
+    let mut epsilon = range / 4.0;
+    let mut owner = vec![NONE; n];
+    let mut column_of = vec![NONE; n];
+    let mut queue: std::collections::VecDeque<usize> = std::collections::VecDeque::new();
+    loop {
+        owner.fill(NONE);
+        column_of.fill(NONE);
+        queue.clear();
+        queue.extend(0..n);
+        let mut budget = AUCTION_BIDS_PER_ROW * n;
+        while let Some(i) = queue.pop_front() {
+            if budget == 0 {
+                break;
+            }
+            budget -= 1;
+            let row = &c[i * n..(i + 1) * n];
+            let (mut h1, mut j1, mut h2) = (f64::INFINITY, NONE, f64::INFINITY);
+            for (j, (&cost, &price)) in row.iter().zip(v.iter()).enumerate() {
+                let h = cost - price;
+                if h < h2 {
+                    if h < h1 {
+                        h2 = h1;
+                        h1 = h;
+                        j1 = j;
+                    } else {
+                        h2 = h;
+                    }
+                }
+            }
+            if j1 == NONE || !h1.is_finite() {
+                // No finite column: the exact augmentation reports it.
+                return v;
+            }
+            let raise = if h2.is_finite() { h2 - h1 } else { lone_bid };
+            v[j1] -= raise + epsilon;
+            let previous = owner[j1];
+            owner[j1] = i;
+            column_of[i] = j1;
+            if previous != NONE {
+                column_of[previous] = NONE;
+                queue.push_back(previous);
+            }
+        }
+        if epsilon <= final_epsilon {
+            return v;
+        }
+        epsilon = (epsilon / AUCTION_SCALE).max(final_epsilon);
+    }
 }
 
 /// The least cost t such that every row (or, with more rows than columns, every column) can be

@@ -7,6 +7,7 @@
 //! neighbouring row.
 
 use crate::blueprint::Blueprint;
+use crate::geometry::{ConvexPolygon, Point, PolygonError};
 
 /// A rectangular basin in a rectangle: `rows` rows from `row`, `modules` cells from cell `module`
 /// of each of those rows.
@@ -422,6 +423,55 @@ impl Grid {
     }
 }
 
+/// A trajectory-planning instance: boats, goals and convex obstacles.
+#[derive(Clone, Debug)]
+pub struct Fleet {
+    /// Where the boats are.
+    pub boats: Vec<Point>,
+    /// Where they should go.
+    pub goals: Vec<Point>,
+    /// Walls and pillars (not inflated).
+    pub obstacles: Vec<ConvexPolygon>,
+}
+
+/// `count` boats in the west of a 120 m x 60 m pool and as many goals in the east, four pillars
+/// between (so many paths bend round them), the pool walls around; boats and goals on jittered
+/// grids (1.4 m and 1.3 m apart, 40 columns), so none start or end within the default safety
+/// distance of another. `seed` varies the jitter. The benchmarks use seed `0x7a11` and 1,000.
+pub fn crossing_fleet(count: usize, seed: u64) -> Result<Fleet, PolygonError> {
+    let mut random = SplitMix(seed);
+    let mut obstacles = vec![
+        ConvexPolygon::rectangle(Point::new(-1.0, -1.0), Point::new(121.0, 0.0))?,
+        ConvexPolygon::rectangle(Point::new(-1.0, 60.0), Point::new(121.0, 61.0))?,
+        ConvexPolygon::rectangle(Point::new(-1.0, 0.0), Point::new(0.0, 60.0))?,
+        ConvexPolygon::rectangle(Point::new(120.0, 0.0), Point::new(121.0, 60.0))?,
+    ];
+    for k in 0..4 {
+        let y = 5.0 + 15.0 * k as f64;
+        obstacles.push(ConvexPolygon::rectangle(
+            Point::new(60.0, y),
+            Point::new(62.0, y + 7.0),
+        )?);
+    }
+    let mut jittered = |x0: f64, y0: f64, spacing: f64| -> Vec<Point> {
+        (0..count)
+            .map(|k| {
+                let (col, row) = ((k % 40) as f64, (k / 40) as f64);
+                let jitter = spacing * 0.3;
+                let (jx, jy) = (random.unit() * jitter, random.unit() * jitter);
+                Point::new(x0 + col * spacing + jx, y0 + row * spacing + jy)
+            })
+            .collect()
+    };
+    let boats = jittered(2.0, 2.0, 1.4);
+    let goals = jittered(66.0, 4.0, 1.3);
+    Ok(Fleet {
+        boats,
+        goals,
+        obstacles,
+    })
+}
+
 /// splitmix64: small, fast, deterministic.
 struct SplitMix(u64);
 
@@ -432,6 +482,11 @@ impl SplitMix {
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// Uniform in `0..n` (n > 0).

@@ -22,6 +22,8 @@ pub mod generate;
 pub mod geometry;
 mod levels;
 pub mod plan;
+#[doc(hidden)]
+pub mod reference;
 mod rules;
 pub mod schedule;
 pub mod trajectory;
@@ -38,7 +40,8 @@ pub use schedule::{
     min_separation, schedule, ScheduleError, ScheduleParams, TimedPoint, Trajectory,
 };
 pub use trajectory::{
-    plan_trajectories, BoatTrajectory, TrajectoryError, TrajectoryParams, TrajectoryPlan,
+    plan_trajectories, plan_trajectories_by_stage, BoatTrajectory, Stage, TrajectoryError,
+    TrajectoryParams, TrajectoryPlan,
 };
 pub use validity::{check, Violation};
 pub use visibility::VisibilityGraph;

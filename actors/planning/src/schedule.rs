@@ -153,29 +153,58 @@ pub fn schedule(
     let order = precedence_order(&later, &mut earlier_count)
         .map_err(|(a, b)| ScheduleError::Deadlock(a, b))?;
     let mut trajectories: Vec<Option<Trajectory>> = vec![None; n];
+    let mut legs = Vec::new();
+    let mut candidate = Trajectory {
+        waypoints: Vec::new(),
+    };
     for &boat in &order {
         let horizon = interacting[boat]
             .iter()
             .filter_map(|&other| trajectories[other].as_ref().map(Trajectory::arrival))
             .fold(0.0, f64::max);
+        // The legs' durations once; each delay re-times the path with the same sums as `timed`.
+        legs.clear();
+        legs.extend(
+            paths[boat]
+                .windows(2)
+                .map(|pair| pair[0].distance(pair[1]) / speed),
+        );
         let mut delay = 0.0;
-        let trajectory = loop {
-            let candidate = timed(&paths[boat], delay, speed);
-            let conflict = interacting[boat].iter().copied().find(|&other| {
+        // The boat that blocked the last delay usually blocks the next one too: test it first.
+        let mut last_conflict = None;
+        loop {
+            retime(&mut candidate, &paths[boat], &legs, delay);
+            let clashes = |other: usize| {
                 trajectories[other]
                     .as_ref()
-                    .is_some_and(|t| min_separation(&candidate, t) < d)
-            });
+                    .is_some_and(|t| closer_than(&candidate, t, d))
+            };
+            let conflict = match last_conflict {
+                Some(other) if clashes(other) => Some(other),
+                _ => interacting[boat]
+                    .iter()
+                    .copied()
+                    .find(|&other| clashes(other)),
+            };
             match conflict {
-                None => break candidate,
+                None => break,
                 // Past the horizon everyone scheduled is parked clear of this path.
-                Some(other) if delay > horizon + delay_step => {
-                    return Err(ScheduleError::Deadlock(other, boat))
+                Some(_) if delay > horizon + delay_step => {
+                    // The first in order, as the reference reports it.
+                    let first = interacting[boat]
+                        .iter()
+                        .copied()
+                        .find(|&other| clashes(other))
+                        .unwrap_or(boat);
+                    return Err(ScheduleError::Deadlock(first, boat));
                 }
-                Some(_) => delay += delay_step,
+                Some(other) => {
+                    last_conflict = Some(other);
+                    delay += delay_step;
+                }
             }
-        };
-        trajectories[boat] = Some(trajectory);
+        }
+        trajectories[boat] = Some(candidate.clone());
     }
     Ok(trajectories
         .into_iter()
@@ -185,6 +214,89 @@ pub fn schedule(
             })
         })
         .collect())
+}
+
+/// Waits at the start until `delay`, then follows `path` at full speed: into a reused
+/// trajectory, from the legs' durations (the reference's sums, so the same times to the bit).
+fn retime(out: &mut Trajectory, path: &[Point], legs: &[f64], delay: f64) {
+    let waypoints = &mut out.waypoints;
+    waypoints.clear();
+    waypoints.push(TimedPoint {
+        t: 0.0,
+        point: path[0],
+    });
+    let mut t = delay;
+    waypoints.push(TimedPoint { t, point: path[0] });
+    for (leg, &point) in legs.iter().zip(&path[1..]) {
+        t += leg;
+        waypoints.push(TimedPoint { t, point });
+    }
+}
+
+/// Whether `min_separation(a, b) < d`, with the same arithmetic but no allocation: the merged
+/// waypoint times are walked in order with a cursor on each trajectory, and the walk stops at
+/// the first instant closer than `d`.
+fn closer_than(a: &Trajectory, b: &Trajectory, d: f64) -> bool {
+    let (wa, wb) = (&a.waypoints, &b.waypoints);
+    if wa.is_empty() || wb.is_empty() {
+        return min_separation(a, b) < d;
+    }
+    if a.at(0.0).distance(b.at(0.0)) < d {
+        return true;
+    }
+    let mut ca = Cursor::default();
+    let mut cb = Cursor::default();
+    let (mut i, mut j) = (0, 0);
+    let mut previous: Option<(Point, Point)> = None;
+    let mut last_t = f64::NAN;
+    while i < wa.len() || j < wb.len() {
+        let t = match (wa.get(i), wb.get(j)) {
+            (Some(p), Some(q)) => p.t.min(q.t),
+            (Some(p), None) => p.t,
+            (None, Some(q)) => q.t,
+            (None, None) => break,
+        };
+        while wa.get(i).is_some_and(|p| p.t == t) {
+            i += 1;
+        }
+        while wb.get(j).is_some_and(|q| q.t == t) {
+            j += 1;
+        }
+        if t == last_t {
+            continue;
+        }
+        last_t = t;
+        let (p, q) = (ca.at(wa, t), cb.at(wb, t));
+        if let Some((p0, q0)) = previous {
+            let start = Point::new(p0.x - q0.x, p0.y - q0.y);
+            let end = Point::new(p.x - q.x, p.y - q.y);
+            if segment_to_origin(start, end) < d {
+                return true;
+            }
+        }
+        previous = Some((p, q));
+    }
+    previous.is_some_and(|(p, q)| p.distance(q) < d)
+}
+
+/// [`Trajectory::at`] for non-decreasing times: the first waypoint later than `t`, found by
+/// moving forward only.
+#[derive(Default)]
+struct Cursor {
+    next: usize,
+}
+
+impl Cursor {
+    fn at(&mut self, w: &[TimedPoint], t: f64) -> Point {
+        while self.next < w.len() && w[self.next].t <= t {
+            self.next += 1;
+        }
+        match self.next {
+            k if k == w.len() => w[k - 1].point,
+            0 => w[0].point,
+            k => interpolate(w[k - 1], w[k], t),
+        }
+    }
 }
 
 /// Kahn's order, smallest index first among the ready; on a cycle, two boats on it.
@@ -216,21 +328,6 @@ fn precedence_order(
         .find(|&b| earlier_count[b] > 0 && later[b].contains(&stuck))
         .unwrap_or(stuck);
     Err((partner, stuck))
-}
-
-/// Waits at the start until `delay`, then follows `path` at `speed`.
-fn timed(path: &[Point], delay: f64, speed: f64) -> Trajectory {
-    let mut waypoints = vec![TimedPoint {
-        t: 0.0,
-        point: path[0],
-    }];
-    let mut t = delay;
-    waypoints.push(TimedPoint { t, point: path[0] });
-    for pair in path.windows(2) {
-        t += pair[0].distance(pair[1]) / speed;
-        waypoints.push(TimedPoint { t, point: pair[1] });
-    }
-    Trajectory { waypoints }
 }
 
 fn interpolate(a: TimedPoint, b: TimedPoint, t: f64) -> Point {

@@ -22,6 +22,17 @@ pub struct TrajectoryParams {
     pub delay_step: f64,
 }
 
+impl TrajectoryParams {
+    /// The schedule's part of the parameters.
+    pub fn schedule(&self) -> ScheduleParams {
+        ScheduleParams {
+            speed: self.speed,
+            safety_distance: self.safety_distance,
+            delay_step: self.delay_step,
+        }
+    }
+}
+
 impl Default for TrajectoryParams {
     /// The pool boats: 0.481 m long (radius of the circumscribed circle ~0.26 m), 0.1 m/s.
     fn default() -> Self {
@@ -82,12 +93,70 @@ pub enum TrajectoryError {
     Schedule(#[from] ScheduleError),
 }
 
+/// A stage of [`plan_trajectories_by_stage`], reported as it ends (so a benchmark can time the
+/// stages apart without the planner reading a clock).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// The visibility graph: inflated obstacles, corners, pruned edges, corner-to-corner
+    /// distances.
+    Visibility,
+    /// Shortest path lengths from every boat to every goal (the cost matrix).
+    Dijkstra,
+    /// The bottleneck assignment.
+    Assignment,
+    /// The assigned boats' paths.
+    Paths,
+    /// The timed, collision-free schedule.
+    Schedule,
+}
+
+impl TrajectoryPlan {
+    /// The plan from each boat's path, trajectory and goal (by boat).
+    pub fn from_parts(
+        paths: Vec<Vec<Point>>,
+        trajectories: Vec<Trajectory>,
+        goals: &[Option<usize>],
+    ) -> TrajectoryPlan {
+        let mut plan = TrajectoryPlan {
+            boats: Vec::with_capacity(paths.len()),
+            max_length: 0.0,
+            sum_of_squared_lengths: 0.0,
+            makespan: 0.0,
+        };
+        for (boat, (path, trajectory)) in paths.into_iter().zip(trajectories).enumerate() {
+            let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
+            plan.max_length = plan.max_length.max(length);
+            plan.sum_of_squared_lengths += length * length;
+            plan.makespan = plan.makespan.max(trajectory.arrival());
+            plan.boats.push(BoatTrajectory {
+                boat,
+                goal: goals.get(boat).copied().flatten(),
+                path,
+                length,
+                trajectory,
+            });
+        }
+        plan
+    }
+}
+
 /// Plans trajectories from `boats` to `goals` among `obstacles`.
 pub fn plan_trajectories(
     boats: &[Point],
     goals: &[Point],
     obstacles: &[ConvexPolygon],
     params: TrajectoryParams,
+) -> Result<TrajectoryPlan, TrajectoryError> {
+    plan_trajectories_by_stage(boats, goals, obstacles, params, |_| {})
+}
+
+/// [`plan_trajectories`], calling `stage_done` as each [`Stage`] ends.
+pub fn plan_trajectories_by_stage(
+    boats: &[Point],
+    goals: &[Point],
+    obstacles: &[ConvexPolygon],
+    params: TrajectoryParams,
+    mut stage_done: impl FnMut(Stage),
 ) -> Result<TrajectoryPlan, TrajectoryError> {
     if !params.boat_radius.is_finite() || params.boat_radius < 0.0 {
         return Err(TrajectoryError::BadRadius);
@@ -99,12 +168,15 @@ pub fn plan_trajectories(
     if let Some(goal) = goals.iter().position(|&p| !graph.is_free(p)) {
         return Err(TrajectoryError::GoalBlocked(goal, goals[goal]));
     }
+    stage_done(Stage::Visibility);
     let lengths = graph.path_lengths(boats, goals);
+    stage_done(Stage::Dijkstra);
     let assignment = solve_bottleneck(Costs {
         values: &lengths,
         rows: boats.len(),
         cols: goals.len(),
     })?;
+    stage_done(Stage::Assignment);
     let mut paths = Vec::with_capacity(boats.len());
     for (boat, goal) in assignment.columns.iter().enumerate() {
         let path = match goal {
@@ -115,30 +187,12 @@ pub fn plan_trajectories(
         };
         paths.push(path);
     }
-    let schedule_params = ScheduleParams {
-        speed: params.speed,
-        safety_distance: params.safety_distance,
-        delay_step: params.delay_step,
-    };
-    let trajectories = schedule(&paths, schedule_params)?;
-    let mut plan = TrajectoryPlan {
-        boats: Vec::new(),
-        max_length: 0.0,
-        sum_of_squared_lengths: 0.0,
-        makespan: 0.0,
-    };
-    for (boat, (path, trajectory)) in paths.into_iter().zip(trajectories).enumerate() {
-        let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
-        plan.max_length = plan.max_length.max(length);
-        plan.sum_of_squared_lengths += length * length;
-        plan.makespan = plan.makespan.max(trajectory.arrival());
-        plan.boats.push(BoatTrajectory {
-            boat,
-            goal: assignment.columns[boat],
-            path,
-            length,
-            trajectory,
-        });
-    }
-    Ok(plan)
+    stage_done(Stage::Paths);
+    let trajectories = schedule(&paths, params.schedule())?;
+    stage_done(Stage::Schedule);
+    Ok(TrajectoryPlan::from_parts(
+        paths,
+        trajectories,
+        &assignment.columns,
+    ))
 }

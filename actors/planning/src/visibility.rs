@@ -2,11 +2,23 @@
 //!
 //! A shortest path among convex obstacles bends only at obstacle corners, so the graph's nodes
 //! are the corners of the inflated obstacles that lie in free water; a path from a point to a
-//! point is either the straight segment or goes through those corners (Dijkstra).
+//! point is either the straight segment or goes through those corners.
+//!
+//! Where a shortest path bends round a corner, both segments meeting there are tangent to that
+//! corner's obstacle (the obstacle lies inside the turn, so neither segment's line cuts it at
+//! the corner). Only such segments are kept: corner-to-corner edges tangent at both ends (the
+//! pruned visibility graph), and from a start or to a goal only the corners tangent to it. The
+//! corner-to-corner distances are computed once (Floyd-Warshall on the pruned graph: a few
+//! hundred corners), so a start needs no Dijkstra of its own: its distance to every corner is
+//! the least over the corners it sees of the straight leg plus that corner's distance.
 
 use crate::geometry::{half_planes, segment_crosses, ConvexPolygon, Point};
 
-/// Inflated obstacles and the visibility between their free corners.
+/// Cross products within this of zero count as tangent (keeping a segment is always safe).
+const TANGENT_TOLERANCE: f64 = 1e-9;
+const NO_NODE: u32 = u32::MAX;
+
+/// Inflated obstacles and the shortest distances between their free corners.
 #[derive(Clone, Debug)]
 pub struct VisibilityGraph {
     obstacles: Vec<ConvexPolygon>,
@@ -14,8 +26,19 @@ pub struct VisibilityGraph {
     clips: Vec<Clip>,
     bounds: Vec<(Point, Point)>,
     nodes: Vec<Point>,
-    /// Row-major node-to-node distances, `INFINITY` where not visible.
-    edges: Vec<f64>,
+    /// The corners before and after each node on its obstacle, for the tangent test.
+    neighbours: Vec<(Point, Point)>,
+    /// Row-major node-to-node shortest distances over the pruned graph (`INFINITY`: none).
+    distance: Vec<f64>,
+    /// Row-major next node on the shortest path from a node to a node.
+    next: Vec<u32>,
+}
+
+/// Shortest distances from one start to every corner, with the corner each leaves by.
+#[derive(Clone, Debug)]
+struct FromStart {
+    distance: Vec<f64>,
+    first: Vec<u32>,
 }
 
 impl VisibilityGraph {
@@ -29,22 +52,55 @@ impl VisibilityGraph {
             clips,
             bounds,
             nodes: Vec::new(),
-            edges: Vec::new(),
+            neighbours: Vec::new(),
+            distance: Vec::new(),
+            next: Vec::new(),
         };
-        let corners: Vec<Point> = graph
-            .obstacles
-            .iter()
-            .flat_map(|o| o.vertices().iter().copied())
-            .collect();
-        graph.nodes = corners.into_iter().filter(|&p| graph.is_free(p)).collect();
+        for obstacle in &graph.obstacles {
+            let v = obstacle.vertices();
+            let m = v.len();
+            for k in 0..m {
+                if graph.is_free(v[k]) {
+                    graph.nodes.push(v[k]);
+                    graph.neighbours.push((v[(k + m - 1) % m], v[(k + 1) % m]));
+                }
+            }
+        }
         let n = graph.nodes.len();
-        graph.edges = vec![f64::INFINITY; n * n];
+        graph.distance = vec![f64::INFINITY; n * n];
+        graph.next = vec![NO_NODE; n * n];
         for a in 0..n {
+            graph.distance[a * n + a] = 0.0;
+            graph.next[a * n + a] = a as u32;
             for b in a + 1..n {
-                if graph.visible(graph.nodes[a], graph.nodes[b]) {
-                    let length = graph.nodes[a].distance(graph.nodes[b]);
-                    graph.edges[a * n + b] = length;
-                    graph.edges[b * n + a] = length;
+                let (pa, pb) = (graph.nodes[a], graph.nodes[b]);
+                if graph.tangent(a, pb) && graph.tangent(b, pa) && graph.visible(pa, pb) {
+                    let length = pa.distance(pb);
+                    graph.distance[a * n + b] = length;
+                    graph.distance[b * n + a] = length;
+                    graph.next[a * n + b] = b as u32;
+                    graph.next[b * n + a] = a as u32;
+                }
+            }
+        }
+        // Floyd-Warshall: a few hundred corners, once per graph.
+        for k in 0..n {
+            let through: Vec<f64> = graph.distance[k * n..(k + 1) * n].to_vec();
+            for a in 0..n {
+                let to_k = graph.distance[a * n + k];
+                if !to_k.is_finite() {
+                    continue;
+                }
+                let hop = graph.next[a * n + k];
+                let row = a * n..(a + 1) * n;
+                let (distance, next) = (&mut graph.distance[row.clone()], &mut graph.next[row]);
+                for ((best, step), &rest) in distance.iter_mut().zip(next.iter_mut()).zip(&through)
+                {
+                    let candidate = to_k + rest;
+                    if candidate < *best {
+                        *best = candidate;
+                        *step = hop;
+                    }
                 }
             }
         }
@@ -95,10 +151,14 @@ impl VisibilityGraph {
 
     /// Shortest path lengths from every start to every goal, row-major (`INFINITY` if none).
     pub fn path_lengths(&self, starts: &[Point], goals: &[Point]) -> Vec<f64> {
-        let goal_views: Vec<Vec<(usize, f64)>> = goals.iter().map(|&g| self.view(g)).collect();
+        let goal_views: Vec<Vec<(u32, f64)>> = goals.iter().map(|&g| self.view(g)).collect();
         let mut lengths = Vec::with_capacity(starts.len() * goals.len());
+        let mut from = FromStart {
+            distance: Vec::new(),
+            first: Vec::new(),
+        };
         for &start in starts {
-            let (distance, _) = self.dijkstra(start);
+            self.distances_from(start, &mut from);
             for (g, &goal) in goals.iter().enumerate() {
                 // The straight segment is the shortest of all when it is clear.
                 let length = if self.visible(start, goal) {
@@ -106,7 +166,7 @@ impl VisibilityGraph {
                 } else {
                     goal_views[g]
                         .iter()
-                        .map(|&(node, d)| distance[node] + d)
+                        .map(|&(node, d)| from.distance[node as usize] + d)
                         .fold(f64::INFINITY, f64::min)
                 };
                 lengths.push(length);
@@ -120,56 +180,66 @@ impl VisibilityGraph {
         if self.visible(from, to) {
             return Some(vec![from, to]);
         }
-        let (distance, previous) = self.dijkstra(from);
+        let mut start = FromStart {
+            distance: Vec::new(),
+            first: Vec::new(),
+        };
+        self.distances_from(from, &mut start);
         let (last, _) = self
             .view(to)
             .into_iter()
-            .map(|(node, d)| (node, distance[node] + d))
+            .map(|(node, d)| (node as usize, start.distance[node as usize] + d))
             .filter(|&(_, total)| total.is_finite())
             .min_by(|a, b| a.1.total_cmp(&b.1))?;
-        let mut path = vec![to];
-        let mut node = Some(last);
-        while let Some(current) = node {
-            path.push(self.nodes[current]);
-            node = previous[current];
+        let n = self.nodes.len();
+        let mut path = vec![from];
+        let mut node = start.first[last] as usize;
+        path.push(self.nodes[node]);
+        while node != last {
+            node = self.next[node * n + last] as usize;
+            path.push(self.nodes[node]);
         }
-        path.push(from);
-        path.reverse();
+        path.push(to);
         Some(path)
     }
 
-    /// Nodes visible from `point`, with their distances.
-    fn view(&self, point: Point) -> Vec<(usize, f64)> {
+    /// Whether the line from `point` to node `node` is tangent to the node's obstacle there
+    /// (both of its neighbouring corners on one side).
+    fn tangent(&self, node: usize, point: Point) -> bool {
+        let b = self.nodes[node];
+        let (p, q) = self.neighbours[node];
+        let (dx, dy) = (b.x - point.x, b.y - point.y);
+        let side = |c: Point| dx * (c.y - b.y) - dy * (c.x - b.x);
+        let (s, t) = (side(p), side(q));
+        (s >= -TANGENT_TOLERANCE && t >= -TANGENT_TOLERANCE)
+            || (s <= TANGENT_TOLERANCE && t <= TANGENT_TOLERANCE)
+    }
+
+    /// Nodes tangent to and visible from `point`, with their distances.
+    fn view(&self, point: Point) -> Vec<(u32, f64)> {
         (0..self.nodes.len())
-            .filter(|&node| self.visible(point, self.nodes[node]))
-            .map(|node| (node, point.distance(self.nodes[node])))
+            .filter(|&node| self.tangent(node, point) && self.visible(point, self.nodes[node]))
+            .map(|node| (node as u32, point.distance(self.nodes[node])))
             .collect()
     }
 
-    /// Dense Dijkstra from a free point over the nodes: distances and predecessors.
-    fn dijkstra(&self, from: Point) -> (Vec<f64>, Vec<Option<usize>>) {
+    /// Distances from a free point to every node, and the node each path leaves by.
+    fn distances_from(&self, start: Point, out: &mut FromStart) {
         let n = self.nodes.len();
-        let mut distance = vec![f64::INFINITY; n];
-        let mut previous = vec![None; n];
-        let mut done = vec![false; n];
-        for (node, d) in self.view(from) {
-            distance[node] = d;
-        }
-        for _ in 0..n {
-            let next = (0..n)
-                .filter(|&v| !done[v] && distance[v].is_finite())
-                .min_by(|&a, &b| distance[a].total_cmp(&distance[b]));
-            let Some(u) = next else { break };
-            done[u] = true;
-            for v in 0..n {
-                let through = distance[u] + self.edges[u * n + v];
-                if !done[v] && through < distance[v] {
-                    distance[v] = through;
-                    previous[v] = Some(u);
+        out.distance.clear();
+        out.distance.resize(n, f64::INFINITY);
+        out.first.clear();
+        out.first.resize(n, NO_NODE);
+        for (a, leg) in self.view(start) {
+            let row = &self.distance[a as usize * n..(a as usize + 1) * n];
+            for (b, &rest) in row.iter().enumerate() {
+                let total = leg + rest;
+                if total < out.distance[b] {
+                    out.distance[b] = total;
+                    out.first[b] = a;
                 }
             }
         }
-        (distance, previous)
     }
 }
 
