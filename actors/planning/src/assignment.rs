@@ -434,11 +434,25 @@ impl Matcher {
                 .extend((0..cols).filter(|&c| row[c] <= threshold).map(|c| c as u32));
         }
         self.start[rows] = self.adjacency.len();
-        self.row_match.fill(NONE);
-        self.col_match.fill(NONE);
+        // Start from the last probe's matching without its pairs above this threshold (the
+        // binary search probes thresholds up and down), then greedy, then augmenting phases.
         let mut size = 0;
-        // Greedy start, then shortest augmenting paths in phases.
         for r in 0..rows {
+            let c = self.row_match[r];
+            if c == NONE {
+                continue;
+            }
+            if values[r * cols + c] <= threshold {
+                size += 1;
+            } else {
+                self.row_match[r] = NONE;
+                self.col_match[c] = NONE;
+            }
+        }
+        for r in 0..rows {
+            if self.row_match[r] != NONE {
+                continue;
+            }
             for &c in &self.adjacency[self.start[r]..self.start[r + 1]] {
                 if self.col_match[c as usize] == NONE {
                     self.col_match[c as usize] = r;

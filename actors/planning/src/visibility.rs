@@ -143,10 +143,9 @@ impl VisibilityGraph {
             Point::new(from.x.min(to.x), from.y.min(to.y)),
             Point::new(from.x.max(to.x), from.y.max(to.y)),
         );
-        self.clips
-            .iter()
-            .zip(&self.bounds)
-            .all(|(clip, b)| !boxes_overlap(b, &segment) || !clip.blocks(from, to))
+        self.clips.iter().zip(&self.bounds).all(|(clip, b)| {
+            !boxes_overlap(b, &segment) || line_misses_box(b, from, to) || !clip.blocks(from, to)
+        })
     }
 
     /// Shortest path lengths from every start to every goal, row-major (`INFINITY` if none).
@@ -162,7 +161,9 @@ impl VisibilityGraph {
             for (g, &goal) in goals.iter().enumerate() {
                 // The straight segment is the shortest of all when it is clear.
                 let length = if self.visible(start, goal) {
-                    start.distance(goal)
+                    // sqrt rather than hypot (no overflow at these scales), for the million pairs.
+                    let (dx, dy) = (goal.x - start.x, goal.y - start.y);
+                    (dx * dx + dy * dy).sqrt()
                 } else {
                     goal_views[g]
                         .iter()
@@ -280,6 +281,24 @@ fn bounding_box(polygon: &ConvexPolygon) -> (Point, Point) {
 
 fn inside_box(b: &(Point, Point), p: Point) -> bool {
     p.x >= b.0.x && p.x <= b.1.x && p.y >= b.0.y && p.y <= b.1.y
+}
+
+/// Whether the whole box lies strictly on one side of the line through `from` and `to` (then
+/// the segment cannot cross the obstacle inside it): four cross products instead of clipping
+/// against every edge, for the many diagonal segments whose box overlaps an obstacle's.
+fn line_misses_box(b: &(Point, Point), from: Point, to: Point) -> bool {
+    const MARGIN: f64 = 1e-6;
+    let (dx, dy) = (to.x - from.x, to.y - from.y);
+    let side = |x: f64, y: f64| dx * (y - from.y) - dy * (x - from.x);
+    let corners = [
+        side(b.0.x, b.0.y),
+        side(b.1.x, b.0.y),
+        side(b.0.x, b.1.y),
+        side(b.1.x, b.1.y),
+    ];
+    // Scaled by the segment's length, so the margin is a distance.
+    let margin = MARGIN * (dx.abs() + dy.abs());
+    corners.iter().all(|&c| c > margin) || corners.iter().all(|&c| c < -margin)
 }
 
 fn boxes_overlap(a: &(Point, Point), b: &(Point, Point)) -> bool {
