@@ -1,4 +1,6 @@
-//! `flotilla bench plan [--json]`: assembly plan and best-seed times for brick rectangles of
+//! `flotilla bench plan [--json] [--trajectory-only]`: the trajectory plan for 1,000 boats, its
+//! stages timed apart, beside the reference implementation (the previous algorithms) in the same
+//! run; then assembly plan and best-seed times for brick rectangles of
 //! 1,000, 10,000 and 14,500 sites, beside the paper's figure; then blueprints with holes
 //! (enclosed basins) against their targets, with the disassembly search alone beside the default
 //! planner.
@@ -13,8 +15,8 @@ use std::time::Instant;
 
 use anyhow::Context;
 use flotilla_planning::{
-    best_seed, best_seed_with, generate, BestSeedOptions, Blueprint, Method, Planner,
-    DEFAULT_MAX_SEEDS,
+    best_seed, best_seed_with, generate, plan_trajectories_by_stage, reference, BestSeedOptions,
+    Blueprint, Method, Planner, Stage, TrajectoryParams, TrajectoryPlan, DEFAULT_MAX_SEEDS,
 };
 use serde_json::json;
 
@@ -23,6 +25,9 @@ pub struct Args {
     /// Print one JSON object as the last line.
     #[arg(long)]
     json: bool,
+    /// Only the trajectory plan (skip the assembly plans and best seeds).
+    #[arg(long)]
+    trajectory_only: bool,
 }
 
 const WIDTH: usize = 100;
@@ -32,6 +37,14 @@ const PAPER_PLAN_10000_MS: f64 = 610.0;
 const PLAN_REPEATS: usize = 5;
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let trajectory = trajectory()?;
+    if args.trajectory_only {
+        if args.json {
+            println!("{}", json!({ "trajectory": trajectory }));
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!();
     let mut cases = Vec::new();
     println!(
         "{:>7} {:>10} {:>14} {:>7} {:>10} {:>8} {:>7}",
@@ -84,10 +97,166 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.json {
         println!(
             "{}",
-            json!({"cases": cases, "holes": holes, "paper_plan_10000_ms": PAPER_PLAN_10000_MS})
+            json!({"trajectory": trajectory, "cases": cases, "holes": holes, "paper_plan_10000_ms": PAPER_PLAN_10000_MS})
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+const TRAJECTORY_BOATS: usize = 1000;
+const TRAJECTORY_REPEATS: usize = 5;
+/// Issue 20: a 1,000-boat trajectory plan in under half a second.
+const TARGET_TRAJECTORY_MS: f64 = 500.0;
+const STAGES: [(Stage, &str); 5] = [
+    (Stage::Visibility, "visibility graph"),
+    (Stage::Dijkstra, "dijkstra (cost matrix)"),
+    (Stage::Assignment, "assignment"),
+    (Stage::Paths, "paths"),
+    (Stage::Schedule, "schedule"),
+];
+
+/// One timed run: wall ms per stage, total wall ms, the thread's CPU ms, the plan.
+struct Run {
+    stages: Vec<f64>,
+    total_ms: f64,
+    cpu_ms: f64,
+    plan: TrajectoryPlan,
+}
+
+/// The 1,000-boat trajectory plan (`generate::crossing_fleet`: boats in the west of a 120 m x
+/// 60 m pool, goals in the east, four pillars between), the fast planner (median of
+/// [`TRAJECTORY_REPEATS`] by total) beside `flotilla_planning::reference` (the previous
+/// algorithms: every visible corner pair, a dense Dijkstra per boat and again per path,
+/// cold-start Jonker-Volgenant, a schedule re-checking every pair with allocations) on the same
+/// instance. Fails if the two disagree on the assignment's cost.
+fn trajectory() -> anyhow::Result<serde_json::Value> {
+    let fleet = generate::crossing_fleet(TRAJECTORY_BOATS, 0x7a11).context("benchmark fleet")?;
+    let params = TrajectoryParams::default();
+    let timed = |fast: bool| -> anyhow::Result<Run> {
+        let mut stages = Vec::new();
+        let cpu = thread_cpu_ms();
+        let started = Instant::now();
+        let mut last = started;
+        let mut done = |_: Stage| {
+            let now = Instant::now();
+            stages.push((now - last).as_secs_f64() * 1e3);
+            last = now;
+        };
+        let plan = if fast {
+            plan_trajectories_by_stage(
+                &fleet.boats,
+                &fleet.goals,
+                &fleet.obstacles,
+                params,
+                &mut done,
+            )
+        } else {
+            reference::plan_trajectories_by_stage(
+                &fleet.boats,
+                &fleet.goals,
+                &fleet.obstacles,
+                params,
+                &mut done,
+            )
+        }
+        .context("trajectory plan")?;
+        let total_ms = started.elapsed().as_secs_f64() * 1e3;
+        Ok(Run {
+            stages,
+            total_ms,
+            cpu_ms: thread_cpu_ms() - cpu,
+            plan,
+        })
+    };
+    let mut runs = (0..TRAJECTORY_REPEATS)
+        .map(|_| timed(true))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    runs.sort_by(|a, b| a.total_ms.total_cmp(&b.total_ms));
+    let fast = runs.swap_remove(runs.len() / 2);
+    let baseline = timed(false)?;
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0);
+    if !same(fast.plan.max_length, baseline.plan.max_length)
+        || !same(
+            fast.plan.sum_of_squared_lengths,
+            baseline.plan.sum_of_squared_lengths,
+        )
+    {
+        anyhow::bail!(
+            "the fast planner's assignment (longest {}, sum of squares {}) differs from the reference's ({}, {})",
+            fast.plan.max_length,
+            fast.plan.sum_of_squared_lengths,
+            baseline.plan.max_length,
+            baseline.plan.sum_of_squared_lengths
+        );
+    }
+    println!("trajectory plan for {TRAJECTORY_BOATS} boats (wall ms; fast: median of {TRAJECTORY_REPEATS}; baseline: the reference implementation, flotilla_planning::reference, once):");
+    println!(
+        "{:<24} {:>10} {:>10} {:>8}",
+        "stage", "fast", "baseline", "speedup"
+    );
+    let mut stage_json = serde_json::Map::new();
+    for (k, (_, name)) in STAGES.iter().enumerate() {
+        let (ours, theirs) = (fast.stages[k], baseline.stages[k]);
+        println!(
+            "{name:<24} {ours:>10.1} {theirs:>10.1} {:>7.1}x",
+            theirs / ours
+        );
+        stage_json.insert(
+            (*name).split(' ').next().unwrap_or(name).to_string(),
+            json!({"fast_ms": ours, "baseline_ms": theirs}),
+        );
+    }
+    println!(
+        "{:<24} {:>10.1} {:>10.1} {:>7.1}x",
+        "total",
+        fast.total_ms,
+        baseline.total_ms,
+        baseline.total_ms / fast.total_ms
+    );
+    println!(
+        "{:<24} {:>10.1} {:>10.1} {:>7.1}x",
+        "total, thread CPU",
+        fast.cpu_ms,
+        baseline.cpu_ms,
+        baseline.cpu_ms / fast.cpu_ms
+    );
+    println!(
+        "same assignment cost: longest path {:.3} m, sum of squares {:.3} m^2; makespan {:.0} s (reference {:.0} s); target < {TARGET_TRAJECTORY_MS} ms",
+        fast.plan.max_length,
+        fast.plan.sum_of_squared_lengths,
+        fast.plan.makespan,
+        baseline.plan.makespan
+    );
+    Ok(json!({
+        "boats": TRAJECTORY_BOATS,
+        "fast_ms": fast.total_ms,
+        "fast_cpu_ms": fast.cpu_ms,
+        "baseline_ms": baseline.total_ms,
+        "baseline_cpu_ms": baseline.cpu_ms,
+        "baseline": "flotilla_planning::reference (the previous algorithms)",
+        "speedup": baseline.total_ms / fast.total_ms,
+        "stages": stage_json,
+        "max_length_m": fast.plan.max_length,
+        "sum_of_squared_lengths_m2": fast.plan.sum_of_squared_lengths,
+        "makespan_s": fast.plan.makespan,
+        "baseline_makespan_s": baseline.plan.makespan,
+        "target_ms": TARGET_TRAJECTORY_MS,
+    }))
+}
+
+/// CPU time of the calling thread (ms): on a machine shared with other work the wall time
+/// includes waiting for a core.
+fn thread_cpu_ms() -> f64 {
+    let mut time = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime only writes the timespec it is given.
+    let status = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut time) };
+    if status != 0 {
+        return f64::NAN;
+    }
+    time.tv_sec as f64 * 1e3 + time.tv_nsec as f64 / 1e6
 }
 
 /// Random 120-module shapes with two basins timed (the median is reported).
