@@ -56,6 +56,8 @@ pub enum Kind {
     Coordinator(CoordinatorArgs),
     /// Active stiffness (central): stiffness maps to every docked boat's winch tension.
     Stiffness(flotilla_stiffness::StiffnessArgs),
+    /// Records this host's topics into an MCAP file (`flotilla record` as an actor).
+    Recorder(crate::commands::record::Args),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -95,6 +97,7 @@ pub const KINDS: &[&str] = &[
     "station-planner",
     "coordinator",
     "stiffness",
+    "recorder",
 ];
 
 pub fn run_kind(kind: Kind) -> ExitCode {
@@ -155,6 +158,9 @@ pub fn run_kind(kind: Kind) -> ExitCode {
             crate::sim::station::StationPlanner::build(setup, &args)
         }),
         Kind::Coordinator(args) => run("coordinator", |setup| Coordinator::build(setup, &args)),
+        Kind::Recorder(args) => {
+            return blocking_exit_code(crate::commands::record::run_actor(args))
+        }
         Kind::Stiffness(args) => run("stiffness", |setup| {
             flotilla_stiffness::StiffnessActor::build(setup, &args)
         }),

@@ -61,6 +61,10 @@ enum Command {
     /// Active stiffness of a running fleet's connections (through the control plane).
     #[command(subcommand)]
     Stiffness(commands::stiffness::Command),
+    /// Record a host's topics into an MCAP file (JSON with JSON schemas, Foxglove channels).
+    Record(commands::record::Args),
+    /// Republish a recording into a running host's topics on its recorded timing.
+    Replay(commands::replay::Args),
 }
 
 fn main() -> ExitCode {
@@ -85,6 +89,8 @@ fn main() -> ExitCode {
         Command::Waves(args) => commands::waves::run(args),
         Command::Journal(args) => commands::journal::run(args),
         Command::Stiffness(command) => commands::stiffness::run(command),
+        Command::Record(args) => commands::record::run(args),
+        Command::Replay(args) => commands::replay::run(args),
     };
     match result {
         Ok(code) => code,

@@ -10,6 +10,7 @@
 
 pub mod access;
 pub mod deployment;
+pub mod discovery;
 pub mod encoded;
 pub mod publisher;
 pub mod remote;

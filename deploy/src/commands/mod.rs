@@ -6,6 +6,8 @@ pub mod clock;
 pub mod cost_file;
 pub mod journal;
 pub mod plan;
+pub mod record;
+pub mod replay;
 pub mod stiffness;
 pub mod tree;
 pub mod up;

@@ -19,6 +19,7 @@ pub mod layout;
 mod metrics;
 mod monitor;
 mod pull;
+mod record;
 mod scenario;
 mod secure;
 mod stall;
@@ -123,6 +124,9 @@ pub struct Args {
     /// the router's default-deny access control from the manifests.
     #[arg(long)]
     secure: bool,
+    /// Record the central host's topics into this MCAP file (a supervised `recorder` actor).
+    #[arg(long)]
+    record: Option<PathBuf>,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -169,7 +173,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.sim_seconds,
         )?),
     };
-    let fleet = Fleet {
+    let mut fleet = Fleet {
         run: format!("sim{}", std::process::id()),
         port: free_port()?,
         speed: args.speed,
@@ -191,6 +195,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         pool_args: scenario.pool_args(),
         boat_args: scenario.boat_args(),
     };
+    if let Some(file) = &args.record {
+        fleet.extra.push(record::recorder_line(file, &out)?);
+    }
     if args.secure {
         secure::issue_certificates(&out, &fleet)?;
     }

@@ -1,0 +1,25 @@
+//! Recording and replay of a host's topics.
+//!
+//! A recorder subscribes to the encoded (postcard) topics of one host's iceoryx2 deployment whose
+//! names match its globs, decodes each message with the topic's type from [`registry`], and writes
+//! it JSON-encoded into a zstd-chunked MCAP file ([`sink`]): one channel per topic with a JSON
+//! schema derived from the type's serde shape ([`schema`]), plus channels in Foxglove's
+//! well-known schemas derived from the poses, plans and logs ([`foxglove`]). Chunks are closed
+//! and flushed every second or megabyte, so a recorder killed at any instant leaves a file
+//! readable up to its last chunk. [`replay`] reads such a file back onto a host's topics.
+
+#![warn(missing_docs)]
+
+pub mod foxglove;
+pub mod glob;
+pub mod recorder;
+pub mod registry;
+pub mod replay;
+pub mod schema;
+pub mod sink;
+pub mod time;
+
+pub use glob::TopicGlob;
+pub use recorder::{record, RecordError, RecordStats, RecorderConfig};
+pub use replay::{replay, ReplayConfig, ReplayError, ReplayStats};
+pub use sink::{SinkError, SplitPolicy};

@@ -1,0 +1,182 @@
+//! `flotilla record`: a host's topics into an MCAP recording, in the foreground until Ctrl-C,
+//! SIGTERM or `--duration`; `flotilla actor recorder` runs the same as a supervised actor.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use flotilla_recorder::{RecorderConfig, SplitPolicy, TopicGlob};
+
+/// Largest split size and duration accepted.
+const MAX_SPLIT_MB: f64 = 1_048_576.0;
+const MAX_SPLIT_S: f64 = 604_800.0;
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Topics to record, as globs (`*` within a segment, `**` across); default every topic
+    /// whose type is known.
+    #[arg(long = "topics", num_args = 1..)]
+    pub topics: Vec<TopicGlob>,
+    /// The host whose topics to record (its iceoryx2 prefix unless `--prefix` says otherwise);
+    /// default the actor's own host under a supervisor.
+    #[arg(long, env = "FLOTILLA_HOST")]
+    pub host: Option<String>,
+    /// The host's iceoryx2 prefix, when it is not the host's name.
+    #[arg(long, env = "FLOTILLA_PREFIX")]
+    pub prefix: Option<String>,
+    /// Record a host over zenoh instead of its shared memory (not yet supported).
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// The recording's first file; later ones (splits, a restarted recorder) are numbered
+    /// beside it, and no file is overwritten.
+    #[arg(short = 'o', long = "out")]
+    pub out: PathBuf,
+    /// Start a new file after this many megabytes.
+    #[arg(long, value_parser = split_mb)]
+    pub split_size: Option<f64>,
+    /// Start a new file after this many seconds.
+    #[arg(long, value_parser = split_seconds)]
+    pub split_duration: Option<f64>,
+    /// Stop after this many seconds (default: until Ctrl-C or SIGTERM).
+    #[arg(long, value_parser = split_seconds)]
+    pub duration: Option<f64>,
+    /// Leave out the Foxglove channels (scene, transforms, plans, logs).
+    #[arg(long)]
+    pub no_foxglove: bool,
+    /// A launch manifest to keep in the recording's metadata; repeat per manifest.
+    #[arg(long = "manifest")]
+    pub manifests: Vec<PathBuf>,
+    /// Every `*.toml` in this folder is kept in the metadata too.
+    #[arg(long)]
+    pub manifests_dir: Option<PathBuf>,
+}
+
+fn in_range(text: &str, what: &str, max: f64) -> Result<f64, String> {
+    let value: f64 = text
+        .parse()
+        .map_err(|_| format!("{what} {text:?} is not a number"))?;
+    if value.is_finite() && value > 0.0 && value <= max {
+        Ok(value)
+    } else {
+        Err(format!("{what} {text} is outside (0, {max}]"))
+    }
+}
+
+fn split_mb(text: &str) -> Result<f64, String> {
+    in_range(text, "megabytes", MAX_SPLIT_MB)
+}
+
+fn split_seconds(text: &str) -> Result<f64, String> {
+    in_range(text, "seconds", MAX_SPLIT_S)
+}
+
+impl Args {
+    /// The recorder's configuration these arguments give.
+    pub fn config(&self) -> anyhow::Result<RecorderConfig> {
+        anyhow::ensure!(
+            self.connect.is_none(),
+            "--connect: recording over zenoh is not supported yet; run `flotilla record --host H` on the host"
+        );
+        let host = self
+            .host
+            .clone()
+            .or_else(|| self.prefix.clone())
+            .context("name the host to record with --host H")?;
+        let prefix = self.prefix.clone().unwrap_or_else(|| host.clone());
+        let mut manifests = self.manifests.clone();
+        if let Some(dir) = &self.manifests_dir {
+            let entries =
+                std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+            let mut found: Vec<PathBuf> = entries
+                .filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            found.sort();
+            manifests.extend(found);
+        }
+        if let Ok(own) = std::env::var("FLOTILLA_MANIFEST") {
+            manifests.push(PathBuf::from(own));
+        }
+        manifests.dedup();
+        let globs = if self.topics.is_empty() {
+            vec![TopicGlob::all()]
+        } else {
+            self.topics.clone()
+        };
+        Ok(RecorderConfig {
+            host,
+            prefix,
+            globs,
+            out: self.out.clone(),
+            split: SplitPolicy {
+                max_bytes: self.split_size.map(|mb| (mb * 1_048_576.0) as u64),
+                max_duration: self.split_duration.map(Duration::from_secs_f64),
+            },
+            foxglove: !self.no_foxglove,
+            manifests,
+            version: env!("CARGO_PKG_VERSION").to_owned(),
+            poll: Duration::from_millis(2),
+        })
+    }
+}
+
+/// `flotilla record`: records in the foreground.
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let _ = tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .try_init();
+    let config = args.config()?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, stop.clone()).context("cannot handle signals")?;
+    }
+    if let Some(seconds) = args.duration {
+        let stop = stop.clone();
+        let started = Instant::now();
+        std::thread::spawn(move || {
+            while started.elapsed().as_secs_f64() < seconds && !stop.load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            stop.store(true, Ordering::Relaxed);
+        });
+    }
+    let stats = flotilla_recorder::record(&config, &stop)?;
+    eprintln!(
+        "recorded {} messages from {} topics ({} malformed) into {}",
+        stats.messages,
+        stats.topics.len(),
+        stats.malformed,
+        stats
+            .files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `flotilla actor recorder`: the same under a supervisor (SIGTERM closes the recording).
+pub fn run_actor(args: Args) -> Result<(), flotilla_runtime::blocking::BlockingRunError> {
+    flotilla_runtime::blocking::run_blocking("recorder", move |_, stop| {
+        let config = args.config().map_err(|e| format!("{e:#}"))?;
+        let stats = flotilla_recorder::record(&config, stop).map_err(|e| e.to_string())?;
+        tracing::info!(
+            target: "flotilla::recorder",
+            messages = stats.messages,
+            topics = stats.topics.len(),
+            malformed = stats.malformed,
+            files = ?stats.files,
+            "recording closed"
+        );
+        Ok(())
+    })
+}

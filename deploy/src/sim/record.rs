@@ -1,0 +1,36 @@
+//! `flotilla sim --record FILE`: the recorder as a supervised actor on the central host, where
+//! the pool, cameras, localizer, coordinator and distributor publish and every boat's actuation
+//! arrives, so it reads their topics from shared memory like any other actor.
+
+use std::path::Path;
+
+use anyhow::Context as _;
+
+use super::scenario::ActorLine;
+
+/// The central child that records the run into `file`, with the run's manifests in `out`.
+pub fn recorder_line(file: &Path, out: &Path) -> anyhow::Result<ActorLine> {
+    let absolute = |p: &Path| -> anyhow::Result<String> {
+        let p = if p.is_absolute() {
+            p.to_owned()
+        } else {
+            std::env::current_dir()
+                .context("cannot find the working directory")?
+                .join(p)
+        };
+        Ok(p.display().to_string())
+    };
+    if let Some(dir) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    Ok(ActorLine {
+        name: "recorder".into(),
+        kind: "recorder".into(),
+        args: vec![
+            "--out".into(),
+            absolute(file)?,
+            "--manifests-dir".into(),
+            absolute(&out.join("manifests"))?,
+        ],
+    })
+}

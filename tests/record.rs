@@ -1,0 +1,223 @@
+//! Recording: what `flotilla sim --record` and `flotilla record` write is read back by an
+//! independent reader (the Python `mcap` package, every message validated against its channel's
+//! JSON schema with `jsonschema`, the Foxglove schemas against Foxglove's published ones), and a
+//! recorder killed with SIGKILL leaves a file that reader recovers to its last chunk.
+
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// The Python side of the check and Foxglove's published schemas, beside this file.
+fn fixtures() -> PathBuf {
+    support::deploy_dir().join("../tests/record")
+}
+
+/// `read_mcap.py MODE FILE <foxglove schemas>`: its JSON report.
+fn read_back(mode: &str, file: &Path) -> Value {
+    let out = Command::new("python3")
+        .arg(fixtures().join("read_mcap.py"))
+        .arg(mode)
+        .arg(file)
+        .arg(fixtures().join("foxglove"))
+        .output()
+        .expect("python3 runs (the tests need `pip install mcap jsonschema`, see .ci/run)");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "the Python reader failed on {}:\n{stdout}\n{}",
+        file.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"))
+}
+
+fn count(report: &Value, topic: &str) -> u64 {
+    report["topics"][topic].as_u64().unwrap_or(0)
+}
+
+#[test]
+fn a_simulation_recording_is_read_back_by_the_python_reader_every_message_matching_its_schema() {
+    let out = std::env::temp_dir().join(support::unique("record-sim-"));
+    let file = out.join("run.mcap");
+    let file_arg = file.display().to_string();
+    let run = support::sim(
+        &[
+            "--scenario",
+            "station",
+            "--boats",
+            "2",
+            "--lockstep",
+            "--sim-seconds",
+            "5",
+            "--speed",
+            "2",
+            "--record",
+            &file_arg,
+        ],
+        &out,
+    );
+    assert!(run.ok, "sim failed: {}\n{}", run.summary, run.stderr);
+    let report = read_back("complete", &file);
+    assert_eq!(report["errors"], serde_json::json!([]), "{report}");
+    assert_eq!(report["summary"], true, "{report}");
+    assert_eq!(
+        report["compressions"],
+        serde_json::json!(["zstd"]),
+        "{report}"
+    );
+    // The recorded topics, each in its own channel with its type's schema.
+    for topic in [
+        "flotilla/pool/truth",
+        "flotilla/camera/0/frame",
+        "flotilla/fleet/poses",
+        "flotilla/boat/0/actuation",
+        "flotilla/telemetry/logs",
+    ] {
+        assert!(count(&report, topic) > 0, "{topic} not recorded: {report}");
+    }
+    assert_eq!(
+        report["schemas"]["flotilla/fleet/poses"],
+        "flotilla.PoseBatch"
+    );
+    // The Foxglove channels, in the published schemas.
+    for topic in ["/foxglove/scene", "/tf", "/foxglove/log"] {
+        assert!(count(&report, topic) > 0, "{topic} not derived: {report}");
+    }
+    assert_eq!(
+        report["foxglove_mismatches"],
+        serde_json::json!([]),
+        "{report}"
+    );
+    let checked = report["foxglove_checked"].as_array().map_or(0, Vec::len);
+    assert!(checked >= 3, "Foxglove schemas checked: {report}");
+    // Metadata: the binary's version, the clock model, the run's manifests.
+    let metadata = &report["metadata"];
+    assert_eq!(metadata["flotilla"]["version"], env!("CARGO_PKG_VERSION"));
+    assert!(metadata["clock"]["model"].is_string(), "{metadata}");
+    assert!(
+        metadata["manifest:central.toml"]["toml"]
+            .as_str()
+            .is_some_and(|t| t.contains("actor = \"recorder\"")),
+        "{metadata}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A tree whose actors log often: the ticker logs every tick on the telemetry topic.
+const CHATTY: &str = r#"
+[root]
+strategy = "one_for_one"
+max_restarts = 5
+within_s = 30
+
+[[child]]
+name = "ticker"
+actor = "ticker"
+args = ["--period-ms", "10"]
+heartbeat_ms = 2000
+
+[[child]]
+name = "listener"
+actor = "listener"
+args = ["--log-every", "1"]
+heartbeat_ms = 2000
+"#;
+
+fn file_len(path: &Path) -> u64 {
+    std::fs::metadata(path).map_or(0, |m| m.len())
+}
+
+#[test]
+fn recorder_killed_with_sigkill_leaves_a_recoverable_file() {
+    let tree = support::Tree::up("rec", CHATTY);
+    let file = tree.dir.join("killed.mcap");
+    let mut recorder = Command::new(support::FLOTILLA)
+        .args([
+            "record",
+            "--host",
+            &tree.host,
+            "--topics",
+            "flotilla/telemetry/**",
+            "-o",
+        ])
+        .arg(&file)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("flotilla record starts");
+    // Several chunks on disk (one a second at least), then SIGKILL mid-chunk.
+    let start = Instant::now();
+    let mut grown = 0;
+    while start.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(250));
+        let len = file_len(&file);
+        if len > 0 && start.elapsed() > Duration::from_secs(4) && len > grown && grown > 0 {
+            break;
+        }
+        grown = grown.max(len);
+    }
+    recorder.kill().expect("SIGKILL the recorder");
+    let _ = recorder.wait();
+    assert!(file_len(&file) > 0, "nothing written");
+    let report = read_back("recover", &file);
+    assert_eq!(report["errors"], serde_json::json!([]), "{report}");
+    assert!(
+        report["truncated"].is_string(),
+        "a killed file has no footer: {report}"
+    );
+    let logs = count(&report, "flotilla/telemetry/logs");
+    assert!(logs >= 20, "too few log records recovered: {report}");
+    assert!(count(&report, "/foxglove/log") > 0, "{report}");
+    assert!(report["metadata"]["flotilla"].is_object(), "{report}");
+}
+
+#[test]
+fn a_recording_splits_into_numbered_files_by_duration() {
+    let tree = support::Tree::up("recsplit", CHATTY);
+    let file = tree.dir.join("split.mcap");
+    let status = Command::new(support::FLOTILLA)
+        .args([
+            "record",
+            "--host",
+            &tree.host,
+            "--topics",
+            "flotilla/telemetry/logs",
+        ])
+        .args(["--split-duration", "1", "--duration", "3.5", "-o"])
+        .arg(&file)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .expect("flotilla record runs");
+    assert!(status.success());
+    let second = tree.dir.join("split.1.mcap");
+    assert!(second.exists(), "no second file beside {}", file.display());
+    for part in [&file, &second] {
+        let report = read_back("complete", part);
+        assert_eq!(report["errors"], serde_json::json!([]), "{report}");
+        assert!(report["metadata"]["flotilla"].is_object(), "{report}");
+    }
+}
+
+#[test]
+fn bad_arguments_are_refused_with_their_range() {
+    let out = Command::new(support::FLOTILLA)
+        .args([
+            "record",
+            "--host",
+            "nohost",
+            "--split-size",
+            "0",
+            "-o",
+            "/tmp/x.mcap",
+        ])
+        .output()
+        .expect("flotilla record runs");
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("outside (0,"), "{stderr}");
+}
