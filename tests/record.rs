@@ -5,6 +5,8 @@
 
 mod support;
 
+use std::collections::BTreeMap;
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -220,4 +222,176 @@ fn bad_arguments_are_refused_with_their_range() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("outside (0,"), "{stderr}");
+}
+
+/// A tree with only a lock-step localizer: it fuses each capture time once all four cameras'
+/// frames are in, as in a lock-step simulation.
+const LOCALIZER: &str = r#"
+[root]
+strategy = "one_for_one"
+max_restarts = 5
+within_s = 30
+
+[[child]]
+name = "localizer"
+actor = "localizer"
+args = ["--lockstep"]
+heartbeat_ms = 5000
+"#;
+
+/// Every message of `topic` in a finished recording.
+fn dump(file: &Path, topic: &str) -> Vec<Value> {
+    let out = Command::new("python3")
+        .arg(fixtures().join("read_mcap.py"))
+        .args([OsStr::new("dump"), file.as_os_str(), OsStr::new(topic)])
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("a JSON list")
+}
+
+/// Boat positions by pose-batch time (ms, so times compare exactly).
+fn positions(batches: &[Value]) -> BTreeMap<i64, BTreeMap<u64, (f64, f64)>> {
+    batches
+        .iter()
+        .filter_map(|b| {
+            let t = (b["time_s"].as_f64()? * 1000.0).round() as i64;
+            let poses = b["poses"]
+                .as_array()?
+                .iter()
+                .filter_map(|p| {
+                    let pose = &p["estimate"]["pose"];
+                    Some((
+                        p["boat"].as_u64()?,
+                        (pose["x"].as_f64()?, pose["y"].as_f64()?),
+                    ))
+                })
+                .collect();
+            Some((t, poses))
+        })
+        .collect()
+}
+
+#[test]
+fn replayed_camera_frames_give_a_localizer_the_recorded_poses_within_noise() {
+    let out = std::env::temp_dir().join(support::unique("record-replay-"));
+    let original = out.join("original.mcap");
+    let run = support::sim(
+        &[
+            "--scenario",
+            "station",
+            "--boats",
+            "2",
+            "--lockstep",
+            "--sim-seconds",
+            "5",
+            "--speed",
+            "2",
+            "--record",
+            &original.display().to_string(),
+        ],
+        &out,
+    );
+    assert!(run.ok, "sim failed: {}\n{}", run.summary, run.stderr);
+    let tree = support::Tree::up("replay", LOCALIZER);
+    let replayed = tree.dir.join("replayed.mcap");
+    let mut recorder = Command::new(support::FLOTILLA)
+        .args([
+            "record",
+            "--host",
+            &tree.host,
+            "--topics",
+            "flotilla/fleet/poses",
+            "-o",
+        ])
+        .arg(&replayed)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("flotilla record starts");
+    std::thread::sleep(Duration::from_secs(1));
+    let replay = Command::new(support::FLOTILLA)
+        .args(["replay"])
+        .arg(&original)
+        .args([
+            "--host",
+            &tree.host,
+            "--topics",
+            "flotilla/camera/*/frame",
+            "--speed",
+            "2",
+        ])
+        .output()
+        .expect("flotilla replay runs");
+    assert!(
+        replay.status.success(),
+        "{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: signals the child we spawned and have not reaped.
+    unsafe { libc::kill(recorder.id() as i32, libc::SIGTERM) };
+    assert!(recorder.wait().expect("recorder exits").success());
+
+    let recorded = positions(&dump(&original, "flotilla/fleet/poses"));
+    let again = positions(&dump(&replayed, "flotilla/fleet/poses"));
+    assert!(
+        again.len() >= 20,
+        "too few replayed batches: {}",
+        again.len()
+    );
+    // The replayed filter starts from the recording's first frames: compare once it has settled.
+    let first = again.keys().next().copied().unwrap_or(0);
+    let mut compared = 0;
+    let mut worst: f64 = 0.0;
+    for (t, poses) in again.range(first + 1000..) {
+        let Some(before) = recorded.get(t) else {
+            continue;
+        };
+        for (boat, (x, y)) in poses {
+            if let Some((x0, y0)) = before.get(boat) {
+                worst = worst.max((x - x0).hypot(y - y0));
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared >= 20, "only {compared} poses compared");
+    assert!(worst < 0.03, "replayed poses differ by up to {worst} m");
+    eprintln!("{compared} poses compared, worst difference {worst:.6} m");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_corrupt_recording_is_refused_by_replay_with_a_clear_error() {
+    let dir = std::env::temp_dir().join(support::unique("record-corrupt-"));
+    std::fs::create_dir_all(&dir).expect("test dir");
+    let garbage = dir.join("garbage.mcap");
+    std::fs::write(&garbage, b"\x89MCAP0\r\nthis is not a recording at all").expect("file");
+    for file in [garbage, dir.join("missing.mcap")] {
+        let out = Command::new(support::FLOTILLA)
+            .arg("replay")
+            .arg(&file)
+            .args(["--host", "nohost"])
+            .output()
+            .expect("flotilla replay runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        assert!(stderr.starts_with("error: "), "{stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+    // Refused before anything was opened on the host.
+    let left: Vec<_> = std::fs::read_dir("/dev/shm")
+        .map(|d| d.filter_map(Result::ok).map(|e| e.file_name()).collect())
+        .unwrap_or_default();
+    assert!(
+        !left
+            .iter()
+            .any(|n| n.to_string_lossy().starts_with("nohost.")),
+        "replay opened the host's shared memory"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

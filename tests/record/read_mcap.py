@@ -2,6 +2,7 @@
 """An independent reader of Flotilla recordings: the Python `mcap` package and `jsonschema`.
 
 usage: read_mcap.py complete|recover FILE [FOXGLOVE_REFERENCE_DIR]
+       read_mcap.py dump FILE TOPIC   (every message of TOPIC, as a JSON list)
 
 `complete` reads a finished file through its summary (seeking reader); `recover` streams a file
 that may end mid-record (a killed recorder) and keeps every message of its complete chunks.
@@ -118,8 +119,18 @@ def recover(path, checker):
     checker.report(truncated=truncated, metadata=metadata)
 
 
+def dump(path, topic):
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        messages = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=[topic])]
+    print(json.dumps(messages))
+
+
 def main():
     mode, path = sys.argv[1], sys.argv[2]
+    if mode == "dump":
+        dump(path, sys.argv[3])
+        return
     checker = Checker(sys.argv[3] if len(sys.argv) > 3 else None)
     {"complete": complete, "recover": recover}[mode](path, checker)
 

@@ -107,8 +107,17 @@ pub enum ReplayError {
 pub fn replay(config: &ReplayConfig, stop: &AtomicBool) -> Result<ReplayStats, ReplayError> {
     let file = &config.file;
     let bytes = read(config)?;
-    // Fail on a file that is not MCAP before anything is published.
-    MessageStream(&bytes, file)?;
+    // Fail on a file that is not MCAP before anything is opened or published.
+    match MessageStream(&bytes, file)?.next() {
+        None => return Ok(ReplayStats::default()),
+        Some(Err(e)) => {
+            return Err(ReplayError::NotMcap {
+                file: file.clone(),
+                reason: e.to_string(),
+            })
+        }
+        Some(Ok(_)) => {}
+    }
     let deployment = Deployment::new(&config.prefix)?;
     let node = deployment.node(&format!("replay{}", std::process::id()))?;
     announce(&node, config);
