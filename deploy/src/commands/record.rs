@@ -119,7 +119,7 @@ impl Args {
             foxglove: !self.no_foxglove,
             manifests,
             version: env!("CARGO_PKG_VERSION").to_owned(),
-            poll: Duration::from_millis(2),
+            poll: Duration::from_millis(5),
         })
     }
 }
@@ -175,8 +175,28 @@ pub fn run_actor(args: Args) -> Result<(), flotilla_runtime::blocking::BlockingR
             topics = stats.topics.len(),
             malformed = stats.malformed,
             files = ?stats.files,
+            cpu_s = own_cpu_seconds(),
             "recording closed"
         );
         Ok(())
     })
+}
+
+/// This process's user and system CPU time so far (s), from `/proc/self/stat`; the recorder
+/// logs it when it closes, which is how its cost is measured.
+fn own_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let Some((_, rest)) = stat.rsplit_once(')') else {
+        return f64::NAN;
+    };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok());
+    match (ticks(11), ticks(12)) {
+        // The kernel counts in USER_HZ, 100 on Linux.
+        (Some(user), Some(system)) => (user + system) / 100.0,
+        _ => f64::NAN,
+    }
 }
