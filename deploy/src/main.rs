@@ -70,6 +70,10 @@ enum Command {
     /// Active stiffness of a running fleet's connections (through the control plane).
     #[command(subcommand)]
     Stiffness(commands::stiffness::Command),
+    /// Record a host's topics into an MCAP file (JSON with JSON schemas, Foxglove channels).
+    Record(commands::record::Args),
+    /// Republish a recording into a running host's topics on its recorded timing.
+    Replay(commands::replay::Args),
 }
 
 fn main() -> ExitCode {
@@ -97,6 +101,8 @@ fn main() -> ExitCode {
         Command::Dashboard(args) => dashboard::run(args),
         Command::Topic(command) => commands::topic::run(command),
         Command::Top(args) => commands::top::run(args),
+        Command::Record(args) => commands::record::run(args),
+        Command::Replay(args) => commands::replay::run(args),
     };
     match result {
         Ok(code) => code,

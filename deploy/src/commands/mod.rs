@@ -7,6 +7,8 @@ pub mod cost_file;
 pub mod journal;
 pub mod plan;
 pub mod stats_watch;
+pub mod record;
+pub mod replay;
 pub mod stiffness;
 pub mod top;
 pub mod topic;

@@ -19,6 +19,7 @@ pub mod layout;
 mod metrics;
 mod monitor;
 mod pull;
+mod record;
 mod scenario;
 mod secure;
 mod sim_dashboard;
@@ -127,6 +128,9 @@ pub struct Args {
     /// Serve a live dashboard of the run on ADDR (e.g. 127.0.0.1:8080; see `flotilla dashboard`).
     #[arg(long, value_name = "ADDR", value_parser = crate::dashboard::parse_addr)]
     dashboard: Option<std::net::SocketAddr>,
+    /// Record the central host's topics into this MCAP file (a supervised `recorder` actor).
+    #[arg(long)]
+    record: Option<PathBuf>,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -175,7 +179,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.sim_seconds,
         )?),
     };
-    let fleet = Fleet {
+    let mut fleet = Fleet {
         run: format!("sim{}", std::process::id()),
         port: free_port()?,
         speed: args.speed,
@@ -197,6 +201,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         pool_args: scenario.pool_args(),
         boat_args: scenario.boat_args(),
     };
+    if let Some(file) = &args.record {
+        fleet.extra.push(record::recorder_line(file, &out)?);
+    }
     if args.secure {
         secure::issue_certificates(&out, &fleet)?;
     }
