@@ -55,7 +55,7 @@ impl PlanDelay {
 
 #[cfg(test)]
 mod tests {
-    use flotilla_physics::MechanismCommand;
+    use flotilla_model::MechanismCommand;
 
     use super::*;
 

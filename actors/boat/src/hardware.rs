@@ -2,7 +2,7 @@
 //! sends the same commands to the pool.
 
 use flotilla_messages::fleet::{boat_actuation_topic, BoatActuation};
-use flotilla_physics::BoatCommand;
+use flotilla_model::BoatCommand;
 use flotilla_runtime::{ActorError, Setup};
 use flotilla_transports::EncodedPublisher;
 use thiserror::Error;

@@ -4,7 +4,7 @@ use flotilla_control::staleness::PolicyError;
 use flotilla_control::tracking::TrackingError;
 use flotilla_control::{Pilot, PilotOutput, Staleness, StalenessPolicy, Tracker, Trajectory};
 use flotilla_messages::fleet::{BoatPlan, BoatPose};
-use flotilla_physics::{BoatCommand, HookCommand, MechanismCommand, WinchCommand};
+use flotilla_model::{BoatCommand, HookCommand, MechanismCommand, WinchCommand};
 
 use crate::hardware::{HardwareError, HardwareInterface};
 
@@ -163,9 +163,9 @@ impl<H: HardwareInterface> Helm<H> {
 
 #[cfg(test)]
 mod tests {
-    use flotilla_control::{Mode, Waypoint};
-    use flotilla_estimation::{Estimate, WorldPose};
-    use flotilla_physics::{Pose2, Twist2};
+    use flotilla_control::Mode;
+    use flotilla_model::{Estimate, Waypoint, WorldPose};
+    use flotilla_model::{Pose2, Twist2};
 
     use super::*;
 

@@ -11,4 +11,4 @@ pub mod trajectory;
 pub use pilot::{Pilot, PilotOutput};
 pub use staleness::{Mode, Staleness, StalenessPolicy};
 pub use tracking::{Actuation, Tracker, TrackingGains};
-pub use trajectory::{Reference, Trajectory, Waypoint};
+pub use trajectory::{Reference, Trajectory};

@@ -4,7 +4,7 @@
 //! control rate. When the inputs go stale it freezes the reference at the pose the trajectory gave
 //! at that moment and station-keeps there; when they are staler still it stops the thrusters.
 
-use flotilla_physics::{Pose2, Twist2};
+use flotilla_model::{Pose2, Twist2};
 use serde::{Deserialize, Serialize};
 
 use crate::staleness::{Mode, Staleness};

@@ -5,8 +5,8 @@
 //! velocity is added to the wrench, so a boat on a straight path at constant speed needs no error
 //! to keep moving. The desired body wrench then goes through the thruster allocation.
 
-use flotilla_physics::thrusters::NonFiniteWrench;
-use flotilla_physics::{wrap_angle, HullParams, Pose2, ThrusterLayout, Twist2, Wrench2};
+use flotilla_model::thrusters::NonFiniteWrench;
+use flotilla_model::{wrap_angle, HullParams, Pose2, ThrusterLayout, Twist2, Wrench2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 

@@ -4,18 +4,9 @@
 //! at rest; in between, position and heading (along the shorter arc) are interpolated linearly and
 //! the velocity is the segment's. Station keeping is a trajectory of one waypoint.
 
-use flotilla_physics::{wrap_angle, Pose2, Twist2};
+use flotilla_model::{wrap_angle, Pose2, Twist2, Waypoint};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-
-/// A pose the boat should have at a time.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Waypoint {
-    /// When the boat should be there (s).
-    pub time_s: f64,
-    /// Where the boat should be (world frame).
-    pub pose: Pose2,
-}
 
 /// Where the boat should be and how fast it should move (world frame).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

@@ -3,10 +3,10 @@
 
 use flotilla_control::{Mode, Pilot, Staleness, StalenessPolicy, Tracker, Trajectory};
 use flotilla_estimation::{Calibration, Localizer, LocalizerConfig};
-use flotilla_physics::camera::{paper_rig, Camera, CameraNoise};
-use flotilla_physics::{
-    BoatCommand, DisturbanceParams, Pose2, ThrusterLayout, World, WorldConfig, Wrench2,
-};
+use flotilla_model::paper_rig;
+use flotilla_model::{BoatCommand, Pose2, ThrusterLayout, Wrench2};
+use flotilla_physics::{camera::Camera, camera::CameraNoise};
+use flotilla_physics::{DisturbanceParams, World, WorldConfig};
 
 #[test]
 fn a_hull_tracks_a_straight_two_metre_path_at_a_tenth_of_a_metre_per_second_within_ten_centimetres()

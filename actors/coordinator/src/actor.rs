@@ -9,7 +9,7 @@ use flotilla_messages::fleet::{
     diagnosis_topic, planned_topic, plans_topic, poses_topic, progress_topic, recycle_topic,
     AssemblyDiagnosis, AssemblyProgress, BoatPlan, Planned, PoseBatch, Recycle,
 };
-use flotilla_physics::Pose2;
+use flotilla_model::Pose2;
 use flotilla_planning::{Blueprint, Point};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use flotilla_messages::fleet::{AssemblyDiagnosis, AssemblyProgress, BoatPlan, Recycle};
-use flotilla_physics::{Fiducial, Pose2};
+use flotilla_model::{Fiducial, Pose2};
 use flotilla_planning::{
     best_seed, plan, Blueprint, Cell, ModuleSize, ParseError, PlanError, Point, SiteId,
 };

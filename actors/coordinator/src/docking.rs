@@ -7,9 +7,9 @@
 //! lies on the row's axis and retries move it outwards along that axis.
 //!
 //! The paper tuned these parameters in the water and does not publish their values; the defaults
-//! here suit the simulated 1:12 pool boats (`flotilla_physics::DockingParams::default`).
+//! here suit the simulated 1:12 pool boats (`flotilla_physics::DockingParams::default`, the simulator's).
 
-use flotilla_physics::{wrap_angle, Pose2};
+use flotilla_model::{wrap_angle, Pose2};
 use flotilla_planning::Point;
 use serde::{Deserialize, Serialize};
 
@@ -155,7 +155,7 @@ pub fn standoff_point(
 /// Stage 4: whether `boat` sits at `expected` (the neighbour's site minus this site) from its
 /// `neighbour`, within the distance and angle tolerances, in the neighbour's frame.
 pub fn judge(boat: Pose2, neighbour: Pose2, expected: Point, config: &DockingConfig) -> bool {
-    let world = flotilla_physics::Vector2::new(neighbour.x - boat.x, neighbour.y - boat.y);
+    let world = flotilla_model::Vector2::new(neighbour.x - boat.x, neighbour.y - boat.y);
     let offset = neighbour.unrotate(world);
     let error = (offset.x - expected.x).hypot(offset.y - expected.y);
     let heading = wrap_angle(boat.heading - neighbour.heading).abs();

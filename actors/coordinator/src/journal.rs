@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use flotilla_physics::Pose2;
+use flotilla_model::Pose2;
 use flotilla_planning::{Point, SiteId};
 use redb::{Database, ReadableTable, TableDefinition};
 use serde::{Deserialize, Serialize};

@@ -5,7 +5,7 @@
 //! are never journaled.
 
 use flotilla_messages::fleet::BoatPlan;
-use flotilla_physics::Pose2;
+use flotilla_model::Pose2;
 use flotilla_planning::{Blueprint, Cell, ConvexPolygon, ModuleSize, Point, Position, SiteId};
 use serde::{Deserialize, Serialize};
 

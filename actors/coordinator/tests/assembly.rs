@@ -11,9 +11,8 @@ use flotilla_coordinator::{
     Journal, JournalError, MachineConfig, SeedChoice, Seeding, SiteState, State,
 };
 use flotilla_messages::fleet::RECYCLE_REACH_M;
-use flotilla_physics::{
-    BoatCommand, BodyId, DisturbanceParams, Fiducial, Pose2, World, WorldConfig,
-};
+use flotilla_model::{BoatCommand, Fiducial, Pose2};
+use flotilla_physics::{BodyId, DisturbanceParams, World, WorldConfig};
 use flotilla_planning::{Blueprint, Cell, ModuleSize, Point};
 
 const ISLAND: &str = include_str!("../../../deploy/blueprints/island6.txt");

@@ -2,8 +2,8 @@
 
 use std::collections::BTreeMap;
 
-use flotilla_physics::camera::Detection;
-use flotilla_physics::Pose2;
+use flotilla_model::Detection;
+use flotilla_model::Pose2;
 use thiserror::Error;
 
 /// Why a calibration cannot be made or used.
@@ -74,8 +74,7 @@ mod tests {
         let world = calibration.to_world(&detection).unwrap();
         assert!((world.x - 1.0).abs() < 1e-12 && (world.y + 0.25).abs() < 1e-12);
         assert!(
-            (world.heading - flotilla_physics::wrap_angle(std::f64::consts::PI + 0.1)).abs()
-                < 1e-12
+            (world.heading - flotilla_model::wrap_angle(std::f64::consts::PI + 0.1)).abs() < 1e-12
         );
         let unknown = Detection {
             camera: 7,

@@ -13,12 +13,12 @@
 //!   `max_lag_s` late (cameras are not synchronised) is applied with the measurement model
 //!   predicted back to its capture time, z = H F(-lag) x, rather than dropped.
 
-use flotilla_physics::{wrap_angle, Pose2, Twist2};
+use flotilla_model::{wrap_angle, Estimate, Pose2, Twist2};
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::estimate::{Estimate, UpdateOutcome};
+use crate::estimate::UpdateOutcome;
 
 type Vector6 = SVector<f64, 6>;
 type Matrix6 = SMatrix<f64, 6, 6>;

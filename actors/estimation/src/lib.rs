@@ -13,7 +13,7 @@ pub mod localizer;
 pub mod lowpass;
 
 pub use calibration::{Calibration, CalibrationError};
-pub use estimate::{Estimate, UpdateOutcome};
+pub use estimate::UpdateOutcome;
 pub use kalman::{KalmanConfig, KalmanFilter};
-pub use localizer::{FilterConfig, Localizer, LocalizerConfig, LocalizerStats, WorldPose};
+pub use localizer::{FilterConfig, Localizer, LocalizerConfig, LocalizerStats};
 pub use lowpass::{LowPassConfig, LowPassFilter};

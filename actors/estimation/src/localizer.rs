@@ -7,12 +7,12 @@
 
 use std::collections::BTreeMap;
 
-use flotilla_physics::camera::Detection;
+use flotilla_model::{Detection, WorldPose};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::calibration::{Calibration, CalibrationError};
-use crate::estimate::{Estimate, UpdateOutcome};
+use crate::estimate::UpdateOutcome;
 use crate::kalman::{KalmanConfig, KalmanConfigError, KalmanFilter};
 use crate::lowpass::{LowPassConfig, LowPassConfigError, LowPassFilter};
 
@@ -89,19 +89,6 @@ pub enum IngestError {
         /// The boat it is of.
         boat: u32,
     },
-}
-
-/// One boat's pose as the localizer publishes it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct WorldPose {
-    /// The boat.
-    pub boat: u32,
-    /// Its filter's estimate, predicted to the time asked.
-    pub estimate: Estimate,
-    /// Capture time of the last accepted measurement.
-    pub last_update_s: f64,
-    /// No accepted measurement for `coasting_after_s`: the pose is a prediction.
-    pub coasting: bool,
 }
 
 /// Counts of what happened to the detections.

@@ -7,11 +7,11 @@
 //! does not predict, which is what makes it lag a moving boat. Its velocity is the same low-pass of
 //! the estimate's finite differences.
 
-use flotilla_physics::{wrap_angle, Pose2, Twist2};
+use flotilla_model::{wrap_angle, Estimate, Pose2, Twist2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::estimate::{Estimate, UpdateOutcome};
+use crate::estimate::UpdateOutcome;
 
 /// The low-pass filter's time constant, outlier gates and reset count.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -2,8 +2,10 @@
 //! the Kalman filter and to the paper's low-pass filter alike.
 
 use flotilla_estimation::{Calibration, Localizer, LocalizerConfig};
-use flotilla_physics::camera::{paper_rig, Camera, CameraNoise, Occlusion};
-use flotilla_physics::{GroundTruth, Pose2, Rect, Twist2};
+use flotilla_model::paper_rig;
+use flotilla_model::{Pose2, Rect, Twist2};
+use flotilla_physics::GroundTruth;
+use flotilla_physics::{camera::Camera, camera::CameraNoise, camera::Occlusion};
 
 /// A boat weaving along the pool at about 0.12 m/s, across all four cameras.
 fn truth(t: f64) -> GroundTruth {

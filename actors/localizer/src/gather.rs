@@ -2,7 +2,7 @@
 //! camera has answered that time, in camera order, so the filter sees the same detections in the
 //! same order on every run.
 
-use flotilla_physics::camera::Frame;
+use flotilla_model::Frame;
 
 /// What one arriving frame completes.
 #[derive(Debug, Clone, PartialEq)]

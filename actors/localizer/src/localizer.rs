@@ -6,7 +6,7 @@
 
 use flotilla_estimation::{Calibration, Localizer, LocalizerConfig};
 use flotilla_messages::fleet::{camera_topic, poses_topic, PoseBatch};
-use flotilla_physics::camera::{paper_rig, Frame};
+use flotilla_model::{paper_rig, Frame};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 

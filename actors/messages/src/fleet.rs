@@ -8,13 +8,11 @@
 //! Times are simulation seconds (`time_s`), the pool's clock: in the pool the pool's time is the
 //! fleet time base.
 
-use flotilla_control::trajectory::Waypoint;
-use flotilla_estimation::localizer::WorldPose;
-use flotilla_physics::camera::Frame;
-use flotilla_physics::world::{BoatCommand, GroundTruth, WorldEvent};
-use flotilla_physics::Pose2;
+use flotilla_model::{BoatCommand, Frame, Pose2, Waypoint, WorldPose};
 use flotilla_transports::{EncodedTopic, TopicLimits};
 use serde::{Deserialize, Serialize};
+
+use crate::truth::{BoatTruth, PoolEvent};
 
 /// Room for a 40-boat message before the publisher reallocates.
 const FLEET_MESSAGE_LEN: usize = 16 * 1024;
@@ -26,9 +24,9 @@ pub struct TruthFrame {
     /// Simulation time of the frame (s).
     pub time_s: f64,
     /// The true state of every boat's hull.
-    pub boats: Vec<GroundTruth>,
+    pub boats: Vec<BoatTruth>,
     /// What happened during the steps since the previous frame (docks, contacts).
-    pub events: Vec<WorldEvent>,
+    pub events: Vec<PoolEvent>,
     /// Passive modules (recycled into the structure), by module id. They carry no fiducial the
     /// localizer tracks; the launcher judges the structure with them.
     pub modules: Vec<Pose2>,
@@ -79,7 +77,7 @@ pub struct BoatPlan {
     /// The trajectory to follow, in time order; a single waypoint holds station there.
     pub trajectory: Vec<Waypoint>,
     /// How to set the boat's hooks and winches while it follows the trajectory.
-    pub mechanism: flotilla_physics::docking::MechanismCommand,
+    pub mechanism: flotilla_model::MechanismCommand,
 }
 
 /// Every plan the coordinator issues (coordinator → distributor).

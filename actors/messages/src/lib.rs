@@ -10,3 +10,4 @@
 pub mod demo;
 pub mod fleet;
 pub mod stiffness;
+pub mod truth;

@@ -10,7 +10,7 @@
 //! by a counting sort (no hashing), bodies within a cell stay in index order, and the pairs come
 //! out sorted, so every run lists the same pairs in the same order.
 
-use crate::geometry::Rect;
+use flotilla_model::geometry::Rect;
 
 /// Reused scratch, so a warm broad phase does not allocate.
 #[derive(Debug, Clone, Default)]
@@ -139,8 +139,8 @@ impl BroadPhase {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Pose2;
-    use crate::hull::HullParams;
+    use flotilla_model::geometry::Pose2;
+    use flotilla_model::hull::HullParams;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

@@ -13,8 +13,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::geometry::{Pose2, Wrench2};
 use crate::noise::{standard_normal, stream, streams};
+use flotilla_model::geometry::{Pose2, Wrench2};
 
 /// Wind gusts: an Ornstein-Uhlenbeck force uniform over the pool.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

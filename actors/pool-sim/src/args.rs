@@ -1,8 +1,8 @@
 //! Command-line values of the pool and the cameras: poses, rectangles and occlusions written as
 //! comma-separated numbers.
 
+use flotilla_model::{Pose2, Rect};
 use flotilla_physics::camera::Occlusion;
-use flotilla_physics::{Pose2, Rect};
 use thiserror::Error;
 
 /// Why a command-line value is not the numbers it should be.

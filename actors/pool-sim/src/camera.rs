@@ -6,15 +6,16 @@
 //! same frame again.
 
 use flotilla_messages::fleet::{camera_topic, truth_topic, TruthFrame};
-use flotilla_physics::camera::{
-    paper_rig, Camera, CameraNoise, CameraParams, Fiducial, Frame, Occlusion, FIDUCIAL_SIDE_M,
-};
-use flotilla_physics::{GroundTruth, Twist2};
+use flotilla_model::Twist2;
+use flotilla_model::{paper_rig, CameraParams, Fiducial, Frame, FIDUCIAL_SIDE_M};
+use flotilla_physics::GroundTruth;
+use flotilla_physics::{camera::Camera, camera::CameraNoise, camera::Occlusion};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
 use crate::args::parse_occlusion;
 use crate::status::{camera_status_topic, CameraStatus};
+use crate::wire;
 
 /// Command-line arguments of the camera actor.
 #[derive(Debug, Clone, clap::Args)]
@@ -89,7 +90,13 @@ fn fiducials(truth: &TruthFrame) -> Vec<GroundTruth> {
             velocity: Twist2::default(),
         })
     });
-    truth.boats.iter().copied().chain(modules).collect()
+    truth
+        .boats
+        .iter()
+        .copied()
+        .map(wire::ground_truth)
+        .chain(modules)
+        .collect()
 }
 
 impl CameraActor {
@@ -182,7 +189,7 @@ impl Actor for CameraActor {
 
 #[cfg(test)]
 mod tests {
-    use flotilla_physics::{Pose2, Rect};
+    use flotilla_model::{Pose2, Rect};
 
     use super::*;
 
@@ -230,7 +237,7 @@ mod tests {
     fn passive_modules_wear_fiducials_the_camera_detects_by_their_own_ids() {
         let frame = TruthFrame {
             time_s: 0.0,
-            boats: vec![boat_at(0, -1.5, 0.2)],
+            boats: vec![wire::boat_truth(boat_at(0, -1.5, 0.2))],
             events: Vec::new(),
             modules: vec![Pose2::new(-1.0, 0.0, 0.0), Pose2::new(-0.5, 0.0, 0.0)],
         };

@@ -16,6 +16,7 @@ pub mod pacer;
 pub mod pool;
 pub mod recycle;
 pub mod status;
+pub mod wire;
 
 pub use camera::{CameraActor, CameraArgs};
 pub use pool::{PoolActor, PoolArgs};

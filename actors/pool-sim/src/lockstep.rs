@@ -12,7 +12,7 @@
 
 use std::time::{Duration, Instant};
 
-use flotilla_physics::BoatCommand;
+use flotilla_model::BoatCommand;
 
 /// Wall time without progress after which the round's truth frame is sent again.
 pub const RESEND_AFTER: Duration = Duration::from_millis(250);

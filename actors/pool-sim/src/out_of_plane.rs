@@ -20,7 +20,8 @@ use std::collections::BTreeMap;
 use flotilla_messages::stiffness::{
     JointMotion, ModuleMotion, OutOfPlaneFrame, TensionApplied, TensionOrder,
 };
-use flotilla_physics::{BodyId, Pose2, World};
+use flotilla_model::Pose2;
+use flotilla_physics::{BodyId, World};
 use flotilla_waves::{
     period_of_wavelength, Bumper, End, Joint, JointStiffness, Model, ModuleParams, Motions, Scale,
     Structure, Wave,

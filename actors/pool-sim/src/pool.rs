@@ -9,9 +9,8 @@ use flotilla_messages::fleet::{
     BoatActuation, Planned, PoseBatch, PullOut, Recycle, TruthFrame, RECYCLE_DELAY_S,
     RECYCLE_REACH_M,
 };
-use flotilla_physics::{
-    BoatCommand, ConvexPolygon, DisturbanceParams, Pose2, Rect, World, WorldConfig, WorldEvent,
-};
+use flotilla_model::{BoatCommand, ConvexPolygon, Pose2, Rect};
+use flotilla_physics::{DisturbanceParams, World, WorldConfig, WorldEvent};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
@@ -25,6 +24,7 @@ use crate::out_of_plane::{OutOfPlane, WaveField};
 use crate::pacer::Pacer;
 use crate::recycle::in_reach;
 use crate::status::{pool_status_topic, PoolStatus};
+use crate::wire;
 
 /// Largest simulated time one tick may advance: a stalled pool slows the run, it does not jump.
 const MAX_TICK_S: f64 = 0.1;
@@ -91,9 +91,9 @@ pub struct PoolArgs {
 fn docked_hold(tension: f64) -> BoatCommand {
     BoatCommand {
         thrust_n: [0.0; 4],
-        mechanism: flotilla_physics::MechanismCommand {
-            hooks: [flotilla_physics::HookCommand::Sweep; 2],
-            winches: [flotilla_physics::WinchCommand::Close { tension }; 2],
+        mechanism: flotilla_model::MechanismCommand {
+            hooks: [flotilla_model::HookCommand::Sweep; 2],
+            winches: [flotilla_model::WinchCommand::Close { tension }; 2],
         },
     }
 }
@@ -436,8 +436,13 @@ impl PoolActor {
     fn publish(&mut self) {
         let frame = TruthFrame {
             time_s: self.world.time_s(),
-            boats: self.world.ground_truth(),
-            events: std::mem::take(&mut self.events),
+            boats: self
+                .world
+                .ground_truth()
+                .into_iter()
+                .map(wire::boat_truth)
+                .collect(),
+            events: self.events.drain(..).map(wire::pool_event).collect(),
             modules: self.world.modules(),
         };
         match self.truth.send(&frame) {
@@ -562,7 +567,7 @@ impl Actor for PoolActor {
 #[cfg(test)]
 mod tests {
     use clap::Parser as _;
-    use flotilla_physics::{MechanismCommand, WinchCommand};
+    use flotilla_model::{MechanismCommand, WinchCommand};
 
     use super::*;
 

@@ -2,7 +2,7 @@
 //! where the request saw it, so a request repeated until its effect is seen swaps once.
 
 use flotilla_messages::fleet::{Recycle, RECYCLE_REACH_M};
-use flotilla_physics::Pose2;
+use flotilla_model::Pose2;
 
 /// Whether a boat whose hull is at `hull` is the one `request` means to swap.
 pub fn in_reach(hull: &Pose2, request: &Recycle) -> bool {

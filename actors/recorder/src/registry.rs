@@ -8,7 +8,7 @@ use std::sync::OnceLock;
 
 use flotilla_messages::fleet::{self, *};
 use flotilla_messages::stiffness::{self, *};
-use flotilla_physics::camera::Frame;
+use flotilla_model::Frame;
 use flotilla_runtime::telemetry::{log_topic, LogRecord};
 use flotilla_transports::TopicLimits;
 use serde::de::DeserializeOwned;
@@ -48,13 +48,13 @@ struct Entry {
 
 /// Every serde enum the message types contain, traced on its own (see [`EnumTrace`]).
 const NESTED_ENUMS: &[EnumTrace] = &[
-    enum_trace::<flotilla_physics::world::BodyId>,
-    enum_trace::<flotilla_physics::world::WorldEvent>,
-    enum_trace::<flotilla_physics::camera::Fiducial>,
-    enum_trace::<flotilla_physics::HookState>,
-    enum_trace::<flotilla_physics::WinchState>,
-    enum_trace::<flotilla_physics::HookCommand>,
-    enum_trace::<flotilla_physics::WinchCommand>,
+    enum_trace::<flotilla_messages::truth::Body>,
+    enum_trace::<flotilla_messages::truth::PoolEvent>,
+    enum_trace::<flotilla_model::Fiducial>,
+    enum_trace::<flotilla_model::HookState>,
+    enum_trace::<flotilla_model::WinchState>,
+    enum_trace::<flotilla_model::HookCommand>,
+    enum_trace::<flotilla_model::WinchCommand>,
     enum_trace::<SiteWait>,
 ];
 

@@ -12,11 +12,10 @@ use std::time::Instant;
 
 use anyhow::Context;
 use flotilla_estimation::{Calibration, Localizer, LocalizerConfig};
-use flotilla_physics::camera::{paper_rig, Camera, CameraNoise, Occlusion};
-use flotilla_physics::{
-    BoatCommand, GroundTruth, HullParams, HullState, Pose2, Rect, Twist2, Vector2, World,
-    WorldConfig, Wrench2,
-};
+use flotilla_model::paper_rig;
+use flotilla_model::{BoatCommand, HullParams, HullState, Pose2, Rect, Twist2, Vector2, Wrench2};
+use flotilla_physics::{camera::Camera, camera::CameraNoise, camera::Occlusion};
+use flotilla_physics::{GroundTruth, World, WorldConfig};
 use serde_json::json;
 
 #[derive(clap::Args)]

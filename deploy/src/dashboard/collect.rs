@@ -152,7 +152,7 @@ fn collect(
 /// Malformed messages seen by this process's collectors since the last poll.
 static MALFORMED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
-fn pose(p: &flotilla_physics::Pose2) -> MapPose {
+fn pose(p: &flotilla_model::Pose2) -> MapPose {
     MapPose {
         x: p.x,
         y: p.y,

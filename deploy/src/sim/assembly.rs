@@ -20,7 +20,8 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 use flotilla_coordinator::{Change, DockingConfig, Holder, Journal, SiteState};
 use flotilla_messages::fleet::PullOut;
-use flotilla_physics::{Pose2, WorldConfig};
+use flotilla_model::Pose2;
+use flotilla_physics::WorldConfig;
 use flotilla_planning::{Blueprint, Point, SiteId};
 use serde_json::{Map, Value};
 

@@ -12,8 +12,8 @@
 
 use std::f64::consts::PI;
 
+use flotilla_model::{Pose2, Rect};
 use flotilla_physics::camera::Occlusion;
-use flotilla_physics::{Pose2, Rect};
 use flotilla_planning::Point;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -244,7 +244,7 @@ impl Scenario for Free10 {
 
 #[cfg(test)]
 mod tests {
-    use flotilla_physics::camera::paper_rig;
+    use flotilla_model::paper_rig;
     use flotilla_planning::{plan_trajectories, ConvexPolygon, TrajectoryParams};
 
     use super::*;

@@ -6,9 +6,8 @@
 //! Planning from a batch at a fixed simulated time rather than the first one this actor happens to
 //! see keeps a lock-step run the same when the planner starts late.
 
-use flotilla_control::Waypoint;
 use flotilla_messages::fleet::{plans_topic, poses_topic, BoatPlan, PoseBatch};
-use flotilla_physics::{MechanismCommand, Pose2};
+use flotilla_model::{MechanismCommand, Pose2, Waypoint};
 use flotilla_planning::{plan_trajectories, ConvexPolygon, Point, TrajectoryParams};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};

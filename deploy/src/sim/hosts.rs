@@ -4,8 +4,9 @@
 
 use std::fmt::Write as _;
 
-use flotilla_physics::camera::{paper_rig, Occlusion};
-use flotilla_physics::{Pose2, Rect};
+use flotilla_model::paper_rig;
+use flotilla_model::{Pose2, Rect};
+use flotilla_physics::camera::Occlusion;
 
 use super::scenario::ActorLine;
 

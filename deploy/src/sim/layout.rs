@@ -16,7 +16,7 @@
 use flotilla_coordinator::{
     choose_seed, fixed_locations, site_locations, AssemblyError, SeedChoice,
 };
-use flotilla_physics::{Pose2, Rect};
+use flotilla_model::{Pose2, Rect};
 use flotilla_planning::{Blueprint, ModuleSize, Place, Point, Position, SiteId};
 
 /// The island's bounding box centre: north of the middle, clear of the free boats' rows.

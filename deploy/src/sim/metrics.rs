@@ -3,7 +3,8 @@
 
 use std::collections::{HashMap, HashSet, VecDeque};
 
-use flotilla_physics::{BodyId, GroundTruth, Pose2, WorldEvent};
+use flotilla_messages::truth::{BoatTruth, Body, PoolEvent};
+use flotilla_model::Pose2;
 
 /// Root mean square of position errors.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -28,7 +29,7 @@ impl Rmse {
 }
 
 /// Least centre-to-centre distance between any two boats.
-pub fn min_separation(boats: &[GroundTruth]) -> Option<f64> {
+pub fn min_separation(boats: &[BoatTruth]) -> Option<f64> {
     let mut least: Option<f64> = None;
     for (i, a) in boats.iter().enumerate() {
         for b in &boats[i + 1..] {
@@ -47,10 +48,10 @@ pub fn min_separation(boats: &[GroundTruth]) -> Option<f64> {
 /// touch (boats brushing as they pass).
 #[derive(Debug, Clone, Default)]
 pub struct Collisions {
-    in_structure: HashSet<BodyId>,
-    docked_pairs: HashSet<(BodyId, BodyId)>,
+    in_structure: HashSet<Body>,
+    docked_pairs: HashSet<(Body, Body)>,
     /// When each body was last caught by a hook (or caught a loop).
-    caught_at: HashMap<BodyId, f64>,
+    caught_at: HashMap<Body, f64>,
     contacts: Vec<Contact>,
 }
 
@@ -58,8 +59,8 @@ pub struct Collisions {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Collision {
     pub time_s: f64,
-    pub a: BodyId,
-    pub b: BodyId,
+    pub a: Body,
+    pub b: Body,
     pub closing_speed_m_s: f64,
 }
 
@@ -69,7 +70,7 @@ struct Contact {
     first: Collision,
     fastest_m_s: f64,
     /// The boat of the pair that was free when it touched the structure, if that was it.
-    met_structure: Option<BodyId>,
+    met_structure: Option<Body>,
 }
 
 /// Half the boats' typical commanded speed (0.1 m/s); docking approaches run at 0.05 m/s.
@@ -77,34 +78,34 @@ pub const COLLISION_SPEED_M_S: f64 = 0.05;
 /// A boat that meets the structure and is caught there within this long was docking.
 pub const DOCKING_CONTACT_S: f64 = 30.0;
 
-fn pair(a: BodyId, b: BodyId) -> (BodyId, BodyId) {
+fn pair(a: Body, b: Body) -> (Body, Body) {
     (a.min(b), a.max(b))
 }
 
-fn hull(body: BodyId) -> bool {
-    matches!(body, BodyId::Boat(_) | BodyId::Module(_))
+fn hull(body: Body) -> bool {
+    matches!(body, Body::Boat(_) | Body::Module(_))
 }
 
 impl Collisions {
     /// Takes the events of the truth frame at `time_s`.
-    pub fn observe(&mut self, time_s: f64, events: &[WorldEvent]) {
+    pub fn observe(&mut self, time_s: f64, events: &[PoolEvent]) {
         for event in events {
             match *event {
-                WorldEvent::Captured { male, female, .. } | WorldEvent::Docked { male, female } => {
+                PoolEvent::Captured { male, female, .. } | PoolEvent::Docked { male, female } => {
                     self.in_structure.extend([male, female]);
                     self.docked_pairs.insert(pair(male, female));
                     for body in [male, female] {
                         self.caught_at.entry(body).or_insert(time_s);
                     }
                 }
-                WorldEvent::Recycled { boat, module } => self.recycle(boat, module),
-                WorldEvent::ContactBegan {
+                PoolEvent::Recycled { boat, module } => self.recycle(boat, module),
+                PoolEvent::ContactBegan {
                     a,
                     b,
                     closing_speed_m_s,
                 } if hull(a)
                     && hull(b)
-                    && matches!((a, b), (BodyId::Boat(_), _) | (_, BodyId::Boat(_))) =>
+                    && matches!((a, b), (Body::Boat(_), _) | (_, Body::Boat(_))) =>
                 {
                     self.touch(time_s, a, b, closing_speed_m_s)
                 }
@@ -113,7 +114,7 @@ impl Collisions {
         }
     }
 
-    fn touch(&mut self, time_s: f64, a: BodyId, b: BodyId, closing_speed_m_s: f64) {
+    fn touch(&mut self, time_s: f64, a: Body, b: Body, closing_speed_m_s: f64) {
         let (a_in, b_in) = (
             self.in_structure.contains(&a),
             self.in_structure.contains(&b),
@@ -153,7 +154,7 @@ impl Collisions {
     /// `boat` was replaced by `module`: the module takes its place in the structure and its
     /// connections; the boat, put back outside, starts afresh.
     fn recycle(&mut self, boat: u32, module: u32) {
-        let (boat, module) = (BodyId::Boat(boat), BodyId::Module(module));
+        let (boat, module) = (Body::Boat(boat), Body::Module(module));
         self.in_structure.remove(&boat);
         self.in_structure.insert(module);
         let moved: Vec<_> = self
@@ -214,7 +215,7 @@ impl Collisions {
 /// The last few seconds of truth, to compare estimates stamped a little earlier.
 #[derive(Debug, Clone, Default)]
 pub struct TruthHistory {
-    frames: VecDeque<(f64, Vec<GroundTruth>)>,
+    frames: VecDeque<(f64, Vec<BoatTruth>)>,
     keep_s: f64,
 }
 
@@ -226,7 +227,7 @@ impl TruthHistory {
         }
     }
 
-    pub fn push(&mut self, time_s: f64, boats: Vec<GroundTruth>) {
+    pub fn push(&mut self, time_s: f64, boats: Vec<BoatTruth>) {
         self.frames.push_back((time_s, boats));
         while self
             .frames
@@ -258,12 +259,12 @@ pub fn distance(pose: &Pose2, (x, y): (f64, f64)) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use flotilla_physics::Twist2;
+    use flotilla_model::Twist2;
 
     use super::*;
 
-    fn at(boat: u32, x: f64, y: f64, vx: f64) -> GroundTruth {
-        GroundTruth {
+    fn at(boat: u32, x: f64, y: f64, vx: f64) -> BoatTruth {
+        BoatTruth {
             boat,
             time_s: 0.0,
             pose: Pose2::new(x, y, 0.0),
@@ -298,9 +299,9 @@ mod tests {
 
     #[test]
     fn only_contacts_of_a_boat_with_a_boat_or_module_count_and_each_pair_counts_once() {
-        let touch = |a, b| WorldEvent::ContactBegan {
-            a: BodyId::Boat(a),
-            b: BodyId::Boat(b),
+        let touch = |a, b| PoolEvent::ContactBegan {
+            a: Body::Boat(a),
+            b: Body::Boat(b),
             closing_speed_m_s: 0.2,
         };
         let mut collisions = Collisions::default();
@@ -309,12 +310,12 @@ mod tests {
             &[
                 touch(0, 1),
                 touch(1, 0),
-                WorldEvent::ContactBegan {
-                    a: BodyId::Boat(0),
-                    b: BodyId::Anchored(0),
+                PoolEvent::ContactBegan {
+                    a: Body::Boat(0),
+                    b: Body::Anchored(0),
                     closing_speed_m_s: 0.2,
                 },
-                WorldEvent::WallContact { boat: 2 },
+                PoolEvent::WallContact { boat: 2 },
             ],
         );
         assert_eq!(collisions.count(), 1);
@@ -322,14 +323,14 @@ mod tests {
 
     #[test]
     fn boats_that_dock_together_or_already_belong_to_the_structure_do_not_collide() {
-        let touch = |a, b| WorldEvent::ContactBegan {
-            a: BodyId::Boat(a),
-            b: BodyId::Boat(b),
+        let touch = |a, b| PoolEvent::ContactBegan {
+            a: Body::Boat(a),
+            b: Body::Boat(b),
             closing_speed_m_s: 0.2,
         };
-        let dock = |a, b| WorldEvent::Docked {
-            male: BodyId::Boat(a),
-            female: BodyId::Boat(b),
+        let dock = |a, b| PoolEvent::Docked {
+            male: Body::Boat(a),
+            female: Body::Boat(b),
         };
         let mut collisions = Collisions::default();
         collisions.observe(0.0, &[touch(0, 1)]);
@@ -345,9 +346,9 @@ mod tests {
 
     #[test]
     fn a_slow_brush_is_a_touch_not_a_collision() {
-        let contact = |a, b, speed| WorldEvent::ContactBegan {
-            a: BodyId::Boat(a),
-            b: BodyId::Boat(b),
+        let contact = |a, b, speed| PoolEvent::ContactBegan {
+            a: Body::Boat(a),
+            b: Body::Boat(b),
             closing_speed_m_s: speed,
         };
         let mut collisions = Collisions::default();
@@ -367,14 +368,14 @@ mod tests {
         collisions.observe(
             0.0,
             &[
-                WorldEvent::Docked {
-                    male: BodyId::Boat(1),
-                    female: BodyId::Anchored(0),
+                PoolEvent::Docked {
+                    male: Body::Boat(1),
+                    female: Body::Anchored(0),
                 },
-                WorldEvent::Recycled { boat: 1, module: 0 },
-                WorldEvent::ContactBegan {
-                    a: BodyId::Boat(1),
-                    b: BodyId::Module(0),
+                PoolEvent::Recycled { boat: 1, module: 0 },
+                PoolEvent::ContactBegan {
+                    a: Body::Boat(1),
+                    b: Body::Module(0),
                     closing_speed_m_s: 0.2,
                 },
             ],
@@ -387,13 +388,13 @@ mod tests {
         collisions.observe(
             0.0,
             &[
-                WorldEvent::Docked {
-                    male: BodyId::Module(0),
-                    female: BodyId::Boat(2),
+                PoolEvent::Docked {
+                    male: Body::Module(0),
+                    female: Body::Boat(2),
                 },
-                WorldEvent::ContactBegan {
-                    a: BodyId::Boat(2),
-                    b: BodyId::Module(0),
+                PoolEvent::ContactBegan {
+                    a: Body::Boat(2),
+                    b: Body::Module(0),
                     closing_speed_m_s: 0.2,
                 },
             ],
@@ -408,24 +409,24 @@ mod tests {
     #[test]
     fn a_boat_that_meets_the_structure_and_is_caught_there_soon_after_was_docking() {
         let mut collisions = Collisions::default();
-        let hit = |boat| WorldEvent::ContactBegan {
-            a: BodyId::Boat(boat),
-            b: BodyId::Module(0),
+        let hit = |boat| PoolEvent::ContactBegan {
+            a: Body::Boat(boat),
+            b: Body::Module(0),
             closing_speed_m_s: 0.08,
         };
-        collisions.observe(0.0, &[WorldEvent::Recycled { boat: 9, module: 0 }]);
+        collisions.observe(0.0, &[PoolEvent::Recycled { boat: 9, module: 0 }]);
         collisions.observe(10.0, &[hit(1), hit(2)]);
         // Caught by the ramp beyond the module it brushed on the way in.
-        let caught = WorldEvent::Captured {
-            male: BodyId::Anchored(0),
-            female: BodyId::Boat(1),
+        let caught = PoolEvent::Captured {
+            male: Body::Anchored(0),
+            female: Body::Boat(1),
             hook: 0,
             loop_index: 0,
         };
         collisions.observe(10.0 + DOCKING_CONTACT_S / 2.0, &[caught]);
         let log = collisions.log();
         assert_eq!(log.len(), 1, "boat 2 was never caught: {log:?}");
-        assert_eq!(log[0].a, BodyId::Boat(2));
+        assert_eq!(log[0].a, Body::Boat(2));
     }
 
     #[test]

@@ -27,8 +27,9 @@ use flotilla_messages::fleet::{
 use flotilla_messages::stiffness::{
     out_of_plane_topic, stiffness_command_topic, OutOfPlaneFrame, StiffnessCommand,
 };
-use flotilla_physics::camera::{paper_rig, Detection, Frame};
-use flotilla_physics::{GroundTruth, Pose2, WorldEvent};
+use flotilla_messages::truth::{BoatTruth, PoolEvent};
+use flotilla_model::Pose2;
+use flotilla_model::{paper_rig, Detection, Frame};
 use flotilla_pool_sim::status::{camera_status_topic, pool_status_topic, CameraStatus, PoolStatus};
 use flotilla_transports::{Deployment, EncodedPublisher, EncodedSubscriber, LocalNode};
 use serde_json::{json, Map, Value};
@@ -57,7 +58,7 @@ impl Default for TruthDigest {
 }
 
 impl TruthDigest {
-    pub fn add(&mut self, boats: &[GroundTruth]) {
+    pub fn add(&mut self, boats: &[BoatTruth]) {
         for boat in boats {
             for value in [boat.pose.x, boat.pose.y, boat.pose.heading] {
                 for byte in value.to_bits().to_le_bytes() {
@@ -85,7 +86,7 @@ pub struct Observed {
     pub occluded: BTreeMap<u32, u64>,
     /// Time of the latest pose batch scored.
     pub scored_to_s: f64,
-    pub truth: Vec<GroundTruth>,
+    pub truth: Vec<BoatTruth>,
     /// Passive modules recycled into the structure, by module id.
     pub modules: Vec<Pose2>,
     /// The coordinator's latest progress report and diagnosis, if a coordinator runs.
@@ -381,7 +382,7 @@ impl Monitor {
         observed.collisions = self.collisions.count();
         observed.collision_log = self.collisions.log();
         for event in &frame.events {
-            if let WorldEvent::Recycled { boat, .. } = *event {
+            if let PoolEvent::Recycled { boat, .. } = *event {
                 // Put back by hand: its estimate lags until the localizer takes it up again.
                 self.relocated_until
                     .insert(boat, frame.time_s + RELOCATION_GRACE_S);
@@ -463,12 +464,12 @@ fn take<M: serde::de::DeserializeOwned>(subscriber: &EncodedSubscriber<M>) -> Op
 
 #[cfg(test)]
 mod tests {
-    use flotilla_physics::Twist2;
+    use flotilla_model::Twist2;
 
     use super::*;
 
-    fn boat_at(boat: u32, x: f64) -> GroundTruth {
-        GroundTruth {
+    fn boat_at(boat: u32, x: f64) -> BoatTruth {
+        BoatTruth {
             boat,
             time_s: 0.0,
             pose: Pose2::new(x, 0.0, 0.0),
@@ -478,7 +479,7 @@ mod tests {
 
     #[test]
     fn the_digest_changes_with_any_bit_of_any_pose_and_with_their_order() {
-        let digest = |boats: &[GroundTruth]| {
+        let digest = |boats: &[BoatTruth]| {
             let mut digest = TruthDigest::default();
             digest.add(boats);
             digest

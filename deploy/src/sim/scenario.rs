@@ -8,7 +8,8 @@
 
 use flotilla_messages::fleet::PullOut;
 use flotilla_messages::stiffness::StiffnessCommand;
-use flotilla_physics::{Occlusion, Pose2, Rect};
+use flotilla_model::{Pose2, Rect};
+use flotilla_physics::Occlusion;
 use serde_json::{Map, Value};
 
 use super::monitor::Observed;

@@ -4,9 +4,8 @@
 //! the run keeps pace (`achieved_speed`), the boats keep tracking (`max_tracking_error_m`) and
 //! nothing restarts.
 
-use flotilla_control::Waypoint;
 use flotilla_messages::fleet::{plans_topic, poses_topic, BoatPlan, PoseBatch};
-use flotilla_physics::{MechanismCommand, Pose2};
+use flotilla_model::{MechanismCommand, Pose2, Waypoint};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 use serde_json::{Map, Value};

@@ -7,7 +7,8 @@
 //! plots them over time.
 
 use flotilla_messages::stiffness::{OutOfPlaneFrame, StiffnessCommand, TensionApplied};
-use flotilla_physics::{DockingModel, DockingParams, Pose2};
+use flotilla_model::Pose2;
+use flotilla_physics::{DockingModel, DockingParams};
 use flotilla_waves::Scale;
 use serde_json::{json, Map, Value};
 

@@ -5,8 +5,8 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use flotilla_physics::camera::paper_rig;
-use flotilla_physics::{Pose2, Rect};
+use flotilla_model::paper_rig;
+use flotilla_model::{Pose2, Rect};
 use flotilla_planning::ModuleSize;
 
 use super::scenario::Marks;

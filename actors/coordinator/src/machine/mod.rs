@@ -19,9 +19,8 @@
 
 mod diagnosis;
 
-use flotilla_control::Waypoint;
 use flotilla_messages::fleet::BoatPlan;
-use flotilla_physics::{HookCommand, MechanismCommand, Pose2, WinchCommand};
+use flotilla_model::{HookCommand, MechanismCommand, Pose2, Waypoint, WinchCommand};
 use flotilla_planning::{
     plan_trajectories, Blueprint, Cell, ConvexPolygon, Plan, Point, SiteId, TrajectoryParams,
     VisibilityGraph,

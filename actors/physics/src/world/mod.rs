@@ -21,12 +21,16 @@ use thiserror::Error;
 use crate::broad_phase::BroadPhase;
 use crate::disturbance::{DisturbanceError, DisturbanceParams, Disturbances};
 use crate::docking::{
-    DockingError, DockingModel, DockingParams, HookCommand, HookContact, HookDrive, HookState,
-    Mechanism, MechanismCommand, WinchCommand, WinchState,
+    DockingError, DockingModel, DockingParams, HookContact, HookDrive, Mechanism,
 };
-use crate::geometry::{centroid, cross, penetration, ConvexPolygon, Pose2, Rect, Twist2, Wrench2};
-use crate::hull::{HullParams, HullParamsError, HullState};
-use crate::thrusters::ThrusterLayout;
+use flotilla_model::geometry::{
+    centroid, cross, penetration, ConvexPolygon, Pose2, Rect, Twist2, Wrench2,
+};
+use flotilla_model::hull::{HullParams, HullParamsError, HullState};
+use flotilla_model::thrusters::ThrusterLayout;
+use flotilla_model::{
+    BoatCommand, HookCommand, HookState, MechanismCommand, WinchCommand, WinchState,
+};
 
 /// A body in the pool.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -45,27 +49,6 @@ impl BodyId {
         match self {
             BodyId::Boat(_) => HookDrive::Motor,
             BodyId::Anchored(_) | BodyId::Module(_) => HookDrive::Spring,
-        }
-    }
-}
-
-/// What one boat's actuators are told for the next step.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct BoatCommand {
-    /// Force of each jet (N), in `ThrusterLayout` order; clamped to the jets' limit.
-    pub thrust_n: [f64; 4],
-    /// What the hooks and winches are told.
-    pub mechanism: MechanismCommand,
-}
-
-impl BoatCommand {
-    /// What the actuators do once their controller has gone quiet: the jets stop, and the hook
-    /// and winch motors hold their last command. A winch that paid its loop out instead would
-    /// have it caught by whatever hook lies below, a ramp's passive one included.
-    pub fn jets_off(self) -> BoatCommand {
-        BoatCommand {
-            thrust_n: [0.0; 4],
-            mechanism: self.mechanism,
         }
     }
 }
@@ -1137,8 +1120,9 @@ impl World {
                     stiffness * (distance - winch.rope_m) + params.damping_n_s_m * stretch_rate;
                 force = along * pull.max(0.0);
             }
-            let twist =
-                crate::geometry::wrap_angle(female.state.pose.heading - male.state.pose.heading);
+            let twist = flotilla_model::geometry::wrap_angle(
+                female.state.pose.heading - male.state.pose.heading,
+            );
             let spin = female.state.velocity.yaw - male.state.velocity.yaw;
             let tension = winch.tension;
             let moment = yaw_stiffness * twist + tension * params.yaw_damping_n_m_s * spin;

@@ -4,7 +4,7 @@
 use thiserror::Error;
 
 use super::{BodyId, HullState, Mechanism, World, WorldEvent};
-use crate::geometry::Pose2;
+use flotilla_model::geometry::Pose2;
 
 /// Why nothing was pulled out.
 #[derive(Debug, Error, PartialEq)]
@@ -108,7 +108,9 @@ mod tests {
             world.pull_out(3.0, -1.0, 0.1, Pose2::new(f64::NAN, 0.0, 0.0)),
             Err(PullError::BadPlace(_))
         ));
-        world.step(0.1, &[crate::BoatCommand::default()]).unwrap();
+        world
+            .step(0.1, &[flotilla_model::BoatCommand::default()])
+            .unwrap();
         assert!(!pool.contains(world.modules()[0].x, world.modules()[0].y));
     }
 }

@@ -4,7 +4,8 @@
 //! `foxglove.PosesInFrame` per boat, and log records as `foxglove.Log`.
 
 use flotilla_messages::fleet::{BoatPlan, PoseBatch, TruthFrame};
-use flotilla_physics::{HullParams, Pose2, WorldConfig};
+use flotilla_model::{HullParams, Pose2};
+use flotilla_physics::WorldConfig;
 use flotilla_runtime::telemetry::LogRecord;
 use serde_json::{json, Value};
 
