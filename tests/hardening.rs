@@ -100,6 +100,26 @@ fn non_finite_or_negative_within_s_is_refused_by_check_and_by_up() {
 }
 
 #[test]
+fn a_bridge_naming_other_limits_than_its_topics_declaration_is_refused_by_check_and_by_up() {
+    let dir = scratch("limits");
+    // The fleet's plans are declared with command limits; a gateway opening them as state
+    // would fail against every other process at run time. Left out, the declared ones are used.
+    let manifest = write_manifest(
+        &dir,
+        "limits",
+        &format!("{TICKER}[[bridge]]\ntopic = \"flotilla/fleet/plans\"\ndirection = \"out\"\nlimits = \"state\"\n"),
+    );
+    for args in [vec!["up", "--check"], vec!["up"]] {
+        let mut args: Vec<&str> = args;
+        let path = manifest.to_string_lossy().into_owned();
+        args.push(&path);
+        let stderr = refused(&flotilla(&args, &dir), "bridge.limits");
+        assert!(stderr.contains("\"commands\""), "{stderr}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn thousands_of_nested_supervisors_are_an_error_naming_the_limit() {
     let dir = scratch("nested");
     let mut body = String::new();

@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 pub mod access;
+pub mod declaration;
 pub mod deployment;
 pub mod discovery;
 pub mod encoded;
@@ -18,6 +19,7 @@ pub mod stats;
 pub mod subscriber;
 pub mod topic;
 
+pub use declaration::{declaration_of, TopicDeclaration};
 pub use deployment::{Deployment, LocalNode};
 pub use encoded::{
     BytesPublisher, BytesSubscriber, EncodedPublisher, EncodedReceiveError, EncodedSubscriber,

@@ -49,6 +49,28 @@ impl TopicLimits {
     };
 }
 
+impl TopicLimits {
+    /// The named limit sets, as manifests name them.
+    pub const NAMED: [(&'static str, TopicLimits); 3] = [
+        ("state", TopicLimits::STATE),
+        ("commands", TopicLimits::COMMANDS),
+        ("fan_in", TopicLimits::FAN_IN),
+    ];
+
+    /// The limits a manifest names `name`.
+    pub fn named(name: &str) -> Option<TopicLimits> {
+        Self::NAMED
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|&(_, l)| l)
+    }
+
+    /// The name of these limits, if they are one of the named sets.
+    pub fn name(&self) -> Option<&'static str> {
+        Self::NAMED.iter().find(|(_, l)| l == self).map(|&(n, _)| n)
+    }
+}
+
 impl Default for TopicLimits {
     fn default() -> Self {
         Self::STATE

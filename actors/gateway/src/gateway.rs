@@ -5,6 +5,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+use flotilla_messages::topics;
 use flotilla_runtime::manifest::{Direction, Manifest};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::encoded::{BytesPublisher, BytesSubscriber};
@@ -64,6 +65,8 @@ impl GatewayStats {
 struct Inbound {
     host: String,
     topic: String,
+    /// The limits the local topic is declared with.
+    limits: TopicLimits,
     max_frame_bytes: usize,
     access: Option<Arc<FleetAccess>>,
 }
@@ -87,7 +90,10 @@ impl Gateway {
     /// bridged topic, and starts the in-bound threads; fails if the manifest has no `[link]`
     /// section.
     pub fn build(setup: &mut Setup<'_>, args: &GatewayArgs) -> Result<Self, ActorError> {
-        let manifest = Manifest::load(&args.manifest).map_err(ActorError::failed)?;
+        let mut manifest = Manifest::load(&args.manifest).map_err(ActorError::failed)?;
+        manifest
+            .resolve_bridges(topics::DECLARATIONS)
+            .map_err(ActorError::failed)?;
         let link = manifest.link.as_ref().ok_or_else(|| {
             ActorError::failed(format!(
                 "{}: a gateway needs a [link] section",
@@ -116,8 +122,7 @@ impl Gateway {
             .iter()
             .filter(|b| b.direction == Direction::Out)
         {
-            let subscriber =
-                BytesSubscriber::open(setup.node(), &bridge.topic, TopicLimits::STATE)?;
+            let subscriber = BytesSubscriber::open(setup.node(), &bridge.topic, bridge.limits)?;
             setup.wake_on(subscriber.wakeup());
             let publisher = session
                 .publisher(&wire_key(&host, &bridge.topic))
@@ -132,6 +137,7 @@ impl Gateway {
             let inbound = Inbound {
                 host: host.clone(),
                 topic: bridge.topic.clone(),
+                limits: bridge.limits,
                 max_frame_bytes: usize::try_from(args.max_frame_bytes).unwrap_or(usize::MAX),
                 access: access.clone(),
             };
@@ -243,6 +249,7 @@ fn spawn_inbound(
     let thread_name = format!("gateway-in {}", inbound.topic);
     let deployment = deployment.clone();
     let topic = inbound.topic.clone();
+    let limits = inbound.limits;
     std::thread::Builder::new()
         .name(thread_name.clone())
         .spawn(move || {
@@ -250,7 +257,7 @@ fn spawn_inbound(
                 .node("gateway-in")
                 .map_err(|e| e.to_string())
                 .and_then(|node| {
-                    let publisher = BytesPublisher::open(&node, &topic, TopicLimits::STATE, INITIAL_MAX_LEN).map_err(|e| e.to_string())?;
+                    let publisher = BytesPublisher::open(&node, &topic, limits, INITIAL_MAX_LEN).map_err(|e| e.to_string())?;
                     Ok((node, publisher))
                 });
             let (_node, publisher) = match opened {
@@ -356,6 +363,7 @@ mod tests {
         Inbound {
             host: "central".into(),
             topic: "t/ticks".into(),
+            limits: TopicLimits::STATE,
             max_frame_bytes: 64,
             access: access.map(Arc::new),
         }

@@ -9,14 +9,11 @@
 //! fleet time base.
 
 use flotilla_model::{BoatCommand, Frame, Pose2, Waypoint, WorldPose};
-use flotilla_transports::{EncodedTopic, TopicLimits};
+use flotilla_transports::EncodedTopic;
 use serde::{Deserialize, Serialize};
 
+use crate::topics;
 use crate::truth::{BoatTruth, PoolEvent};
-
-/// Room for a 40-boat message before the publisher reallocates.
-const FLEET_MESSAGE_LEN: usize = 16 * 1024;
-const BOAT_MESSAGE_LEN: usize = 1024;
 
 /// Ground truth of every hull, for the cameras only (pool host).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -34,16 +31,12 @@ pub struct TruthFrame {
 
 /// The pool's ground truth (pool → cameras).
 pub fn truth_topic() -> EncodedTopic<TruthFrame> {
-    EncodedTopic::new("flotilla/pool/truth", TopicLimits::STATE, FLEET_MESSAGE_LEN)
+    topics::TRUTH.encoded()
 }
 
 /// One camera's detections, in the camera's own frame.
 pub fn camera_topic(camera: u32) -> EncodedTopic<Frame> {
-    EncodedTopic::new(
-        format!("flotilla/camera/{camera}/frame"),
-        TopicLimits::STATE,
-        FLEET_MESSAGE_LEN,
-    )
+    topics::CAMERA_FRAME.encoded_for(camera)
 }
 
 /// Every boat's estimated world pose, at the camera rate (localizer → distributor, coordinator).
@@ -57,11 +50,7 @@ pub struct PoseBatch {
 
 /// Every boat's estimated world pose (localizer → distributor, coordinator).
 pub fn poses_topic() -> EncodedTopic<PoseBatch> {
-    EncodedTopic::new(
-        "flotilla/fleet/poses",
-        TopicLimits::STATE,
-        FLEET_MESSAGE_LEN,
-    )
+    topics::POSES.encoded()
 }
 
 /// What one boat is to do: follow `trajectory` (one waypoint = hold station) with its docking
@@ -82,13 +71,7 @@ pub struct BoatPlan {
 
 /// Every plan the coordinator issues (coordinator → distributor).
 pub fn plans_topic() -> EncodedTopic<BoatPlan> {
-    // The coordinator sends every boat's plan at once: a state buffer would drop all but the
-    // last 16 of them.
-    EncodedTopic::new(
-        "flotilla/fleet/plans",
-        TopicLimits::COMMANDS,
-        FLEET_MESSAGE_LEN,
-    )
+    topics::PLANS.encoded()
 }
 
 /// One boat's own estimated pose (distributor → that boat, across the link).
@@ -102,20 +85,12 @@ pub struct BoatPose {
 
 /// One boat's own estimated pose (distributor → that boat, across the link).
 pub fn boat_pose_topic(boat: u32) -> EncodedTopic<BoatPose> {
-    EncodedTopic::new(
-        format!("flotilla/boat/{boat}/pose"),
-        TopicLimits::STATE,
-        BOAT_MESSAGE_LEN,
-    )
+    topics::BOAT_POSE.encoded_for(boat)
 }
 
 /// One boat's plan (distributor → that boat, across the link).
 pub fn boat_plan_topic(boat: u32) -> EncodedTopic<BoatPlan> {
-    EncodedTopic::new(
-        format!("flotilla/boat/{boat}/plan"),
-        TopicLimits::STATE,
-        BOAT_MESSAGE_LEN,
-    )
+    topics::BOAT_PLAN.encoded_for(boat)
 }
 
 /// A boat's thrusters, hooks and winches (boat → pool through its hardware interface).
@@ -131,11 +106,7 @@ pub struct BoatActuation {
 
 /// One boat's actuation (that boat → pool).
 pub fn boat_actuation_topic(boat: u32) -> EncodedTopic<BoatActuation> {
-    EncodedTopic::new(
-        format!("flotilla/boat/{boat}/actuation"),
-        TopicLimits::STATE,
-        BOAT_MESSAGE_LEN,
-    )
+    topics::BOAT_ACTUATION.encoded_for(boat)
 }
 
 /// The operator's hands in the paper's bridge experiment (VIII-3): docked motile boat `boat`,
@@ -164,11 +135,7 @@ pub const RECYCLE_REACH_M: f64 = 0.1;
 
 /// Recycle requests (coordinator → pool).
 pub fn recycle_topic() -> EncodedTopic<Recycle> {
-    EncodedTopic::new(
-        "flotilla/pool/recycle",
-        TopicLimits::FAN_IN,
-        BOAT_MESSAGE_LEN,
-    )
+    topics::RECYCLE.encoded()
 }
 
 /// An operator's hand, as a fault to recover from: the boat or passive module floating within
@@ -184,11 +151,7 @@ pub struct PullOut {
 
 /// Pull-out faults (launcher → pool).
 pub fn pull_out_topic() -> EncodedTopic<PullOut> {
-    EncodedTopic::new(
-        "flotilla/pool/pull-out",
-        TopicLimits::FAN_IN,
-        BOAT_MESSAGE_LEN,
-    )
+    topics::PULL_OUT.encoded()
 }
 
 /// The coordinator has acted on the pose batch of `time_s`: its plans and recycle requests for
@@ -202,11 +165,7 @@ pub struct Planned {
 
 /// The coordinator's word that a round is acted on (coordinator → lock-step pool).
 pub fn planned_topic() -> EncodedTopic<Planned> {
-    EncodedTopic::new(
-        "flotilla/fleet/planned",
-        TopicLimits::STATE,
-        BOAT_MESSAGE_LEN,
-    )
+    topics::PLANNED.encoded()
 }
 
 /// How far the assembly has come (coordinator → launcher, dashboard). `done` once every site is
@@ -231,11 +190,7 @@ pub struct AssemblyProgress {
 
 /// The assembly's progress (coordinator → launcher, dashboard).
 pub fn progress_topic() -> EncodedTopic<AssemblyProgress> {
-    EncodedTopic::new(
-        "flotilla/fleet/progress",
-        TopicLimits::STATE,
-        BOAT_MESSAGE_LEN,
-    )
+    topics::PROGRESS.encoded()
 }
 
 /// Why an open site has no module yet, as the coordinator sees it.
@@ -357,9 +312,5 @@ pub struct AssemblyDiagnosis {
 
 /// The coordinator's account of the assembly (coordinator → launcher, dashboard).
 pub fn diagnosis_topic() -> EncodedTopic<AssemblyDiagnosis> {
-    EncodedTopic::new(
-        "flotilla/fleet/diagnosis",
-        TopicLimits::STATE,
-        FLEET_MESSAGE_LEN,
-    )
+    topics::DIAGNOSIS.encoded()
 }

@@ -10,4 +10,5 @@
 pub mod demo;
 pub mod fleet;
 pub mod stiffness;
+pub mod topics;
 pub mod truth;

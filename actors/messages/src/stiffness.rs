@@ -8,11 +8,10 @@
 //! pool ──pool/out_of_plane──▶ stiffness actor (docked joints, pool time), launcher (figures)
 //! ```
 
-use flotilla_transports::{EncodedTopic, TopicLimits};
+use flotilla_transports::EncodedTopic;
 use serde::{Deserialize, Serialize};
 
-const FLEET_MESSAGE_LEN: usize = 16 * 1024;
-const BOAT_MESSAGE_LEN: usize = 256;
+use crate::topics;
 
 /// One connection's roll stiffness in a map: the connection whose male (hooks, south) side is
 /// boat `male` and whose female (loop, north) side is boat `female`.
@@ -39,11 +38,7 @@ pub struct StiffnessCommand {
 /// Stiffness maps for the stiffness actor (control plane or launcher → stiffness actor). A state
 /// topic: a restarted stiffness actor gets the latest map again on connecting.
 pub fn stiffness_command_topic() -> EncodedTopic<StiffnessCommand> {
-    EncodedTopic::new(
-        "flotilla/fleet/stiffness",
-        TopicLimits::STATE,
-        FLEET_MESSAGE_LEN,
-    )
+    topics::STIFFNESS.encoded()
 }
 
 /// One boat's winch tension set points, fractions of the winch's maximum (stiffness actor →
@@ -60,11 +55,7 @@ pub struct TensionSetPoint {
 
 /// A boat's tension set points (stiffness actor → that boat, across the link).
 pub fn boat_tension_topic(boat: u32) -> EncodedTopic<TensionSetPoint> {
-    EncodedTopic::new(
-        format!("flotilla/boat/{boat}/tension"),
-        TopicLimits::STATE,
-        BOAT_MESSAGE_LEN,
-    )
+    topics::BOAT_TENSION.encoded_for(boat)
 }
 
 /// Every set point of one stiffness command, with the pool time it was commanded at, so the pool
@@ -81,11 +72,7 @@ pub struct TensionOrder {
 
 /// Tension orders (stiffness actor → pool).
 pub fn tension_order_topic() -> EncodedTopic<TensionOrder> {
-    EncodedTopic::new(
-        "flotilla/fleet/tension",
-        TopicLimits::COMMANDS,
-        FLEET_MESSAGE_LEN,
-    )
+    topics::TENSION_ORDER.encoded()
 }
 
 /// One floating body's out-of-plane state.
@@ -145,9 +132,5 @@ pub struct OutOfPlaneFrame {
 
 /// The pool's out-of-plane frames (pool → stiffness actor, launcher).
 pub fn out_of_plane_topic() -> EncodedTopic<OutOfPlaneFrame> {
-    EncodedTopic::new(
-        "flotilla/pool/out_of_plane",
-        TopicLimits::STATE,
-        FLEET_MESSAGE_LEN,
-    )
+    topics::OUT_OF_PLANE.encoded()
 }

@@ -29,8 +29,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let manifest = Manifest::load(&args.manifest)?;
+    let mut manifest = Manifest::load(&args.manifest)?;
     manifest.check_kinds(crate::actors::KINDS)?;
+    manifest.resolve_bridges(flotilla_messages::topics::DECLARATIONS)?;
     // The fleet's manifests are read here too, so a bad one stops `up` instead of the gateway.
     let access = flotilla_gateway::access::FleetAccess::load(&manifest)?;
     if let Some(tls) = manifest.link.as_ref().and_then(|link| link.tls.as_ref()) {

@@ -419,8 +419,9 @@ fn free_port() -> anyhow::Result<u16> {
 fn write_manifest(out: &Path, name: &str, text: &str) -> anyhow::Result<Manifest> {
     let path = out.join("manifests").join(format!("{name}.toml"));
     std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
-    let manifest = Manifest::load(&path)?;
+    let mut manifest = Manifest::load(&path)?;
     manifest.check_kinds(crate::actors::KINDS)?;
+    manifest.resolve_bridges(flotilla_messages::topics::DECLARATIONS)?;
     Ok(manifest)
 }
 

@@ -37,12 +37,17 @@
 //! [[bridge]]                           # forwarded by this host's gateway actor
 //! topic = "flotilla/boat/7/pose"
 //! direction = "in"                     # in: zenoh -> local; out: local -> zenoh
+//! limits = "state"                     # state (default) | commands | fan_in: as declared
 //! ```
+//!
+//! A bridged topic that a topic registry declares (`Manifest::check_bridges`) must name the
+//! limits it is declared with; the gateway opens each bridged topic with its bridge's limits.
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use flotilla_transports::remote::{LinkConfig, LinkRole, LinkTls, TLS_SCHEME};
+use flotilla_transports::{declaration_of, TopicDeclaration, TopicLimits};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -195,6 +200,7 @@ struct RawTls {
 struct RawBridge {
     topic: Spanned<String>,
     direction: Direction,
+    limits: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -255,6 +261,13 @@ pub struct Bridge {
     pub topic: String,
     /// Which way it is forwarded.
     pub direction: Direction,
+    /// The limits the gateway opens the local topic with: its declaration's, else the ones the
+    /// bridge names, else `state`.
+    pub limits: TopicLimits,
+    /// Whether the bridge names its limits (`limits = ...`).
+    pub limits_named: bool,
+    /// The line of its `[[bridge]]` entry, for errors found after parsing.
+    pub line: usize,
 }
 
 /// A validated manifest.
@@ -277,6 +290,17 @@ pub struct Manifest {
     pub children: Vec<Child>,
     /// The topics the host's gateway forwards.
     pub bridges: Vec<Bridge>,
+}
+
+/// The runtime's own topics that a gateway may bridge (telemetry).
+const RUNTIME_TOPICS: [TopicDeclaration; 3] = [
+    crate::telemetry::LOG_DECLARATION,
+    crate::topic_stats::STATS_DECLARATION,
+    crate::tree_telemetry::TREE_DECLARATION,
+];
+
+fn limit_names() -> String {
+    TopicLimits::NAMED.map(|(n, _)| n).join(", ")
 }
 
 /// The name of the root supervisor, which `parent` may name.
@@ -451,9 +475,26 @@ impl Manifest {
                     format!("{topic:?} is bridged twice"),
                 ));
             }
+            let named = match &bridge.limits {
+                None => None,
+                Some(name) => Some(TopicLimits::named(name.get_ref()).ok_or_else(|| {
+                    at(
+                        name.span(),
+                        "bridge.limits",
+                        format!(
+                            "{:?} is not a limit set: one of {}",
+                            name.get_ref(),
+                            limit_names()
+                        ),
+                    )
+                })?),
+            };
             bridges.push(Bridge {
                 topic: topic.clone(),
                 direction: bridge.direction,
+                limits: named.unwrap_or(TopicLimits::STATE),
+                limits_named: named.is_some(),
+                line: line_of(text, bridge.topic.span().start),
             });
         }
         let (link, fleet) = match raw.link {
@@ -463,7 +504,7 @@ impl Manifest {
             }
             None => (None, None),
         };
-        Ok(Self {
+        let mut manifest = Self {
             path: path.to_owned(),
             host,
             prefix,
@@ -472,7 +513,41 @@ impl Manifest {
             root: raw.root,
             children,
             bridges,
-        })
+        };
+        manifest.resolve_bridges(&RUNTIME_TOPICS)?;
+        Ok(manifest)
+    }
+
+    /// Gives every bridge of a topic declared in `declarations` its declared limits, and refuses
+    /// a bridge that names other ones: the gateway would open the topic with other limits than
+    /// its publishers and subscribers, which iceoryx2 refuses at run time. The runtime's own
+    /// telemetry topics are resolved when the manifest is parsed; an application passes its own.
+    pub fn resolve_bridges(
+        &mut self,
+        declarations: &[TopicDeclaration],
+    ) -> Result<(), ManifestError> {
+        for bridge in &mut self.bridges {
+            let Some(declared) = declaration_of(declarations, &bridge.topic) else {
+                continue;
+            };
+            if bridge.limits_named && declared.limits != bridge.limits {
+                let name = |l: TopicLimits| l.name().unwrap_or("unnamed limits");
+                return Err(ManifestError {
+                    file: self.path.clone(),
+                    line: bridge.line,
+                    field: "bridge.limits".into(),
+                    message: format!(
+                        "{:?} is declared with {:?} limits ({}), the bridge names {:?}",
+                        bridge.topic,
+                        name(declared.limits),
+                        declared.pattern,
+                        name(bridge.limits)
+                    ),
+                });
+            }
+            bridge.limits = declared.limits;
+        }
+        Ok(())
     }
 
     /// The `[link]` section, its TLS files and fleet manifests resolved against the manifest's
@@ -888,6 +963,43 @@ mod tests {
         assert_eq!(e.field, "link.fleet");
         let e = parse("host = \"c\"\n[link]\nrole = \"router\"\nlisten = [\"tcp/127.0.0.1:7447\"]\nfleet = []\n").unwrap_err();
         assert_eq!((e.line, e.field.as_str()), (5, "link.fleet"));
+    }
+
+    const DECLARED: [TopicDeclaration; 2] = [
+        TopicDeclaration::new("fleet/plans", TopicLimits::COMMANDS, 64),
+        TopicDeclaration::new("boat/{}/pose", TopicLimits::STATE, 64),
+    ];
+
+    #[test]
+    fn a_bridge_naming_other_limits_than_its_topics_declaration_is_refused_at_its_line() {
+        let mut m = parse("host = \"h\"\n[[bridge]]\ntopic = \"boat/1/pose\"\ndirection = \"in\"\n[[bridge]]\ntopic = \"fleet/plans\"\ndirection = \"out\"\nlimits = \"state\"\n").unwrap();
+        let e = m.resolve_bridges(&DECLARED).unwrap_err();
+        assert_eq!((e.line, e.field.as_str()), (6, "bridge.limits"));
+        assert!(e.message.contains("\"commands\""), "{e}");
+    }
+
+    #[test]
+    fn bridges_take_their_topics_declared_limits_and_undeclared_topics_keep_the_named_ones() {
+        let mut m = parse("host = \"h\"\n[[bridge]]\ntopic = \"fleet/plans\"\ndirection = \"out\"\n[[bridge]]\ntopic = \"boat/2/pose\"\ndirection = \"in\"\nlimits = \"state\"\n[[bridge]]\ntopic = \"user/log\"\ndirection = \"in\"\nlimits = \"fan_in\"\n[[bridge]]\ntopic = \"flotilla/telemetry/tree\"\ndirection = \"out\"\n").unwrap();
+        m.resolve_bridges(&DECLARED).unwrap();
+        let limits: Vec<TopicLimits> = m.bridges.iter().map(|b| b.limits).collect();
+        let expected = [
+            TopicLimits::COMMANDS,
+            TopicLimits::STATE,
+            TopicLimits::FAN_IN,
+            TopicLimits::FAN_IN,
+        ];
+        assert_eq!(limits, expected);
+    }
+
+    #[test]
+    fn unknown_bridge_limits_are_refused_with_the_names_allowed() {
+        let e = parse(
+            "host = \"h\"\n[[bridge]]\ntopic = \"t\"\ndirection = \"in\"\nlimits = \"huge\"\n",
+        )
+        .unwrap_err();
+        assert_eq!((e.line, e.field.as_str()), (5, "bridge.limits"));
+        assert!(e.message.contains("state, commands, fan_in"), "{e}");
     }
 
     #[test]

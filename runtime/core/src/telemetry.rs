@@ -8,7 +8,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use flotilla_clock::{FleetClock, FleetTime};
-use flotilla_transports::{EncodedPublisher, EncodedTopic, LocalNode, TopicLimits};
+use flotilla_transports::{
+    EncodedPublisher, EncodedTopic, LocalNode, TopicDeclaration, TopicLimits,
+};
 use serde::{Deserialize, Serialize};
 use tracing::field::{Field, Visit};
 use tracing_subscriber::layer::{Context as LayerContext, SubscriberExt};
@@ -18,12 +20,16 @@ use tracing_subscriber::{EnvFilter, Layer};
 /// Name of the topic every actor of a host publishes its log records on.
 pub const LOG_TOPIC: &str = "flotilla/telemetry/logs";
 
+/// Every actor's log records: many writers into one stream.
+pub const LOG_DECLARATION: TopicDeclaration =
+    TopicDeclaration::new(LOG_TOPIC, TopicLimits::FAN_IN, 512);
+
 /// Log records waiting for the event loop; beyond this, the oldest are dropped.
 const QUEUE_LIMIT: usize = 1024;
 
 /// The telemetry topic every actor of a host publishes its log records on.
 pub fn log_topic() -> EncodedTopic<LogRecord> {
-    EncodedTopic::new(LOG_TOPIC, TopicLimits::FAN_IN, 512)
+    LOG_DECLARATION.encoded()
 }
 
 /// One `tracing` event of an actor, as published on the telemetry topic.

@@ -9,11 +9,17 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use flotilla_clock::{FleetClock, FleetTime};
 use flotilla_transports::stats::{quantile_us, snapshot_ports, PortRole, BUCKETS};
-use flotilla_transports::{EncodedPublisher, EncodedTopic, LocalNode, OpenTopicError, TopicLimits};
+use flotilla_transports::{
+    EncodedPublisher, EncodedTopic, LocalNode, OpenTopicError, TopicDeclaration, TopicLimits,
+};
 use serde::{Deserialize, Serialize};
 
 /// Name of the topic every actor of a host publishes its statistics on.
 pub const STATS_TOPIC: &str = "flotilla/telemetry/stats";
+
+/// Every actor's topic statistics: many writers into one stream.
+pub const STATS_DECLARATION: TopicDeclaration =
+    TopicDeclaration::new(STATS_TOPIC, TopicLimits::FAN_IN, 2048);
 
 /// How often an actor publishes its statistics.
 pub const STATS_PERIOD: Duration = Duration::from_secs(1);
@@ -23,7 +29,7 @@ const RATE_WINDOW: usize = 5;
 
 /// The telemetry topic of actors' topic statistics.
 pub fn stats_topic() -> EncodedTopic<StatsReport> {
-    EncodedTopic::new(STATS_TOPIC, TopicLimits::FAN_IN, 2048)
+    STATS_DECLARATION.encoded()
 }
 
 /// Whether an actor publishes or reads a topic.

@@ -9,18 +9,24 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use flotilla_clock::{FleetClock, FleetTime};
 use flotilla_supervisor::{NodeKind, SupervisorEvent, SupervisorHandle, TreeStatus};
-use flotilla_transports::{Deployment, EncodedPublisher, EncodedTopic, TopicLimits};
+use flotilla_transports::{
+    Deployment, EncodedPublisher, EncodedTopic, TopicDeclaration, TopicLimits,
+};
 use serde::{Deserialize, Serialize};
 
 /// Name of the topic a host's supervisor publishes its tree on.
 pub const TREE_TOPIC: &str = "flotilla/telemetry/tree";
+
+/// Every supervisor's tree reports: many writers into one stream.
+pub const TREE_DECLARATION: TopicDeclaration =
+    TopicDeclaration::new(TREE_TOPIC, TopicLimits::FAN_IN, 8192);
 
 /// How often the tree is published when nothing happens.
 pub const TREE_PERIOD: Duration = Duration::from_secs(1);
 
 /// The telemetry topic of a host's supervision tree.
 pub fn tree_topic() -> EncodedTopic<TreeReport> {
-    EncodedTopic::new(TREE_TOPIC, TopicLimits::FAN_IN, 8192)
+    TREE_DECLARATION.encoded()
 }
 
 /// One node of the tree (a supervisor or an actor).
