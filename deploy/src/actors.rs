@@ -208,7 +208,8 @@ fn blocking_exit_code(result: Result<(), BlockingRunError>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            tracing::error!(target: "flotilla::runtime", error = %e, "actor failed");
+            let error = flotilla_runtime::error_chain(&e);
+            tracing::error!(target: "flotilla::runtime", %error, "actor failed");
             ExitCode::FAILURE
         }
     }
@@ -219,7 +220,7 @@ fn exit_code(result: Result<Stopped, RunError>) -> ExitCode {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
             // The tracing subscriber may not be installed if the failure came first.
-            eprintln!("actor failed: {e}");
+            eprintln!("{}", flotilla_runtime::error_chain(&e));
             ExitCode::FAILURE
         }
     }

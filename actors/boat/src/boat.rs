@@ -80,8 +80,8 @@ impl BoatActor {
                 ))
             })?;
         let hardware = SimHardware::open(setup, args.id)?;
-        let mut helm =
-            Helm::new(args.id, hardware, StalenessPolicy::default()).map_err(ActorError::failed)?;
+        let mut helm = Helm::new(args.id, hardware, StalenessPolicy::default())
+            .map_err(|e| ActorError::caused("cannot make the helm", e))?;
         if args.docked {
             helm = helm.with_mechanism(CONNECTORS_DOCKED);
         }
@@ -111,7 +111,7 @@ impl BoatActor {
     /// Tension set points take effect as they come, in lock step too: the stiffness actor acts
     /// on commands from outside the loop.
     fn take_tensions(&mut self) -> Result<(), ActorError> {
-        while let Some(set) = self.tensions.next().map_err(ActorError::failed)? {
+        while let Some(set) = self.tensions.next()? {
             if set.boat == self.id {
                 self.helm.tension(set.seq, set.winches);
             }
@@ -121,12 +121,12 @@ impl BoatActor {
 
     fn take_inputs(&mut self) -> Result<(), ActorError> {
         let now = Instant::now();
-        while let Some(pose) = self.poses.next().map_err(ActorError::failed)? {
+        while let Some(pose) = self.poses.next()? {
             self.clock.stamp(pose.time_s, now);
             let time = self.clock.at(now).unwrap_or(pose.time_s);
             self.helm.pose(time, &pose);
         }
-        while let Some(plan) = self.plans.next().map_err(ActorError::failed)? {
+        while let Some(plan) = self.plans.next()? {
             self.clock.stamp(plan.issued_s, now);
             let time = self.clock.at(now).unwrap_or(plan.issued_s);
             self.helm.plan(time, &plan);
@@ -154,7 +154,7 @@ impl BoatActor {
         let Some(lockstep) = self.lockstep.as_mut() else {
             return Ok(());
         };
-        while let Some(plan) = self.plans.next().map_err(ActorError::failed)? {
+        while let Some(plan) = self.plans.next()? {
             let late = lockstep.plans.late();
             lockstep.plans.push(plan);
             if lockstep.plans.late() > late {
@@ -166,7 +166,7 @@ impl BoatActor {
                 tracing::warn!(target: "flotilla::boat", boat = self.id, error = %e, "greeting not sent");
             }
         }
-        while let Some(pose) = self.poses.next().map_err(ActorError::failed)? {
+        while let Some(pose) = self.poses.next()? {
             let Some(lockstep) = self.lockstep.as_mut() else {
                 break;
             };

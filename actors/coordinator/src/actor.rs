@@ -122,7 +122,8 @@ impl Coordinator {
         let blueprint = Blueprint::parse(&text).map_err(|e| {
             ActorError::failed(format!("blueprint {}: {e}", args.blueprint.display()))
         })?;
-        let seed = choose_seed(&blueprint, args.seed_site).map_err(ActorError::failed)?;
+        let seed = choose_seed(&blueprint, args.seed_site)
+            .map_err(|e| ActorError::caused("cannot choose the seed site", e))?;
         let genesis = Genesis {
             blueprint: text,
             seed,
@@ -134,8 +135,8 @@ impl Coordinator {
             },
             homes: args.homes.clone(),
         };
-        let assembly =
-            Assembly::open(&args.journal, genesis, config).map_err(ActorError::failed)?;
+        let assembly = Assembly::open(&args.journal, genesis, config)
+            .map_err(|e| ActorError::caused("cannot open the journal", e))?;
         let progress = assembly.progress();
         tracing::info!(
             target: "flotilla::coordinator",
@@ -250,7 +251,7 @@ impl Actor for Coordinator {
             self.diagnose();
             return Ok(Flow::Continue);
         }
-        while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
+        while let Some(batch) = self.poses.next()? {
             // The pool sends a round again when an answer went missing: the batch was acted on.
             if self.planned.is_some() && batch.time_s <= self.batch_s {
                 self.acted_on(batch.time_s);
@@ -268,7 +269,7 @@ impl Actor for Coordinator {
             let plans = self
                 .assembly
                 .update(batch.time_s, poses)
-                .map_err(ActorError::failed)?;
+                .map_err(|e| ActorError::caused("cannot act on the poses", e))?;
             if !plans.is_empty() {
                 self.send_recycles();
             }

@@ -39,7 +39,7 @@ impl CrashAfter {
 
 impl Actor for CrashAfter {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        while self.ticks.try_recv().map_err(ActorError::failed)?.is_some() {
+        while self.ticks.try_recv()?.is_some() {
             self.remaining = self.remaining.saturating_sub(1);
             if self.remaining == 0 {
                 tracing::error!(target: "flotilla::faults", "crashing on purpose");

@@ -46,7 +46,7 @@ impl Listener {
 
 impl Actor for Listener {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        while let Some(tick) = self.ticks.try_recv().map_err(ActorError::failed)? {
+        while let Some(tick) = self.ticks.try_recv()? {
             self.received += 1;
             if tick.publisher_pid != self.last_pid {
                 tracing::info!(target: "flotilla::listener", pid = tick.publisher_pid, seq = tick.seq, "new publisher");
@@ -57,7 +57,7 @@ impl Actor for Listener {
             }
         }
         if let Some(reports) = &self.reports {
-            while let Some(report) = reports.next().map_err(ActorError::failed)? {
+            while let Some(report) = reports.next()? {
                 tracing::info!(
                     target: "flotilla::listener",
                     host = %report.host, seq = report.seq, pid = report.publisher_pid, "report"

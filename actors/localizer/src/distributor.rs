@@ -127,10 +127,10 @@ impl DistributorActor {
 
 impl Actor for DistributorActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        while let Some(plan) = self.plans.next().map_err(ActorError::failed)? {
+        while let Some(plan) = self.plans.next()? {
             self.distribute_plan(&plan);
         }
-        while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
+        while let Some(batch) = self.poses.next()? {
             self.distribute_poses(&batch);
         }
         Ok(Flow::Continue)

@@ -68,7 +68,8 @@ impl LocalizerActor {
         } else {
             LocalizerConfig::default()
         };
-        let localizer = Localizer::new(rig_calibration(), config).map_err(ActorError::failed)?;
+        let localizer = Localizer::new(rig_calibration(), config)
+            .map_err(|e| ActorError::caused("cannot make the localizer", e))?;
         let mut cameras = Vec::new();
         let rig: Vec<u32> = paper_rig(false).iter().map(|p| p.id).collect();
         for &camera in &rig {
@@ -122,7 +123,7 @@ impl LocalizerActor {
     /// Paced running: every camera's frames as they come, a batch at the rate.
     fn free_running(&mut self) -> Result<(), ActorError> {
         for k in 0..self.cameras.len() {
-            while let Some(frame) = self.cameras[k].next().map_err(ActorError::failed)? {
+            while let Some(frame) = self.cameras[k].next()? {
                 self.ingest(&frame);
             }
         }
@@ -140,7 +141,7 @@ impl LocalizerActor {
 
     fn lockstep(&mut self) -> Result<(), ActorError> {
         for k in 0..self.cameras.len() {
-            while let Some(frame) = self.cameras[k].next().map_err(ActorError::failed)? {
+            while let Some(frame) = self.cameras[k].next()? {
                 let Some(rounds) = self.lockstep.as_mut() else {
                     return Ok(());
                 };

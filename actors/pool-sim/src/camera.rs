@@ -171,7 +171,7 @@ impl CameraActor {
 
 impl Actor for CameraActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        while let Some(truth) = self.truth.next().map_err(ActorError::failed)? {
+        while let Some(truth) = self.truth.next()? {
             let Some(frame) = self.observe(&truth) else {
                 continue;
             };

@@ -162,7 +162,8 @@ impl PoolActor {
     /// Builds the world of `args` and opens the pool's topics; fails on a bad speed, truth period
     /// or start pose.
     pub fn build(setup: &mut Setup<'_>, args: &PoolArgs) -> Result<Self, ActorError> {
-        let pacer = Pacer::new(args.speed, MAX_TICK_S).map_err(ActorError::failed)?;
+        let pacer = Pacer::new(args.speed, MAX_TICK_S)
+            .map_err(|e| ActorError::caused("cannot pace the pool", e))?;
         if !(args.truth_period_s.is_finite() && args.truth_period_s > 0.0) {
             return Err(ActorError::failed(format!(
                 "--truth-period-s {} must be positive",
@@ -304,7 +305,7 @@ impl PoolActor {
     fn take_actuations(&mut self) -> Result<(), ActorError> {
         let now = self.world.time_s();
         for (boat, input) in self.inputs.iter_mut().enumerate() {
-            while let Some(actuation) = input.actuation.next().map_err(ActorError::failed)? {
+            while let Some(actuation) = input.actuation.next()? {
                 if actuation.boat as usize != boat {
                     tracing::warn!(target: "flotilla::pool", boat, from = actuation.boat, "actuation on another boat's topic dropped");
                 } else if let Some(lockstep) = self.lockstep.as_mut() {
@@ -328,7 +329,7 @@ impl PoolActor {
 
     /// Takes out of the structure what the operator's hand asks for.
     fn take_pull_outs(&mut self) -> Result<(), ActorError> {
-        while let Some(request) = self.pull_outs.next().map_err(ActorError::failed)? {
+        while let Some(request) = self.pull_outs.next()? {
             let (at, to) = (request.at, request.to);
             match self.world.pull_out(at.x, at.y, RECYCLE_REACH_M, to) {
                 Ok(body) => {
@@ -345,7 +346,7 @@ impl PoolActor {
     /// Performs the recycle requests whose boat is still where the request saw it: as they
     /// come, or in lock step [`RECYCLE_DELAY_S`] after they were issued, in the order issued.
     fn take_recycles(&mut self) -> Result<(), ActorError> {
-        while let Some(request) = self.recycles.next().map_err(ActorError::failed)? {
+        while let Some(request) = self.recycles.next()? {
             self.pending_recycles.push(request);
         }
         let now = self.world.time_s();
@@ -486,11 +487,11 @@ impl PoolActor {
             return Ok(());
         };
         if let Some(planner) = &lockstep.planner {
-            while let Some(planned) = planner.next().map_err(ActorError::failed)? {
+            while let Some(planned) = planner.next()? {
                 lockstep.protocol.planned(planned.time_s);
             }
         }
-        while let Some(batch) = lockstep.poses.next().map_err(ActorError::failed)? {
+        while let Some(batch) = lockstep.poses.next()? {
             lockstep
                 .protocol
                 .batch(batch.time_s, batch.poses.iter().map(|p| p.boat));
@@ -551,7 +552,7 @@ impl Actor for PoolActor {
         self.take_recycles()?;
         self.take_pull_outs()?;
         if let Some(ports) = self.out_of_plane.as_mut() {
-            while let Some(order) = ports.orders.next().map_err(ActorError::failed)? {
+            while let Some(order) = ports.orders.next()? {
                 ports.model.order(order);
             }
         }

@@ -185,10 +185,10 @@ impl Actor for StiffnessActor {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
         // Commands first: a restarted actor's first one is the latest map (the topic's history),
         // which then replaces `--initial`.
-        while let Some(command) = self.commands.next().map_err(ActorError::failed)? {
+        while let Some(command) = self.commands.next()? {
             self.command(&command);
         }
-        while let Some(frame) = self.frames.next().map_err(ActorError::failed)? {
+        while let Some(frame) = self.frames.next()? {
             let first = self.pool.is_none();
             self.pool = Some((frame.time_s, frame.joints));
             if first {

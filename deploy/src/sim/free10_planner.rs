@@ -151,7 +151,7 @@ impl Planner {
 
 impl Actor for Planner {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
+        while let Some(batch) = self.poses.next()? {
             self.on_batch(&batch)?;
         }
         Ok(Flow::Continue)

@@ -166,7 +166,7 @@ impl StationPlanner {
 
 impl Actor for StationPlanner {
     fn on_wake(&mut self, _ctx: &mut Context<'_>, _wake: Wake) -> Result<Flow, ActorError> {
-        while let Some(batch) = self.poses.next().map_err(ActorError::failed)? {
+        while let Some(batch) = self.poses.next()? {
             self.on_batch(batch.time_s);
         }
         Ok(Flow::Continue)

@@ -4,8 +4,8 @@ use std::fmt::Debug;
 use std::time::Duration;
 
 use flotilla_transports::{
-    EncodedPublisher, EncodedSubscriber, EncodedTopic, LocalNode, OpenTopicError, Publisher,
-    Subscriber, Topic, Wakeup, ZeroCopySend,
+    EncodedPublisher, EncodedReceiveError, EncodedSubscriber, EncodedTopic, LocalNode,
+    OpenTopicError, Publisher, ReceiveError, Subscriber, Topic, Wakeup, ZeroCopySend,
 };
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -20,9 +20,24 @@ pub enum ActorError {
     /// A topic could not be opened.
     #[error(transparent)]
     Topic(#[from] OpenTopicError),
+    /// A subscribed topic could not be read.
+    #[error(transparent)]
+    Receive(#[from] ReceiveError),
+    /// A subscribed encoded topic could not be read.
+    #[error(transparent)]
+    ReceiveEncoded(#[from] EncodedReceiveError),
     /// The actor itself failed, for the reason given.
     #[error("{0}")]
     Failed(String),
+    /// An operation of the actor failed; `source` says why.
+    #[error("{context}")]
+    Caused {
+        /// What the actor was doing.
+        context: String,
+        /// The error it met.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync + 'static>,
+    },
 }
 
 impl ActorError {
@@ -30,6 +45,29 @@ impl ActorError {
     pub fn failed(reason: impl std::fmt::Display) -> Self {
         ActorError::Failed(reason.to_string())
     }
+
+    /// An [`ActorError::Caused`]: `context` says what failed, `source` keeps the error's chain.
+    pub fn caused(
+        context: impl std::fmt::Display,
+        source: impl Into<Box<dyn std::error::Error + Send + Sync + 'static>>,
+    ) -> Self {
+        ActorError::Caused {
+            context: context.to_string(),
+            source: source.into(),
+        }
+    }
+}
+
+/// `error` and every source under it, as one line: `what failed: why: why that`.
+pub fn error_chain(error: &(dyn std::error::Error + 'static)) -> String {
+    let mut line = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        line.push_str(": ");
+        line.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    line
 }
 
 /// Identifies a periodic timer made with [`Setup::every`].
@@ -155,5 +193,23 @@ impl<'a> Setup<'a> {
     pub fn every(&mut self, period: Duration) -> TimerId {
         self.timers.push(period);
         TimerId(self.timers.len() - 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::RunError;
+
+    #[test]
+    fn a_caused_error_keeps_its_source_and_the_chain_reads_as_one_line() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "journal.redb is gone");
+        let failed = RunError::Build(ActorError::caused("cannot open the journal", io));
+        let source = std::error::Error::source(&failed).expect("the actor's error");
+        assert!(source.source().is_some(), "the io error is kept, not flattened");
+        assert_eq!(
+            error_chain(&failed),
+            "actor failed to start: cannot open the journal: journal.redb is gone"
+        );
     }
 }

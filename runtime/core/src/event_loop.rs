@@ -30,11 +30,11 @@ pub enum RunError {
     #[error(transparent)]
     Deployment(#[from] flotilla_transports::deployment::DeploymentError),
     /// The actor's `build` failed.
-    #[error("actor failed to start: {0}")]
-    Build(ActorError),
+    #[error("actor failed to start")]
+    Build(#[source] ActorError),
     /// The actor failed while handling a wake-up.
-    #[error("actor failed: {0}")]
-    Actor(ActorError),
+    #[error("actor failed")]
+    Actor(#[source] ActorError),
     /// The iceoryx2 WaitSet the loop blocks in failed.
     #[error("event loop failed: {0}")]
     WaitSet(String),
@@ -171,7 +171,8 @@ pub fn run<A: Actor>(
             }
         }
         if let Some(e) = failure.take() {
-            tracing::error!(target: "flotilla::runtime", error = %e, "actor failed");
+            let error = crate::actor::error_chain(&e);
+            tracing::error!(target: "flotilla::runtime", %error, "actor failed");
             if let Some(forwarder) = telemetry.as_mut() {
                 forwarder.flush();
             }

@@ -20,6 +20,6 @@ pub mod telemetry;
 pub mod topic_stats;
 pub mod tree_telemetry;
 
-pub use actor::{Actor, ActorError, Context, Flow, Setup, TimerId, Wake};
+pub use actor::{error_chain, Actor, ActorError, Context, Flow, Setup, TimerId, Wake};
 pub use environment::ActorEnvironment;
 pub use event_loop::{run, RunError, Stopped};
