@@ -26,6 +26,9 @@ pub struct Fleet {
     /// Prefix of this run's hosts; central is `<run>c`, boat N `<run>bN`.
     pub run: String,
     pub port: u16,
+    /// Where central's router listens and the others dial: loopback unless every host has a
+    /// network namespace of its own (`--network netns`).
+    pub central_addr: Option<std::net::Ipv4Addr>,
     pub speed: f64,
     pub seed: u64,
     pub calibration_error: bool,
@@ -78,7 +81,12 @@ impl Fleet {
 
     fn endpoint(&self) -> String {
         let scheme = if self.secure { "tls" } else { "tcp" };
-        format!("{scheme}/127.0.0.1:{}", self.port)
+        format!("{scheme}/{}:{}", self.central_ip(), self.port)
+    }
+
+    /// The central router's address.
+    pub fn central_ip(&self) -> std::net::Ipv4Addr {
+        self.central_addr.unwrap_or(std::net::Ipv4Addr::LOCALHOST)
     }
 
     pub fn central_manifest(&self) -> String {
@@ -208,7 +216,7 @@ impl Fleet {
     }
 
     /// The boats on boat host `host`.
-    fn boats_of(&self, host: usize) -> std::ops::Range<usize> {
+    pub fn boats_of(&self, host: usize) -> std::ops::Range<usize> {
         let k = self.boats_per_host.max(1);
         host * k..((host + 1) * k).min(self.starts.len())
     }
@@ -292,6 +300,7 @@ mod tests {
         Fleet {
             run: "simtest".into(),
             port: 7999,
+            central_addr: None,
             speed: 2.5,
             seed: 4,
             calibration_error: true,

@@ -12,12 +12,15 @@
 
 pub mod assembly;
 mod chaos;
+mod faults;
 pub mod free10;
 pub mod free10_planner;
 mod hosts;
 pub mod layout;
 mod metrics;
 mod monitor;
+mod network;
+mod pose_age;
 mod pull;
 mod record;
 mod scenario;
@@ -131,6 +134,19 @@ pub struct Args {
     /// Record the central host's topics into this MCAP file (a supervised `recorder` actor).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Where the hosts' traffic goes: `loopback` (the default), or `netns`: every host in its own
+    /// network namespace behind the userspace WiFi emulator (needs root).
+    #[arg(long, value_enum, default_value = "loopback")]
+    network: network::NetworkMode,
+    /// With `--network netns`: what each boat host's link does to packets (`ideal`, `lan`,
+    /// `wifi`: 5 ms +/- 2 ms and 5 % loss, `bad`: 20 % bursty loss and 200 ms stalls). Default lan.
+    #[arg(long, value_parser = network::parse_profile)]
+    link: Option<String>,
+    /// A network fault on a schedule of pool seconds: `partition=HOST@START+DURATION`,
+    /// `oneway=HOST@START+DURATION` (HOST's outgoing packets dropped) or `kill-router@T`; HOST is
+    /// `central` or `boat:N`. Partitions need `--network netns`. Repeat per fault.
+    #[arg(long = "fault")]
+    faults: Vec<faults::FaultSpec>,
     /// Print the summary as one JSON object on the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -163,6 +179,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "--stall-after {} must be positive",
         args.stall_after
     );
+    let link = link_profile(&args)?;
     let out = args.out.clone().unwrap_or_else(default_out);
     std::fs::create_dir_all(out.join("manifests"))
         .with_context(|| format!("cannot create {}", out.display()))?;
@@ -179,9 +196,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             args.sim_seconds,
         )?),
     };
+    check_faults(&args, scenario.start_poses().len())?;
     let mut fleet = Fleet {
         run: format!("sim{}", std::process::id()),
-        port: free_port()?,
+        // In namespaces of its own the router's port is free by construction.
+        port: if link.is_some() {
+            ROUTER_PORT
+        } else {
+            free_port()?
+        },
+        central_addr: link.as_ref().map(|_| flotilla_netem::address(0)),
         speed: args.speed,
         seed: args.seed,
         calibration_error: args.calibration_error,
@@ -216,18 +240,52 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         )?);
     }
 
+    // Before anything starts, so that every way out of this function (an error, Ctrl-C, the end)
+    // drops it after the hosts and removes its namespaces.
+    let net = match &link {
+        Some(profile) => {
+            let names: Vec<String> = manifests.iter().map(|m| m.host.clone()).collect();
+            Some(network::SimNetwork::create(
+                &names,
+                profile,
+                fleet.boats_per_host,
+                args.seed,
+            )?)
+        }
+        None => None,
+    };
+    let mut faults = faults::Faults::new(&args.faults);
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, stop.clone()).context("cannot handle signals")?;
     }
     let central = Deployment::new(&fleet.central_host())?;
     let mut monitor = Monitor::open(&central)?;
+    let boat_hosts: Vec<(String, Vec<u32>)> = (0..fleet.boat_hosts())
+        .map(|h| {
+            (
+                fleet.boat_host(h),
+                fleet.boats_of(h).map(|b| b as u32).collect(),
+            )
+        })
+        .collect();
+    let mut pose_ages = pose_age::PoseAges::open(&boat_hosts)?;
     let program = std::env::current_exe().context("cannot find the flotilla executable")?;
     let started = Instant::now();
     let mut hosts = Vec::with_capacity(manifests.len());
     let mut outcome = Ok(());
-    for manifest in &manifests {
-        match start_host(manifest, &program, &out) {
+    for (index, manifest) in manifests.iter().enumerate() {
+        let namespace = net.as_ref().and_then(|n| n.namespace(index));
+        // A tree started from a thread inside a namespace runs there, and so do the children its
+        // supervisor thread spawns: threads and processes inherit their creator's namespace.
+        let started = match namespace {
+            Some(namespace) => namespace
+                .run(|| start_host(manifest, &program, &out))
+                .map_err(anyhow::Error::from)
+                .and_then(|started| started),
+            None => start_host(manifest, &program, &out),
+        };
+        match started {
             Ok(host) => hosts.push(host),
             Err(e) => {
                 outcome = Err(e);
@@ -266,9 +324,16 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     while outcome.is_ok() && !stop.load(Ordering::Relaxed) && started.elapsed() < timeout {
         std::thread::sleep(POLL);
         monitor.poll(&|o| scenario.complete_in_truth(o));
-        for host in &hosts {
+        pose_ages.poll(monitor.observed.time_s);
+        for (index, host) in hosts.iter().enumerate() {
             for event in host.events.try_iter() {
                 if let SupervisorEvent::Restarted { name, .. } = event {
+                    if index == 0 && name == "gateway" {
+                        faults.router_restarted(
+                            monitor.observed.time_s,
+                            started.elapsed().as_secs_f64(),
+                        );
+                    }
                     restarts += 1;
                     *restarted.entry(name).or_insert(0u64) += 1;
                 }
@@ -287,6 +352,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         if let Some(chaos) = chaos.as_mut() {
             let trees: Vec<&SupervisorHandle> = hosts.iter().map(|h| &h.tree).collect();
             chaos.tick(&trees);
+        }
+        for action in faults.due(monitor.observed.time_s, started.elapsed().as_secs_f64()) {
+            match (action, hosts.first(), &net) {
+                (faults::Action::KillRouter, Some(central), _) => {
+                    if let Err(error) = central.tree.kill("gateway") {
+                        tracing::warn!(%error, "kill-router: the central gateway was not killed");
+                    }
+                }
+                (faults::Action::Cut { .. }, _, Some(net)) => net.apply(action),
+                _ => {}
+            }
         }
         if last_progress.elapsed() >= PROGRESS_EVERY {
             last_progress = Instant::now();
@@ -321,6 +397,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     let wall_seconds = started.elapsed().as_secs_f64();
     drop(dashboard);
+    // Heal what is still cut, so the trees shut down over a working network.
+    if let Some(net) = &net {
+        for host in faults.open_cuts() {
+            for both_ways in [true, false] {
+                net.apply(faults::Action::Cut {
+                    host,
+                    both_ways,
+                    cut: false,
+                });
+            }
+        }
+    }
     eprintln!();
     // `restarts` counts failures during the run: whatever the shutdown does is not one.
     for host in hosts.iter().rev() {
@@ -343,6 +431,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     summary["stalled"] = json!(stalled);
     summary["restarts_by_actor"] = json!(restarted);
     summary["pulled_out"] = json!(pulls.performed());
+    summary["network"] = json!(args.network.name());
+    summary["link"] = json!(link);
+    summary["faults"] = faults.summary();
+    summary["pose_age_p50_s"] = json!(pose_ages.quantile(0.5));
+    summary["pose_age_p99_s"] = json!(pose_ages.quantile(0.99));
+    summary["pose_ages"] = json!(pose_ages.count());
+    if let Some(net) = &net {
+        summary["link_stats"] = net.summary();
+    }
     if stalled {
         summary["stalled_since_s"] = json!(stall.since_s());
         summary["diagnosis"] = json!(diagnosis);
@@ -372,6 +469,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .try_for_each(|(name, text)| std::fs::write(out.join(name), text))
     });
     drop(monitor);
+    drop(pose_ages);
     for host in &hosts {
         remove_files(&host.name);
     }
@@ -401,6 +499,44 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::FAILURE
     })
+}
+
+/// The router's port when central has a namespace of its own.
+const ROUTER_PORT: u16 = 7447;
+
+/// The link profile of a `--network netns` run (`lan` unless `--link` names one); `None` on
+/// loopback, where `--link` is refused.
+fn link_profile(args: &Args) -> anyhow::Result<Option<String>> {
+    match (args.network, &args.link) {
+        (network::NetworkMode::Loopback, Some(link)) => anyhow::bail!(
+            "--link {link} emulates a link between network namespaces: it needs --network netns"
+        ),
+        (network::NetworkMode::Loopback, None) => Ok(None),
+        (network::NetworkMode::Netns, link) => {
+            Ok(Some(link.clone().unwrap_or_else(|| "lan".to_owned())))
+        }
+    }
+}
+
+/// Faults that cut a link need the emulated network, and must name boats the run has.
+fn check_faults(args: &Args, boats: usize) -> anyhow::Result<()> {
+    for fault in &args.faults {
+        let Some(host) = fault.cut_host() else {
+            continue;
+        };
+        anyhow::ensure!(
+            args.network == network::NetworkMode::Netns,
+            "--fault {host}: partitions cut an emulated link, they need --network netns"
+        );
+        if let faults::HostRef::Boat(boat) = host {
+            anyhow::ensure!(
+                boat < boats,
+                "--fault names boat {boat}, but the run has boats 0 to {}",
+                boats.saturating_sub(1)
+            );
+        }
+    }
+    Ok(())
 }
 
 fn default_out() -> PathBuf {

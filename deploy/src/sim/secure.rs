@@ -35,7 +35,12 @@ pub fn issue_certificates(out: &Path, fleet: &Fleet) -> anyhow::Result<()> {
             .with_context(|| format!("cannot remove the old {}", dir.display()))?;
     }
     certs::init(&dir, DAYS)?;
-    certs::issue(&dir, &fleet.central_host(), &["127.0.0.1".to_owned()], DAYS)?;
+    certs::issue(
+        &dir,
+        &fleet.central_host(),
+        &[fleet.central_ip().to_string()],
+        DAYS,
+    )?;
     for host in 0..fleet.boat_hosts() {
         certs::issue(&dir, &fleet.boat_host(host), &[], DAYS)?;
     }

@@ -7,7 +7,7 @@ use std::process;
 use std::sync::atomic::{AtomicU32, Ordering};
 
 use super::link_emulator::{LinkProfile, Relay};
-use super::netns::{ip, NetNs, NetNsError};
+use flotilla_netem::{ip, NetNs, NetNsError};
 
 /// The server's address inside its namespace.
 pub(crate) const SERVER_ADDR: Ipv4Addr = Ipv4Addr::new(10, 77, 1, 2);

@@ -16,9 +16,9 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-use super::rng::SplitMix64;
 use crate::local_clock::monotonic_ns;
 use crate::socket::{wait_readable_any, TimestampedSocket};
+use flotilla_netem::SplitMix64;
 
 /// One direction of a link: each datagram is delayed by `delay_ns ± jitter_ns` (uniform) and lost
 /// with probability `loss`.

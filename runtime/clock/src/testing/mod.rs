@@ -3,12 +3,9 @@
 
 mod hosts;
 mod link_emulator;
-mod netns;
 mod rig;
-mod rng;
 
+pub use flotilla_netem::{is_root, NetNs, NetNsError, SplitMix64};
 pub use hosts::{EmulatedHosts, CLIENT_FACING_RELAY};
 pub use link_emulator::{Direction, LinkProfile, Relay, RelayStats};
-pub use netns::{is_root, NetNs, NetNsError};
 pub use rig::{ClockRig, Reading, RigError};
-pub use rng::SplitMix64;

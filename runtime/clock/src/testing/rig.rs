@@ -10,11 +10,11 @@ use std::thread::JoinHandle;
 
 use super::hosts::{EmulatedHosts, CLIENT_FACING_RELAY, SERVER_ADDR};
 use super::link_emulator::{LinkProfile, Relay};
-use super::netns::NetNsError;
 use crate::client::{run_client, ClientConfig, ClientStats};
 use crate::local_clock::{monotonic_ns, LocalClock};
 use crate::server::{run_server, ServerStats};
 use crate::shm::{ClockPublisher, FleetClock, NotSynced, ShmError};
+use flotilla_netem::NetNsError;
 
 const SERVER_PORT: u16 = 12123;
 const RELAY_PORT: u16 = 12124;

@@ -4,7 +4,7 @@
 
 use std::fs::File;
 use std::io;
-use std::os::fd::AsRawFd;
+use std::os::fd::AsFd;
 use std::process::Command;
 use std::thread::{self, JoinHandle};
 
@@ -45,12 +45,11 @@ pub enum NetNsError {
 
 /// True when this process may create namespaces and links.
 pub fn is_root() -> bool {
-    // SAFETY: geteuid has no preconditions and cannot fail.
-    unsafe { libc::geteuid() == 0 }
+    rustix::process::geteuid().is_root()
 }
 
 /// Runs `ip ARGS...`, turning a non-zero exit into an error carrying its stderr.
-pub(crate) fn ip(args: &[&str]) -> Result<(), NetNsError> {
+pub fn ip(args: &[&str]) -> Result<(), NetNsError> {
     let command = format!("ip {}", args.join(" "));
     let output = Command::new("ip")
         .args(args)
@@ -129,9 +128,37 @@ impl NetNs {
             .spawn(move || enter(&path, &name).map(|()| work()))
     }
 
-    fn path(&self) -> String {
+    /// The namespace's file, which `setns(2)` takes.
+    pub fn path(&self) -> String {
         format!("/run/netns/{}", self.name)
     }
+}
+
+/// Deletes the namespaces named `<stem><pid>...` whose creating process `pid` is gone: what a run
+/// that was SIGKILLed (and so never ran its cleanup) left behind. Returns the names deleted.
+pub fn sweep_stale(stem: &str) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir("/run/netns") else {
+        return Vec::new();
+    };
+    let mut deleted = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix(stem) else {
+            continue;
+        };
+        let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+        let Ok(pid) = digits.parse::<u32>() else {
+            continue;
+        };
+        if pid == std::process::id() || std::path::Path::new(&format!("/proc/{pid}")).exists() {
+            continue;
+        }
+        match ip(&["netns", "del", &name]) {
+            Ok(()) => deleted.push(name),
+            Err(error) => tracing::warn!(%error, "could not delete stale network namespace {name}"),
+        }
+    }
+    deleted
 }
 
 impl Drop for NetNs {
@@ -148,9 +175,9 @@ fn enter(path: &str, name: &str) -> Result<(), NetNsError> {
         source,
     };
     let namespace = File::open(path).map_err(enter_error)?;
-    // SAFETY: a valid namespace fd; CLONE_NEWNET only moves this thread's network namespace.
-    if unsafe { libc::setns(namespace.as_raw_fd(), libc::CLONE_NEWNET) } != 0 {
-        return Err(enter_error(io::Error::last_os_error()));
-    }
-    Ok(())
+    rustix::thread::move_into_link_name_space(
+        namespace.as_fd(),
+        Some(rustix::thread::LinkNameSpaceType::Network),
+    )
+    .map_err(|errno| enter_error(errno.into()))
 }
