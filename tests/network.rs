@@ -186,10 +186,11 @@ fn the_island_of_six_assembles_over_emulated_wifi() {
 }
 
 /// In lock step every round waits for TCP to recover what the link lost (a lone lost segment
-/// costs Linux about 200 ms), so the island takes some 130 s of pool time at about x0.3 here:
+/// costs Linux 200 ms by default, 20 ms as the hosts are tuned), so the island takes some 135 s
+/// of pool time at about x0.5 here, 4.5 minutes of wall time:
 /// `cargo test -p flotilla --test network -- --ignored`.
 #[test]
-#[ignore = "lock step over wifi takes about 8 minutes in debug: run with -- --ignored"]
+#[ignore = "lock step over wifi takes about 4.5 minutes in debug: run with -- --ignored"]
 fn the_island_of_six_assembles_over_emulated_wifi_in_lock_step() {
     require_root();
     let summary = island_over("wifi", &["--lockstep", "--speed", "8"], 900);
@@ -197,10 +198,10 @@ fn the_island_of_six_assembles_over_emulated_wifi_in_lock_step() {
 }
 
 #[test]
-#[ignore = "the bad profile in free running takes several minutes in debug: run with -- --ignored"]
+#[ignore = "about 90 s more than the module's budget of tests: run with -- --ignored"]
 fn the_island_of_six_assembles_over_a_bad_link() {
     require_root();
-    island_over("bad", &["--speed", "2"], 600);
+    island_over("bad", &["--speed", "4"], 400);
 }
 
 #[test]
@@ -277,6 +278,51 @@ fn a_boat_partitioned_mid_assembly_stops_its_jets_rejoins_and_the_island_complet
     assert!(off[0] - began < 4.0, "{off:?} after {began}");
     let cut = &summary["link_stats"][6]["down"]["cut"];
     assert!(cut.as_u64().unwrap_or(0) > 0, "{summary}");
+    assert_cleaned_up(pid);
+}
+
+#[test]
+fn a_one_way_partition_and_a_killed_router_are_survived() {
+    require_root();
+    let sim = Sim::start(
+        &[
+            "--network",
+            "netns",
+            "--link",
+            "lan",
+            "--fault",
+            "oneway=boat:2@40+10",
+            "--fault",
+            "kill-router@70",
+            "--speed",
+            "4",
+            "--timeout",
+            "240",
+        ],
+        &out("net-oneway-"),
+    );
+    let pid = sim.pid();
+    let (code, summary, stderr) = sim.finish(Duration::from_secs(300));
+    assert_eq!(code, Some(0), "{summary}\n{}", tail(&stderr));
+    assert_assembled_with_each_site_filled_once(&summary, 6);
+    let (oneway, kill) = (&summary["faults"][0], &summary["faults"][1]);
+    assert_eq!(oneway["kind"], "oneway", "{summary}");
+    assert!(oneway["ended_s"].is_number(), "{oneway}");
+    // Only what boat 2's host sent was cut.
+    let boat2 = &summary["link_stats"][3];
+    assert!(boat2["up"]["cut"].as_u64().unwrap_or(0) > 0, "{boat2}");
+    assert_eq!(boat2["down"]["cut"], 0, "{boat2}");
+    assert_eq!(kill["kind"], "kill-router", "{summary}");
+    let (began, ended) = (
+        kill["began_wall_s"].as_f64().expect("the kill began"),
+        kill["ended_wall_s"].as_f64().expect("the router came back"),
+    );
+    assert!(
+        ended - began < 15.0,
+        "restarted within {} s: {kill}",
+        ended - began
+    );
+    assert_eq!(summary["restarts_by_actor"]["gateway"], 1, "{summary}");
     assert_cleaned_up(pid);
 }
 

@@ -436,7 +436,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     summary["faults"] = faults.summary();
     summary["pose_age_p50_s"] = json!(pose_ages.quantile(0.5));
     summary["pose_age_p99_s"] = json!(pose_ages.quantile(0.99));
-    summary["pose_ages"] = json!(pose_ages.count());
+    summary["pose_age_samples"] = json!(pose_ages.count());
     if let Some(net) = &net {
         summary["link_stats"] = net.summary();
     }

@@ -79,6 +79,11 @@ impl SimNetwork {
             .collect();
         let network = Network::create(STEM, &specs, seed)
             .context("cannot create the emulated network (is /dev/net/tun there?)")?;
+        for index in 0..network.len() {
+            if let (Some(namespace), Some(addr)) = (network.namespace(index), network.addr(index)) {
+                tune_tcp(namespace, addr)?;
+            }
+        }
         Ok(Self {
             network,
             hosts: hosts.to_vec(),
@@ -127,3 +132,28 @@ impl SimNetwork {
         )
     }
 }
+
+/// TCP tuned for a link of milliseconds, as a fleet's computers would be: a lost segment is sent
+/// again after 20 ms rather than Linux's default minimum of 200 ms (which a lone lost segment of a
+/// sparse stream always waits for), and every segment is acknowledged at once.
+fn tune_tcp(namespace: &NetNs, addr: std::net::Ipv4Addr) -> anyhow::Result<()> {
+    let addr = addr.to_string();
+    namespace
+        .ip(&[
+            "route",
+            "replace",
+            "10.77.0.0/24",
+            "dev",
+            flotilla_netem::INTERFACE,
+            "src",
+            &addr,
+            "rto_min",
+            RTO_MIN,
+            "quickack",
+            "1",
+        ])
+        .with_context(|| format!("cannot tune TCP in {}", namespace.name()))
+}
+
+/// The hosts' minimum retransmission timeout.
+const RTO_MIN: &str = "20ms";

@@ -1,8 +1,9 @@
-//! The age of the poses the boats get: the launcher reads each boat's own pose topic on the
-//! boat's host (shared memory, whatever network namespace the host's processes are in) and takes,
-//! for every pose, the pool time it was read at minus the camera time it comes from. That is
-//! the localizer, the distributor and the link together, plus up to one poll of the launcher
-//! (10 ms of wall time) late.
+//! The age of the poses the boats use: the launcher reads each boat's own pose topic on the
+//! boat's host (shared memory, whatever network namespace the host's processes are in) and, at
+//! every poll (every 10 ms of wall time), takes for each boat the pool time now minus the camera
+//! time of the newest pose it has: how stale the boat's view of itself is, sampled in time (a
+//! burst of old poses after a stall counts once, as the boat uses only the newest). That is the
+//! cameras' period, the localizer, the distributor and the link together, plus up to one poll.
 
 use anyhow::Context as _;
 use flotilla_messages::fleet::{boat_pose_topic, BoatPose};
@@ -16,6 +17,8 @@ const BUCKETS: usize = 2000;
 pub struct PoseAges {
     // The subscribers before their nodes: ports go before the node they belong to.
     subscribers: Vec<EncodedSubscriber<BoatPose>>,
+    /// The newest pose time of each subscriber's boat.
+    newest: Vec<Option<f64>>,
     _nodes: Vec<LocalNode>,
     histogram: Vec<u64>,
     count: u64,
@@ -36,6 +39,7 @@ impl PoseAges {
             nodes.push(node);
         }
         Ok(Self {
+            newest: vec![None; subscribers.len()],
             subscribers,
             _nodes: nodes,
             histogram: vec![0; BUCKETS],
@@ -43,11 +47,14 @@ impl PoseAges {
         })
     }
 
-    /// Takes the poses that arrived, aged against pool time `now_s`.
+    /// Takes the poses that arrived and samples every boat's age at pool time `now_s`.
     pub fn poll(&mut self, now_s: f64) {
-        for subscriber in &self.subscribers {
+        for (subscriber, newest) in self.subscribers.iter().zip(&mut self.newest) {
             while let Ok(Some(pose)) = subscriber.next() {
-                let age = (now_s - pose.time_s).max(0.0);
+                *newest = Some(newest.map_or(pose.time_s, |t: f64| t.max(pose.time_s)));
+            }
+            if let Some(time_s) = *newest {
+                let age = (now_s - time_s).max(0.0);
                 let bucket = ((age / BUCKET_S) as usize).min(BUCKETS - 1);
                 self.histogram[bucket] += 1;
                 self.count += 1;
@@ -71,7 +78,7 @@ impl PoseAges {
         Some(BUCKETS as f64 * BUCKET_S)
     }
 
-    /// Poses aged.
+    /// Samples taken.
     pub fn count(&self) -> u64 {
         self.count
     }

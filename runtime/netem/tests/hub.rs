@@ -29,6 +29,8 @@ fn network(profile: LinkProfile) -> Network {
             profile,
         },
     ];
+    // What a SIGKILLed run of these tests left behind.
+    flotilla_netem::sweep_stale("flnetemtest");
     Network::create("flnetemtest", &hosts, 11).expect("an emulated network")
 }
 
