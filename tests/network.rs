@@ -61,8 +61,7 @@ impl Sim {
         let started = Instant::now();
         while child.try_wait().expect("wait").is_none() {
             if started.elapsed() > limit {
-                let _ = child.kill();
-                let _ = child.wait();
+                stop(&mut child);
                 panic!(
                     "sim ran longer than {limit:?}; stderr:\n{}",
                     tail(&self.stderr())
@@ -82,11 +81,25 @@ impl Sim {
     }
 }
 
+/// SIGTERM, so the run removes its namespaces and shared memory, then SIGKILL after 30 s.
+fn stop(child: &mut Child) {
+    // SAFETY: kill with the pid of a child this test spawned and has not reaped.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let asked = Instant::now();
+    while asked.elapsed() < Duration::from_secs(30) {
+        if !matches!(child.try_wait(), Ok(None)) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
 impl Drop for Sim {
     fn drop(&mut self) {
         if let Some(mut child) = self.child.take() {
-            let _ = child.kill();
-            let _ = child.wait();
+            stop(&mut child);
         }
         let _ = std::fs::remove_dir_all(&self.out);
     }
