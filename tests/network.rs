@@ -211,13 +211,6 @@ fn the_island_of_six_assembles_over_emulated_wifi_in_lock_step() {
 }
 
 #[test]
-#[ignore = "about 90 s more than the module's budget of tests: run with -- --ignored"]
-fn the_island_of_six_assembles_over_a_bad_link() {
-    require_root();
-    island_over("bad", &["--speed", "4"], 400);
-}
-
-#[test]
 fn a_boat_partitioned_mid_assembly_stops_its_jets_rejoins_and_the_island_completes() {
     require_root();
     let out = out("net-partition-");

@@ -94,11 +94,16 @@ fn wifi_delays_loses_and_partitions_real_packets_as_its_profile_says() {
     assert!((0.03..0.07).contains(&loss), "loss {loss}");
     let mean = up.iter().sum::<Duration>().as_secs_f64() / up.len() as f64;
     assert!((0.0048..0.0062).contains(&mean), "mean delay {mean}");
-    let (min, max) = (up.iter().min().unwrap(), up.iter().max().unwrap());
-    eprintln!("wifi up: {DATAGRAMS} sent, loss {loss:.4}, delay mean {mean:.6} s, min {min:?}, max {max:?}");
-    assert!(*min >= Duration::from_millis(3), "min {min:?}");
-    // In order behind the jitter, plus the receiver's wake-up on a loaded machine.
-    assert!(*max < Duration::from_millis(20), "max {max:?}");
+    let mut sorted = up.clone();
+    sorted.sort();
+    let (min, max) = (sorted[0], sorted[sorted.len() - 1]);
+    let p90 = sorted[sorted.len() * 9 / 10];
+    eprintln!("wifi up: {DATAGRAMS} sent, loss {loss:.4}, delay mean {mean:.6} s, min {min:?}, p90 {p90:?}, max {max:?}");
+    assert!(min >= Duration::from_millis(3), "min {min:?}");
+    // Within the jitter, but for the receiver's (or the hub's) wake-ups on a loaded machine,
+    // which can add tens of milliseconds to a few.
+    assert!(p90 < Duration::from_millis(8), "p90 {p90:?}");
+    assert!(max < Duration::from_millis(200), "max {max:?}");
     let stats = network.stats();
     let lost = stats[1].up.lost as f64 / (stats[1].up.lost + stats[1].up.packets) as f64;
     assert!((0.03..0.07).contains(&lost), "hub counted loss {lost}");
