@@ -206,7 +206,10 @@ mod tests {
         let io = std::io::Error::new(std::io::ErrorKind::NotFound, "journal.redb is gone");
         let failed = RunError::Build(ActorError::caused("cannot open the journal", io));
         let source = std::error::Error::source(&failed).expect("the actor's error");
-        assert!(source.source().is_some(), "the io error is kept, not flattened");
+        assert!(
+            source.source().is_some(),
+            "the io error is kept, not flattened"
+        );
         assert_eq!(
             error_chain(&failed),
             "actor failed to start: cannot open the journal: journal.redb is gone"
