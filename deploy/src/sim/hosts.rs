@@ -2,11 +2,16 @@
 //! iceoryx2 prefix, linked through their gateways over zenoh on loopback. The same files run under
 //! `flotilla up` (central first).
 
-use std::fmt::Write as _;
+use std::path::PathBuf;
 
 use flotilla_model::paper_rig;
 use flotilla_model::{Pose2, Rect};
 use flotilla_physics::camera::Occlusion;
+use flotilla_runtime::manifest::{Direction, Strategy, SupervisorSettings};
+use flotilla_runtime::manifest_file::{
+    BridgeEntry, ChildEntry, LinkSection, ManifestFile, TlsFiles,
+};
+use flotilla_transports::remote::LinkRole;
 
 use super::scenario::ActorLine;
 
@@ -90,18 +95,10 @@ impl Fleet {
         self.central_addr.unwrap_or(std::net::Ipv4Addr::LOCALHOST)
     }
 
-    pub fn central_manifest(&self) -> String {
+    pub fn central_manifest(&self) -> ManifestFile {
         let host = self.central_host();
         let link = super::secure::central_link(self, &host);
-        let mut toml = header(
-            &host,
-            "router",
-            "listen",
-            &self.endpoint(),
-            &link,
-            self.max_restarts(),
-        );
-        child(&mut toml, "gateway", "gateway", &[]);
+        let mut file = self.manifest(host, LinkRole::Router, link);
         let mut pool = vec![
             "--speed".to_owned(),
             self.speed.to_string(),
@@ -146,7 +143,7 @@ impl Fleet {
         }
         pool.extend(self.pool_args.iter().cloned());
         let occlusions = self.camera_occlusions();
-        child(&mut toml, "pool", "pool", &pool);
+        file.child("pool", "pool", &pool);
         for camera in paper_rig(false) {
             let mut args = vec![
                 "--id".to_owned(),
@@ -172,16 +169,15 @@ impl Fleet {
                     o.end_s
                 ));
             }
-            child(&mut toml, &format!("camera-{}", camera.id), "camera", &args);
+            file.child(&format!("camera-{}", camera.id), "camera", &args);
         }
         let lockstep: &[String] = if self.lockstep {
             &["--lockstep".to_owned()]
         } else {
             &[]
         };
-        child(&mut toml, "localizer", "localizer", lockstep);
-        child(
-            &mut toml,
+        file.child("localizer", "localizer", lockstep);
+        file.child(
             "distributor",
             "distributor",
             &["--boats".to_owned(), self.starts.len().to_string()],
@@ -191,15 +187,50 @@ impl Fleet {
             if self.lockstep && line.kind == COORDINATOR {
                 args.push("--lockstep".to_owned());
             }
-            child(&mut toml, &line.name, &line.kind, &args);
+            file.child(&line.name, &line.kind, &args);
         }
         for boat in 0..self.starts.len() {
-            bridge(&mut toml, &format!("flotilla/boat/{boat}/pose"), "out");
-            bridge(&mut toml, &format!("flotilla/boat/{boat}/plan"), "out");
-            bridge(&mut toml, &format!("flotilla/boat/{boat}/tension"), "out");
-            bridge(&mut toml, &format!("flotilla/boat/{boat}/actuation"), "in");
+            file.bridge(format!("flotilla/boat/{boat}/pose"), Direction::Out);
+            file.bridge(format!("flotilla/boat/{boat}/plan"), Direction::Out);
+            file.bridge(format!("flotilla/boat/{boat}/tension"), Direction::Out);
+            file.bridge(format!("flotilla/boat/{boat}/actuation"), Direction::In);
         }
-        toml
+        file
+    }
+
+    /// A host's manifest with its link and root settings and its gateway, to add children to.
+    fn manifest(
+        &self,
+        host: String,
+        role: LinkRole,
+        secure: Option<(TlsFiles, Vec<PathBuf>)>,
+    ) -> ManifestFile {
+        let endpoints = vec![self.endpoint()];
+        let (listen, connect) = match role {
+            LinkRole::Router => (endpoints, Vec::new()),
+            LinkRole::Client | LinkRole::Peer => (Vec::new(), endpoints),
+        };
+        let (tls, fleet) = secure.unzip();
+        let mut file = ManifestFile {
+            prefix: host.clone(),
+            host,
+            link: Some(LinkSection {
+                role,
+                listen,
+                connect,
+                tls,
+                fleet,
+            }),
+            root: SupervisorSettings {
+                strategy: Strategy::OneForOne,
+                max_restarts: self.max_restarts(),
+                within_s: INTENSITY_WINDOW_S as f64,
+            },
+            children: Vec::new(),
+            bridges: Vec::new(),
+        };
+        file.child("gateway", "gateway", &[]);
+        file
     }
 
     /// Boat hosts: one per boat, or one per `boats_per_host` boats.
@@ -222,17 +253,9 @@ impl Fleet {
         host * k..((host + 1) * k).min(self.starts.len())
     }
 
-    pub fn boat_manifest(&self, host: usize) -> String {
+    pub fn boat_manifest(&self, host: usize) -> ManifestFile {
         let link = super::secure::boat_link(self, &self.boat_host(host));
-        let mut toml = header(
-            &self.boat_host(host),
-            "client",
-            "connect",
-            &self.endpoint(),
-            &link,
-            self.max_restarts(),
-        );
-        child(&mut toml, "gateway", "gateway", &[]);
+        let mut file = self.manifest(self.boat_host(host), LinkRole::Client, link);
         let boats = self.boats_of(host);
         let shared = boats.len() > 1;
         for boat in boats.clone() {
@@ -251,41 +274,37 @@ impl Fleet {
             } else {
                 "boat".to_owned()
             };
-            child(&mut toml, &name, "boat", &args);
+            file.child(&name, "boat", &args);
         }
         for boat in boats {
-            bridge(&mut toml, &format!("flotilla/boat/{boat}/pose"), "in");
-            bridge(&mut toml, &format!("flotilla/boat/{boat}/plan"), "in");
-            bridge(&mut toml, &format!("flotilla/boat/{boat}/tension"), "in");
-            bridge(&mut toml, &format!("flotilla/boat/{boat}/actuation"), "out");
+            file.bridge(format!("flotilla/boat/{boat}/pose"), Direction::In);
+            file.bridge(format!("flotilla/boat/{boat}/plan"), Direction::In);
+            file.bridge(format!("flotilla/boat/{boat}/tension"), Direction::In);
+            file.bridge(format!("flotilla/boat/{boat}/actuation"), Direction::Out);
         }
-        toml
+        file
     }
 }
 
-fn header(
-    host: &str,
-    role: &str,
-    endpoints: &str,
-    endpoint: &str,
-    link: &str,
-    max_restarts: u32,
-) -> String {
-    format!(
-        "host = {host:?}\nprefix = {host:?}\n\n[link]\nrole = {role:?}\n{endpoints} = [{endpoint:?}]\n{link}\n\
-         [root]\nstrategy = \"one_for_one\"\nmax_restarts = {max_restarts}\nwithin_s = {INTENSITY_WINDOW_S}\n"
-    )
+/// The children and bridges the sim's manifests are written with.
+trait Entries {
+    fn child(&mut self, name: &str, kind: &str, args: &[String]);
+    fn bridge(&mut self, topic: String, direction: Direction);
 }
 
-fn child(toml: &mut String, name: &str, kind: &str, args: &[String]) {
-    let _ = write!(toml, "\n[[child]]\nname = {name:?}\nactor = {kind:?}\nargs = {args:?}\nheartbeat_ms = {HEARTBEAT_MS}\n");
-}
+impl Entries for ManifestFile {
+    fn child(&mut self, name: &str, kind: &str, args: &[String]) {
+        self.children.push(ChildEntry {
+            name: name.to_owned(),
+            actor: kind.to_owned(),
+            args: args.to_vec(),
+            heartbeat_ms: HEARTBEAT_MS,
+        });
+    }
 
-fn bridge(toml: &mut String, topic: &str, direction: &str) {
-    let _ = write!(
-        toml,
-        "\n[[bridge]]\ntopic = {topic:?}\ndirection = {direction:?}\n"
-    );
+    fn bridge(&mut self, topic: String, direction: Direction) {
+        self.bridges.push(BridgeEntry { topic, direction });
+    }
 }
 
 #[cfg(test)]
@@ -342,8 +361,11 @@ mod tests {
     #[test]
     fn lock_step_the_time_limit_and_the_shadows_reach_the_actors_that_need_them() {
         let fleet = fleet();
-        let central =
-            Manifest::parse(Path::new("central.toml"), &fleet.central_manifest()).unwrap();
+        let central = Manifest::parse(
+            Path::new("central.toml"),
+            &fleet.central_manifest().to_toml().unwrap(),
+        )
+        .unwrap();
         let pool = args_of(&central, "pool");
         assert!(
             pool.windows(2).any(|w| w == ["--until-s", "12.5"]),
@@ -359,7 +381,11 @@ mod tests {
             );
         }
         assert_eq!(args_of(&central, "localizer"), ["--lockstep"]);
-        let boat = Manifest::parse(Path::new("boat.toml"), &fleet.boat_manifest(0)).unwrap();
+        let boat = Manifest::parse(
+            Path::new("boat.toml"),
+            &fleet.boat_manifest(0).to_toml().unwrap(),
+        )
+        .unwrap();
         assert!(args_of(&boat, "boat").iter().any(|a| a == "--lockstep"));
     }
 
@@ -377,8 +403,11 @@ mod tests {
 
     #[test]
     fn the_central_manifest_runs_the_pool_cameras_localizer_distributor_and_bridges_every_boat() {
-        let manifest =
-            Manifest::parse(Path::new("central.toml"), &fleet().central_manifest()).unwrap();
+        let manifest = Manifest::parse(
+            Path::new("central.toml"),
+            &fleet().central_manifest().to_toml().unwrap(),
+        )
+        .unwrap();
         assert_eq!(manifest.host, "simtestc");
         let names: Vec<&str> = manifest.children.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(
@@ -428,7 +457,11 @@ mod tests {
 
     #[test]
     fn a_boat_manifest_dials_central_and_bridges_only_its_own_topics() {
-        let manifest = Manifest::parse(Path::new("boat.toml"), &fleet().boat_manifest(1)).unwrap();
+        let manifest = Manifest::parse(
+            Path::new("boat.toml"),
+            &fleet().boat_manifest(1).to_toml().unwrap(),
+        )
+        .unwrap();
         assert_eq!(manifest.prefix, "simtestb1");
         assert!(manifest
             .bridges
@@ -447,13 +480,20 @@ mod tests {
 
     #[test]
     fn chaos_raises_every_tree_restart_intensity_by_the_kills_it_injects_a_minute() {
-        let calm = Manifest::parse(Path::new("central.toml"), &fleet().central_manifest()).unwrap();
+        let calm = Manifest::parse(
+            Path::new("central.toml"),
+            &fleet().central_manifest().to_toml().unwrap(),
+        )
+        .unwrap();
         let chaotic = Fleet {
             chaos_every: Some(std::time::Duration::from_secs(2)),
             ..fleet()
         };
-        let chaotic =
-            Manifest::parse(Path::new("central.toml"), &chaotic.central_manifest()).unwrap();
+        let chaotic = Manifest::parse(
+            Path::new("central.toml"),
+            &chaotic.central_manifest().to_toml().unwrap(),
+        )
+        .unwrap();
         assert_eq!(calm.root.max_restarts + 30, chaotic.root.max_restarts);
     }
 
@@ -465,11 +505,19 @@ mod tests {
             ..fleet()
         };
         assert_eq!(fleet.boat_hosts(), 3);
-        let manifest = Manifest::parse(Path::new("boat.toml"), &fleet.boat_manifest(1)).unwrap();
+        let manifest = Manifest::parse(
+            Path::new("boat.toml"),
+            &fleet.boat_manifest(1).to_toml().unwrap(),
+        )
+        .unwrap();
         let names: Vec<&str> = manifest.children.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(names, ["gateway", "boat-2", "boat-3"]);
         assert_eq!(manifest.bridges.len(), 8);
-        let last = Manifest::parse(Path::new("boat.toml"), &fleet.boat_manifest(2)).unwrap();
+        let last = Manifest::parse(
+            Path::new("boat.toml"),
+            &fleet.boat_manifest(2).to_toml().unwrap(),
+        )
+        .unwrap();
         assert_eq!(
             last.children.len(),
             2,

@@ -43,6 +43,7 @@ use anyhow::Context as _;
 use flotilla_physics::WorldConfig;
 use flotilla_runtime::launch::{supervisor_spec, DeadNodeCleanup};
 use flotilla_runtime::manifest::Manifest;
+use flotilla_runtime::manifest_file::ManifestFile;
 use flotilla_supervisor::{Supervisor, SupervisorEvent, SupervisorHandle, SupervisorOptions};
 use flotilla_transports::Deployment;
 use serde_json::{json, Value};
@@ -552,8 +553,11 @@ fn free_port() -> anyhow::Result<u16> {
     Ok(listener.local_addr()?.port())
 }
 
-fn write_manifest(out: &Path, name: &str, text: &str) -> anyhow::Result<Manifest> {
+fn write_manifest(out: &Path, name: &str, file: &ManifestFile) -> anyhow::Result<Manifest> {
     let path = out.join("manifests").join(format!("{name}.toml"));
+    let text = file
+        .to_toml()
+        .with_context(|| format!("cannot write manifest {name}"))?;
     std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
     let mut manifest = Manifest::load(&path)?;
     manifest.check_kinds(crate::actors::KINDS)?;

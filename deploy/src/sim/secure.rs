@@ -7,10 +7,11 @@
 //! (`[link] fleet`), from whose bridges its gateway derives the access control; each boat's lists
 //! central's, so it accepts frames on its topics only from central.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use flotilla_gateway::access::OPERATOR;
+use flotilla_runtime::manifest_file::TlsFiles;
 
 use super::hosts::Fleet;
 use crate::commands::certs;
@@ -48,29 +49,28 @@ pub fn issue_certificates(out: &Path, fleet: &Fleet) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The `[link]` lines of central's manifest beyond role and endpoint: its certificates and the
-/// boats' manifests; nothing when the fleet is not secure.
-pub fn central_link(fleet: &Fleet, host: &str) -> String {
-    let boats: Vec<String> = (0..fleet.boat_hosts())
-        .map(|h| format!("{}.toml", boat_manifest_name(h)))
+/// The TLS files and fleet manifests of central's `[link]`: every boat host's manifest.
+pub fn central_link(fleet: &Fleet, host: &str) -> Option<(TlsFiles, Vec<PathBuf>)> {
+    let boats: Vec<PathBuf> = (0..fleet.boat_hosts())
+        .map(|h| format!("{}.toml", boat_manifest_name(h)).into())
         .collect();
-    link(fleet, host, &boats)
+    link(fleet, host, boats)
 }
 
-/// The `[link]` lines of a boat host's manifest: its certificates and central's manifest.
-pub fn boat_link(fleet: &Fleet, host: &str) -> String {
-    link(fleet, host, &["central.toml".to_owned()])
+/// The TLS files and fleet manifests of a boat host's `[link]`: central's manifest.
+pub fn boat_link(fleet: &Fleet, host: &str) -> Option<(TlsFiles, Vec<PathBuf>)> {
+    link(fleet, host, vec!["central.toml".into()])
 }
 
-fn link(fleet: &Fleet, host: &str, others: &[String]) -> String {
+fn link(fleet: &Fleet, host: &str, others: Vec<PathBuf>) -> Option<(TlsFiles, Vec<PathBuf>)> {
     if !fleet.secure {
-        return String::new();
+        return None;
     }
-    let file = |name: &str| format!("{FROM_MANIFESTS}/{name}");
-    format!(
-        "tls = {{ ca = {:?}, cert = {:?}, key = {:?} }}\nfleet = {others:?}\n",
-        file("ca.crt"),
-        file(&format!("{host}.crt")),
-        file(&format!("{host}.key")),
-    )
+    let file = |name: &str| Path::new(FROM_MANIFESTS).join(name);
+    let tls = TlsFiles {
+        ca: file("ca.crt"),
+        cert: file(&format!("{host}.crt")),
+        key: file(&format!("{host}.key")),
+    };
+    Some((tls, others))
 }

@@ -15,6 +15,7 @@ pub mod event_loop;
 pub mod heartbeat;
 pub mod launch;
 pub mod manifest;
+pub mod manifest_file;
 pub mod numbers;
 pub mod telemetry;
 pub mod topic_stats;

@@ -78,7 +78,7 @@ pub enum Direction {
 }
 
 /// A supervisor's settings (`[root]` or a child's `supervisor = { ... }`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SupervisorSettings {
     /// Which children it restarts when one fails.
