@@ -1,13 +1,20 @@
 //! The main job end to end: `flotilla sim` with no blueprint assembles the island of six with
 //! every boat and planner a supervised process, the boats linked to central over zenoh.
+//!
+//! Every run here is in lock step: what happens in the pool does not depend on how loaded the
+//! machine is, only how long it takes (short of a boat that misses a round for 5 s of wall time,
+//! counted in `lockstep_stalls`). `--speed` caps a run at about the pace the debug build
+//! keeps anyway, and `--timeout` (wall seconds) is a safety net well above the run's length.
 
 mod support;
 
 use serde_json::Value;
 
+/// `flotilla sim --lockstep` of the default island with `extra` options: whether it exited 0,
+/// its summary and stderr.
 fn sim(extra: &[&str]) -> (bool, Value, String) {
     let out = std::env::temp_dir().join(support::unique("assembly-"));
-    let mut args = vec!["--speed", "4", "--timeout", "240"];
+    let mut args = vec!["--lockstep", "--speed", "4", "--timeout", "600"];
     args.extend_from_slice(extra);
     let run = support::sim(&args, &out);
     assert!(
@@ -48,7 +55,9 @@ fn default_sim_assembles_the_island_of_six_with_each_site_filled_once() {
 
 #[test]
 fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once() {
-    let (ok, summary, stderr) = sim(&["--chaos", "kill-every=2"]);
+    // In lock step the period is pool time: 8 s of it is 2 s of wall time at speed 4, as before,
+    // and on a loaded machine the kills no longer come faster than the fleet recovers.
+    let (ok, summary, stderr) = sim(&["--chaos", "kill-every=8"]);
     assert!(ok, "sim failed under chaos: {summary}\nstderr:\n{stderr}");
     assert_assembled_with_each_site_filled_once(&summary, 6);
     let by_kind = &summary["chaos_kills_by_kind"];
@@ -71,7 +80,8 @@ fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once
     );
 }
 
-/// The bridge of 33 at speed 6 with `extra` options; its summary, once it has assembled.
+/// The bridge of 33 in lock step at speed 6 at most with `extra` options; its summary, once it
+/// has assembled.
 fn bridge(extra: &[&str]) -> Value {
     let blueprint = support::deploy_dir().join("blueprints/bridge33.txt");
     let blueprint = blueprint.to_str().expect("the checkout's path is UTF-8");
@@ -79,10 +89,11 @@ fn bridge(extra: &[&str]) -> Value {
     let mut args = vec![
         "--blueprint",
         blueprint,
+        "--lockstep",
         "--speed",
         "6",
         "--timeout",
-        "1200",
+        "2400",
     ];
     args.extend_from_slice(extra);
     let run = support::sim(&args, &out);
@@ -100,7 +111,8 @@ fn bridge(extra: &[&str]) -> Value {
 
 #[test]
 fn bridge_of_33_spans_its_ramps_in_recycled_phases_with_each_site_filled_once() {
-    // About 1,400 s of pool time, some 230 s of wall time in release and 5 minutes in debug.
+    // About 1,400 s of pool time: at speed 6, some 4 minutes of wall time at least, more when
+    // a loaded machine keeps the debug build below the cap (the run is the same but for stalls).
     let summary = bridge(&[]);
     assert_eq!(summary["boats"], 6, "six motile boats at a time: {summary}");
     // Phase after phase, docked boats go home and passive modules take their sites.
@@ -110,8 +122,9 @@ fn bridge_of_33_spans_its_ramps_in_recycled_phases_with_each_site_filled_once() 
     );
 }
 
-/// A debug build of 33 boat trees falls behind `--speed 6` here and its dockings suffer, so this
-/// one runs on demand, optimised: `cargo test --release -p flotilla --test assembly -- --ignored`.
+/// A debug build of 33 boat trees keeps well under `--speed 6` here: in lock step that no longer
+/// changes the run, but makes it long, so this one runs on demand, optimised:
+/// `cargo test --release -p flotilla --test assembly -- --ignored`.
 #[test]
 #[ignore = "33 boat trees need a release build: run with --release -- --ignored"]
 fn bridge_of_33_with_every_module_motile_spans_its_ramps_with_each_site_filled_once() {
@@ -193,6 +206,7 @@ fn a_run_that_cannot_progress_exits_2_and_says_why_each_open_site_waits() {
         "--occlusion=0,0,20,10,0,100000",
         "--stall-after",
         "20",
+        "--lockstep",
         "--speed",
         "4",
         "--timeout",

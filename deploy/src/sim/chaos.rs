@@ -1,9 +1,14 @@
 //! `--chaos kill-every=SECONDS[,actors=KIND,...]`: SIGKILLs a random running actor of the named
 //! kinds at that period while the scenario runs, as a fault-injection test of the whole fleet.
+//!
+//! The period runs on the run's own clock: wall time, or pool time in lock step. A lock-step
+//! pool waits for a killed actor's replacement, so kills on wall time would come faster, in pool
+//! time, the slower the machine restarts actors, and a loaded one could kill again before the
+//! last victim answers; on pool time every run of a seed sees about the same kills.
 
 use std::collections::BTreeMap;
 use std::str::FromStr;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use flotilla_runtime::manifest::{ChildKind, Manifest};
 use flotilla_supervisor::{NodeState, SupervisorHandle};
@@ -90,7 +95,8 @@ pub struct Chaos {
     spec: ChaosSpec,
     targets: Vec<Target>,
     rng: ChaCha8Rng,
-    next: Instant,
+    /// The run's clock (seconds since its start, or pool seconds) at which the next kill is due.
+    next_s: f64,
     /// Kinds take turns, so a run of n periods kills every kind it can about n / kinds times.
     turn: usize,
     kills: BTreeMap<String, u64>,
@@ -118,7 +124,7 @@ impl Chaos {
             .filter(|t| spec.kinds.contains(&t.kind))
             .collect();
         Self {
-            next: Instant::now() + spec.every,
+            next_s: spec.every.as_secs_f64(),
             spec,
             targets,
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -127,12 +133,12 @@ impl Chaos {
         }
     }
 
-    /// When the period is due, kills a random running actor of the next kind in turn that has one.
-    pub fn tick(&mut self, trees: &[&SupervisorHandle]) {
-        if Instant::now() < self.next {
+    /// When the period is due at `now_s` on the run's clock (seconds since its start, or pool
+    /// seconds in lock step), kills a random running actor of the next kind in turn that has one.
+    pub fn tick(&mut self, now_s: f64, trees: &[&SupervisorHandle]) {
+        if !self.due(now_s) {
             return;
         }
-        self.next += self.spec.every;
         let is_running = |t: &Target| {
             trees
                 .get(t.host)
@@ -170,6 +176,19 @@ impl Chaos {
         }
     }
 
+    /// Whether a kill is due at `now_s`; when it is, the next one is a period later. A clock
+    /// that jumped several periods (a lock-step pool catching up) owes one kill, not a burst.
+    fn due(&mut self, now_s: f64) -> bool {
+        if now_s < self.next_s {
+            return false;
+        }
+        let every = self.spec.every.as_secs_f64();
+        while self.next_s <= now_s {
+            self.next_s += every;
+        }
+        true
+    }
+
     /// Kills so far, by actor kind.
     pub fn kills(&self) -> &BTreeMap<String, u64> {
         &self.kills
@@ -187,6 +206,19 @@ mod tests {
         assert_eq!(spec.kinds, ["boat", "camera"]);
         let all: ChaosSpec = "kill-every=0.5".parse().unwrap();
         assert_eq!(all.kinds.len(), DEFAULT_KINDS.len());
+    }
+
+    #[test]
+    fn kills_fall_due_on_the_clock_given_once_per_period_without_bursts() {
+        let spec: ChaosSpec = "kill-every=8".parse().unwrap();
+        let mut chaos = Chaos::new(spec, &[], 1);
+        assert!(!chaos.due(0.0));
+        assert!(!chaos.due(7.9));
+        assert!(chaos.due(8.0));
+        assert!(!chaos.due(8.1), "one kill per period");
+        assert!(chaos.due(40.0), "a clock that jumped owes a kill");
+        assert!(!chaos.due(47.9), "and not the periods it jumped over");
+        assert!(chaos.due(48.0));
     }
 
     #[test]

@@ -92,7 +92,8 @@ pub struct Args {
     #[arg(long)]
     calibration_error: bool,
     /// Fault injection: `kill-every=SECONDS[,actors=KIND,...]` SIGKILLs a random actor at that
-    /// period (kinds: coordinator, free10-planner, localizer, distributor, camera, gateway, boat).
+    /// period (kinds: coordinator, free10-planner, localizer, distributor, camera, gateway, boat);
+    /// wall seconds, or pool seconds with `--lockstep`.
     #[arg(long)]
     chaos: Option<chaos::ChaosSpec>,
     /// Lock step: the pool advances only when every actor of the loop has answered, so the same
@@ -286,7 +287,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         if let Some(chaos) = chaos.as_mut() {
             let trees: Vec<&SupervisorHandle> = hosts.iter().map(|h| &h.tree).collect();
-            chaos.tick(&trees);
+            // In lock step every timer of the run is on pool time, the kills' too.
+            let now_s = if args.lockstep {
+                monitor.observed.time_s
+            } else {
+                started.elapsed().as_secs_f64()
+            };
+            chaos.tick(now_s, &trees);
         }
         if last_progress.elapsed() >= PROGRESS_EVERY {
             last_progress = Instant::now();
