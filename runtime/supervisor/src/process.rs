@@ -6,6 +6,9 @@ use std::os::fd::{AsFd, AsRawFd, BorrowedFd, OwnedFd, RawFd};
 use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, ExitStatus, Stdio};
 
+use rustix::io::Errno;
+use rustix::process::Signal;
+
 use crate::spec::WorkerSpec;
 use crate::sys;
 
@@ -45,7 +48,7 @@ impl Process {
         self.pidfd.as_fd()
     }
 
-    pub(crate) fn signal(&self, signal: libc::c_int) -> io::Result<()> {
+    pub(crate) fn signal(&self, signal: Signal) -> io::Result<()> {
         sys::pidfd_send_signal(self.pidfd.as_fd(), signal)
     }
 
@@ -73,8 +76,6 @@ pub(crate) fn spawn(spec: &WorkerSpec) -> io::Result<Spawned> {
         }
         None => None,
     };
-    let heartbeat_fd = heartbeat.as_ref().map(|(_, write)| write.as_raw_fd());
-
     let mut command = Command::new(&spec.program);
     command
         .args(&spec.args)
@@ -82,7 +83,7 @@ pub(crate) fn spawn(spec: &WorkerSpec) -> io::Result<Spawned> {
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
-    match heartbeat_fd {
+    match heartbeat {
         Some(_) => command.env(HEARTBEAT_FD_ENV, HEARTBEAT_FD.to_string()),
         None => command.env_remove(HEARTBEAT_FD_ENV),
     };
@@ -91,12 +92,21 @@ pub(crate) fn spawn(spec: &WorkerSpec) -> io::Result<Spawned> {
     // all exit at once (and restarting them).
     command.process_group(0);
     let parent = std::process::id();
+    // The hook owns the write end, so the forked child sees it open; `command` is dropped right
+    // after the spawn, which closes the parent's copy.
+    let (heartbeat, heartbeat_write) = match heartbeat {
+        Some((read, write)) => (Some(read), Some(write)),
+        None => (None, None),
+    };
     // SAFETY: `prepare_child` makes only async-signal-safe calls.
-    unsafe { command.pre_exec(move || prepare_child(parent, heartbeat_fd)) };
+    unsafe {
+        command.pre_exec(move || prepare_child(parent, heartbeat_write.as_ref().map(AsFd::as_fd)))
+    };
 
-    let mut child = command.spawn()?;
+    let spawned = command.spawn();
     // Only the child may hold the write end, so the pipe reports EOF when it is gone.
-    let heartbeat = heartbeat.map(|(read, _write)| read);
+    drop(command);
+    let mut child = spawned?;
     match adopt(&mut child, heartbeat) {
         Ok((pidfd, stdout, stderr, heartbeat)) => Ok(Spawned {
             process: Process { child, pidfd },
@@ -144,30 +154,18 @@ fn adopt(child: &mut Child, heartbeat: Option<OwnedFd>) -> io::Result<Adopted> {
 }
 
 /// Runs in the forked child before `exec`.
-fn prepare_child(parent: u32, heartbeat_fd: Option<RawFd>) -> io::Result<()> {
-    // SAFETY: prctl(PR_SET_PDEATHSIG) only sets a flag on the calling process.
-    if unsafe {
-        libc::prctl(
-            libc::PR_SET_PDEATHSIG,
-            libc::SIGKILL as libc::c_ulong,
-            0,
-            0,
-            0,
-        )
-    } == -1
-    {
-        return Err(io::Error::last_os_error());
-    }
+fn prepare_child(parent: u32, heartbeat: Option<BorrowedFd<'_>>) -> io::Result<()> {
+    rustix::process::set_parent_process_death_signal(Some(Signal::KILL))?;
     // The supervisor may have died between fork and prctl; then no signal will ever come.
-    // SAFETY: getppid has no preconditions.
-    if u32::try_from(unsafe { libc::getppid() }).ok() != Some(parent) {
-        return Err(io::Error::from_raw_os_error(libc::ESRCH));
+    let ppid = rustix::process::getppid().map(|pid| pid.as_raw_nonzero().get());
+    if ppid.and_then(|pid| u32::try_from(pid).ok()) != Some(parent) {
+        return Err(io::Error::from(Errno::SRCH));
     }
     // Whatever the child inherited at HEARTBEAT_FD is replaced. It cannot be std's
     // exec-error pipe: that pipe is created after the heartbeat pipe, which took the lowest
     // free descriptors.
-    match heartbeat_fd {
-        Some(HEARTBEAT_FD) => sys::inherit_on_exec(HEARTBEAT_FD),
+    match heartbeat {
+        Some(fd) if fd.as_raw_fd() == HEARTBEAT_FD => sys::inherit_on_exec(fd),
         Some(fd) => sys::dup2(fd, HEARTBEAT_FD),
         None => Ok(()),
     }

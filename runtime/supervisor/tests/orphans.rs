@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use common::*;
 use flotilla_supervisor::{Strategy, SupervisorSpec};
+use rustix::process::{kill_process, waitpid, Pid, Signal, WaitOptions};
 
 const HELPER: &str = "FLOTILLA_SUPERVISOR_TEST_HELPER_DIR";
 const TEST: &str = "children_are_killed_when_their_supervisor_process_dies";
@@ -18,11 +19,8 @@ fn children_are_killed_when_their_supervisor_process_dies() {
         run_supervisor_until_killed(dir.into());
     }
     let scratch = Scratch::new("orphans");
-    // SAFETY: prctl(PR_SET_CHILD_SUBREAPER) only sets a flag on this process.
-    assert_eq!(
-        unsafe { libc::prctl(libc::PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) },
-        0
-    );
+    rustix::process::set_child_subreaper(Some(rustix::process::getpid()))
+        .expect("become a child subreaper");
     let mut supervisor_process = Command::new(std::env::current_exe().expect("test binary"))
         .args([TEST, "--exact", "--nocapture"])
         .env(HELPER, scratch.path())
@@ -32,7 +30,8 @@ fn children_are_killed_when_their_supervisor_process_dies() {
     wait_until("the supervised child wrote its pid", || {
         scratch.read("pid").ends_with('\n')
     });
-    let child: libc::pid_t = scratch.read("pid").trim().parse().expect("pid");
+    let child: i32 = scratch.read("pid").trim().parse().expect("pid");
+    let child = Pid::from_raw(child).expect("a child's pid is not 0");
 
     supervisor_process
         .kill()
@@ -43,30 +42,25 @@ fn children_are_killed_when_their_supervisor_process_dies() {
 
     // The orphan is now ours (we are its subreaper); it must have died of SIGKILL.
     let deadline = Instant::now() + PATIENCE;
-    let mut status = 0;
-    loop {
-        // SAFETY: waitpid on a pid with a valid status pointer.
-        let reaped = unsafe { libc::waitpid(child, &mut status, libc::WNOHANG) };
-        if reaped == child {
-            break;
+    let status = loop {
+        match waitpid(Some(child), WaitOptions::NOHANG) {
+            Ok(Some((_, status))) => break status,
+            Ok(None) => {}
+            Err(error) => panic!("child {child} was never handed to this process: {error}"),
         }
-        assert!(
-            reaped == 0,
-            "child {child} was never handed to this process"
-        );
         if Instant::now() > deadline {
-            // SAFETY: the pid is still this process's unreaped child, so it names no stranger.
-            unsafe {
-                libc::kill(child, libc::SIGKILL);
-                libc::waitpid(child, &mut status, 0);
-            }
+            // The pid is still this process's unreaped child, so it names no stranger.
+            let _ = kill_process(child, Signal::KILL);
+            let _ = waitpid(Some(child), WaitOptions::empty());
             panic!("child {child} outlived its supervisor");
         }
         std::thread::sleep(10 * MS);
-    }
-    assert!(
-        libc::WIFSIGNALED(status) && libc::WTERMSIG(status) == libc::SIGKILL,
-        "wait status {status:#x}"
+    };
+    assert_eq!(
+        status.terminating_signal(),
+        Some(Signal::KILL.as_raw()),
+        "wait status {:#x}",
+        status.as_raw()
     );
 }
 

@@ -62,7 +62,7 @@ impl Engine {
             .ok_or_else(|| ControlError::NotRunning(name.to_owned()))?;
         let pid = run.process.pid();
         run.process
-            .signal(libc::SIGKILL)
+            .signal(rustix::process::Signal::KILL)
             .map_err(|error| ControlError::Signal {
                 name: name.to_owned(),
                 reason: error.to_string(),

@@ -163,7 +163,7 @@ impl Engine {
         let ready: Vec<Source> = fds
             .iter()
             .zip(sources)
-            .filter(|(fd, _)| fd.revents != 0)
+            .filter(|(fd, _)| !fd.revents().is_empty())
             .map(|(_, source)| source)
             .collect();
         for source in ready {
@@ -218,7 +218,7 @@ impl Engine {
                 _ => continue,
             };
             tracing::warn!(child = %node.name, pid = run.process.pid(), "{reason}");
-            if let Err(error) = run.process.signal(libc::SIGKILL) {
+            if let Err(error) = run.process.signal(rustix::process::Signal::KILL) {
                 tracing::warn!(child = %node.name, %error, "cannot send SIGKILL");
             }
             run.kill_reason = Some(reason);

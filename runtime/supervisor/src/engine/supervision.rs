@@ -171,7 +171,7 @@ impl Engine {
                     kill_at: Instant::now() + worker.spec.shutdown_timeout,
                 });
                 tracing::info!(child = %node.name, pid = run.process.pid(), "stopping");
-                if let Err(error) = run.process.signal(libc::SIGTERM) {
+                if let Err(error) = run.process.signal(rustix::process::Signal::TERM) {
                     tracing::debug!(child = %node.name, %error, "cannot send SIGTERM");
                 }
             }
