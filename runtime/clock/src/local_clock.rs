@@ -8,13 +8,8 @@ use serde::{Deserialize, Serialize};
 
 /// The kernel's `CLOCK_MONOTONIC` in nanoseconds.
 pub fn monotonic_ns() -> i64 {
-    let mut now = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `now` is a valid, writable timespec. CLOCK_MONOTONIC exists on every Linux kernel,
-    // so the call cannot fail (EINVAL is only for unknown clocks, EFAULT for bad pointers).
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut now) };
+    // Through the vDSO, like libc's: no system call.
+    let now = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
     now.tv_sec * 1_000_000_000 + now.tv_nsec
 }
 

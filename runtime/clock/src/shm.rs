@@ -11,7 +11,6 @@
 
 use std::fs::{File, OpenOptions};
 use std::io;
-use std::os::fd::AsRawFd;
 use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{fence, AtomicU64, Ordering};
@@ -19,6 +18,8 @@ use std::sync::OnceLock;
 use std::thread;
 use std::time::Duration;
 
+use rustix::fs::{flock, FlockOperation};
+use rustix::mm::{self, MapFlags, ProtFlags};
 use serde::Serialize;
 
 use crate::local_clock::{monotonic_ns, LocalClock};
@@ -161,27 +162,28 @@ unsafe impl Sync for Mapping {}
 impl Mapping {
     fn new(file: File, writable: bool, path: &Path) -> Result<Self, ShmError> {
         let protection = if writable {
-            libc::PROT_READ | libc::PROT_WRITE
+            ProtFlags::READ | ProtFlags::WRITE
         } else {
-            libc::PROT_READ
+            ProtFlags::READ
         };
-        // SAFETY: mapping FILE_LEN bytes of a file at least that long; the result is checked.
+        // Mapping shared memory cannot be made safe by a wrapper: what it aliases is up to us.
+        // SAFETY: a fresh mapping of FILE_LEN bytes of a file at least that long, placed by the
+        // kernel (no address hint), so it overlaps nothing else; it is only accessed through
+        // `Shared`'s atomics and unmapped in drop.
         let address = unsafe {
-            libc::mmap(
+            mm::mmap(
                 std::ptr::null_mut(),
                 FILE_LEN,
                 protection,
-                libc::MAP_SHARED,
-                file.as_raw_fd(),
+                MapFlags::SHARED,
+                &file,
                 0,
             )
-        };
-        if address == libc::MAP_FAILED {
-            return Err(ShmError::Map {
-                path: path.to_path_buf(),
-                source: io::Error::last_os_error(),
-            });
         }
+        .map_err(|errno| ShmError::Map {
+            path: path.to_path_buf(),
+            source: errno.into(),
+        })?;
         Ok(Self {
             file,
             shared: address.cast(),
@@ -249,7 +251,7 @@ impl Mapping {
 impl Drop for Mapping {
     fn drop(&mut self) {
         // SAFETY: unmapping exactly the region mapped in `new`, which nothing uses after drop.
-        unsafe { libc::munmap(self.shared as *mut libc::c_void, FILE_LEN) };
+        let _ = unsafe { mm::munmap(self.shared.cast_mut().cast(), FILE_LEN) };
     }
 }
 
@@ -387,14 +389,15 @@ impl ClockPublisher {
 
 fn lock_exclusive(file: &File) -> io::Result<()> {
     // A status reader briefly holds a shared lock to test for us; retry past it.
+    let mut last = Ok(());
     for _ in 0..20 {
-        // SAFETY: flock on a valid fd.
-        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } == 0 {
+        last = flock(file, FlockOperation::NonBlockingLockExclusive);
+        if last.is_ok() {
             return Ok(());
         }
         thread::sleep(Duration::from_millis(5));
     }
-    Err(io::Error::last_os_error())
+    Ok(last?)
 }
 
 /// Fleet time for an actor: reads the host's clock model from shared memory.
@@ -503,14 +506,12 @@ impl FleetClock {
 
 /// Whether some process holds the publisher's exclusive lock on the model file.
 fn publisher_running(file: &File) -> bool {
-    // SAFETY: flock on a valid fd; a lock we get is released at once.
-    unsafe {
-        if libc::flock(file.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) == 0 {
-            libc::flock(file.as_raw_fd(), libc::LOCK_UN);
-            false
-        } else {
-            true
-        }
+    if flock(file, FlockOperation::NonBlockingLockShared).is_ok() {
+        // A lock we get is released at once.
+        let _ = flock(file, FlockOperation::Unlock);
+        false
+    } else {
+        true
     }
 }
 

@@ -13,21 +13,37 @@
 //! send path of a thread that just woke from a long sleep is measurably slower than that of one
 //! already running, which would otherwise show up as a one-way asymmetry.
 
-use std::io;
-use std::mem::{size_of, zeroed};
-use std::net::{Ipv4Addr, Ipv6Addr, SocketAddr, SocketAddrV4, SocketAddrV6, UdpSocket};
+use std::io::{self, IoSliceMut};
+use std::net::{SocketAddr, UdpSocket};
 use std::os::fd::AsRawFd;
 use std::time::Duration;
 
+use nix::sys::socket::{
+    self, sockopt, ControlMessageOwned, MsgFlags, RecvMsg, SockaddrStorage, TimestampingFlag,
+};
+use nix::sys::time::TimeSpec;
+use rustix::event::{PollFd, PollFlags, Timespec};
+use rustix::io::Errno;
+use rustix::time::ClockId;
+
 use crate::local_clock::monotonic_ns;
 
-/// `SO_TIMESTAMPNS` (`SO_TIMESTAMPNS_OLD`, a 64-bit timespec on 64-bit Linux); `SCM_` has the same value.
-const SO_TIMESTAMPNS: libc::c_int = 35;
-/// `SO_TIMESTAMPING` (`SO_TIMESTAMPING_OLD`); its control message carries three timespecs, the
-/// first the software stamp.
-const SO_TIMESTAMPING: libc::c_int = 37;
 /// An age above this means the realtime clock was stepped between the stamp and our read.
 const MAX_PLAUSIBLE_AGE_NS: i64 = 1_000_000_000;
+
+/// Room for the control messages one read can carry: `SCM_TIMESTAMPNS` (one timespec, 32 bytes
+/// with its header), `SCM_TIMESTAMPING` (three, 64 bytes) on a socket that asked for transmit
+/// stamps, and on the error queue the `IP_RECVERR`/`IPV6_RECVERR` error (up to 64 bytes). Control
+/// data that does not fit is truncated, and then none of it is read. Aligned like the `cmsghdr`s
+/// the kernel writes into it.
+#[repr(C, align(8))]
+struct ControlBuffer([u8; 256]);
+
+impl ControlBuffer {
+    fn new() -> Self {
+        Self([0; 256])
+    }
+}
 
 pub(crate) struct Received {
     pub len: usize,
@@ -44,19 +60,8 @@ impl TimestampedSocket {
     /// Enables kernel receive stamps; where the kernel refuses, receive times are taken at the read.
     pub fn new(socket: UdpSocket) -> io::Result<Self> {
         socket.set_nonblocking(true)?;
-        let enable: libc::c_int = 1;
-        // SAFETY: a valid socket fd and a c_int option value of the size passed.
-        let rc = unsafe {
-            libc::setsockopt(
-                socket.as_raw_fd(),
-                libc::SOL_SOCKET,
-                SO_TIMESTAMPNS,
-                (&enable as *const libc::c_int).cast(),
-                size_of::<libc::c_int>() as libc::socklen_t,
-            )
-        };
-        if rc != 0 {
-            tracing::warn!(error = %io::Error::last_os_error(), "no kernel receive timestamps; using the time of the read");
+        if let Err(errno) = socket::setsockopt(&socket, sockopt::ReceiveTimestampns, &true) {
+            tracing::warn!(error = %io::Error::from(errno), "no kernel receive timestamps; using the time of the read");
         }
         Ok(Self { socket })
     }
@@ -64,45 +69,34 @@ impl TimestampedSocket {
     /// Asks for software transmit stamps, read back with [`Self::transmit_stamp`]; false when
     /// the kernel refuses.
     pub fn enable_transmit_stamps(&self) -> bool {
-        let flags = libc::SOF_TIMESTAMPING_TX_SOFTWARE
-            | libc::SOF_TIMESTAMPING_SOFTWARE
-            | libc::SOF_TIMESTAMPING_OPT_TSONLY;
-        // SAFETY: a valid socket fd and a c_uint option value of the size passed.
-        let rc = unsafe {
-            libc::setsockopt(
-                self.socket.as_raw_fd(),
-                libc::SOL_SOCKET,
-                SO_TIMESTAMPING,
-                (&flags as *const libc::c_uint).cast(),
-                size_of::<libc::c_uint>() as libc::socklen_t,
-            )
-        };
-        rc == 0
+        let flags = TimestampingFlag::SOF_TIMESTAMPING_TX_SOFTWARE
+            | TimestampingFlag::SOF_TIMESTAMPING_SOFTWARE
+            | TimestampingFlag::SOF_TIMESTAMPING_OPT_TSONLY;
+        socket::setsockopt(&self.socket, sockopt::Timestamping, &flags).is_ok()
     }
 
     /// Empties the error queue and returns the newest transmit stamp in it, in `CLOCK_MONOTONIC`.
     pub fn transmit_stamp(&self) -> Option<i64> {
         let mut newest = None;
         loop {
-            let mut control = [0u64; 16];
-            // SAFETY: all-zero is a valid msghdr; the control buffer outlives the call.
-            let mut header: libc::msghdr = unsafe { zeroed() };
-            header.msg_control = control.as_mut_ptr().cast();
-            header.msg_controllen = size_of::<[u64; 16]>();
-            // SAFETY: `header` points at live buffers; there is no payload (OPT_TSONLY).
-            let rc = unsafe {
-                libc::recvmsg(
-                    self.socket.as_raw_fd(),
-                    &mut header,
-                    libc::MSG_ERRQUEUE | libc::MSG_DONTWAIT,
-                )
-            };
-            if rc < 0 {
+            let mut control = ControlBuffer::new();
+            // There is no payload to read (OPT_TSONLY), nor an address.
+            let Ok(message) = socket::recvmsg::<()>(
+                self.socket.as_raw_fd(),
+                &mut [],
+                Some(&mut control.0),
+                MsgFlags::MSG_ERRQUEUE | MsgFlags::MSG_DONTWAIT,
+            ) else {
                 return newest;
-            }
+            };
             let read_monotonic = monotonic_ns();
             let read_realtime = realtime_ns();
-            if let Some(stamp) = control_stamp(&header, SO_TIMESTAMPING) {
+            let stamp = control_stamp(&message, |control| match control {
+                // The first of its three timespecs is the software stamp.
+                ControlMessageOwned::ScmTimestampsns(stamps) => Some(stamps.system),
+                _ => None,
+            });
+            if let Some(stamp) = stamp {
                 newest = to_monotonic(stamp, read_monotonic, read_realtime);
             }
         }
@@ -123,35 +117,30 @@ impl TimestampedSocket {
 
     /// Reads one datagram without blocking; `WouldBlock` when there is none.
     pub fn recv(&self, buf: &mut [u8]) -> io::Result<Received> {
-        // SAFETY: all-zero is a valid value for these plain C structs.
-        let mut from: libc::sockaddr_storage = unsafe { zeroed() };
-        let mut control = [0u64; 16];
-        let mut iov = libc::iovec {
-            iov_base: buf.as_mut_ptr().cast(),
-            iov_len: buf.len(),
-        };
-        // SAFETY: as above.
-        let mut header: libc::msghdr = unsafe { zeroed() };
-        header.msg_name = (&mut from as *mut libc::sockaddr_storage).cast();
-        header.msg_namelen = size_of::<libc::sockaddr_storage>() as libc::socklen_t;
-        header.msg_iov = &mut iov;
-        header.msg_iovlen = 1;
-        header.msg_control = control.as_mut_ptr().cast();
-        header.msg_controllen = size_of::<[u64; 16]>();
-        // SAFETY: every pointer in `header` points at live buffers of the lengths given.
-        let len = unsafe { libc::recvmsg(self.socket.as_raw_fd(), &mut header, 0) };
+        let mut control = ControlBuffer::new();
+        let mut iov = [IoSliceMut::new(buf)];
+        let result = socket::recvmsg::<SockaddrStorage>(
+            self.socket.as_raw_fd(),
+            &mut iov,
+            Some(&mut control.0),
+            MsgFlags::empty(),
+        );
         let read_monotonic = monotonic_ns();
         let read_realtime = realtime_ns();
-        if len < 0 {
-            return Err(io::Error::last_os_error());
-        }
-        let monotonic_ns = control_stamp(&header, SO_TIMESTAMPNS)
-            .and_then(|stamp| to_monotonic(stamp, read_monotonic, read_realtime))
-            .unwrap_or(read_monotonic);
-        let from =
-            socket_addr(&from).ok_or_else(|| io::Error::other("datagram from a non-IP address"))?;
+        let message = result.map_err(io::Error::from)?;
+        let monotonic_ns = control_stamp(&message, |control| match control {
+            ControlMessageOwned::ScmTimestampns(stamp) => Some(stamp),
+            _ => None,
+        })
+        .and_then(|stamp| to_monotonic(stamp, read_monotonic, read_realtime))
+        .unwrap_or(read_monotonic);
+        let from = message
+            .address
+            .as_ref()
+            .and_then(socket_addr)
+            .ok_or_else(|| io::Error::other("datagram from a non-IP address"))?;
         Ok(Received {
-            len: len as usize,
+            len: message.bytes,
             from,
             monotonic_ns,
         })
@@ -163,46 +152,25 @@ pub(crate) fn wait_readable_any(
     sockets: &[&TimestampedSocket],
     timeout: Duration,
 ) -> io::Result<Vec<bool>> {
-    let mut polls: Vec<libc::pollfd> = sockets
+    let mut polls: Vec<PollFd<'_>> = sockets
         .iter()
-        .map(|s| libc::pollfd {
-            fd: s.socket.as_raw_fd(),
-            events: libc::POLLIN,
-            revents: 0,
-        })
+        .map(|s| PollFd::new(&s.socket, PollFlags::IN))
         .collect();
-    let timeout = libc::timespec {
-        tv_sec: timeout.as_secs() as libc::time_t,
-        tv_nsec: timeout.subsec_nanos() as libc::c_long,
+    // A timeout too long for a timespec is as good as none.
+    let timeout = Timespec::try_from(timeout).ok();
+    let any = match rustix::event::poll(&mut polls, timeout.as_ref()) {
+        Ok(count) => count > 0,
+        Err(Errno::INTR) => false,
+        Err(errno) => return Err(errno.into()),
     };
-    // SAFETY: `polls` holds `polls.len()` valid pollfds, the timespec is valid, no signal mask.
-    let rc = unsafe {
-        libc::ppoll(
-            polls.as_mut_ptr(),
-            polls.len() as libc::nfds_t,
-            &timeout,
-            std::ptr::null(),
-        )
-    };
-    if rc < 0 {
-        let error = io::Error::last_os_error();
-        if error.kind() != io::ErrorKind::Interrupted {
-            return Err(error);
-        }
-    }
     Ok(polls
         .iter()
-        .map(|p| rc > 0 && p.revents & (libc::POLLIN | libc::POLLERR) != 0)
+        .map(|p| any && p.revents().intersects(PollFlags::IN | PollFlags::ERR))
         .collect())
 }
 
 fn realtime_ns() -> i64 {
-    let mut now = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: a valid, writable timespec; CLOCK_REALTIME always exists.
-    unsafe { libc::clock_gettime(libc::CLOCK_REALTIME, &mut now) };
+    let now = rustix::time::clock_gettime(ClockId::Realtime);
     now.tv_sec * 1_000_000_000 + now.tv_nsec
 }
 
@@ -215,50 +183,23 @@ fn to_monotonic(stamp: i64, read_monotonic: i64, read_realtime: i64) -> Option<i
         .then_some(read_monotonic - age)
 }
 
-/// The first timespec of the `SOL_SOCKET` control message of type `kind`, in realtime nanoseconds.
-fn control_stamp(header: &libc::msghdr, kind: libc::c_int) -> Option<i64> {
-    // SAFETY: `header` was filled by recvmsg, so the CMSG macros walk initialised control data
-    // within `msg_controllen`.
-    unsafe {
-        let mut message = libc::CMSG_FIRSTHDR(header);
-        while !message.is_null() {
-            if (*message).cmsg_level == libc::SOL_SOCKET && (*message).cmsg_type == kind {
-                let stamp: libc::timespec =
-                    std::ptr::read_unaligned(libc::CMSG_DATA(message).cast());
-                return Some(stamp.tv_sec * 1_000_000_000 + stamp.tv_nsec);
-            }
-            message = libc::CMSG_NXTHDR(header, message);
-        }
-    }
-    None
+/// The first stamp `pick` finds in the control messages of `message`, in realtime nanoseconds.
+/// Truncated control data (too small a buffer) gives none, as if the kernel had not stamped.
+fn control_stamp<S>(
+    message: &RecvMsg<'_, '_, S>,
+    pick: impl Fn(ControlMessageOwned) -> Option<TimeSpec>,
+) -> Option<i64> {
+    let stamp = message.cmsgs().ok()?.find_map(pick)?;
+    Some(stamp.tv_sec() * 1_000_000_000 + stamp.tv_nsec())
 }
 
-fn socket_addr(storage: &libc::sockaddr_storage) -> Option<SocketAddr> {
-    match storage.ss_family as libc::c_int {
-        libc::AF_INET => {
-            // SAFETY: the family says the storage holds a sockaddr_in, which it is large enough for.
-            let v4: libc::sockaddr_in =
-                unsafe { std::ptr::read((storage as *const libc::sockaddr_storage).cast()) };
-            let ip = Ipv4Addr::from(u32::from_be(v4.sin_addr.s_addr));
-            Some(SocketAddr::V4(SocketAddrV4::new(
-                ip,
-                u16::from_be(v4.sin_port),
-            )))
-        }
-        libc::AF_INET6 => {
-            // SAFETY: as above, for sockaddr_in6.
-            let v6: libc::sockaddr_in6 =
-                unsafe { std::ptr::read((storage as *const libc::sockaddr_storage).cast()) };
-            let ip = Ipv6Addr::from(v6.sin6_addr.s6_addr);
-            Some(SocketAddr::V6(SocketAddrV6::new(
-                ip,
-                u16::from_be(v6.sin6_port),
-                v6.sin6_flowinfo,
-                v6.sin6_scope_id,
-            )))
-        }
-        _ => None,
+fn socket_addr(storage: &SockaddrStorage) -> Option<SocketAddr> {
+    if let Some(v4) = storage.as_sockaddr_in() {
+        return Some(SocketAddr::V4((*v4).into()));
     }
+    storage
+        .as_sockaddr_in6()
+        .map(|v6| SocketAddr::V6((*v6).into()))
 }
 
 #[cfg(test)]

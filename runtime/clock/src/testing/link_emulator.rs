@@ -199,9 +199,9 @@ struct Worker {
 
 impl Worker {
     fn run(mut self, shared: &Shared) {
-        // Ask for hrtimer wake-ups without the default 50 µs of slack.
-        // SAFETY: PR_SET_TIMERSLACK takes one integer argument and only affects this thread.
-        unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong) };
+        // Ask for hrtimer wake-ups without the default 50 µs of slack (1 ns: 0 would mean
+        // "the default").
+        let _ = rustix::thread::set_current_timer_slack(std::num::NonZeroU64::new(1));
         let shortest = |d: Direction| d.delay_ns.saturating_sub(d.jitter_ns);
         let always_spin =
             shortest(self.profile.up).min(shortest(self.profile.down)) < ALWAYS_SPIN_BELOW_NS;

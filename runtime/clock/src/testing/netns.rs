@@ -4,9 +4,11 @@
 
 use std::fs::File;
 use std::io;
-use std::os::fd::AsRawFd;
+use std::os::fd::AsFd;
 use std::process::Command;
 use std::thread::{self, JoinHandle};
+
+use rustix::thread::{move_into_link_name_space, LinkNameSpaceType};
 
 /// Why a network namespace could not be made or used.
 #[derive(Debug, thiserror::Error)]
@@ -45,8 +47,7 @@ pub enum NetNsError {
 
 /// True when this process may create namespaces and links.
 pub fn is_root() -> bool {
-    // SAFETY: geteuid has no preconditions and cannot fail.
-    unsafe { libc::geteuid() == 0 }
+    rustix::process::geteuid().is_root()
 }
 
 /// Runs `ip ARGS...`, turning a non-zero exit into an error carrying its stderr.
@@ -148,9 +149,7 @@ fn enter(path: &str, name: &str) -> Result<(), NetNsError> {
         source,
     };
     let namespace = File::open(path).map_err(enter_error)?;
-    // SAFETY: a valid namespace fd; CLONE_NEWNET only moves this thread's network namespace.
-    if unsafe { libc::setns(namespace.as_raw_fd(), libc::CLONE_NEWNET) } != 0 {
-        return Err(enter_error(io::Error::last_os_error()));
-    }
-    Ok(())
+    // Only the network namespace may be entered, and only this thread moves.
+    move_into_link_name_space(namespace.as_fd(), Some(LinkNameSpaceType::Network))
+        .map_err(|errno| enter_error(errno.into()))
 }
