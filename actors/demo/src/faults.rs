@@ -120,7 +120,9 @@ impl Actor for ExitClean {
 /// Ignores SIGTERM and keeps beating: only the supervisor's SIGKILL after the shutdown timeout
 /// ends it. Runs without the WaitSet, whose signal handling would honour SIGTERM.
 pub fn ignore_sigterm(env: &ActorEnvironment) -> ! {
-    // SAFETY: setting a signal's disposition to SIG_IGN has no preconditions.
+    // Neither rustix nor nix offers ignoring a signal without unsafe (nix's `signal` is an unsafe
+    // fn), and a caught-and-dropped signal would not be the same: SIG_IGN installs no handler.
+    // SAFETY: SIG_IGN runs no code in the signal context, so no handler can be unsound.
     unsafe { libc::signal(libc::SIGTERM, libc::SIG_IGN) };
     tracing::warn!(target: "flotilla::faults", actor = %env.actor_name, "ignoring SIGTERM on purpose");
     let heartbeat = Heartbeat::new(env.heartbeat_fd);
