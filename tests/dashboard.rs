@@ -116,8 +116,8 @@ struct Sim {
 
 impl Drop for Sim {
     fn drop(&mut self) {
-        // SAFETY: signals the child we spawned and have not reaped.
-        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
+        // The child is ours and not reaped yet, so its pid names no stranger.
+        support::terminate(&self.child);
         let start = Instant::now();
         while self.child.try_wait().ok().flatten().is_none() {
             if start.elapsed() > Duration::from_secs(30) {
@@ -167,8 +167,7 @@ fn playwright(browser_dir: &Path) -> bool {
 #[test]
 fn the_page_in_chromium_shows_the_true_boats_and_a_killed_actors_restart_within_two_seconds() {
     let _alone = one_at_a_time();
-    // SAFETY: geteuid has no preconditions.
-    let in_ci_as_root = std::env::var_os("CI").is_some() && unsafe { libc::geteuid() } == 0;
+    let in_ci_as_root = std::env::var_os("CI").is_some() && rustix::process::geteuid().is_root();
     let Some(chromium) = chromium() else {
         assert!(!in_ci_as_root, "CI must install chromium (.ci/run)");
         eprintln!("\n*** SKIPPED: no chromium installed (apt-get install -y chromium chromium-driver) ***\n");

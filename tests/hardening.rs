@@ -233,8 +233,7 @@ fn a_run_directory_others_may_write_or_that_is_a_link_or_not_ours_is_refused() {
     std::fs::create_dir(&real).expect("dir");
     std::os::unix::fs::symlink(&real, &link).expect("link");
     refused(&flotilla(&["up", &manifest], &link), "symbolic link");
-    // SAFETY: geteuid has no preconditions.
-    if unsafe { libc::geteuid() } != 0 {
+    if !rustix::process::geteuid().is_root() {
         let _ = std::fs::remove_dir_all(&base);
         panic!("needs root: chown of a run directory to another user (run the tests as root, as CI does)");
     }

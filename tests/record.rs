@@ -333,8 +333,8 @@ fn replayed_camera_frames_give_a_localizer_the_recorded_poses_within_noise() {
         String::from_utf8_lossy(&replay.stderr)
     );
     std::thread::sleep(Duration::from_millis(1500));
-    // SAFETY: signals the child we spawned and have not reaped.
-    unsafe { libc::kill(recorder.id() as i32, libc::SIGTERM) };
+    // The child is ours and not reaped yet, so its pid names no stranger.
+    support::terminate(&recorder);
     assert!(recorder.wait().expect("recorder exits").success());
 
     let recorded = positions(&dump(&original, "flotilla/fleet/poses"));

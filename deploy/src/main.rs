@@ -78,7 +78,8 @@ enum Command {
 
 fn main() -> ExitCode {
     // Die quietly when a reader such as `head` closes the pipe, as command-line tools do.
-    // SAFETY: restoring a signal's default disposition has no preconditions.
+    // Neither rustix nor nix restores a default disposition without unsafe.
+    // SAFETY: SIG_DFL runs no code in the signal context, so no handler can be unsound.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
     let result = match cli.command {

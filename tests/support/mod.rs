@@ -242,8 +242,8 @@ impl Tree {
 impl Drop for Tree {
     fn drop(&mut self) {
         if let Some(mut up) = self.up.take() {
-            // SAFETY: signals the child we spawned and have not reaped.
-            unsafe { libc::kill(up.id() as i32, libc::SIGTERM) };
+            // The child is ours and not reaped yet, so its pid names no stranger.
+            terminate(&up);
             let start = Instant::now();
             while up.try_wait().ok().flatten().is_none() {
                 if start.elapsed() > Duration::from_secs(15) {
@@ -258,6 +258,17 @@ impl Drop for Tree {
             let _ = deployment.remove_files();
         }
         let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Sends SIGTERM to `child`, which the caller spawned and has not reaped; errors (it is gone
+/// already) are ignored, as `kill(2)`'s were.
+pub fn terminate(child: &Child) {
+    let pid = i32::try_from(child.id())
+        .ok()
+        .and_then(rustix::process::Pid::from_raw);
+    if let Some(pid) = pid {
+        let _ = rustix::process::kill_process(pid, rustix::process::Signal::TERM);
     }
 }
 

@@ -247,15 +247,11 @@ fn trajectory() -> anyhow::Result<serde_json::Value> {
 /// CPU time of the calling thread (ms): on a machine shared with other work the wall time
 /// includes waiting for a core.
 fn thread_cpu_ms() -> f64 {
-    let mut time = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime only writes the timespec it is given.
-    let status = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut time) };
-    if status != 0 {
+    use rustix::time::{clock_gettime_dynamic, ClockId, DynamicClockId};
+    // The fallible variant: the plain one panics where the kernel lacks the clock.
+    let Ok(time) = clock_gettime_dynamic(DynamicClockId::Known(ClockId::ThreadCPUTime)) else {
         return f64::NAN;
-    }
+    };
     time.tv_sec as f64 * 1e3 + time.tv_nsec as f64 / 1e6
 }
 

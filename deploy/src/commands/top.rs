@@ -154,8 +154,7 @@ fn rss_bytes(pid: u32) -> Option<u64> {
 }
 
 fn clock_ticks_per_s() -> f64 {
-    // SAFETY: sysconf has no preconditions.
-    let ticks = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    let ticks = rustix::param::clock_ticks_per_second();
     if ticks > 0 {
         ticks as f64
     } else {
