@@ -25,25 +25,12 @@ fn sim(extra: &[&str]) -> (bool, Value, String) {
     (run.ok, run.summary, run.stderr)
 }
 
-/// The structure is complete and the journal shows each of its `sites` filled exactly once.
-fn assert_assembled_with_each_site_filled_once(summary: &Value, sites: usize) {
-    assert_eq!(summary["assembled"], true, "{summary}");
-    assert_eq!(summary["filled"], sites, "{summary}");
-    let fills = summary["journal_fills_per_site"]
-        .as_array()
-        .expect("per-site fills from the journal");
-    assert!(
-        fills.len() == sites && fills.iter().all(|n| n == 1),
-        "each site filled exactly once: {summary}"
-    );
-}
-
 #[test]
 fn default_sim_assembles_the_island_of_six_with_each_site_filled_once() {
     let (ok, summary, stderr) = sim(&[]);
     assert!(ok, "sim failed: {summary}\nstderr:\n{stderr}");
     assert_eq!(summary["sites"], 6, "{summary}");
-    assert_assembled_with_each_site_filled_once(&summary, 6);
+    support::assert_assembled_with_each_site_filled_once(&summary, 6);
     assert!(
         summary["dock_attempts"].as_u64().is_some_and(|n| n >= 5),
         "{summary}"
@@ -59,7 +46,7 @@ fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once
     // and on a loaded machine the kills no longer come faster than the fleet recovers.
     let (ok, summary, stderr) = sim(&["--chaos", "kill-every=8"]);
     assert!(ok, "sim failed under chaos: {summary}\nstderr:\n{stderr}");
-    assert_assembled_with_each_site_filled_once(&summary, 6);
+    support::assert_assembled_with_each_site_filled_once(&summary, 6);
     let by_kind = &summary["chaos_kills_by_kind"];
     for kind in [
         "coordinator",
@@ -105,7 +92,7 @@ fn bridge(extra: &[&str]) -> Value {
         tail(&run.stderr)
     );
     assert_eq!(summary["sites"], 33, "{summary}");
-    assert_assembled_with_each_site_filled_once(&summary, 33);
+    support::assert_assembled_with_each_site_filled_once(&summary, 33);
     summary
 }
 
@@ -165,7 +152,7 @@ fn an_island_larger_than_its_boats_assembles_in_phases_its_seed_boat_holding_it(
         tail(&stderr)
     );
     assert_eq!(summary["sites"], 17, "{summary}");
-    assert_assembled_with_each_site_filled_once(&summary, 17);
+    support::assert_assembled_with_each_site_filled_once(&summary, 17);
     // Five boats go home each phase; the seed boat stays to hold the island on station.
     assert!(
         summary["recycled"].as_u64().is_some_and(|n| n >= 10),

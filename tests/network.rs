@@ -142,17 +142,6 @@ fn assert_cleaned_up(pid: u32) {
     assert_eq!(shm_of(pid), Vec::<String>::new(), "shared memory removed");
 }
 
-fn assert_assembled_with_each_site_filled_once(summary: &Value, sites: usize) {
-    assert_eq!(summary["assembled"], true, "{summary}");
-    let fills = summary["journal_fills_per_site"]
-        .as_array()
-        .expect("per-site fills from the journal");
-    assert!(
-        fills.len() == sites && fills.iter().all(|n| n == 1),
-        "each site filled exactly once: {summary}"
-    );
-}
-
 fn out(stem: &str) -> PathBuf {
     std::env::temp_dir().join(support::unique(stem))
 }
@@ -167,7 +156,7 @@ fn island_over(link: &str, extra: &[&str], limit_s: u64) -> Value {
     let pid = sim.pid();
     let (code, summary, stderr) = sim.finish(Duration::from_secs(limit_s + 60));
     assert_eq!(code, Some(0), "{summary}\n{}", tail(&stderr));
-    assert_assembled_with_each_site_filled_once(&summary, 6);
+    support::assert_assembled_with_each_site_filled_once(&summary, 6);
     assert_eq!(summary["network"], "netns", "{summary}");
     assert_eq!(summary["link"], link, "{summary}");
     // The boats' traffic crossed the emulated links and lost some of it there.
@@ -188,6 +177,7 @@ fn island_over(link: &str, extra: &[&str], limit_s: u64) -> Value {
 #[test]
 fn the_island_of_six_assembles_over_emulated_wifi() {
     require_root();
+    let _turn = support::one_fleet_at_a_time();
     // Free running, as a 2-core machine's load changes little here; lock step below.
     let summary = island_over("wifi", &["--speed", "4"], 240);
     for boat in &summary["link_stats"].as_array().expect("link_stats")[1..] {
@@ -206,6 +196,7 @@ fn the_island_of_six_assembles_over_emulated_wifi() {
 #[ignore = "lock step over wifi takes about 4.5 minutes in debug: run with -- --ignored"]
 fn the_island_of_six_assembles_over_emulated_wifi_in_lock_step() {
     require_root();
+    let _turn = support::one_fleet_at_a_time();
     let summary = island_over("wifi", &["--lockstep", "--speed", "8"], 900);
     assert_eq!(summary["repeatable"], true, "{summary}");
 }
@@ -213,6 +204,7 @@ fn the_island_of_six_assembles_over_emulated_wifi_in_lock_step() {
 #[test]
 fn a_boat_partitioned_mid_assembly_stops_its_jets_rejoins_and_the_island_completes() {
     require_root();
+    let _turn = support::one_fleet_at_a_time();
     let out = out("net-partition-");
     // Boat 5 docks last (near 150 s of pool time); from about 25 s it follows its plans, so at
     // 40 s it is on its way or waiting for its site.
@@ -252,7 +244,7 @@ fn a_boat_partitioned_mid_assembly_stops_its_jets_rejoins_and_the_island_complet
         sim.finish(Duration::from_secs(5))
     };
     assert_eq!(code, Some(0), "{summary}\n{}", tail(&stderr));
-    assert_assembled_with_each_site_filled_once(&summary, 6);
+    support::assert_assembled_with_each_site_filled_once(&summary, 6);
     let fault = &summary["faults"][0];
     assert_eq!(fault["kind"], "partition", "{summary}");
     let began = fault["began_s"].as_f64().expect("it began");
@@ -290,6 +282,7 @@ fn a_boat_partitioned_mid_assembly_stops_its_jets_rejoins_and_the_island_complet
 #[test]
 fn a_one_way_partition_and_a_killed_router_are_survived() {
     require_root();
+    let _turn = support::one_fleet_at_a_time();
     let sim = Sim::start(
         &[
             "--network",
@@ -310,7 +303,7 @@ fn a_one_way_partition_and_a_killed_router_are_survived() {
     let pid = sim.pid();
     let (code, summary, stderr) = sim.finish(Duration::from_secs(300));
     assert_eq!(code, Some(0), "{summary}\n{}", tail(&stderr));
-    assert_assembled_with_each_site_filled_once(&summary, 6);
+    support::assert_assembled_with_each_site_filled_once(&summary, 6);
     let (oneway, kill) = (&summary["faults"][0], &summary["faults"][1]);
     assert_eq!(oneway["kind"], "oneway", "{summary}");
     assert!(oneway["ended_s"].is_number(), "{oneway}");
@@ -335,6 +328,7 @@ fn a_one_way_partition_and_a_killed_router_are_survived() {
 #[test]
 fn an_interrupted_run_removes_its_namespaces() {
     require_root();
+    let _turn = support::one_fleet_at_a_time();
     let sim = Sim::start(
         &["--network", "netns", "--boats", "2", "--timeout", "60"],
         &out("net-interrupt-"),

@@ -23,6 +23,26 @@ static NEXT: AtomicU32 = AtomicU32::new(0);
 /// One simulated fleet at a time: two at once would not keep up on a 2-core machine.
 static ONE_FLEET: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// This test's turn to run a fleet, held until the guard drops.
+pub fn one_fleet_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_FLEET
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// The structure is complete and the journal shows each of its `sites` filled exactly once.
+pub fn assert_assembled_with_each_site_filled_once(summary: &Value, sites: usize) {
+    assert_eq!(summary["assembled"], true, "{summary}");
+    assert_eq!(summary["filled"], sites, "{summary}");
+    let fills = summary["journal_fills_per_site"]
+        .as_array()
+        .expect("per-site fills from the journal");
+    assert!(
+        fills.len() == sites && fills.iter().all(|n| n == 1),
+        "each site filled exactly once: {summary}"
+    );
+}
+
 /// What one `flotilla sim ... --json --out <out>` run gave.
 pub struct SimRun {
     pub ok: bool,
@@ -35,9 +55,7 @@ pub struct SimRun {
 
 /// Runs `flotilla sim` with `args`, `--json` and `--out out`, one fleet at a time.
 pub fn sim(args: &[&str], out: &Path) -> SimRun {
-    let _fleet = ONE_FLEET
-        .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    let _fleet = one_fleet_at_a_time();
     let run = Command::new(FLOTILLA)
         .arg("sim")
         .args(args)

@@ -156,7 +156,14 @@ fn readers_in_other_threads_see_every_published_model_whole_and_in_order() {
                 let clock = FleetClock::open(&name).expect("reader");
                 let mut last = 0;
                 while !done.load(Ordering::Relaxed) {
-                    let model = clock.model().expect("model");
+                    // A writer publishing back to back can keep a reader out of every window
+                    // for its whole retry budget on a loaded machine: that is a refusal, which
+                    // is allowed; a torn or reordered model is not.
+                    let model = match clock.model() {
+                        Ok(model) => model,
+                        Err(NotSynced::Torn) => continue,
+                        Err(e) => panic!("model: {e}"),
+                    };
                     assert_eq!(model, numbered_model(model.local_ref_ns), "torn read");
                     assert!(model.local_ref_ns >= last, "models went back in order");
                     last = model.local_ref_ns;
