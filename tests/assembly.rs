@@ -96,10 +96,12 @@ fn bridge(extra: &[&str]) -> Value {
     summary
 }
 
+/// About 1,400 s of pool time. The debug build runs it at about x1.5 in lock step here (936 s
+/// of wall time), too long for every CI run, so it runs on demand with the motile bridge; the
+/// island in phases above covers recycling in CI, and the coordinator's closed loops the bridge.
 #[test]
+#[ignore = "about 16 minutes in a debug build: run with --release -- --ignored"]
 fn bridge_of_33_spans_its_ramps_in_recycled_phases_with_each_site_filled_once() {
-    // About 1,400 s of pool time: at speed 6, some 4 minutes of wall time at least, more when
-    // a loaded machine keeps the debug build below the cap (the run is the same but for stalls).
     let summary = bridge(&[]);
     assert_eq!(summary["boats"], 6, "six motile boats at a time: {summary}");
     // Phase after phase, docked boats go home and passive modules take their sites.
