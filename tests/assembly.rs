@@ -89,7 +89,7 @@ fn bridge(extra: &[&str]) -> Value {
     assert!(
         run.ok,
         "bridge failed: {summary}\nstderr tail:\n{}",
-        tail(&run.stderr)
+        support::tail(&run.stderr)
     );
     assert_eq!(summary["sites"], 33, "{summary}");
     support::assert_assembled_with_each_site_filled_once(&summary, 33);
@@ -151,7 +151,7 @@ fn an_island_larger_than_its_boats_assembles_in_phases_its_seed_boat_holding_it(
         code,
         Some(0),
         "sim failed: {summary}\nstderr tail:\n{}",
-        tail(&stderr)
+        support::tail(&stderr)
     );
     assert_eq!(summary["sites"], 17, "{summary}");
     support::assert_assembled_with_each_site_filled_once(&summary, 17);
@@ -172,7 +172,7 @@ fn a_module_pulled_out_of_the_finished_island_is_seen_lost_and_refilled() {
         code,
         Some(0),
         "sim failed: {summary}\nstderr tail:\n{}",
-        tail(&stderr)
+        support::tail(&stderr)
     );
     assert_eq!(summary["assembled"], true, "{summary}");
     assert_eq!(summary["pulled_out"], 1, "{summary}");
@@ -203,14 +203,20 @@ fn a_run_that_cannot_progress_exits_2_and_says_why_each_open_site_waits() {
     ];
     let run = support::sim(&args, &out);
     let _ = std::fs::remove_dir_all(&out);
-    assert_eq!(run.code, Some(2), "{}\n{}", run.summary, tail(&run.stderr));
+    assert_eq!(
+        run.code,
+        Some(2),
+        "{}\n{}",
+        run.summary,
+        support::tail(&run.stderr)
+    );
     assert_eq!(run.summary["stalled"], true, "{}", run.summary);
     let diagnosis = run.summary["diagnosis"].as_array().expect("a diagnosis");
     assert!(!diagnosis.is_empty(), "{}", run.summary);
     assert!(
         run.stderr.contains("stalled: no site filled"),
         "{}",
-        tail(&run.stderr)
+        support::tail(&run.stderr)
     );
     assert!(
         diagnosis
@@ -236,7 +242,7 @@ fn two_lock_step_runs_of_a_seed_give_the_same_truth_digest() {
                     code,
                     Some(0),
                     "sim failed: {summary}\nstderr tail:\n{}",
-                    tail(&stderr)
+                    support::tail(&stderr)
                 );
                 assert_eq!(summary["repeatable"], true, "{summary}");
                 summary
@@ -249,12 +255,4 @@ fn two_lock_step_runs_of_a_seed_give_the_same_truth_digest() {
         runs[0], runs[1]
     );
     assert_eq!(runs[0]["completed_at_s"], runs[1]["completed_at_s"]);
-}
-
-fn tail(text: &str) -> &str {
-    let start = text.len().saturating_sub(4000);
-    let start = (start..text.len())
-        .find(|&i| text.is_char_boundary(i))
-        .unwrap_or(text.len());
-    &text[start..]
 }

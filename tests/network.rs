@@ -64,7 +64,7 @@ impl Sim {
                 stop(&mut child);
                 panic!(
                     "sim ran longer than {limit:?}; stderr:\n{}",
-                    tail(&self.stderr())
+                    support::tail(&self.stderr())
                 );
             }
             std::thread::sleep(Duration::from_millis(200));
@@ -105,32 +105,29 @@ impl Drop for Sim {
     }
 }
 
-/// The network namespaces a sim of process `pid` made that still exist.
-fn namespaces_of(pid: u32) -> Vec<String> {
-    let stem = format!("flsim{pid}x");
-    std::fs::read_dir("/run/netns")
+/// The names in `dir` that `keep` accepts; none when `dir` cannot be read.
+fn names_in(dir: &str, keep: impl Fn(&str) -> bool) -> Vec<String> {
+    std::fs::read_dir(dir)
         .map(|entries| {
             entries
                 .flatten()
                 .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|name| name.starts_with(&stem))
+                .filter(|name| keep(name))
                 .collect()
         })
         .unwrap_or_default()
 }
 
+/// The network namespaces a sim of process `pid` made that still exist.
+fn namespaces_of(pid: u32) -> Vec<String> {
+    let stem = format!("flsim{pid}x");
+    names_in("/run/netns", |name| name.starts_with(&stem))
+}
+
 /// Shared-memory files of the hosts of a sim of process `pid` that still exist.
 fn shm_of(pid: u32) -> Vec<String> {
     let stem = format!("sim{pid}");
-    std::fs::read_dir("/dev/shm")
-        .map(|entries| {
-            entries
-                .flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|name| name.contains(&stem))
-                .collect()
-        })
-        .unwrap_or_default()
+    names_in("/dev/shm", |name| name.contains(&stem))
 }
 
 fn assert_cleaned_up(pid: u32) {
@@ -155,7 +152,7 @@ fn island_over(link: &str, extra: &[&str], limit_s: u64) -> Value {
     let sim = Sim::start(&args, &out("net-island-"));
     let pid = sim.pid();
     let (code, summary, stderr) = sim.finish(Duration::from_secs(limit_s + 60));
-    assert_eq!(code, Some(0), "{summary}\n{}", tail(&stderr));
+    assert_eq!(code, Some(0), "{summary}\n{}", support::tail(&stderr));
     support::assert_assembled_with_each_site_filled_once(&summary, 6);
     assert_eq!(summary["network"], "netns", "{summary}");
     assert_eq!(summary["link"], link, "{summary}");
@@ -243,7 +240,7 @@ fn a_boat_partitioned_mid_assembly_stops_its_jets_rejoins_and_the_island_complet
         }
         sim.finish(Duration::from_secs(5))
     };
-    assert_eq!(code, Some(0), "{summary}\n{}", tail(&stderr));
+    assert_eq!(code, Some(0), "{summary}\n{}", support::tail(&stderr));
     support::assert_assembled_with_each_site_filled_once(&summary, 6);
     let fault = &summary["faults"][0];
     assert_eq!(fault["kind"], "partition", "{summary}");
@@ -270,7 +267,7 @@ fn a_boat_partitioned_mid_assembly_stops_its_jets_rejoins_and_the_island_complet
     assert!(
         !held.is_empty() && !off.is_empty() && held[0] < off[0],
         "boat 5 held station, then stopped its jets while partitioned:\n{}",
-        tail(&log)
+        support::tail(&log)
     );
     // Poses stale for 2 s turn the jets off (the boat's time runs on between poses).
     assert!(off[0] - began < 4.0, "{off:?} after {began}");
@@ -302,7 +299,7 @@ fn a_one_way_partition_and_a_killed_router_are_survived() {
     );
     let pid = sim.pid();
     let (code, summary, stderr) = sim.finish(Duration::from_secs(300));
-    assert_eq!(code, Some(0), "{summary}\n{}", tail(&stderr));
+    assert_eq!(code, Some(0), "{summary}\n{}", support::tail(&stderr));
     support::assert_assembled_with_each_site_filled_once(&summary, 6);
     let (oneway, kill) = (&summary["faults"][0], &summary["faults"][1]);
     assert_eq!(oneway["kind"], "oneway", "{summary}");
@@ -350,7 +347,7 @@ fn an_interrupted_run_removes_its_namespaces() {
         code,
         Some(0),
         "an interrupted run did not complete\n{}",
-        tail(&stderr)
+        support::tail(&stderr)
     );
     assert_cleaned_up(pid);
 }
@@ -389,12 +386,4 @@ fn bad_network_options_are_refused_before_anything_starts() {
         assert!(!output.status.success(), "{args:?} refused");
         assert!(stderr.contains(expected), "{args:?}: {stderr}");
     }
-}
-
-fn tail(text: &str) -> &str {
-    let start = text.len().saturating_sub(4000);
-    let start = (start..text.len())
-        .find(|&i| text.is_char_boundary(i))
-        .unwrap_or(text.len());
-    &text[start..]
 }

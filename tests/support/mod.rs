@@ -23,6 +23,15 @@ static NEXT: AtomicU32 = AtomicU32::new(0);
 /// One simulated fleet at a time: two at once would not keep up on a 2-core machine.
 static ONE_FLEET: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// The last 4,000 bytes of `text` (a run's stderr), for assertion messages.
+pub fn tail(text: &str) -> &str {
+    let start = text.len().saturating_sub(4000);
+    let start = (start..text.len())
+        .find(|&i| text.is_char_boundary(i))
+        .unwrap_or(text.len());
+    &text[start..]
+}
+
 /// This test's turn to run a fleet, held until the guard drops.
 pub fn one_fleet_at_a_time() -> std::sync::MutexGuard<'static, ()> {
     ONE_FLEET
