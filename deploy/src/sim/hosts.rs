@@ -143,7 +143,7 @@ impl Fleet {
         }
         pool.extend(self.pool_args.iter().cloned());
         let occlusions = self.camera_occlusions();
-        file.child("pool", "pool", &pool);
+        child(&mut file, "pool", "pool", &pool);
         for camera in paper_rig(false) {
             let mut args = vec![
                 "--id".to_owned(),
@@ -169,15 +169,16 @@ impl Fleet {
                     o.end_s
                 ));
             }
-            file.child(&format!("camera-{}", camera.id), "camera", &args);
+            child(&mut file, &format!("camera-{}", camera.id), "camera", &args);
         }
         let lockstep: &[String] = if self.lockstep {
             &["--lockstep".to_owned()]
         } else {
             &[]
         };
-        file.child("localizer", "localizer", lockstep);
-        file.child(
+        child(&mut file, "localizer", "localizer", lockstep);
+        child(
+            &mut file,
             "distributor",
             "distributor",
             &["--boats".to_owned(), self.starts.len().to_string()],
@@ -187,13 +188,10 @@ impl Fleet {
             if self.lockstep && line.kind == COORDINATOR {
                 args.push("--lockstep".to_owned());
             }
-            file.child(&line.name, &line.kind, &args);
+            child(&mut file, &line.name, &line.kind, &args);
         }
         for boat in 0..self.starts.len() {
-            file.bridge(format!("flotilla/boat/{boat}/pose"), Direction::Out);
-            file.bridge(format!("flotilla/boat/{boat}/plan"), Direction::Out);
-            file.bridge(format!("flotilla/boat/{boat}/tension"), Direction::Out);
-            file.bridge(format!("flotilla/boat/{boat}/actuation"), Direction::In);
+            bridge_boat(&mut file, boat, Direction::Out, Direction::In);
         }
         file
     }
@@ -229,7 +227,7 @@ impl Fleet {
             children: Vec::new(),
             bridges: Vec::new(),
         };
-        file.child("gateway", "gateway", &[]);
+        child(&mut file, "gateway", "gateway", &[]);
         file
     }
 
@@ -274,36 +272,38 @@ impl Fleet {
             } else {
                 "boat".to_owned()
             };
-            file.child(&name, "boat", &args);
+            child(&mut file, &name, "boat", &args);
         }
         for boat in boats {
-            file.bridge(format!("flotilla/boat/{boat}/pose"), Direction::In);
-            file.bridge(format!("flotilla/boat/{boat}/plan"), Direction::In);
-            file.bridge(format!("flotilla/boat/{boat}/tension"), Direction::In);
-            file.bridge(format!("flotilla/boat/{boat}/actuation"), Direction::Out);
+            bridge_boat(&mut file, boat, Direction::In, Direction::Out);
         }
         file
     }
 }
 
-/// The children and bridges the sim's manifests are written with.
-trait Entries {
-    fn child(&mut self, name: &str, kind: &str, args: &[String]);
-    fn bridge(&mut self, topic: String, direction: Direction);
+/// Adds actor `name` of `kind` with `args` to the root of `file`.
+fn child(file: &mut ManifestFile, name: &str, kind: &str, args: &[String]) {
+    file.children.push(ChildEntry {
+        name: name.to_owned(),
+        actor: kind.to_owned(),
+        args: args.to_vec(),
+        heartbeat_ms: HEARTBEAT_MS,
+    });
 }
 
-impl Entries for ManifestFile {
-    fn child(&mut self, name: &str, kind: &str, args: &[String]) {
-        self.children.push(ChildEntry {
-            name: name.to_owned(),
-            actor: kind.to_owned(),
-            args: args.to_vec(),
-            heartbeat_ms: HEARTBEAT_MS,
+/// Bridges boat `boat`'s topics: its pose, plan and tension set points `to_boat`, its
+/// actuation `from_boat`.
+fn bridge_boat(file: &mut ManifestFile, boat: usize, to_boat: Direction, from_boat: Direction) {
+    for (topic, direction) in [
+        ("pose", to_boat),
+        ("plan", to_boat),
+        ("tension", to_boat),
+        ("actuation", from_boat),
+    ] {
+        file.bridges.push(BridgeEntry {
+            topic: format!("flotilla/boat/{boat}/{topic}"),
+            direction,
         });
-    }
-
-    fn bridge(&mut self, topic: String, direction: Direction) {
-        self.bridges.push(BridgeEntry { topic, direction });
     }
 }
 
