@@ -252,7 +252,8 @@ impl Assembly {
             })
     }
 
-    /// How far the assembly has come.
+    /// How far the assembly has come: done once every site is filled with its module sensed
+    /// in place.
     pub fn progress(&self) -> AssemblyProgress {
         AssemblyProgress {
             sites: self.state.sites.len() as u32,
@@ -261,7 +262,7 @@ impl Assembly {
             dock_failures: self.state.counters.dock_failures,
             sites_lost: self.state.counters.sites_lost,
             refills: self.state.counters.refills,
-            done: self.state.is_complete(),
+            done: self.state.is_complete() && self.machine.displaced(&self.state).is_empty(),
         }
     }
 

@@ -419,29 +419,35 @@ impl State {
             })
     }
 
-    /// Whether filled `site`'s module is sensed within `within` metres of it: the boat holding
-    /// it (or still returning from it, until the pool swaps it), or a passive module.
+    /// Whether filled `site`'s module is sensed within `within` metres of it (see
+    /// [`State::holder_offset`]); a site not filled counts as in place.
     pub fn holder_in_place(&self, site: SiteId, within: f64) -> bool {
-        let Some(s) = self.sites.get(site) else {
-            return false;
-        };
-        let near = |pose: &Pose2| (pose.x - s.location.x).hypot(pose.y - s.location.y) <= within;
+        match self.sites.get(site).map(|s| &s.state) {
+            Some(SiteState::Filled { .. }) => self.holder_offset(site).is_some_and(|d| d <= within),
+            Some(_) => true,
+            None => false,
+        }
+    }
+
+    /// How far filled `site`'s module is sensed from the site's centre: the boat holding it (or
+    /// still returning from it, until the pool swaps it), or the nearest passive module. `None`
+    /// when the site is not filled or its module is not sensed.
+    pub fn holder_offset(&self, site: SiteId) -> Option<f64> {
+        let s = self.sites.get(site)?;
+        let from = |pose: &Pose2| (pose.x - s.location.x).hypot(pose.y - s.location.y);
         match s.state {
             SiteState::Filled {
                 by: Holder::Boat(boat),
-            } => self
-                .boats
-                .get(boat as usize)
-                .and_then(|b| b.pose)
-                .is_some_and(|p| near(&p)),
+            } => self.boats.get(boat as usize)?.pose.map(|p| from(&p)),
             SiteState::Filled { by: Holder::Module } => {
-                self.module_near(s.location, within).is_some()
-                    || self.boats.iter().any(|b| {
-                        matches!(b.state, BoatState::Returning { site: at, .. } if at == site)
-                            && b.pose.is_some_and(|p| near(&p))
-                    })
+                let module = self.modules.iter().map(|(_, pose)| from(pose));
+                let returning = self.boats.iter().filter_map(|b| match b.state {
+                    BoatState::Returning { site: at, .. } if at == site => b.pose.map(|p| from(&p)),
+                    _ => None,
+                });
+                module.chain(returning).min_by(f64::total_cmp)
             }
-            _ => true,
+            _ => None,
         }
     }
 

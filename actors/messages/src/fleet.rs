@@ -308,6 +308,9 @@ pub struct AssemblyDiagnosis {
     /// Sites whose predecessors are all filled but that cannot open: `(site, other)`, the
     /// docking lane of one crosses the other's, which is open.
     pub lanes_crossed: Vec<(u32, u32)>,
+    /// Filled sites whose module is sensed off its site by more than the in-place tolerance:
+    /// `(site, metres off)`. The assembly is not complete while any is.
+    pub displaced: Vec<(u32, f64)>,
 }
 
 /// The coordinator's account of the assembly (coordinator → launcher, dashboard).

@@ -145,6 +145,7 @@ fn diagnosis() -> AssemblyDiagnosis {
             })
             .collect(),
         lanes_crossed: vec![(2, 3)],
+        displaced: vec![(5, 0.125)],
     }
 }
 
@@ -245,7 +246,7 @@ fn every_message_type_encodes_to_its_pinned_postcard_bytes() {
             },
             "06040501010100",
         ),
-        check("AssemblyDiagnosis", &diagnosis(), "00000000000020400200010602000102087374616e646f66660000000000000840030101000000000000e03f04020102030503000000000000f03f000000000000f0bf060404070502010203"),
+        check("AssemblyDiagnosis", &diagnosis(), "00000000000020400200010602000102087374616e646f66660000000000000840030101000000000000e03f04020102030503000000000000f03f000000000000f0bf0604040705020102030105000000000000c03f"),
         check(
             "StiffnessCommand",
             &StiffnessCommand {

@@ -33,6 +33,14 @@ const ISLAND: &str = include_str!("../../blueprints/island6.txt");
 /// A module is in place within this distance of its site.
 const SITE_TOLERANCE_M: f64 = 0.05;
 
+/// A site the pool's truth and the coordinator's journal disagree on.
+struct Difference {
+    site: usize,
+    filled_in_pool: bool,
+    /// The nearest module or boat to the site's centre: a drifted one shows here.
+    nearest_m: Option<f64>,
+}
+
 pub struct Assembly {
     starts: Vec<Pose2>,
     /// Where each boat returns when recycled.
@@ -125,9 +133,8 @@ impl Assembly {
             .collect()
     }
 
-    /// The sites where the pool's truth and the coordinator's latest account differ:
-    /// `(site, filled in truth)`.
-    fn differences(&self, observed: &Observed) -> Vec<(usize, bool)> {
+    /// The sites where the pool's truth and the coordinator's latest account differ.
+    fn differences(&self, observed: &Observed) -> Vec<Difference> {
         let Some(diagnosis) = &observed.diagnosis else {
             return Vec::new();
         };
@@ -135,7 +142,23 @@ impl Assembly {
             .into_iter()
             .enumerate()
             .filter(|&(site, truth)| diagnosis.filled.contains(&(site as u32)) != truth)
+            .map(|(site, filled_in_pool)| Difference {
+                site,
+                filled_in_pool,
+                nearest_m: self.nearest_piece(site, observed),
+            })
             .collect()
+    }
+
+    /// How far the nearest module or boat in the pool's truth is from `site`'s centre.
+    fn nearest_piece(&self, site: usize, observed: &Observed) -> Option<f64> {
+        let at = self.sites.get(site)?;
+        observed
+            .modules
+            .iter()
+            .chain(observed.truth.iter().map(|t| &t.pose))
+            .map(|p| (p.x - at.x).hypot(p.y - at.y))
+            .min_by(f64::total_cmp)
     }
 }
 
@@ -228,9 +251,12 @@ impl Scenario for Assembly {
         match &observed.diagnosis {
             None => lines.push("the coordinator has sent no diagnosis".to_owned()),
             Some(d) => {
-                if d.open.is_empty() && d.lanes_crossed.is_empty() {
+                if d.open.is_empty() && d.lanes_crossed.is_empty() && d.displaced.is_empty() {
                     lines.push("no site is open".to_owned());
                 }
+                lines.extend(d.displaced.iter().map(|(site, off)| {
+                    format!("site {site}: filled, but its module is sensed {off:.3} m off the site")
+                }));
                 lines.extend(
                     d.open
                         .iter()
@@ -243,11 +269,14 @@ impl Scenario for Assembly {
                 }));
             }
         }
-        lines.extend(self.differences(observed).into_iter().map(|(site, truth)| {
-            if truth {
-                format!("site {site}: filled in the pool, open in the coordinator's journal")
-            } else {
-                format!("site {site}: filled in the coordinator's journal, but no module is there in the pool")
+        lines.extend(self.differences(observed).into_iter().map(|d| {
+            let site = d.site;
+            match (d.filled_in_pool, d.nearest_m) {
+                (true, _) => {
+                    format!("site {site}: filled in the pool, open in the coordinator's journal")
+                }
+                (false, Some(m)) => format!("site {site}: filled in the coordinator's journal, but the nearest piece in the pool is {m:.3} m from it"),
+                (false, None) => format!("site {site}: filled in the coordinator's journal, but no piece is in the pool"),
             }
         }));
         lines
@@ -295,7 +324,7 @@ impl Scenario for Assembly {
         let differ: Vec<Value> = self
             .differences(observed)
             .into_iter()
-            .map(|(site, truth)| serde_json::json!({"site": site, "filled_in_pool": truth, "filled_in_journal": !truth}))
+            .map(|d| serde_json::json!({"site": d.site, "filled_in_pool": d.filled_in_pool, "filled_in_journal": !d.filled_in_pool, "nearest_piece_m": d.nearest_m}))
             .collect();
         map.insert("sites_differ".into(), Value::from(differ));
         map.insert(

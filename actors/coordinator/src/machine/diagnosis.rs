@@ -7,6 +7,20 @@ use super::{distance, reachable, Machine};
 use crate::state::{BoatState, SiteState, State};
 
 impl Machine {
+    /// The filled sites whose module is sensed farther than `in_place_m` from them, with how
+    /// far: the structure differs from the blueprint there (drifted, or not yet sensed).
+    pub fn displaced(&self, state: &State) -> Vec<(u32, f64)> {
+        (0..state.sites.len())
+            .filter(|&site| !state.holder_in_place(site, self.config.in_place_m))
+            .map(|site| {
+                (
+                    site as u32,
+                    state.holder_offset(site).unwrap_or(f64::INFINITY),
+                )
+            })
+            .collect()
+    }
+
     /// Every open site of `state` with why it has no module yet, the sites held filled, and
     /// the sites that could open but for a crossing lane.
     pub fn diagnose(&self, state: &State, time_s: f64) -> AssemblyDiagnosis {
@@ -119,6 +133,7 @@ impl Machine {
                 .collect(),
             open,
             lanes_crossed,
+            displaced: self.displaced(state),
         }
     }
 }

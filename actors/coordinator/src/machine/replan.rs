@@ -1,0 +1,365 @@
+//! REPLAN (paper VI-A-2): trajectories for free boats to open sites, docking trajectories,
+//! and when to plan again.
+
+use flotilla_messages::fleet::BoatPlan;
+use flotilla_model::{Pose2, Waypoint};
+use flotilla_planning::{plan_trajectories, ConvexPolygon, Point, SiteId, VisibilityGraph};
+
+use super::{push, reachable, BoatAt, Machine};
+use crate::docking::{self, Stage};
+use crate::state::{BoatState, Change, SiteState, State};
+
+/// ...out to this far (about a module's length and a boat's clearance).
+const ESCAPE_REACH_M: f64 = 1.0;
+/// A free boat inside the clearance of the structure or of a held boat backs off to the nearest
+/// free point, searched in rings this far apart...
+const ESCAPE_STEP_M: f64 = 0.05;
+
+impl Machine {
+    /// A boat with a pose has no plan yet, or sites wait while free boats sit unassigned and no
+    /// REPLAN has run for `idle_replan_s`.
+    pub(super) fn needs_replan(&self, state: &State, now: f64) -> bool {
+        if state
+            .boats
+            .iter()
+            .any(|b| b.pose.is_some() && b.plan.is_none())
+        {
+            return true;
+        }
+        let open = state
+            .sites
+            .iter()
+            .any(|s| matches!(s.state, SiteState::Active { docking: None, .. }));
+        let free: Vec<_> = state
+            .boats
+            .iter()
+            .filter(|b| matches!(b.state, BoatState::Free { .. }) && b.pose.is_some())
+            .collect();
+        let idle = free
+            .iter()
+            .any(|b| matches!(b.state, BoatState::Free { site: None }));
+        let last = free
+            .iter()
+            .filter_map(|b| b.plan.as_ref().map(|p| p.issued_s))
+            .fold(f64::NEG_INFINITY, f64::max);
+        open && idle && now - last >= self.config.idle_replan_s
+    }
+
+    /// REPLAN: free boats to active sites through the trajectory planner; new plans for every
+    /// boat in `moved` and every boat whose mechanism command changed.
+    pub(super) fn replan(
+        &self,
+        next: &mut State,
+        changes: &mut Vec<Change>,
+        now: f64,
+        moved: &[u32],
+    ) {
+        self.plan_free_boats(next, changes, now);
+        for boat in 0..next.boats.len() as u32 {
+            let b = &next.boats[boat as usize];
+            if matches!(b.state, BoatState::Free { .. }) {
+                continue;
+            }
+            let mechanism = self.mechanism_for(next, boat);
+            let trajectory = if moved.contains(&boat) || b.plan.is_none() {
+                self.docking_trajectory(next, boat, now)
+            } else {
+                match &b.plan {
+                    Some(plan) if plan.mechanism != mechanism => plan.trajectory.clone(),
+                    _ => continue,
+                }
+            };
+            if trajectory.is_empty() {
+                continue;
+            }
+            let plan = BoatPlan {
+                boat,
+                seq: next.next_seq,
+                issued_s: now,
+                trajectory,
+                mechanism,
+            };
+            push(next, changes, Change::Planned(plan));
+        }
+    }
+
+    /// Free boats to the open sites' targets. The trajectory planner needs its boats to start
+    /// the safety distance apart, so it gets a spaced set of them, nearest the targets first;
+    /// the others hold station and are obstacles to it.
+    pub(super) fn plan_free_boats(&self, next: &mut State, changes: &mut Vec<Change>, now: f64) {
+        let radius = self.config.trajectory.boat_radius;
+        let mut obstacles = next.obstacles();
+        let structure = VisibilityGraph::new(&obstacles, radius);
+        self.retarget_blocked_sites(next, changes, &structure, &obstacles);
+        let (free, trapped): (Vec<BoatAt>, Vec<BoatAt>) = next
+            .boats
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| matches!(b.state, BoatState::Free { .. }))
+            .filter_map(|(i, b)| b.pose.map(|p| (i as u32, Point::new(p.x, p.y))))
+            .partition(|&(_, p)| structure.is_free(p));
+        // A boat the structure grew up to (or a docking boat passed) cannot be planned from where
+        // it is: it backs off to free water, and a later REPLAN takes it from there.
+        for (boat, start) in trapped {
+            let trajectory = self.back_off(&structure, start, now);
+            self.plan_free(next, changes, boat, None, trajectory, now);
+        }
+        if free.is_empty() {
+            return;
+        }
+        let open: Vec<(SiteId, Point)> = next
+            .sites
+            .iter()
+            .enumerate()
+            .filter_map(|(k, s)| match s.state {
+                SiteState::Active {
+                    target,
+                    docking: None,
+                    ..
+                } => Some((k, target)),
+                _ => None,
+            })
+            .collect();
+        let moving = self.spaced(&free, &open);
+        obstacles.extend(
+            free.iter()
+                .filter(|(boat, _)| !moving.contains(boat))
+                .filter_map(|&(_, p)| next.footprint(p)),
+        );
+        let graph = VisibilityGraph::new(&obstacles, radius);
+        // A moving boat that starts inside a held boat's clearance backs off from it first.
+        let (planned_boats, blocked): (Vec<BoatAt>, Vec<BoatAt>) = free
+            .iter()
+            .copied()
+            .filter(|(boat, _)| moving.contains(boat))
+            .partition(|&(_, p)| graph.is_free(p));
+        // The planner also needs the goals the safety distance apart: the others wait for a
+        // later REPLAN.
+        let mut goals: Vec<(SiteId, Point)> = Vec::new();
+        for (site, target) in open {
+            let spaced = goals
+                .iter()
+                .all(|&(_, g)| g.distance(target) >= self.config.trajectory.safety_distance);
+            if spaced && graph.is_free(target) {
+                goals.push((site, target));
+            }
+        }
+        let starts: Vec<Point> = planned_boats.iter().map(|f| f.1).collect();
+        let mut planned = None;
+        // Fewer goals until the planner finds a schedule (a boat that stays may sit too close
+        // to a goal, or two boats may block each other).
+        while !goals.is_empty() && !starts.is_empty() {
+            let targets: Vec<Point> = goals.iter().map(|g| g.1).collect();
+            match plan_trajectories(&starts, &targets, &obstacles, self.config.trajectory) {
+                Ok(plan) => {
+                    planned = Some(plan);
+                    break;
+                }
+                Err(error) => {
+                    tracing::warn!(target: "flotilla::coordinator", %error, goals = goals.len(), "trajectory planning failed; planning for one goal fewer");
+                    goals.pop();
+                }
+            }
+        }
+        for &(boat, start) in &free {
+            let assigned = planned_boats
+                .iter()
+                .position(|&(b, _)| b == boat)
+                .and_then(|k| planned.as_ref()?.boats.get(k));
+            let site = assigned.and_then(|a| a.goal).map(|g| goals[g].0);
+            let trajectory = match assigned {
+                Some(a) if site.is_some() => timed(&a.trajectory.waypoints, now),
+                _ if blocked.iter().any(|&(b, _)| b == boat) => self.back_off(&graph, start, now),
+                _ => vec![station(start, now)],
+            };
+            self.plan_free(next, changes, boat, site, trajectory, now);
+        }
+    }
+
+    /// An open site's target chosen before a neighbouring piece docked may now lie inside that
+    /// piece's clearance, where no boat can be sent: it is chosen again.
+    pub(super) fn retarget_blocked_sites(
+        &self,
+        next: &mut State,
+        changes: &mut Vec<Change>,
+        structure: &VisibilityGraph,
+        obstacles: &[ConvexPolygon],
+    ) {
+        for site in 0..next.sites.len() {
+            let SiteState::Active {
+                target,
+                approach,
+                ref neighbours,
+                docking: None,
+            } = next.sites[site].state
+            else {
+                continue;
+            };
+            if structure.is_free(target) {
+                continue;
+            }
+            let mut neighbours = neighbours.clone();
+            let mut approach = approach;
+            let mut retarget = self.target_for(next, site, approach, structure, obstacles);
+            // The piece that blocked the target may have closed that side: choose it again.
+            if !reachable(structure, obstacles, retarget) {
+                let (again, target) = self.approach_and_target(next, site, structure, obstacles);
+                if again != approach {
+                    neighbours = self.neighbours_for(next, site, again);
+                }
+                (approach, retarget) = (again, target);
+            }
+            if retarget == target {
+                continue;
+            }
+            let state = SiteState::Active {
+                target: retarget,
+                approach,
+                neighbours,
+                docking: None,
+            };
+            push(next, changes, Change::Site { site, state });
+        }
+    }
+
+    /// Straight to the free point of `graph` nearest `start` (a hold at `start` if there is none
+    /// within `ESCAPE_REACH_M`).
+    pub(super) fn back_off(
+        &self,
+        graph: &VisibilityGraph,
+        start: Point,
+        now: f64,
+    ) -> Vec<Waypoint> {
+        match graph.nearest_free(start, ESCAPE_STEP_M, ESCAPE_REACH_M) {
+            Some(way_out) => straight(start, way_out, now, self.config.trajectory.speed),
+            None => vec![station(start, now)],
+        }
+    }
+
+    /// Issues a free boat its `trajectory`, sent towards `site`.
+    pub(super) fn plan_free(
+        &self,
+        next: &mut State,
+        changes: &mut Vec<Change>,
+        boat: u32,
+        site: Option<SiteId>,
+        trajectory: Vec<Waypoint>,
+        now: f64,
+    ) {
+        if next.boats[boat as usize].state != (BoatState::Free { site }) {
+            push(
+                next,
+                changes,
+                Change::Boat {
+                    boat,
+                    state: BoatState::Free { site },
+                },
+            );
+        }
+        let plan = BoatPlan {
+            boat,
+            seq: next.next_seq,
+            issued_s: now,
+            trajectory,
+            mechanism: self.mechanism_for(next, boat),
+        };
+        push(next, changes, Change::Planned(plan));
+    }
+
+    /// The boats of `free` that start at least the safety distance from each other, taken
+    /// greedily by their distance to the nearest target.
+    pub(super) fn spaced(&self, free: &[(u32, Point)], open: &[(SiteId, Point)]) -> Vec<u32> {
+        let nearest = |p: Point| {
+            open.iter()
+                .map(|&(_, t)| t.distance(p))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut order: Vec<(u32, Point)> = free.to_vec();
+        order.sort_by(|a, b| nearest(a.1).total_cmp(&nearest(b.1)).then(a.0.cmp(&b.0)));
+        let mut chosen: Vec<(u32, Point)> = Vec::new();
+        for (boat, p) in order {
+            if chosen
+                .iter()
+                .all(|&(_, q)| q.distance(p) >= self.config.trajectory.safety_distance)
+            {
+                chosen.push((boat, p));
+            }
+        }
+        chosen.into_iter().map(|(boat, _)| boat).collect()
+    }
+
+    /// The trajectory of a docking, docked or returning boat for its current stage, starting
+    /// now.
+    pub(super) fn docking_trajectory(&self, state: &State, boat: u32, now: f64) -> Vec<Waypoint> {
+        let b = &state.boats[boat as usize];
+        let Some(pose) = b.pose else {
+            return Vec::new();
+        };
+        let here = Point::new(pose.x, pose.y);
+        let speed = self.config.docking.approach_speed_m_s;
+        match b.state {
+            BoatState::Docked { site } => vec![station(state.sites[site].location, now)],
+            // Until the pool has swapped it for a module it holds its site, connectors closed,
+            // whenever this plan reaches it: it must not leave the structure first.
+            BoatState::Returning { site, .. } => vec![station(state.sites[site].location, now)],
+            BoatState::Docking {
+                site,
+                attempt,
+                stage,
+                ..
+            } => {
+                let SiteState::Active { approach, .. } = state.sites[site].state else {
+                    return Vec::new();
+                };
+                let centroid = state.sites[site].location;
+                let standoff =
+                    docking::standoff_point(centroid, approach, attempt, &self.config.docking);
+                match stage {
+                    Stage::Standoff => straight(here, standoff, now, speed),
+                    Stage::Stabilise => vec![station(standoff, now)],
+                    Stage::Approach
+                        if approach.along_row() && self.leans_south(state, standoff) =>
+                    {
+                        let pressed =
+                            Point::new(centroid.x, centroid.y - self.config.docking.row_press_m);
+                        straight(here, pressed, now, speed)
+                    }
+                    Stage::Approach => straight(here, centroid, now, speed),
+                    Stage::Capture | Stage::Close | Stage::ZeroDistance => {
+                        vec![station(centroid, now)]
+                    }
+                }
+            }
+            BoatState::Free { .. } => Vec::new(),
+        }
+    }
+}
+
+pub(super) fn station(point: Point, now: f64) -> Waypoint {
+    Waypoint {
+        time_s: now,
+        pose: Pose2::new(point.x, point.y, 0.0),
+    }
+}
+
+pub(super) fn straight(from: Point, to: Point, now: f64, speed: f64) -> Vec<Waypoint> {
+    let length = from.distance(to);
+    if length < 1e-6 || speed.is_nan() || speed <= 0.0 {
+        return vec![station(to, now)];
+    }
+    vec![station(from, now), station(to, now + length / speed)]
+}
+
+/// A planned trajectory (times from 0) as waypoints from `now`, heading 0, times strictly
+/// increasing.
+pub(super) fn timed(points: &[flotilla_planning::TimedPoint], now: f64) -> Vec<Waypoint> {
+    let mut out: Vec<Waypoint> = Vec::with_capacity(points.len());
+    for p in points {
+        let time_s = now + p.t;
+        if out.last().is_some_and(|w| time_s <= w.time_s) {
+            continue;
+        }
+        out.push(station(p.point, time_s));
+    }
+    out
+}
