@@ -164,6 +164,25 @@ fn an_island_larger_than_its_boats_assembles_in_phases_its_seed_boat_holding_it(
     assert_eq!(summary["sites_differ"], serde_json::json!([]), "{summary}");
 }
 
+/// About 750 s of pool time with six boats: some 15 minutes of a debug build, so on demand:
+/// `cargo test --release -p flotilla --test assembly -- --ignored`.
+#[test]
+#[ignore = "about 15 minutes in a debug build: run with --release -- --ignored"]
+fn an_l_shaped_pier_hanging_from_one_ramp_assembles_in_phases_its_outermost_boats_holding_it() {
+    // Without boats left docked at its far end, its passive arm swung up to 17 cm about the ramp
+    // and docking at the leg failed for good.
+    let (code, summary, stderr) = lockstep("pier-l.txt", &[]);
+    assert_eq!(
+        code,
+        Some(0),
+        "sim failed: {summary}\nstderr tail:\n{}",
+        support::tail(&stderr)
+    );
+    assert_eq!(summary["boats"], 6, "{summary}");
+    support::assert_assembled_with_each_site_filled_once(&summary, 18);
+    assert_eq!(summary["sites_differ"], serde_json::json!([]), "{summary}");
+}
+
 #[test]
 fn a_module_pulled_out_of_the_finished_island_is_seen_lost_and_refilled() {
     // Site 5 is the island's last row: pulling its boat home opens it again.

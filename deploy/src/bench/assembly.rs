@@ -173,10 +173,8 @@ fn shapes(seed: u64, random: usize) -> Vec<(String, String)> {
             "######\n [][][]\n[][][]\n [][][]".to_owned(),
         ),
         (
-            // An arm two rows wide hanging from one ramp, then a leg north: a cantilever.
             "pier-l".to_owned(),
-            "           [][]\n          [][]\n           [][]\n##[][][][][][]\n [][][][][][]"
-                .to_owned(),
+            include_str!("../../blueprints/pier-l.txt").to_owned(),
         ),
         ("pier-east".to_owned(), "[][][][]\n [][][][]##".to_owned()),
         (

@@ -56,9 +56,10 @@ pub struct MachineConfig {
     pub target_dy_m: f64,
     /// When sites wait for boats and nothing changes, REPLAN again after this long.
     pub idle_replan_s: f64,
-    /// A filled site counts in place only with its module sensed within this of its centre
-    /// (the launcher's check of the pool's truth uses the same 5 cm): the assembly is not
-    /// complete while a module is farther off.
+    /// A filled site counts in place only with its module sensed within this of its centre:
+    /// the assembly is not complete while a module is farther off. The default is the 5 cm the
+    /// launcher checks the pool's truth with, plus three standard deviations of the localizer's
+    /// error (under a centimetre), so estimation noise alone never holds a finished run open.
     pub in_place_m: f64,
     /// A filled site whose module is sensed no nearer than `lost_beyond_m`...
     pub lost_beyond_m: f64,
@@ -77,7 +78,7 @@ impl Default for MachineConfig {
             target_dx_m: 0.3,
             target_dy_m: 0.55,
             idle_replan_s: 5.0,
-            in_place_m: 0.05,
+            in_place_m: 0.075,
             lost_beyond_m: 0.3,
             lost_after_s: 5.0,
             sites_per_holding_boat: 4,
