@@ -14,6 +14,7 @@
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
+use std::sync::{Mutex, PoisonError};
 
 use serde::{Deserialize, Serialize};
 
@@ -64,10 +65,117 @@ pub fn best_seed(blueprint: &Blueprint) -> Result<BestSeed, PlanError> {
     best_seed_with(&Planner::new(blueprint), BestSeedOptions::default())
 }
 
-/// As [`best_seed`], with the planner's search limits and the given options.
+/// As [`best_seed`], with the planner's search limits and the given options. Seeds are planned
+/// on as many threads as the machine has cores; the result is the one a single thread finds.
 pub fn best_seed_with(
     planner: &Planner<'_>,
     options: BestSeedOptions,
+) -> Result<BestSeed, PlanError> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    search(planner, options, threads.min(MAX_THREADS))
+}
+
+/// Threads [`best_seed_with`] plans seeds on at most.
+const MAX_THREADS: usize = 8;
+
+/// Hands out seeds in increasing eccentricity, each with its place in that order, until the
+/// best plan found is no higher than the next seed's eccentricity or `max_seeds` are out.
+struct Dispatch<'p> {
+    planner: &'p Planner<'p>,
+    /// Lower bounds (`false`) and exact eccentricities (`true`), least first.
+    queue: BinaryHeap<Reverse<(u32, bool, SiteId)>>,
+    max_seeds: Option<usize>,
+    /// Seeds handed out so far.
+    planned: usize,
+    /// The smallest eccentricity of any site, once the first exact one comes up.
+    radius: Option<usize>,
+    /// Set when `max_seeds` stopped the search: the eccentricity of the next seed, or `None`
+    /// when every seed was handed out.
+    cut_at: Option<Option<u32>>,
+    done: bool,
+}
+
+/// The outcome of planning the seeds handed out, kept so the lowest place wins ties.
+#[derive(Default)]
+struct Found {
+    /// The lowest plan: its place in the order and its seed's eccentricity.
+    best: Option<(usize, Plan, usize)>,
+    /// The error of the first seed (in the order) that had one.
+    first_error: Option<(usize, PlanError)>,
+    /// Whether every error was a proof that its seed has no plan.
+    proven: bool,
+}
+
+impl Dispatch<'_> {
+    /// The next seed to plan, its place in the order, its eccentricity and the height its plan
+    /// must not exceed, or `None` once the search is over.
+    fn next(&mut self, found: &Found) -> Option<(SiteId, usize, u32, usize)> {
+        let blueprint = self.planner.blueprint();
+        let topology = self.planner.topology();
+        while !self.done {
+            let Some(Reverse((value, exact, seed))) = self.queue.pop() else {
+                self.done = true;
+                if self.max_seeds.is_some_and(|max| self.planned >= max) {
+                    self.cut_at = Some(None);
+                }
+                break;
+            };
+            if !exact {
+                let exact_value = eccentricity::eccentricity(blueprint, topology, seed);
+                self.queue.push(Reverse((exact_value, true, seed)));
+                continue;
+            }
+            self.radius.get_or_insert(value as usize);
+            // Every seed handed out before this one comes earlier in the order, so a plan
+            // found for one of them wins a tie with this seed's.
+            let best = found.best.as_ref().map(|(_, plan, _)| plan.height);
+            if best.is_some_and(|height| height <= value as usize) {
+                self.done = true;
+                break;
+            }
+            if self.max_seeds.is_some_and(|max| self.planned >= max) {
+                self.done = true;
+                self.cut_at = Some(Some(value));
+                break;
+            }
+            let place = self.planned;
+            self.planned += 1;
+            // Only a strictly lower plan can replace the best one.
+            let limit = best.map_or(usize::MAX, |height| height.saturating_sub(1));
+            return Some((seed, place, value, limit));
+        }
+        None
+    }
+}
+
+impl Found {
+    fn record(&mut self, place: usize, eccentricity: u32, result: Result<Option<Plan>, PlanError>) {
+        match result {
+            Ok(Some(plan)) => {
+                let better = self
+                    .best
+                    .as_ref()
+                    .is_none_or(|(at, current, _)| (plan.height, place) < (current.height, *at));
+                if better {
+                    self.best = Some((place, plan, eccentricity as usize));
+                }
+            }
+            Ok(None) => {}
+            Err(error) => {
+                self.proven &= matches!(error, PlanError::NoPlan { .. });
+                if self.first_error.as_ref().is_none_or(|(at, _)| place < *at) {
+                    self.first_error = Some((place, error));
+                }
+            }
+        }
+    }
+}
+
+/// The best-seed search on `threads` threads.
+fn search(
+    planner: &Planner<'_>,
+    options: BestSeedOptions,
+    threads: usize,
 ) -> Result<BestSeed, PlanError> {
     planner.hopeless()?;
     let blueprint = planner.blueprint();
@@ -86,66 +194,105 @@ pub fn best_seed_with(
         }
         sweep_from = farthest;
     }
-    let mut queue: BinaryHeap<Reverse<(u32, bool, SiteId)>> = (0..sites)
-        .map(|site| Reverse((bound[site], false, site)))
-        .collect();
-    let mut best: Option<(Plan, usize)> = None;
-    let mut radius = None;
-    let mut first_error = None;
-    let mut proven = true;
-    let mut seeds_planned = 0;
-    let mut proven_best = true;
     // Exact entries sort after bounds of the same value, so a seed is planned only once no
     // unexamined site could have a smaller eccentricity.
-    while let Some(Reverse((value, exact, seed))) = queue.pop() {
-        if !exact {
-            let exact_value = eccentricity::eccentricity(blueprint, topology, seed);
-            queue.push(Reverse((exact_value, true, seed)));
-            continue;
-        }
-        radius.get_or_insert(value as usize);
-        if best
-            .as_ref()
-            .is_some_and(|(plan, _)| plan.height <= value as usize)
-        {
+    let dispatch = Mutex::new(Dispatch {
+        planner,
+        queue: (0..sites)
+            .map(|site| Reverse((bound[site], false, site)))
+            .collect(),
+        max_seeds: options.max_seeds,
+        planned: 0,
+        radius: None,
+        cut_at: None,
+        done: false,
+    });
+    let found = Mutex::new(Found {
+        proven: true,
+        ..Found::default()
+    });
+    let work = || loop {
+        let next = {
+            let found = found.lock().unwrap_or_else(PoisonError::into_inner);
+            let mut dispatch = dispatch.lock().unwrap_or_else(PoisonError::into_inner);
+            dispatch.next(&found)
+        };
+        let Some((seed, place, eccentricity, limit)) = next else {
             break;
+        };
+        let result = planner.plan_within(seed, limit);
+        found
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .record(place, eccentricity, result);
+    };
+    std::thread::scope(|scope| {
+        for _ in 1..threads.max(1) {
+            scope.spawn(work);
         }
-        if options.max_seeds.is_some_and(|max| seeds_planned >= max) {
-            proven_best = false;
-            break;
-        }
-        seeds_planned += 1;
-        // Only a strictly lower plan can replace the best one.
-        let limit = best
+        work();
+    });
+    let dispatch = dispatch
+        .into_inner()
+        .unwrap_or_else(PoisonError::into_inner);
+    let found = found.into_inner().unwrap_or_else(PoisonError::into_inner);
+    // Cut short by `max_seeds`: still proven if the best plan is no higher than the next seed's
+    // eccentricity (or no seed was left).
+    let proven_best = match dispatch.cut_at {
+        None => true,
+        Some(next) => found
+            .best
             .as_ref()
-            .map_or(usize::MAX, |(plan, _)| plan.height.saturating_sub(1));
-        match planner.plan_within(seed, limit) {
-            Ok(Some(plan)) => {
-                if best
-                    .as_ref()
-                    .is_none_or(|(current, _)| plan.height < current.height)
-                {
-                    best = Some((plan, value as usize));
-                }
-            }
-            Ok(None) => {}
-            Err(error) => {
-                proven &= matches!(error, PlanError::NoPlan { .. });
-                first_error.get_or_insert(error);
-            }
-        }
-    }
-    match best {
-        Some((plan, eccentricity)) => Ok(BestSeed {
+            .is_some_and(|(_, plan, _)| next.is_none_or(|value| plan.height <= value as usize)),
+    };
+    match found.best {
+        Some((_, plan, eccentricity)) => Ok(BestSeed {
             plan,
             eccentricity,
-            eccentricity_bound: radius.unwrap_or(eccentricity),
-            seeds_planned,
+            eccentricity_bound: dispatch.radius.unwrap_or(eccentricity),
+            seeds_planned: dispatch.planned,
             proven_best,
         }),
         None => Err(PlanError::NoSeed {
-            proven: proven && proven_best,
-            example: Box::new(first_error.unwrap_or(PlanError::UnknownSeed { seed: 0, sites })),
+            proven: found.proven && proven_best,
+            example: Box::new(
+                found
+                    .first_error
+                    .map(|(_, error)| error)
+                    .unwrap_or(PlanError::UnknownSeed { seed: 0, sites }),
+            ),
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::random_shape;
+
+    #[test]
+    fn seeds_planned_on_several_threads_give_the_seed_and_plan_one_thread_finds() {
+        for (k, (sites, basins)) in [(30, 0), (60, 2), (90, 3), (120, 2)]
+            .into_iter()
+            .enumerate()
+        {
+            for seed in 0..4 {
+                let text = random_shape(seed * 7 + k as u64, sites, basins);
+                let blueprint = Blueprint::parse(&text).unwrap();
+                let planner = Planner::new(&blueprint);
+                for max_seeds in [None, Some(5)] {
+                    let options = BestSeedOptions { max_seeds };
+                    let one = search(&planner, options, 1).unwrap();
+                    for threads in [2, 3] {
+                        let many = search(&planner, options, threads).unwrap();
+                        assert_eq!(many.plan, one.plan, "{threads} threads\n{text}");
+                        assert_eq!(many.eccentricity, one.eccentricity);
+                        assert_eq!(many.eccentricity_bound, one.eccentricity_bound);
+                        assert_eq!(many.proven_best, one.proven_best, "{text}");
+                        assert!(many.seeds_planned >= one.seeds_planned);
+                    }
+                }
+            }
+        }
     }
 }

@@ -176,7 +176,11 @@ fn shapes(seed: u64, random: usize) -> Vec<(String, String)> {
             "pier-l".to_owned(),
             include_str!("../../blueprints/pier-l.txt").to_owned(),
         ),
-        ("pier-east".to_owned(), "[][][][]\n [][][][]##".to_owned()),
+        (
+            // Two ramps stepped against the east wall.
+            "pier-east".to_owned(),
+            "[][][][]##\n [][][]##".to_owned(),
+        ),
         (
             "bridge-north-south".to_owned(),
             "####\n[][]\n [][]\n  [][]\n   [][]\n    ####".to_owned(),
