@@ -3,7 +3,6 @@
 mod actors;
 mod bench;
 mod commands;
-mod control;
 mod dashboard;
 mod sim;
 

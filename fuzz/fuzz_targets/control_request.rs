@@ -4,7 +4,7 @@
 use libfuzzer_sys::fuzz_target;
 
 #[allow(dead_code)] // the parser is what is fuzzed, not the replies
-#[path = "../../deploy/src/control/protocol.rs"]
+#[path = "../../runtime/control-plane/src/protocol.rs"]
 mod protocol;
 
 fuzz_target!(|bytes: &[u8]| {

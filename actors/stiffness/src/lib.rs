@@ -5,6 +5,7 @@
 
 pub mod actor;
 pub mod map;
+pub mod send;
 
 pub use actor::{StiffnessActor, StiffnessArgs};
 pub use map::{parse_map, tension_for, MapError};

@@ -5,8 +5,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use flotilla_clock::{published_prefixes, ClockStatus, FleetClock};
 
-use crate::control::client::{request, Target};
-use crate::control::protocol::{Reply, Request};
+use flotilla_control_plane::client::{request, Target};
+use flotilla_control_plane::clock_entry::clock_entry;
+use flotilla_control_plane::protocol::{Reply, Request};
 
 #[derive(clap::Subcommand)]
 pub enum Command {
@@ -26,7 +27,7 @@ pub struct StatusArgs {
     #[arg(long, env = "FLOTILLA_CONNECT", default_value = "tcp/127.0.0.1:7447")]
     connect: String,
     #[command(flatten)]
-    tls: super::certs::Identity,
+    tls: flotilla_control_plane::certs::Identity,
     /// One JSON object: {"clocks": [{"prefix", "synced", "offset_ns", "drift_ppm", "bound_ns", ...}]}.
     #[arg(long)]
     json: bool,
@@ -61,7 +62,7 @@ fn status(args: StatusArgs) -> anyhow::Result<ExitCode> {
     if args.json {
         let entries: Vec<serde_json::Value> = clocks
             .iter()
-            .map(|(prefix, status)| json_entry(prefix, status))
+            .map(|(prefix, status)| clock_entry(prefix, status))
             .collect();
         println!("{}", serde_json::json!({ "clocks": entries }));
     } else if clocks.is_empty() {
@@ -91,22 +92,6 @@ fn remote_status(target: &Target, json: bool) -> anyhow::Result<ExitCode> {
         other => anyhow::bail!("unexpected reply: {other:?}"),
     })?;
     Ok(ExitCode::SUCCESS)
-}
-
-pub(crate) fn json_entry(prefix: &str, status: &ClockStatus) -> serde_json::Value {
-    let synced = status.synced;
-    serde_json::json!({
-        "prefix": prefix,
-        "path": status.path,
-        "synced": synced,
-        "client_running": status.publisher_running,
-        "offset_ns": synced.then_some(status.offset_ns),
-        "drift_ppm": synced.then_some(status.drift_ppm),
-        "bound_ns": synced.then_some(status.bound_ns),
-        "samples_used": status.samples_used,
-        "min_delay_ns": synced.then_some(status.min_delay_ns),
-        "since_last_sync_s": synced.then_some(status.since_last_sync_s),
-    })
 }
 
 fn print_table(clocks: &[(String, ClockStatus)]) {

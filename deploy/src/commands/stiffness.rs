@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use anyhow::{bail, Context as _};
 use flotilla_messages::stiffness::StiffnessCommand;
 
-use crate::control::client::{request, Target};
-use crate::control::protocol::{Reply, Request};
+use flotilla_control_plane::client::{request, Target};
+use flotilla_control_plane::protocol::{Reply, Request};
 
 #[derive(clap::Subcommand)]
 pub enum Command {

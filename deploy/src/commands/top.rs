@@ -10,7 +10,7 @@ use flotilla_runtime::topic_stats::Direction;
 use serde_json::{json, Value};
 
 use super::stats_watch::StatsWatch;
-use crate::control::protocol::{Reply, Request};
+use flotilla_control_plane::protocol::{Reply, Request};
 
 /// How long CPU use is sampled and statistics gathered for one view.
 const SAMPLE: Duration = Duration::from_millis(1500);
@@ -116,20 +116,20 @@ fn view(only: Option<&str>) -> anyhow::Result<Value> {
 
 /// The tree's nodes, from its control socket.
 fn status(host: &str) -> Vec<Value> {
-    let target = crate::control::client::Target {
+    let target = flotilla_control_plane::client::Target {
         host: Some(host.to_owned()),
         connect: String::new(),
-        tls: crate::commands::certs::Identity {
+        tls: flotilla_control_plane::certs::Identity {
             tls_dir: None,
             tls_name: String::new(),
         },
     };
     let mut nodes = Vec::new();
-    let asked = crate::control::client::request(&target, &Request::Status, |reply| {
+    let asked = flotilla_control_plane::client::request(&target, &Request::Status, |reply| {
         if let Reply::Status { status, .. } = reply {
             nodes = status["nodes"].as_array().cloned().unwrap_or_default();
         }
-        Ok(())
+        Ok::<(), flotilla_control_plane::client::RequestError>(())
     });
     if let Err(e) = asked {
         tracing::warn!(host, error = %e, "no status");

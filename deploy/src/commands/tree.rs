@@ -4,8 +4,8 @@ use std::process::ExitCode;
 
 use anyhow::bail;
 
-use crate::control::client::{request, Target};
-use crate::control::protocol::{Reply, Request};
+use flotilla_control_plane::client::{request, Target};
+use flotilla_control_plane::protocol::{Reply, Request};
 
 #[derive(clap::Args)]
 pub struct StatusArgs {

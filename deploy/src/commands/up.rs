@@ -14,7 +14,7 @@ use flotilla_transports::remote::{LinkConfig, LinkRole, RemoteSession};
 use flotilla_transports::Deployment;
 use signal_hook::consts::{SIGINT, SIGTERM};
 
-use crate::control::{self, server::HostIdentity, server::LocalControl};
+use flotilla_control_plane::{self as control, server::HostIdentity, server::LocalControl};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -83,6 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let identity = HostIdentity {
         host: manifest.host.clone(),
         prefix: manifest.prefix.clone(),
+        stiffness: Some(flotilla_stiffness::send::send_command),
     };
     let local = LocalControl::serve(
         control::socket_path(&manifest.host),

@@ -5,14 +5,14 @@ use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::UnixStream;
 use std::time::Duration;
 
-use crate::control::protocol::{Reply, Request};
+use flotilla_control_plane::protocol::{Reply, Request};
 
 /// How long one tree may take to answer.
 const ANSWER_WITHIN: Duration = Duration::from_secs(2);
 
 /// `(host, prefix)` of every tree that answers on this computer, sorted by host.
 pub fn local_trees() -> Vec<(String, String)> {
-    let mut trees: Vec<(String, String)> = std::fs::read_dir(crate::control::run_dir())
+    let mut trees: Vec<(String, String)> = std::fs::read_dir(flotilla_control_plane::run_dir())
         .into_iter()
         .flatten()
         .flatten()
@@ -29,7 +29,7 @@ pub fn local_trees() -> Vec<(String, String)> {
 
 /// The prefix of `host`'s tree, if it answers on its control socket.
 pub fn prefix_of(host: &str) -> Option<String> {
-    let mut stream = UnixStream::connect(crate::control::socket_path(host)).ok()?;
+    let mut stream = UnixStream::connect(flotilla_control_plane::socket_path(host)).ok()?;
     stream.set_read_timeout(Some(ANSWER_WITHIN)).ok()?;
     stream.set_write_timeout(Some(ANSWER_WITHIN)).ok()?;
     let mut line = serde_json::to_string(&Request::Status).ok()?;

@@ -17,8 +17,8 @@ use std::time::Duration;
 use anyhow::Context as _;
 use flotilla_supervisor::SupervisorHandle;
 
-use crate::control::server::{HostIdentity, LocalControl};
 pub use collect::{Collector, Role};
+use flotilla_control_plane::server::{HostIdentity, LocalControl};
 use model::Fleet;
 pub use server::Server;
 
@@ -39,7 +39,7 @@ pub struct Args {
     #[arg(long)]
     pub connect: Option<String>,
     #[command(flatten)]
-    pub tls: crate::commands::certs::Identity,
+    pub tls: flotilla_control_plane::certs::Identity,
 }
 
 /// A listen address, with a clear error for anything else.
@@ -125,8 +125,8 @@ impl SimDashboard {
         }
         let mut collectors = Vec::with_capacity(hosts.len());
         let mut controls = Vec::new();
-        let run_dir = crate::control::run_dir();
-        let run_dir_ok = match crate::control::run_dir::ensure(&run_dir) {
+        let run_dir = flotilla_control_plane::run_dir();
+        let run_dir_ok = match flotilla_control_plane::run_dir::ensure(&run_dir) {
             Ok(()) => true,
             Err(e) => {
                 tracing::warn!(error = %e, "no control sockets for the run's hosts");
@@ -149,9 +149,10 @@ impl SimDashboard {
                 let identity = HostIdentity {
                     host: host.host.clone(),
                     prefix: host.prefix.clone(),
+                    stiffness: Some(flotilla_stiffness::send::send_command),
                 };
                 match LocalControl::serve(
-                    crate::control::socket_path(&host.host),
+                    flotilla_control_plane::socket_path(&host.host),
                     host.tree,
                     identity,
                 ) {

@@ -14,7 +14,7 @@ use flotilla_gateway::access::OPERATOR;
 use flotilla_runtime::manifest_file::TlsFiles;
 
 use super::hosts::Fleet;
-use crate::commands::certs;
+use flotilla_control_plane::certs;
 
 /// Days the simulation's certificates are valid for: a run, with margin.
 const DAYS: u32 = 7;

@@ -11,13 +11,28 @@ use rustix::fs::{FlockOperation, Mode, OFlags};
 /// Why the tree's locks could not be taken.
 #[derive(Debug, thiserror::Error)]
 pub enum LockError {
+    /// Another tree of this host holds the host lock.
     #[error("a tree for host {host} is already running here (lock {} is held); stop it with `flotilla down --host {host}`", path.display())]
-    HostRunning { host: String, path: PathBuf },
+    HostRunning {
+        /// The host.
+        host: String,
+        /// The lock file.
+        path: PathBuf,
+    },
+    /// Another tree uses the same iceoryx2 prefix.
     #[error("iceoryx2 prefix {prefix:?} is in use by another running tree (lock {} is held); prefixes must be unique on a computer", path.display())]
-    PrefixInUse { prefix: String, path: PathBuf },
+    PrefixInUse {
+        /// The prefix.
+        prefix: String,
+        /// The lock file.
+        path: PathBuf,
+    },
+    /// A lock file could not be opened.
     #[error("cannot open the lock file {}: {source}", path.display())]
     Open {
+        /// The lock file.
         path: PathBuf,
+        /// Why.
         source: std::io::Error,
     },
 }

@@ -19,9 +19,21 @@ use super::protocol::{parse_request, Reply, Request, MAX_REQUEST_BYTES};
 /// The host a control server answers for.
 #[derive(Debug, Clone)]
 pub struct HostIdentity {
+    /// The host's name, as its manifest gives it.
     pub host: String,
+    /// The host's iceoryx2 deployment prefix.
     pub prefix: String,
+    /// What takes the stiffness maps sent to this host (`flotilla stiffness set`); the stiffness
+    /// actor lives above the runtime, so its publisher is handed in. `None` refuses them.
+    pub stiffness: Option<StiffnessSink>,
 }
+
+/// Checks a stiffness map and puts it on the stiffness actor's command topic of the host with
+/// this prefix; the error says what failed.
+pub type StiffnessSink = fn(
+    prefix: &str,
+    command: &flotilla_messages::stiffness::StiffnessCommand,
+) -> Result<(), String>;
 
 /// Answers one request against the tree.
 pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentity) -> Reply {
@@ -61,9 +73,14 @@ pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentit
             tree.shutdown();
             Reply::Done
         }
-        Request::Stiffness { command } => match publish_stiffness(&identity.prefix, command) {
-            Ok(()) => Reply::Done,
-            Err(message) => Reply::Error { message },
+        Request::Stiffness { command } => match identity.stiffness {
+            Some(sink) => match sink(&identity.prefix, command) {
+                Ok(()) => Reply::Done,
+                Err(message) => Reply::Error { message },
+            },
+            None => Reply::Error {
+                message: format!("host {host} takes no stiffness maps"),
+            },
         },
         Request::Clock => match flotilla_clock::FleetClock::open(&identity.prefix)
             .map_err(|e| e.to_string())
@@ -71,40 +88,13 @@ pub fn answer(request: &Request, tree: &SupervisorHandle, identity: &HostIdentit
         {
             Ok(status) => Reply::Clock {
                 host: host.clone(),
-                clock: crate::commands::clock::json_entry(&identity.prefix, &status),
+                clock: crate::clock_entry::clock_entry(&identity.prefix, &status),
             },
             Err(e) => Reply::Error {
                 message: format!("no fleet clock model on {host}: {e}"),
             },
         },
     }
-}
-
-/// How long the control plane's stiffness publisher stays up after sending, so the stiffness
-/// actor takes the map before the publisher's connection goes.
-const STIFFNESS_LINGER: std::time::Duration = std::time::Duration::from_millis(300);
-
-/// Checks a stiffness map and puts it on the stiffness actor's command topic on this host.
-fn publish_stiffness(
-    prefix: &str,
-    command: &flotilla_messages::stiffness::StiffnessCommand,
-) -> Result<(), String> {
-    flotilla_stiffness::map::validate(command).map_err(|e| e.to_string())?;
-    let deployment = flotilla_transports::Deployment::new(prefix).map_err(|e| e.to_string())?;
-    let node = deployment
-        .node("control-stiffness")
-        .map_err(|e| format!("cannot open an iceoryx2 node: {e}"))?;
-    let mut publisher = flotilla_transports::EncodedPublisher::open(
-        &node,
-        &flotilla_messages::stiffness::stiffness_command_topic(),
-    )
-    .map_err(|e| format!("cannot open the stiffness topic: {e}"))?;
-    publisher
-        .send(command)
-        .map_err(|e| format!("stiffness map not sent: {e}"))?;
-    tracing::info!(uniform = ?command.uniform, connections = command.connections.len(), "stiffness map sent");
-    std::thread::sleep(STIFFNESS_LINGER);
-    Ok(())
 }
 
 /// `{"actors": [...], "nodes": [...]}`: the workers for scripts, and every node of the tree

@@ -6,29 +6,39 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "request", rename_all = "snake_case")]
 pub enum Request {
+    /// Every node of the tree: state, pid, restarts, uptime and last exit.
     Status,
     /// The last `lines` lines of an actor's log.
     Logs {
+        /// The actor's name in the manifest.
         actor: String,
+        /// How many lines from the end.
         lines: usize,
     },
     /// The last `lines` lines, then every new line until the client hangs up (local socket only).
     Follow {
+        /// The actor's name in the manifest.
         actor: String,
+        /// How many lines from the end to start with.
         lines: usize,
     },
     /// SIGKILL, for fault injection.
     Kill {
+        /// The actor's name in the manifest.
         actor: String,
     },
+    /// Stop an actor gracefully and start it again.
     Restart {
+        /// The actor's name in the manifest.
         actor: String,
     },
+    /// Stop the whole tree.
     Down,
     /// The host's fleet-clock model.
     Clock,
     /// A stiffness map for the stiffness actor on this host (`flotilla stiffness set`).
     Stiffness {
+        /// The map, as the stiffness actor takes it.
         command: flotilla_messages::stiffness::StiffnessCommand,
     },
 }
@@ -48,23 +58,37 @@ pub fn parse_request(bytes: &[u8]) -> Result<Request, String> {
 #[serde(tag = "reply", rename_all = "snake_case")]
 /// What a tree answers; `follow` answers with many `lines` replies.
 pub enum Reply {
+    /// The tree's status.
     Status {
+        /// The host that answers.
         host: String,
+        /// `{"actors": [...], "nodes": [...], "prefix": ...}`.
         status: serde_json::Value,
     },
+    /// Log lines, oldest first.
     Lines {
+        /// The lines, without their newlines.
         lines: Vec<String>,
     },
+    /// The actor was sent SIGKILL.
     Killed {
+        /// The actor's name.
         actor: String,
+        /// The pid that was killed.
         pid: u32,
     },
+    /// The host's fleet-clock model.
     Clock {
+        /// The host that answers.
         host: String,
+        /// The model, as [`crate::clock_entry::clock_entry`] writes it.
         clock: serde_json::Value,
     },
+    /// The request was carried out.
     Done,
+    /// The request failed; the message says why.
     Error {
+        /// What failed.
         message: String,
     },
 }
@@ -91,7 +115,7 @@ mod tests {
             || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")),
             std::path::PathBuf::from,
         );
-        let dir = root.join("../fuzz/corpus/control_request");
+        let dir = root.join("../../fuzz/corpus/control_request");
         let files: Vec<Vec<u8>> = std::fs::read_dir(&dir)
             .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
             .map(|entry| std::fs::read(entry.expect("entry").path()).expect("corpus file"))

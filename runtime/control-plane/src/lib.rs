@@ -6,7 +6,11 @@
 //! control plane speaks JSON (one request, then reply lines): it is for people and scripts, not
 //! the data plane.
 
+#![warn(missing_docs)]
+
+pub mod certs;
 pub mod client;
+pub mod clock_entry;
 pub mod lock;
 pub mod protocol;
 pub mod run_dir;

@@ -10,24 +10,56 @@ use rustix::fs::Mode;
 /// Why the run directory cannot be used.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
 pub enum RunDirError {
+    /// The directory could not be created or read.
     #[error("cannot create the run directory {}: {reason}", path.display())]
-    Create { path: PathBuf, reason: String },
+    Create {
+        /// The run directory.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// The run directory is a symbolic link (someone else could point it anywhere).
     #[error("the run directory {} is a symbolic link; set FLOTILLA_RUN_DIR to a real directory", path.display())]
-    Symlink { path: PathBuf },
+    Symlink {
+        /// The run directory.
+        path: PathBuf,
+    },
+    /// The run directory is a file.
     #[error("the run directory {} is not a directory", path.display())]
-    NotADirectory { path: PathBuf },
+    NotADirectory {
+        /// The run directory.
+        path: PathBuf,
+    },
+    /// Another user owns the run directory.
     #[error("the run directory {} belongs to uid {owner}, not to this user (uid {me}); remove it or set FLOTILLA_RUN_DIR", path.display())]
-    NotOwned { path: PathBuf, owner: u32, me: u32 },
+    NotOwned {
+        /// The run directory.
+        path: PathBuf,
+        /// Its owner's uid.
+        owner: u32,
+        /// This process's uid.
+        me: u32,
+    },
+    /// Group or others may write to the run directory.
     #[error("the run directory {} has mode {mode:03o}: others may write to it; `chmod go-w` it or set FLOTILLA_RUN_DIR", path.display())]
-    Writable { path: PathBuf, mode: u32 },
+    Writable {
+        /// The run directory.
+        path: PathBuf,
+        /// Its permission bits.
+        mode: u32,
+    },
 }
 
 /// What [`check`] needs to know of a directory entry, as `lstat` reports it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Entry {
+    /// The entry is a symbolic link.
     pub is_symlink: bool,
+    /// The entry is a directory.
     pub is_dir: bool,
+    /// The owner's uid.
     pub owner: u32,
+    /// The permission bits.
     pub mode: u32,
 }
 
