@@ -1,10 +1,7 @@
 //! `flotilla`: the CLI and every actor kind in one binary, so deploying to a boat is copying one file.
 
 mod actors;
-mod bench;
 mod commands;
-mod dashboard;
-mod sim;
 
 use std::process::ExitCode;
 
@@ -49,9 +46,9 @@ enum Command {
     Clock(commands::clock::Command),
     /// Benchmarks; each prints its figures beside its baseline measured in the same run.
     #[command(subcommand)]
-    Bench(bench::Command),
+    Bench(flotilla_sim::bench::Command),
     /// The whole fleet simulated on this machine as supervised actor processes.
-    Sim(sim::Args),
+    Sim(flotilla_sim::Args),
     /// A fleet's certificates for mutual TLS: a CA, and one key and certificate per host.
     #[command(subcommand)]
     Certs(commands::certs::Command),
@@ -65,7 +62,7 @@ enum Command {
     /// Every local host's actors: state, restarts, CPU, memory and publish rates.
     Top(commands::top::Args),
     /// A live web page of the fleet and its JSON API, from every host's telemetry.
-    Dashboard(dashboard::Args),
+    Dashboard(flotilla_dashboard::Args),
     /// Active stiffness of a running fleet's connections (through the control plane).
     #[command(subcommand)]
     Stiffness(commands::stiffness::Command),
@@ -92,13 +89,15 @@ fn main() -> ExitCode {
         Command::Plan(args) => commands::plan::run(args),
         Command::Assign(args) => commands::assign::run(args),
         Command::Clock(command) => commands::clock::run(command),
-        Command::Bench(command) => bench::run(command),
-        Command::Sim(args) => sim::run(args),
+        Command::Bench(command) => {
+            flotilla_sim::bench::run(command, &mut std::io::stdout(), &mut std::io::stderr())
+        }
+        Command::Sim(args) => commands::sim::run(args),
         Command::Certs(command) => commands::certs::run(command),
         Command::Waves(args) => commands::waves::run(args),
         Command::Journal(args) => commands::journal::run(args),
         Command::Stiffness(command) => commands::stiffness::run(command),
-        Command::Dashboard(args) => dashboard::run(args),
+        Command::Dashboard(args) => flotilla_dashboard::run(args, &mut std::io::stdout()),
         Command::Topic(command) => commands::topic::run(command),
         Command::Top(args) => commands::top::run(args),
         Command::Record(args) => commands::record::run(args),

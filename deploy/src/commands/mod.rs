@@ -8,6 +8,7 @@ pub mod journal;
 pub mod plan;
 pub mod record;
 pub mod replay;
+pub mod sim;
 pub mod stats_watch;
 pub mod stiffness;
 pub mod top;

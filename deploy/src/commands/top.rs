@@ -45,11 +45,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 
 fn view(only: Option<&str>) -> anyhow::Result<Value> {
     let trees: Vec<(String, String)> = match only {
-        Some(host) => match crate::dashboard::discover::prefix_of(host) {
+        Some(host) => match flotilla_dashboard::discover::prefix_of(host) {
             Some(prefix) => vec![(host.to_owned(), prefix)],
             None => bail!("host {host} has no tree answering on this computer"),
         },
-        None => crate::dashboard::discover::local_trees(),
+        None => flotilla_dashboard::discover::local_trees(),
     };
     if trees.is_empty() {
         bail!("no tree is running on this computer (start one with `flotilla up MANIFEST`)");

@@ -14,7 +14,7 @@ use flotilla_transports::{Deployment, EncodedSubscriber};
 use serde_json::json;
 
 use super::stats_watch::{HostChoice, StatsWatch};
-use crate::dashboard::model::STALE_AFTER;
+use flotilla_dashboard::model::STALE_AFTER;
 
 /// Reports are once a second: gathering a little longer sees every actor at least once.
 const GATHER: Duration = Duration::from_millis(1500);

@@ -4,6 +4,7 @@
 //! those frequencies (measured here, and extrapolated to all of them), with the largest
 //! difference between the two answers.
 
+use std::io::Write;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -32,7 +33,7 @@ pub struct Args {
     json: bool,
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     if args.rows < 2 || args.cols < 1 || args.frequencies < 1 {
         bail!("--rows must be at least 2, --cols and --frequencies at least 1");
     }
@@ -56,14 +57,14 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let started = Instant::now();
     let model = Model::new(structure, scale.module(), stiffness)?;
     let build_ms = started.elapsed().as_secs_f64() * 1e3;
-    println!(
+    writeln!(out,
         "raft: {} modules ({} rows x {}), {joints} joints, {} unknowns, band half-width {} (built in {build_ms:.1} ms)",
         model.structure().modules(),
         args.rows,
         args.cols,
         model.unknowns(),
         model.band_half_width()
-    );
+    )?;
     // Periods from a quarter to four times the 88 m wave's, log-spaced.
     let reference = period_of_wavelength(scale.reference_sea().wavelength_m)?;
     let omegas: Vec<f64> = (0..args.frequencies)
@@ -88,12 +89,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         band_answers.push(model.motions_with(&mut band, omega, &headings)?);
     }
     let band_s = started.elapsed().as_secs_f64();
-    println!(
+    writeln!(
+        out,
         "band LU: {} frequencies x {} headings in {band_s:.3} s ({:.1} ms per frequency)",
         omegas.len(),
         headings.len(),
         band_s * 1e3 / omegas.len() as f64
-    );
+    )?;
     let mut dense_per_frequency_s = None;
     let mut worst_difference = 0.0f64;
     if let Some(step) = omegas.len().checked_div(args.dense_frequencies) {
@@ -122,18 +124,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         let per = started.elapsed().as_secs_f64() / picked.len() as f64;
         dense_per_frequency_s = Some(per);
-        println!(
+        writeln!(out,
             "dense LU (nalgebra, same matrix): {} frequencies in {:.2} s ({per:.2} s per frequency; {:.0} s for all {}): band is {:.0}x faster",
             picked.len(),
             per * picked.len() as f64,
             per * omegas.len() as f64,
             omegas.len(),
             per * omegas.len() as f64 / band_s
-        );
-        println!("largest difference between the two answers: {worst_difference:.2e} of the largest motion");
+        )?;
+        writeln!(out, "largest difference between the two answers: {worst_difference:.2e} of the largest motion")?;
     }
     if args.json {
-        println!(
+        writeln!(
+            out,
             "{}",
             json!({
                 "modules": model.structure().modules(),
@@ -147,7 +150,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 "dense_frequencies": args.dense_frequencies,
                 "max_relative_difference": worst_difference,
             })
-        );
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -7,6 +7,7 @@
 //! attempts and failures, pool seconds per site beside the plan's height, and the parallelism
 //! achieved: the mean number of boats docking at once while any is (from the journal).
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 use std::time::Instant;
@@ -151,22 +152,22 @@ fn shapes(seed: u64, random: usize) -> Vec<(String, String)> {
     let mut shapes = vec![
         (
             "island6".to_owned(),
-            include_str!("../../blueprints/island6.txt").to_owned(),
+            include_str!("../../../deploy/blueprints/island6.txt").to_owned(),
         ),
         (
             "island17".to_owned(),
-            include_str!("../../blueprints/island17.txt").to_owned(),
+            include_str!("../../../deploy/blueprints/island17.txt").to_owned(),
         ),
         ("rectangle-3x4".to_owned(), rectangle(3, 4)),
         ("rectangle-5x8".to_owned(), rectangle(5, 8)),
         ("ring-5x5".to_owned(), ring(5, 5, 1, 1)),
         (
             "harbour".to_owned(),
-            include_str!("../../blueprints/harbour.txt").to_owned(),
+            include_str!("../../../deploy/blueprints/harbour.txt").to_owned(),
         ),
         (
             "pier-west".to_owned(),
-            include_str!("../../blueprints/pier.txt").to_owned(),
+            include_str!("../../../deploy/blueprints/pier.txt").to_owned(),
         ),
         (
             "pier-north".to_owned(),
@@ -178,7 +179,7 @@ fn shapes(seed: u64, random: usize) -> Vec<(String, String)> {
         ),
         (
             "bridge33".to_owned(),
-            include_str!("../../blueprints/bridge33.txt").to_owned(),
+            include_str!("../../../deploy/blueprints/bridge33.txt").to_owned(),
         ),
     ];
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -219,7 +220,7 @@ fn parallelism(journal: &Path) -> Option<f64> {
     (steps > 0).then(|| sum as f64 / steps as f64)
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(
         args.timeout.is_finite() && args.timeout > 0.0,
         "--timeout {} must be positive",
@@ -236,7 +237,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         std::env::temp_dir().join(format!("flotilla-bench-assembly-{}", std::process::id()))
     });
     std::fs::create_dir_all(&root).with_context(|| format!("cannot create {}", root.display()))?;
-    println!(
+    writeln!(
+        out,
         "{:<22} {:>5} {:>9} {:>8} {:>9} {:>9} {:>11} {:>7} {:>8} {:>8}",
         "shape",
         "sites",
@@ -248,7 +250,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "height",
         "s/site",
         "docking"
-    );
+    )?;
     let mut rows = Vec::new();
     let mut all = true;
     for (name, text) in shapes(args.seed, args.random) {
@@ -296,12 +298,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let pool_s = summary["sim_seconds"].as_f64().unwrap_or(f64::NAN);
         let docking = parallelism(&dir.join("run").join("journal").join("journal.redb"));
         let per_site = pool_s / sites.max(1) as f64;
-        println!(
+        writeln!(out,
             "{name:<22} {sites:>5} {assembled:>9} {once:>8} {pool_s:>9.0} {wall:>9.0} {:>11} {:>7} {per_site:>8.1} {:>8}",
             format!("{}/{}", summary["dock_attempts"], summary["dock_failures"]),
             height.map_or("-".to_owned(), |h| h.to_string()),
             docking.map_or("-".to_owned(), |d| format!("{d:.2}")),
-        );
+        )?;
         rows.push(json!({
             "shape": name,
             "sites": sites,
@@ -322,7 +324,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let _ = std::fs::remove_dir_all(&root);
     }
     if args.json {
-        println!("{}", json!({ "shapes": rows, "all_assembled_once": all }));
+        writeln!(
+            out,
+            "{}",
+            json!({ "shapes": rows, "all_assembled_once": all })
+        )?;
     }
     Ok(if all {
         ExitCode::SUCCESS
@@ -342,7 +348,7 @@ mod tests {
             let blueprint =
                 Blueprint::parse(&text).unwrap_or_else(|e| panic!("{name}: {e}\n{text}"));
             assert!(!blueprint.sites().is_empty(), "{name}");
-            crate::sim::layout::Layout::new(&blueprint, None, &pool)
+            crate::layout::Layout::new(&blueprint, None, &pool)
                 .unwrap_or_else(|e| panic!("{name} does not fit: {e}\n{text}"));
         }
     }

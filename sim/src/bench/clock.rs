@@ -8,6 +8,7 @@
 //! since both chronyds read the same kernel clock.
 
 use std::fs;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
 use std::thread;
@@ -48,13 +49,13 @@ struct Figures {
     chrony: Result<(f64, f64), String>,
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<ExitCode> {
     if !is_root() {
         bail!("bench clock needs root: it builds network namespaces");
     }
-    let chrony_ready = ensure_chrony();
+    let chrony_ready = ensure_chrony(err);
     if let Err(reason) = &chrony_ready {
-        eprintln!("chrony figures will be null: {reason}");
+        let _ = writeln!(err, "chrony figures will be null: {reason}");
     }
     let profiles = [
         ("lan", LinkProfile::lan()),
@@ -63,11 +64,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     ];
     let mut all = Vec::new();
     for (seed, (name, profile)) in profiles.into_iter().enumerate() {
-        eprintln!(
+        let _ = writeln!(
+            err,
             "profile {name}: settling {} s, measuring {} s",
             args.settle_s, args.measure_s
         );
         all.push(measure(
+            err,
             name,
             profile,
             seed as u64,
@@ -75,7 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             chrony_ready.is_ok(),
         )?);
     }
-    print_table(&all);
+    print_table(out, &all)?;
     if args.json {
         let profiles: Vec<serde_json::Value> = all
             .iter()
@@ -90,12 +93,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 })
             })
             .collect();
-        println!("{}", serde_json::json!({ "profiles": profiles }));
+        writeln!(out, "{}", serde_json::json!({ "profiles": profiles }))?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
 fn measure(
+    err: &mut dyn Write,
     name: &'static str,
     profile: LinkProfile,
     seed: u64,
@@ -159,9 +163,9 @@ fn measure(
     drop(chrony);
     let link = rig.relay().stats();
     let (client, _) = rig.stop();
-    eprintln!("profile {name}: link {link:?}");
+    let _ = writeln!(err, "profile {name}: link {link:?}");
     if let Ok(stats) = client {
-        eprintln!("profile {name}: client {stats:?}");
+        let _ = writeln!(err, "profile {name}: client {stats:?}");
     }
     Ok(Figures {
         name,
@@ -181,8 +185,9 @@ fn percentile(values: &[f64], quantile: f64) -> f64 {
     sorted.get(index).copied().unwrap_or(f64::NAN)
 }
 
-fn print_table(all: &[Figures]) {
-    println!(
+fn print_table(out: &mut dyn Write, all: &[Figures]) -> std::io::Result<()> {
+    writeln!(
+        out,
         "{:<11} {:>9} {:>10} {:>11} {:>10} {:>9} {:>11} {:>11} {:>12}",
         "profile",
         "readings",
@@ -193,7 +198,7 @@ fn print_table(all: &[Figures]) {
         "chrony p50",
         "chrony p99",
         "chrony/ours"
-    );
+    )?;
     for f in all {
         let (chrony_p50, chrony_p99, ratio) = match &f.chrony {
             Ok((p50, p99)) => (
@@ -203,7 +208,8 @@ fn print_table(all: &[Figures]) {
             ),
             Err(_) => ("null".into(), "null".into(), "-".into()),
         };
-        println!(
+        writeln!(
+            out,
             "{:<11} {:>9} {:>10.1} {:>11.1} {:>10.0} {:>9} {:>11} {:>11} {:>12}",
             f.name,
             f.readings,
@@ -214,21 +220,23 @@ fn print_table(all: &[Figures]) {
             chrony_p50,
             chrony_p99,
             ratio
-        );
+        )?;
     }
     for f in all {
         if let Err(reason) = &f.chrony {
-            println!("chrony on {}: {reason}", f.name);
+            writeln!(out, "chrony on {}: {reason}", f.name)?;
         }
     }
+    Ok(())
 }
 
 /// Makes sure `chronyd` and `chronyc` exist, installing Debian's `chrony` when they do not.
-fn ensure_chrony() -> Result<(), String> {
+fn ensure_chrony(err: &mut dyn Write) -> Result<(), String> {
     if on_path("chronyd") && on_path("chronyc") {
         return Ok(());
     }
-    eprintln!(
+    let _ = writeln!(
+        err,
         "chronyd is missing: installing the Debian package chrony (apt-get install -y chrony)"
     );
     let install = || {

@@ -1,5 +1,6 @@
 //! `flotilla bench ...`: one module per benchmark.
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use clap::Subcommand;
@@ -14,6 +15,7 @@ mod pool;
 mod restart;
 mod waves;
 
+/// The benchmarks `flotilla bench` runs.
 #[derive(Subcommand)]
 pub enum Command {
     /// One-way latency: Flotilla topic, raw iceoryx2, zenoh over loopback TCP, UDP loopback.
@@ -34,15 +36,16 @@ pub enum Command {
     Waves(waves::Args),
 }
 
-pub fn run(command: Command) -> anyhow::Result<ExitCode> {
+/// Runs one benchmark, its figures to `out` and its setup notes to `err`.
+pub fn run(command: Command, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<ExitCode> {
     match command {
-        Command::Ipc(args) => ipc::run(args),
-        Command::Restart(args) => restart::run(args),
-        Command::Plan(args) => plan::run(args),
-        Command::Assembly(args) => assembly::run(args),
-        Command::Assign(args) => assign::run(args),
-        Command::Clock(args) => clock::run(args),
-        Command::Pool(args) => pool::run(args),
-        Command::Waves(args) => waves::run(args),
+        Command::Ipc(args) => ipc::run(args, out),
+        Command::Restart(args) => restart::run(args, out),
+        Command::Plan(args) => plan::run(args, out),
+        Command::Assembly(args) => assembly::run(args, out),
+        Command::Assign(args) => assign::run(args, out, err),
+        Command::Clock(args) => clock::run(args, out, err),
+        Command::Pool(args) => pool::run(args, out),
+        Command::Waves(args) => waves::run(args, out),
     }
 }

@@ -2,12 +2,15 @@
 //! JSON API, fed from every host's telemetry (the supervisor's tree reports, the actors' own topic
 //! statistics and logs) over the host's iceoryx2 deployment or, for hosts elsewhere, over zenoh.
 
+#![warn(missing_docs)]
+
 mod collect;
 pub mod discover;
 pub mod model;
 mod remote;
 mod server;
 
+use std::io::Write;
 use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -38,6 +41,7 @@ pub struct Args {
     /// are not on this computer, as their gateways bridge it out.
     #[arg(long)]
     pub connect: Option<String>,
+    /// The certificates to dial a secured fleet's router with.
     #[command(flatten)]
     pub tls: flotilla_control_plane::certs::Identity,
 }
@@ -49,15 +53,16 @@ pub fn parse_addr(text: &str) -> Result<SocketAddr, String> {
     })
 }
 
-/// Runs `flotilla dashboard` until Ctrl-C or SIGTERM.
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+/// Runs `flotilla dashboard` until Ctrl-C or SIGTERM; the address it serves on goes to `out`.
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, stop.clone()).context("cannot handle signals")?;
     }
     let fleet = Arc::new(Mutex::new(Fleet::new()));
     let server = Server::start(args.listen, fleet.clone())?;
-    println!("dashboard on http://{}/", server.addr());
+    writeln!(out, "dashboard on http://{}/", server.addr())?;
+    out.flush()?;
     let _remote = match &args.connect {
         Some(endpoint) => Some(remote::RemoteCollector::start(
             fleet.clone(),

@@ -6,6 +6,7 @@
 //! overrides where shared/ is). If numpy or scipy is missing, the bench installs them with pip
 //! as its own setup.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 use std::time::Instant;
@@ -29,14 +30,15 @@ const FIELD: f64 = 100.0;
 const REPEATS: usize = 3;
 const TRAJECTORY_BOATS: usize = 1000;
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let script = scipy_script()?;
-    ensure_scipy()?;
+    ensure_scipy(err)?;
     let mut cases = Vec::new();
-    println!(
+    writeln!(
+        out,
         "{:>5} {:>10} {:>10} {:>8} {:>15} {:>18} {:>18}",
         "n", "sum ms", "scipy ms", "ratio", "bottleneck ms", "total", "scipy total"
-    );
+    )?;
     for n in SIZES {
         let mut random = SplitMix(0x5eed_0000 + n as u64);
         let boats: Vec<Point> = (0..n).map(|_| random.point(FIELD)).collect();
@@ -62,23 +64,27 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             );
         }
         let ratio = sum_ms / scipy_ms;
-        println!(
+        writeln!(out,
             "{n:>5} {sum_ms:>10.2} {scipy_ms:>10.2} {ratio:>8.2} {bottleneck_ms:>15.2} {:>18.6} {scipy_total:>18.6}",
             sum.total_cost
-        );
+        )?;
         cases.push(json!({
             "n": n, "sum_ms": sum_ms, "scipy_ms": scipy_ms, "ratio": ratio, "bottleneck_ms": bottleneck_ms,
             "total_cost": sum.total_cost, "scipy_total_cost": scipy_total,
         }));
     }
-    println!("ratio = our sum time / scipy's (below 1: faster); totals agree to 1e-9");
-    let trajectory_ms = trajectory_plan_ms()?;
-    println!("trajectory plan for {TRAJECTORY_BOATS} boats (visibility graph, bottleneck assignment, schedule): {trajectory_ms:.1} ms");
+    writeln!(
+        out,
+        "ratio = our sum time / scipy's (below 1: faster); totals agree to 1e-9"
+    )?;
+    let trajectory_ms = trajectory_plan_ms(out)?;
+    writeln!(out, "trajectory plan for {TRAJECTORY_BOATS} boats (visibility graph, bottleneck assignment, schedule): {trajectory_ms:.1} ms")?;
     if args.json {
-        println!(
+        writeln!(
+            out,
             "{}",
             json!({"cases": cases, "trajectory_plan_1000_ms": trajectory_ms})
-        );
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -100,7 +106,7 @@ fn best_of<T, E: std::error::Error + Send + Sync + 'static>(
 
 /// 1,000 boats in the west of a 120 m x 60 m pool, 1,000 goals in the east, pillars between,
 /// pool walls around.
-fn trajectory_plan_ms() -> anyhow::Result<f64> {
+fn trajectory_plan_ms(out: &mut dyn Write) -> anyhow::Result<f64> {
     let params = TrajectoryParams::default();
     let mut random = SplitMix(0x7a11);
     let mut obstacles = vec![
@@ -138,10 +144,11 @@ fn trajectory_plan_ms() -> anyhow::Result<f64> {
     let started = Instant::now();
     let plan = plan_trajectories(&boats, &goals, &obstacles, params).context("trajectory plan")?;
     let ms = started.elapsed().as_secs_f64() * 1e3;
-    println!(
+    writeln!(
+        out,
         "  longest path {:.1} m, makespan {:.0} s at {} m/s",
         plan.max_length, plan.makespan, params.speed
-    );
+    )?;
     Ok(ms)
 }
 
@@ -173,7 +180,7 @@ fn scipy_script() -> anyhow::Result<PathBuf> {
     bail!("cannot find ../shared/bench/assign_scipy.py beside the repository; set FLOTILLA_SHARED to the shared folder")
 }
 
-fn ensure_scipy() -> anyhow::Result<()> {
+fn ensure_scipy(err: &mut dyn Write) -> anyhow::Result<()> {
     let present = Command::new("python3")
         .args(["-c", "import numpy, scipy"])
         .output()
@@ -181,7 +188,8 @@ fn ensure_scipy() -> anyhow::Result<()> {
     if present.status.success() {
         return Ok(());
     }
-    eprintln!(
+    let _ =
+        writeln!(err,
         "bench setup: installing numpy and scipy with `python3 -m pip install --quiet numpy scipy`"
     );
     let status = Command::new("python3")

@@ -5,6 +5,7 @@
 //! restarts at once as in OTP; the clock runs from the kill to the first tick carrying the new
 //! process's pid, as seen by a subscriber in this process.
 
+use std::io::Write;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -31,7 +32,7 @@ pub struct Args {
 /// Healthy run after which a failure counts as a first failure again.
 const RESET_AFTER: Duration = Duration::from_millis(150);
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let prefix = format!("benchrestart{}", std::process::id());
     let deployment = Deployment::new(&prefix)?;
     let program = std::env::current_exe()?;
@@ -63,16 +64,21 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let ms: Vec<u64> = samples.iter().map(|d| d.as_micros() as u64).collect();
     let p = Percentiles::of(ms).context("no restarts measured")?;
     let (p50_ms, p99_ms) = (p.p50_ns as f64 / 1e3, p.p99_ns as f64 / 1e3);
-    println!(
+    writeln!(
+        out,
         "restart: SIGKILL to the replacement's first message, {} kills",
         samples.len()
-    );
-    println!("p50 {p50_ms:.2} ms, p99 {p99_ms:.2} ms (target p99 < 20 ms)");
+    )?;
+    writeln!(
+        out,
+        "p50 {p50_ms:.2} ms, p99 {p99_ms:.2} ms (target p99 < 20 ms)"
+    )?;
     if args.json {
-        println!(
+        writeln!(
+            out,
             "{}",
             serde_json::json!({ "kills": samples.len(), "p50_ms": p50_ms, "p99_ms": p99_ms })
-        );
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -14,8 +14,10 @@ use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
 use super::free10::{Layout, VIRTUAL_OBSTACLE};
 
+/// `flotilla actor free10-planner`'s options.
 #[derive(Debug, Clone, clap::Args)]
 pub struct PlannerArgs {
+    /// Boats in the layout.
     #[arg(long)]
     pub boats: usize,
     /// The layout's seed (the goals); the starts are taken from the sensed poses.
@@ -35,6 +37,8 @@ pub struct PlannerArgs {
     pub plan_after_s: f64,
 }
 
+/// Scenario free10's planner: from the first fresh pose batch, every boat's trajectory from its
+/// sensed start to its goal on the ring, repeated so the plans stay fresh.
 pub struct Planner {
     args: PlannerArgs,
     layout: Layout,
@@ -89,6 +93,7 @@ pub fn plan_fleet(
 }
 
 impl Planner {
+    /// The planner on its topics: poses in, plans out.
     pub fn build(setup: &mut Setup<'_>, args: &PlannerArgs) -> Result<Self, ActorError> {
         let layout = Layout::new(args.boats, args.seed).map_err(ActorError::failed)?;
         Ok(Self {

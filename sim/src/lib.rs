@@ -9,14 +9,20 @@
 //! stops at the scenario's end or the timeout, shuts every tree down (boats first, central last,
 //! each in reverse start order), removes every host's iceoryx2 files and writes the results:
 //! `summary.json`, the manifests, the actors' logs and `paths.svg`.
+//!
+//! [`run`] returns a [`Report`] and prints nothing itself: the progress line goes to the writer
+//! handed in, and the binary prints the report. [`bench`] holds the benchmarks (`flotilla bench`).
 
-pub mod assembly;
+#![warn(missing_docs)]
+
+mod assembly;
+pub mod bench;
 mod chaos;
 mod faults;
-pub mod free10;
+mod free10;
 pub mod free10_planner;
 mod hosts;
-pub mod layout;
+mod layout;
 mod metrics;
 mod monitor;
 mod network;
@@ -28,10 +34,10 @@ mod secure;
 mod sim_dashboard;
 mod stall;
 pub mod station;
-pub mod stiffness20;
+mod stiffness20;
 mod svg;
 
-use std::io::Write as _;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -48,6 +54,8 @@ use flotilla_supervisor::{Supervisor, SupervisorEvent, SupervisorHandle, Supervi
 use flotilla_transports::Deployment;
 use serde_json::{json, Value};
 
+// The CLI checks its numbers as the actors do (`crate::numbers::...` in the value parsers).
+use flotilla_runtime::numbers;
 use hosts::Fleet;
 use monitor::Monitor;
 use scenario::Scenario;
@@ -56,6 +64,7 @@ use scenario::Scenario;
 const POLL: Duration = Duration::from_millis(10);
 const PROGRESS_EVERY: Duration = Duration::from_millis(500);
 
+/// The scenarios `flotilla sim --scenario` runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ScenarioName {
     /// Concurrent free manoeuvres (paper VIII-1, Fig. 15): left to a ring on the right.
@@ -69,6 +78,7 @@ pub enum ScenarioName {
     Stiffness20,
 }
 
+/// `flotilla sim`'s options.
 #[derive(clap::Args)]
 pub struct Args {
     #[arg(long, value_enum, default_value = "assembly")]
@@ -131,7 +141,7 @@ pub struct Args {
     #[arg(long)]
     secure: bool,
     /// Serve a live dashboard of the run on ADDR (e.g. 127.0.0.1:8080; see `flotilla dashboard`).
-    #[arg(long, value_name = "ADDR", value_parser = crate::dashboard::parse_addr)]
+    #[arg(long, value_name = "ADDR", value_parser = flotilla_dashboard::parse_addr)]
     dashboard: Option<std::net::SocketAddr>,
     /// Record the central host's topics into this MCAP file (a supervised `recorder` actor).
     #[arg(long)]
@@ -165,7 +175,10 @@ struct Host {
     _telemetry: flotilla_runtime::tree_telemetry::TreeTelemetry,
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+/// Runs the simulation `args` describes to its end, writing a progress line to `progress` as it
+/// goes; `kinds` are the actor kinds the binary carries (every manifest is checked against
+/// them). The results are in the folder the report names.
+pub fn run(args: Args, kinds: &[&str], progress: &mut dyn Write) -> anyhow::Result<Report> {
     anyhow::ensure!(
         args.speed.is_finite() && args.speed > 0.0,
         "--speed {} must be positive",
@@ -233,12 +246,18 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.secure {
         secure::issue_certificates(&out, &fleet)?;
     }
-    let mut manifests = vec![write_manifest(&out, "central", &fleet.central_manifest())?];
+    let mut manifests = vec![write_manifest(
+        &out,
+        "central",
+        &fleet.central_manifest(),
+        kinds,
+    )?];
     for host in 0..fleet.boat_hosts() {
         manifests.push(write_manifest(
             &out,
             &secure::boat_manifest_name(host),
             &fleet.boat_manifest(host),
+            kinds,
         )?);
     }
 
@@ -298,7 +317,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 
     let mut dashboard = None;
     if let (Some(addr), Ok(())) = (args.dashboard, &outcome) {
-        match sim_dashboard::start(addr, &hosts, &fleet, scenario.as_ref()) {
+        match sim_dashboard::start(addr, &hosts, &fleet, scenario.as_ref(), progress) {
             Ok(served) => dashboard = Some(served),
             Err(e) => outcome = Err(e),
         }
@@ -374,7 +393,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         if last_progress.elapsed() >= PROGRESS_EVERY {
             last_progress = Instant::now();
-            progress(scenario.as_ref(), &monitor, started.elapsed(), restarts);
+            show_progress(
+                progress,
+                scenario.as_ref(),
+                &monitor,
+                started.elapsed(),
+                restarts,
+            );
         }
         if !stiffness_commanded {
             if let Some(command) = scenario.stiffness_command(&monitor.observed) {
@@ -417,7 +442,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    eprintln!();
+    let _ = writeln!(progress);
     // `restarts` counts failures during the run: whatever the shutdown does is not one.
     for host in hosts.iter().rev() {
         host.tree.shutdown();
@@ -486,27 +511,79 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     }
     outcome?;
     written.with_context(|| format!("cannot write the results to {}", out.display()))?;
-    print_summary(&summary, &headline, &out);
-    if stalled {
-        eprintln!(
-            "stalled: no site filled and no docking attempt for {:.0} s of pool time (since {:.1} s):",
-            stall.after_s(),
-            stall.since_s()
-        );
-        for line in &diagnosis {
-            eprintln!("  {line}");
+    Ok(Report {
+        summary,
+        headline,
+        out,
+        stall: stalled.then(|| Stall {
+            after_s: stall.after_s(),
+            since_s: stall.since_s(),
+            diagnosis,
+        }),
+        json: args.json,
+        ended: finished || at_limit,
+    })
+}
+
+/// What a run found: the summary (also in `summary.json`), and how it ended.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The summary object `summary.json` holds.
+    pub summary: Value,
+    /// The scenario's one-line result.
+    pub headline: String,
+    /// The results folder.
+    pub out: PathBuf,
+    /// Set when the run ended because it stalled.
+    pub stall: Option<Stall>,
+    /// `--json`: the summary goes on the last line of stdout too.
+    pub json: bool,
+    /// The scenario finished, or the run was as long as `--sim-seconds` asked.
+    pub ended: bool,
+}
+
+/// How a stalled run stalled.
+#[derive(Debug, Clone)]
+pub struct Stall {
+    /// The `--stall-after` threshold, pool seconds.
+    pub after_s: f64,
+    /// Pool time since which nothing advanced.
+    pub since_s: f64,
+    /// What the scenario says held it up, one line each.
+    pub diagnosis: Vec<String>,
+}
+
+impl Report {
+    /// The process's exit code: 2 for a stall, success when the run ended as asked.
+    pub fn exit_code(&self) -> ExitCode {
+        if self.stall.is_some() {
+            ExitCode::from(2)
+        } else if self.ended {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
         }
     }
-    if args.json {
-        println!("{summary}");
+
+    /// Writes the summary lines (and with `--json` the summary object last) to `out` and the
+    /// stall's diagnosis to `err`, as `flotilla sim` prints them.
+    pub fn write(&self, out: &mut dyn Write, err: &mut dyn Write) -> std::io::Result<()> {
+        write_summary(out, &self.summary, &self.headline, &self.out)?;
+        if let Some(stall) = &self.stall {
+            writeln!(
+                err,
+                "stalled: no site filled and no docking attempt for {:.0} s of pool time (since {:.1} s):",
+                stall.after_s, stall.since_s
+            )?;
+            for line in &stall.diagnosis {
+                writeln!(err, "  {line}")?;
+            }
+        }
+        if self.json {
+            writeln!(out, "{}", self.summary)?;
+        }
+        Ok(())
     }
-    Ok(if stalled {
-        ExitCode::from(2)
-    } else if finished || at_limit {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
 }
 
 /// The router's port when central has a namespace of its own.
@@ -560,14 +637,19 @@ fn free_port() -> anyhow::Result<u16> {
     Ok(listener.local_addr()?.port())
 }
 
-fn write_manifest(out: &Path, name: &str, file: &ManifestFile) -> anyhow::Result<Manifest> {
+fn write_manifest(
+    out: &Path,
+    name: &str,
+    file: &ManifestFile,
+    kinds: &[&str],
+) -> anyhow::Result<Manifest> {
     let path = out.join("manifests").join(format!("{name}.toml"));
     let text = file
         .to_toml()
         .with_context(|| format!("cannot write manifest {name}"))?;
     std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
     let mut manifest = Manifest::load(&path)?;
-    manifest.check_kinds(crate::actors::KINDS)?;
+    manifest.check_kinds(kinds)?;
     manifest.resolve_bridges(flotilla_messages::topics::DECLARATIONS)?;
     Ok(manifest)
 }
@@ -600,7 +682,13 @@ fn remove_files(prefix: &str) {
     }
 }
 
-fn progress(scenario: &dyn Scenario, monitor: &Monitor, wall: Duration, restarts: u64) {
+fn show_progress(
+    progress: &mut dyn Write,
+    scenario: &dyn Scenario,
+    monitor: &Monitor,
+    wall: Duration,
+    restarts: u64,
+) {
     let o = &monitor.observed;
     let wall = wall.as_secs_f64();
     let line = format!(
@@ -611,9 +699,9 @@ fn progress(scenario: &dyn Scenario, monitor: &Monitor, wall: Duration, restarts
         scenario.progress(o),
         restarts
     );
-    let mut stderr = std::io::stderr();
-    let _ = stderr.write_all(line.as_bytes());
-    let _ = stderr.flush();
+    // Progress is for a person watching; a closed terminal must not end the run.
+    let _ = progress.write_all(line.as_bytes());
+    let _ = progress.flush();
 }
 
 fn summary(
@@ -658,13 +746,19 @@ fn summary(
     summary
 }
 
-fn print_summary(summary: &Value, headline: &str, out: &Path) {
+fn write_summary(
+    w: &mut dyn Write,
+    summary: &Value,
+    headline: &str,
+    out: &Path,
+) -> std::io::Result<()> {
     let f = |key: &str| {
         summary[key]
             .as_f64()
             .map_or("-".to_owned(), |v| format!("{v:.3}"))
     };
-    println!(
+    writeln!(
+        w,
         "{}: {headline}, {} collisions, min separation {} m, max tracking error {} m",
         if summary["complete"] == true {
             "complete"
@@ -674,18 +768,20 @@ fn print_summary(summary: &Value, headline: &str, out: &Path) {
         summary["collisions"],
         f("min_separation_m"),
         f("max_tracking_error_m")
-    );
-    println!(
+    )?;
+    writeln!(
+        w,
         "localization RMSE: Kalman {} m, low-pass {} m",
         f("localization_rmse_m"),
         f("lowpass_rmse_m")
-    );
-    println!(
+    )?;
+    writeln!(
+        w,
         "simulated {} s in {} s wall (x{}), {} restarts; results in {}",
         f("sim_seconds"),
         f("wall_seconds"),
         f("achieved_speed"),
         summary["restarts"],
         out.display()
-    );
+    )
 }

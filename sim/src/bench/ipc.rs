@@ -5,6 +5,7 @@
 //! spinning): one-way latency is half the round trip. The Flotilla and raw iceoryx2 cases both
 //! wake the receiver through an iceoryx2 event, so the ratio is the cost of Flotilla's typed layer.
 
+use std::io::Write;
 use std::net::UdpSocket;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -31,7 +32,7 @@ const WARMUP: usize = 200;
 const PASSES: usize = 4;
 const STOP: u64 = u64::MAX;
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let prefix = format!("benchipc{}", std::process::id());
     let deployment = Deployment::new(&prefix)?;
     let rounds = args.rounds.max(10);
@@ -49,32 +50,35 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let _ = deployment.remove_files();
 
     let ratio = |a: u64, b: u64| a as f64 / b.max(1) as f64;
-    println!(
+    writeln!(
+        out,
         "one-way latency, {rounds} round trips each (zenoh {}), half the round trip",
         zenoh.samples
-    );
-    println!("{:<22} {:>10} {:>10}", "transport", "p50 µs", "p99 µs");
+    )?;
+    writeln!(out, "{:<22} {:>10} {:>10}", "transport", "p50 µs", "p99 µs")?;
     for (name, p) in [
         ("flotilla topic", flotilla),
         ("raw iceoryx2", iceoryx2),
         ("zenoh tcp loopback", zenoh),
         ("udp loopback", udp),
     ] {
-        println!(
+        writeln!(
+            out,
             "{name:<22} {:>10.2} {:>10.2}",
             p.p50_ns as f64 / 1e3,
             p.p99_ns as f64 / 1e3
-        );
+        )?;
     }
-    println!(
+    writeln!(out,
         "flotilla / iceoryx2: p50 {:.2}x, p99 {:.2}x (target <= 1.2x); zenoh / flotilla: p50 {:.1}x (target >= 20x); udp / flotilla: p50 {:.1}x",
         ratio(flotilla.p50_ns, iceoryx2.p50_ns),
         ratio(flotilla.p99_ns, iceoryx2.p99_ns),
         ratio(zenoh.p50_ns, flotilla.p50_ns),
         ratio(udp.p50_ns, flotilla.p50_ns),
-    );
+    )?;
     if args.json {
-        println!(
+        writeln!(
+            out,
             "{}",
             serde_json::json!({
                 "rounds": rounds,
@@ -86,7 +90,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 "flotilla_vs_iceoryx2_p99": ratio(flotilla.p99_ns, iceoryx2.p99_ns),
                 "zenoh_vs_flotilla_p50": ratio(zenoh.p50_ns, flotilla.p50_ns),
             })
-        );
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }

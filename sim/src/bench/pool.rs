@@ -7,6 +7,7 @@
 //! (no contact, docking or disturbances), and the Kalman filter against the low-pass filter.
 
 use std::hint::black_box;
+use std::io::Write;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -218,29 +219,33 @@ fn localization(seconds: f64, seed: u64) -> anyhow::Result<Rmse> {
 
 /// Times each layout and prints a table of their costs under `title`.
 fn print_costs(
+    out: &mut dyn Write,
     title: &str,
     layouts: [(Rect, Vec<Pose2>); 3],
     args: &Args,
 ) -> anyhow::Result<Vec<StepCost>> {
-    println!(
+    writeln!(
+        out,
         "pool world step cost, {title} (10 ms steps, {} timed per fleet)",
         args.steps
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "{:>6} {:>14} {:>14} {:>7} {:>12}",
         "boats", "world ns/boat", "hulls ns/boat", "ratio", "x real time"
-    );
+    )?;
     let mut costs = Vec::new();
     for layout in layouts {
         let cost = step_cost(layout, args.steps, args.seed)?;
-        println!(
+        writeln!(
+            out,
             "{:>6} {:>14.0} {:>14.0} {:>7.1} {:>12.1}",
             cost.boats,
             cost.world_ns,
             cost.hulls_only_ns,
             cost.world_ns / cost.hulls_only_ns,
             cost.realtime()
-        );
+        )?;
         costs.push(cost);
     }
     Ok(costs)
@@ -261,24 +266,30 @@ fn costs_json(costs: &[StepCost]) -> Vec<serde_json::Value> {
         .collect()
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(args.steps > 0, "--steps must be at least 1");
     anyhow::ensure!(
         args.track_seconds.is_finite() && args.track_seconds >= 10.0,
         "--track-seconds must be at least 10"
     );
-    let costs = print_costs("grid, pool grown with the fleet", FLEETS.map(grid), &args)?;
+    let costs = print_costs(
+        out,
+        "grid, pool grown with the fleet",
+        FLEETS.map(grid),
+        &args,
+    )?;
     let dense = print_costs(
+        out,
         "packed into 12.8 m x 3.7 m",
         DENSE_FLEETS.map(packed),
         &args,
     )?;
     let rmse = localization(args.track_seconds, args.seed)?;
     let ratio = rmse.lowpass_m / rmse.kalman_m;
-    println!(
+    writeln!(out,
         "localization RMSE over {} samples (10 boats, {} s, outliers, 2 s shadow): Kalman {:.4} m, low-pass {:.4} m, low-pass / Kalman {:.2}",
         rmse.samples, args.track_seconds, rmse.kalman_m, rmse.lowpass_m, ratio
-    );
+    )?;
     if args.json {
         let summary = json!({
             "step_s": STEP_S,
@@ -289,7 +300,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "lowpass_rmse_m": rmse.lowpass_m,
             "rmse_ratio_lowpass_over_kalman": ratio,
         });
-        println!("{summary}");
+        writeln!(out, "{summary}")?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -15,6 +15,7 @@ use super::scenario::{ActorLine, Scenario};
 
 /// Simulated seconds the fleet shuttles before the run ends.
 pub const HOLD_S: f64 = 60.0;
+/// The most boats the grid holds.
 pub const MAX_BOATS: usize = 100;
 /// The grid: ten columns 1.2 m apart, up to ten rows 0.34 m apart (a hull is 0.173 m wide).
 const COLUMNS: usize = 10;
@@ -28,6 +29,7 @@ const LEAD_S: f64 = 3.0;
 const PLAN_SPAN_S: f64 = 40.0;
 const REPEAT_S: f64 = 0.5;
 
+/// A fleet the grid does not hold.
 #[derive(Debug, thiserror::Error, PartialEq)]
 #[error("station runs 1 to {MAX_BOATS} boats, not {0}")]
 pub struct FleetSize(usize);
@@ -66,11 +68,13 @@ pub fn shuttle(home: Pose2, epoch_s: f64, from_s: f64) -> Vec<Waypoint> {
         .collect()
 }
 
+/// The station scenario: the grid of starts and the planner that shuttles them.
 pub struct Station {
     starts: Vec<Pose2>,
 }
 
 impl Station {
+    /// The scenario for `boats` boats.
     pub fn new(boats: usize) -> Result<Self, FleetSize> {
         Ok(Self {
             starts: grid(boats)?,
@@ -107,8 +111,10 @@ impl Scenario for Station {
     }
 }
 
+/// `flotilla actor station-planner`'s options.
 #[derive(Debug, Clone, clap::Args)]
 pub struct StationPlannerArgs {
+    /// Boats on the grid.
     #[arg(long)]
     pub boats: usize,
 }
@@ -126,6 +132,7 @@ pub struct StationPlanner {
 }
 
 impl StationPlanner {
+    /// The planner on its topics: poses in, plans out.
     pub fn build(setup: &mut Setup<'_>, args: &StationPlannerArgs) -> Result<Self, ActorError> {
         Ok(Self {
             homes: grid(args.boats).map_err(ActorError::failed)?,

@@ -10,6 +10,7 @@
 //! container ship's 14,500 modules. The blueprints with holes are a 60 x 36 rectangle with six
 //! 4 x 6 basins (2,016 sites) and random 120-module shapes with two small enclosed basins.
 
+use std::io::Write;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -36,20 +37,21 @@ const ROWS: [usize; 3] = [10, 100, 145];
 const PAPER_PLAN_10000_MS: f64 = 610.0;
 const PLAN_REPEATS: usize = 5;
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let trajectory = trajectory()?;
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
+    let trajectory = trajectory(out)?;
     if args.trajectory_only {
         if args.json {
-            println!("{}", json!({ "trajectory": trajectory }));
+            writeln!(out, "{}", json!({ "trajectory": trajectory }))?;
         }
         return Ok(ExitCode::SUCCESS);
     }
-    println!();
+    writeln!(out)?;
     let mut cases = Vec::new();
-    println!(
+    writeln!(
+        out,
         "{:>7} {:>10} {:>14} {:>7} {:>10} {:>8} {:>7}",
         "sites", "plan ms", "best seed ms", "height", "ecc bound", "seeds", "proven"
-    );
+    )?;
     for rows in ROWS {
         let blueprint =
             Blueprint::parse(&generate::rectangle(rows, WIDTH)).context("generated blueprint")?;
@@ -67,10 +69,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let started = Instant::now();
         let best = best_seed(&blueprint).context("best seed")?;
         let best_seed_ms = started.elapsed().as_secs_f64() * 1e3;
-        println!(
+        writeln!(
+            out,
             "{sites:>7} {plan_ms:>10.2} {best_seed_ms:>14.1} {:>7} {:>10} {:>8} {:>7}",
             best.plan.height, best.eccentricity_bound, best.seeds_planned, best.proven_best
-        );
+        )?;
         cases.push(json!({
             "sites": sites,
             "plan_ms": plan_ms,
@@ -82,23 +85,24 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "proven_best": best.proven_best,
         }));
     }
-    println!(
+    writeln!(out,
         "plan: median of {PLAN_REPEATS} from the middle site; best seed: at most {DEFAULT_MAX_SEEDS} seeds in increasing \
          eccentricity (proven: the eccentricity bound ruled out every other seed)"
-    );
+    )?;
     if let Some(case) = cases.iter().find(|c| c["sites"] == 10_000) {
         let ours = case["plan_ms"].as_f64().unwrap_or(f64::NAN);
-        println!(
+        writeln!(out,
             "paper: plan of 10,000 sites in {PAPER_PLAN_10000_MS} ms (2.53 GHz); here {ours:.2} ms, {:.0}x faster",
             PAPER_PLAN_10000_MS / ours
-        );
+        )?;
     }
-    let holes = holes()?;
+    let holes = holes(out)?;
     if args.json {
-        println!(
+        writeln!(
+            out,
             "{}",
             json!({"trajectory": trajectory, "cases": cases, "holes": holes, "paper_plan_10000_ms": PAPER_PLAN_10000_MS})
-        );
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -129,7 +133,7 @@ struct Run {
 /// algorithms: every visible corner pair, a dense Dijkstra per boat and again per path,
 /// cold-start Jonker-Volgenant, a schedule re-checking every pair with allocations) on the same
 /// instance. Fails if the two disagree on the assignment's cost.
-fn trajectory() -> anyhow::Result<serde_json::Value> {
+fn trajectory(out: &mut dyn Write) -> anyhow::Result<serde_json::Value> {
     let fleet = generate::crossing_fleet(TRAJECTORY_BOATS, 0x7a11).context("benchmark fleet")?;
     let params = TrajectoryParams::default();
     let timed = |fast: bool| -> anyhow::Result<Run> {
@@ -189,44 +193,48 @@ fn trajectory() -> anyhow::Result<serde_json::Value> {
             baseline.plan.sum_of_squared_lengths
         );
     }
-    println!("trajectory plan for {TRAJECTORY_BOATS} boats (wall ms; fast: median of {TRAJECTORY_REPEATS}; baseline: the reference implementation, flotilla_planning::reference, once):");
-    println!(
+    writeln!(out, "trajectory plan for {TRAJECTORY_BOATS} boats (wall ms; fast: median of {TRAJECTORY_REPEATS}; baseline: the reference implementation, flotilla_planning::reference, once):")?;
+    writeln!(
+        out,
         "{:<24} {:>10} {:>10} {:>8}",
         "stage", "fast", "baseline", "speedup"
-    );
+    )?;
     let mut stage_json = serde_json::Map::new();
     for (k, (_, name)) in STAGES.iter().enumerate() {
         let (ours, theirs) = (fast.stages[k], baseline.stages[k]);
-        println!(
+        writeln!(
+            out,
             "{name:<24} {ours:>10.1} {theirs:>10.1} {:>7.1}x",
             theirs / ours
-        );
+        )?;
         stage_json.insert(
             (*name).split(' ').next().unwrap_or(name).to_string(),
             json!({"fast_ms": ours, "baseline_ms": theirs}),
         );
     }
-    println!(
+    writeln!(
+        out,
         "{:<24} {:>10.1} {:>10.1} {:>7.1}x",
         "total",
         fast.total_ms,
         baseline.total_ms,
         baseline.total_ms / fast.total_ms
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "{:<24} {:>10.1} {:>10.1} {:>7.1}x",
         "total, thread CPU",
         fast.cpu_ms,
         baseline.cpu_ms,
         baseline.cpu_ms / fast.cpu_ms
-    );
-    println!(
+    )?;
+    writeln!(out,
         "same assignment cost: longest path {:.3} m, sum of squares {:.3} m^2; makespan {:.0} s (reference {:.0} s); target < {TARGET_TRAJECTORY_MS} ms",
         fast.plan.max_length,
         fast.plan.sum_of_squared_lengths,
         fast.plan.makespan,
         baseline.plan.makespan
-    );
+    )?;
     Ok(json!({
         "boats": TRAJECTORY_BOATS,
         "fast_ms": fast.total_ms,
@@ -265,10 +273,11 @@ const TARGET_RANDOM_AUTO_MS: f64 = 50.0;
 
 /// Blueprints with holes: the default planner (level builder, disassembly where it stalls)
 /// beside the disassembly search alone.
-fn holes() -> anyhow::Result<Vec<serde_json::Value>> {
-    println!();
-    println!("blueprints with holes (enclosed basins):");
-    println!(
+fn holes(out: &mut dyn Write) -> anyhow::Result<Vec<serde_json::Value>> {
+    writeln!(out)?;
+    writeln!(out, "blueprints with holes (enclosed basins):")?;
+    writeln!(
+        out,
         "{:<26} {:>6} {:<12} {:>10} {:>14} {:>7} {:>9} {:>6} {:>7}",
         "blueprint",
         "sites",
@@ -279,7 +288,7 @@ fn holes() -> anyhow::Result<Vec<serde_json::Value>> {
         "bound",
         "seeds",
         "proven"
-    );
+    )?;
     let six = Blueprint::parse(&generate::six_basins()).context("six-basin blueprint")?;
     let mut rows = Vec::new();
     for method in [Method::Auto, Method::Disassembly] {
@@ -352,10 +361,10 @@ fn holes() -> anyhow::Result<Vec<serde_json::Value>> {
             Method::Auto => "default",
             Method::Disassembly => "disassembly",
         };
-        println!(
+        writeln!(out,
             "{name:<26} {sites:>6} {method_name:<12} {plan_ms:>10.2} {best_ms:>14.1} {:>7} {:>9} {:>6} {:>7}",
             best.plan.height, best.eccentricity_bound, best.seeds_planned, best.proven_best
-        );
+        )?;
         cases.push(json!({
             "blueprint": name,
             "sites": sites,
@@ -368,11 +377,11 @@ fn holes() -> anyhow::Result<Vec<serde_json::Value>> {
             "proven_best": best.proven_best,
         }));
     }
-    println!(
+    writeln!(out,
         "plan: one seed (six basins: median of {PLAN_REPEATS} from the middle site; random: seed 60, median of \
          {RANDOM_SHAPES} shapes); best seed: at most {DEFAULT_MAX_SEEDS} seeds, random shapes the median of {RANDOM_SHAPES}; \
          bound: smallest eccentricity. Targets: six basins one seed < {TARGET_SIX_ONE_MS} ms, auto < \
          {TARGET_SIX_AUTO_MS} ms; random auto < {TARGET_RANDOM_AUTO_MS} ms"
-    );
+    )?;
     Ok(cases)
 }

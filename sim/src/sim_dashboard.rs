@@ -7,14 +7,15 @@ use flotilla_physics::WorldConfig;
 use super::hosts::Fleet;
 use super::scenario::Scenario;
 use super::Host;
-use crate::dashboard::{SimDashboard, SimHost};
+use flotilla_dashboard::{SimDashboard, SimHost};
 
-/// Serves the run's dashboard on `addr` and says where on stderr.
+/// Serves the run's dashboard on `addr` and says where on `progress`.
 pub(super) fn start(
     addr: SocketAddr,
     hosts: &[Host],
     fleet: &Fleet,
     scenario: &dyn Scenario,
+    progress: &mut dyn std::io::Write,
 ) -> anyhow::Result<SimDashboard> {
     let pool = WorldConfig::default().pool;
     let hosts = hosts
@@ -32,6 +33,6 @@ pub(super) fn start(
         [pool.min_x, pool.min_y, pool.max_x, pool.max_y],
         scenario.marks().goals,
     )?;
-    eprintln!("dashboard on http://{}/", dashboard.addr());
+    let _ = writeln!(progress, "dashboard on http://{}/", dashboard.addr());
     Ok(dashboard)
 }
