@@ -49,9 +49,9 @@ pub enum Kind {
     /// One boat: tracks its plan from its own poses, drives its thrusters, hooks and winches.
     Boat(BoatArgs),
     /// Scenario free10's planner: trajectories from the sensed starts to the ring.
-    Free10Planner(flotilla_sim::free10_planner::PlannerArgs),
+    Free10Planner(flotilla_free10_planner::PlannerArgs),
     /// Scenario station's planner: every boat shuttles on its own line.
-    StationPlanner(flotilla_sim::station::StationPlannerArgs),
+    StationPlanner(flotilla_station::StationPlannerArgs),
     /// The central computer's coordinator: assembles a blueprint, journaled so it resumes.
     Coordinator(CoordinatorArgs),
     /// Active stiffness (central): stiffness maps to every docked boat's winch tension.
@@ -152,10 +152,10 @@ pub fn run_kind(kind: Kind) -> ExitCode {
         }
         Kind::Boat(args) => run("boat", |setup| BoatActor::build(setup, &args)),
         Kind::Free10Planner(args) => run("free10-planner", |setup| {
-            flotilla_sim::free10_planner::Planner::build(setup, &args)
+            flotilla_free10_planner::Planner::build(setup, &args)
         }),
         Kind::StationPlanner(args) => run("station-planner", |setup| {
-            flotilla_sim::station::StationPlanner::build(setup, &args)
+            flotilla_station::StationPlanner::build(setup, &args)
         }),
         Kind::Coordinator(args) => run("coordinator", |setup| Coordinator::build(setup, &args)),
         Kind::Recorder(args) => {

@@ -20,7 +20,6 @@ pub mod bench;
 mod chaos;
 mod faults;
 mod free10;
-pub mod free10_planner;
 mod hosts;
 mod layout;
 mod metrics;
@@ -33,7 +32,7 @@ mod scenario;
 mod secure;
 mod sim_dashboard;
 mod stall;
-pub mod station;
+mod station;
 mod stiffness20;
 mod svg;
 

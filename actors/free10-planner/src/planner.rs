@@ -12,7 +12,7 @@ use flotilla_planning::{plan_trajectories, ConvexPolygon, Point, TrajectoryParam
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
-use super::free10::{Layout, VIRTUAL_OBSTACLE};
+use crate::layout::{Layout, VIRTUAL_OBSTACLE};
 
 /// `flotilla actor free10-planner`'s options.
 #[derive(Debug, Clone, clap::Args)]
