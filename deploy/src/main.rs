@@ -38,7 +38,7 @@ enum Command {
     #[command(subcommand)]
     Actor(actors::Kind),
     /// The assembly plan of a blueprint (precedence DAG, levels, best seed).
-    Plan(commands::plan::Args),
+    Plan(flotilla_sim::plan::Args),
     /// Solve an assignment problem on an n x n cost matrix (little-endian f64, row-major).
     Assign(commands::assign::Args),
     /// Fleet clock status of this or another host.
@@ -53,7 +53,7 @@ enum Command {
     #[command(subcommand)]
     Certs(commands::certs::Command),
     /// An assembled structure's linear response to regular waves: RAOs and connection loads.
-    Waves(commands::waves::Args),
+    Waves(flotilla_sim::waves::Args),
     /// What a coordinator decided: its journal, one JSON line per step (`--site`, `--boat`).
     Journal(commands::journal::Args),
     /// A host's topics as its actors measure them: list, echo, hz, bw.
@@ -86,7 +86,7 @@ fn main() -> ExitCode {
         Command::Restart(args) => commands::tree::restart(args),
         Command::Down(args) => commands::tree::down(args),
         Command::Actor(kind) => return actors::run_kind(kind),
-        Command::Plan(args) => commands::plan::run(args),
+        Command::Plan(args) => flotilla_sim::plan::run(args, &mut std::io::stdout()),
         Command::Assign(args) => commands::assign::run(args),
         Command::Clock(command) => commands::clock::run(command),
         Command::Bench(command) => {
@@ -94,7 +94,7 @@ fn main() -> ExitCode {
         }
         Command::Sim(args) => commands::sim::run(args),
         Command::Certs(command) => commands::certs::run(command),
-        Command::Waves(args) => commands::waves::run(args),
+        Command::Waves(args) => flotilla_sim::waves::run(args, &mut std::io::stdout()),
         Command::Journal(args) => commands::journal::run(args),
         Command::Stiffness(command) => commands::stiffness::run(command),
         Command::Dashboard(args) => flotilla_dashboard::run(args, &mut std::io::stdout()),

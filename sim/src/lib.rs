@@ -25,6 +25,7 @@ mod layout;
 mod metrics;
 mod monitor;
 mod network;
+pub mod plan;
 mod pose_age;
 mod pull;
 mod record;
@@ -35,6 +36,7 @@ mod stall;
 mod station;
 mod stiffness20;
 mod svg;
+pub mod waves;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -5,7 +5,6 @@ pub mod certs;
 pub mod clock;
 pub mod cost_file;
 pub mod journal;
-pub mod plan;
 pub mod record;
 pub mod replay;
 pub mod sim;
@@ -15,7 +14,6 @@ pub mod top;
 pub mod topic;
 pub mod tree;
 pub mod up;
-pub mod waves;
 
 /// Logs of a foreground command (`record`, `replay`) go to stderr, `RUST_LOG` filtered (`info`
 /// by default).

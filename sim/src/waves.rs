@@ -3,6 +3,7 @@
 //! regular wave (module RAOs, joint loads), and optionally its RAOs against period as an SVG.
 
 use std::fmt::Write as _;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -31,6 +32,7 @@ enum ScaleArg {
     Full,
 }
 
+/// `flotilla waves`'s options.
 #[derive(clap::Args)]
 pub struct Args {
     /// Blueprint file (rows of `[]` modules and `##` fixed pieces; see DESIGN.md); every site
@@ -120,7 +122,8 @@ fn parse_stiffness(text: &str) -> Result<StiffnessSetting, String> {
     .map_err(|error| format!("{error} (or `tension:F`, or `rigid`)"))
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+/// Runs `flotilla waves`, its summary (or with `--json` its JSON object) to `out`.
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let name = args.blueprint.display().to_string();
     let bytes = std::fs::read(&args.blueprint).with_context(|| format!("cannot read {name}"))?;
     let blueprint =
@@ -164,7 +167,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         std::fs::write(path, svg).with_context(|| format!("cannot write {}", path.display()))?;
     }
     if args.json {
-        println!(
+        writeln!(
+            out,
             "{}",
             to_json(
                 &name,
@@ -175,9 +179,17 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 &stiffness,
                 !args.no_docking_geometry
             )
-        );
+        )?;
     } else {
-        print_summary(&name, &model, &response, scale, args.stiffness, &stiffness);
+        print_summary(
+            out,
+            &name,
+            &model,
+            &response,
+            scale,
+            args.stiffness,
+            &stiffness,
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -270,16 +282,18 @@ fn to_json(
 }
 
 fn print_summary(
+    out: &mut dyn Write,
     name: &str,
     model: &Model,
     response: &Response,
     scale: Scale,
     setting: StiffnessSetting,
     stiffness: &JointStiffness,
-) {
+) -> std::io::Result<()> {
     let params = model.params();
     let structure = model.structure();
-    println!(
+    writeln!(
+        out,
         "{name}: {} modules, {} joints, {} scale ({} m x {} m, {:.1} kg, draft {:.3} m)",
         structure.modules(),
         structure.joints().len(),
@@ -288,40 +302,44 @@ fn print_summary(
         params.width_m,
         params.mass_kg,
         params.draft_m()
-    );
+    )?;
     let wave = &response.wave;
-    println!(
+    writeln!(
+        out,
         "wave: period {:.3} s, height {:.3} m, heading {} deg, wavelength {:.2} m",
         wave.period_s, wave.height_m, wave.heading_deg, response.wavelength_m
-    );
+    )?;
     let (roll, shear) = brick_joint(model, stiffness);
     let setting = match setting {
         StiffnessSetting::Tension(fraction) => format!("tension {fraction} of the maximum"),
         StiffnessSetting::RollPerJoint(_) => "given roll stiffness".to_string(),
         StiffnessSetting::Rigid => "rigid".to_string(),
     };
-    println!("joints ({setting}): roll {roll:.4e} N m/rad, shear {shear:.4e} N/m per brick joint");
+    writeln!(
+        out,
+        "joints ({setting}): roll {roll:.4e} N m/rad, shear {shear:.4e} N/m per brick joint"
+    )?;
     let [heave_t, roll_t, pitch_t] = model.module_matrices().natural_periods_s();
-    println!(
+    writeln!(out,
         "one module's natural periods: heave {heave_t:.3} s, roll {roll_t:.3} s, pitch {pitch_t:.3} s"
-    );
+    )?;
     let n = response.modules.len() as f64;
     let mean =
         |f: fn(&flotilla_waves::ModuleRao) -> f64| response.modules.iter().map(f).sum::<f64>() / n;
     let [heave, roll_rao, pitch] = response.peak_raos();
-    println!(
+    writeln!(out,
         "RAOs (largest / mean): heave {heave:.3} / {:.3} m/m, roll {roll_rao:.4} / {:.4} rad/m, pitch {pitch:.4} / {:.4} rad/m",
         mean(|m| m.heave_rao),
         mean(|m| m.roll_rao),
         mean(|m| m.pitch_rao)
-    );
+    )?;
     let peaks = response.peaks();
-    println!(
+    writeln!(out,
         "largest joint loads: bending {:.4e} N m, twist {:.4e} N m, shear {:.4e} N, relative motion {:.4e} m",
         peaks.moment_nm, peaks.twist_nm, peaks.shear_n, peaks.relative_m
-    );
+    )?;
     let to_full = scale.to_full();
-    println!(
+    writeln!(out,
         "at full scale (Froude: moments x{:.0}, forces x{:.0}): bending {:.0} kN m, twist {:.0} kN m, shear {:.0} kN; \
          the paper's flat deck in 1.25 m, 88 m waves: {:.0} kN m, up to {:.0} kN",
         to_full.powi(4),
@@ -331,7 +349,8 @@ fn print_summary(
         peaks.shear_n * to_full.powi(3) / 1e3,
         PAPER_MOMENT_NM / 1e3,
         PAPER_SHEAR_N / 1e3
-    );
+    )?;
+    Ok(())
 }
 
 const PLOT_W: f64 = 520.0;

@@ -1,5 +1,6 @@
 //! `flotilla plan BLUEPRINT [--seed auto|SITE] [--json]`: the assembly plan of a blueprint.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -11,6 +12,7 @@ use flotilla_planning::{
 use flotilla_runtime::bounded_read::{read_bounded, MAX_INPUT_BYTES};
 use serde_json::json;
 
+/// `flotilla plan`'s options.
 #[derive(clap::Args)]
 pub struct Args {
     /// Blueprint file (rows of `[]` modules and `##` fixed pieces; see DESIGN.md).
@@ -31,7 +33,8 @@ pub struct Args {
 const MAX_PICTURE_COLUMNS: usize = 240;
 const MAX_PICTURE_ROWS: usize = 120;
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+/// Runs `flotilla plan`, its summary (or with `--json` its JSON object) to `out`.
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let name = args.blueprint.display().to_string();
     let bytes = read_bounded(&args.blueprint, MAX_INPUT_BYTES)?;
     let blueprint =
@@ -64,9 +67,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             .map_err(|error| anyhow::anyhow!("{name}: {error}"))?,
     };
     if args.json {
-        println!("{}", to_json(&blueprint, &plan, best.as_ref(), lower_bound));
+        writeln!(
+            out,
+            "{}",
+            to_json(&blueprint, &plan, best.as_ref(), lower_bound)
+        )?;
     } else {
-        print_summary(&name, &blueprint, &plan, best.as_ref(), lower_bound);
+        print_summary(out, &name, &blueprint, &plan, best.as_ref(), lower_bound)?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -104,24 +111,28 @@ fn to_json(
 }
 
 fn print_summary(
+    out: &mut dyn Write,
     name: &str,
     blueprint: &Blueprint,
     plan: &Plan,
     best: Option<&BestSeed>,
     lower_bound: usize,
-) {
+) -> std::io::Result<()> {
     let sites = blueprint.sites().len();
     let seed = blueprint.sites()[plan.seed];
-    println!(
+    writeln!(
+        out,
         "{name}: {sites} sites, {} fixed pieces",
         blueprint.fixed_pieces().len()
-    );
-    print!(
+    )?;
+    write!(
+        out,
         "seed {} (row {}, column {}), height {}",
         plan.seed, seed.row, seed.col, plan.height
-    );
+    )?;
     match best {
-        Some(best) => println!(
+        Some(best) => writeln!(
+            out,
             " ({} after planning {} seeds; its eccentricity {}, no seed can go below {})",
             if best.proven_best {
                 "best seed, proven"
@@ -132,9 +143,10 @@ fn print_summary(
             best.eccentricity,
             best.eccentricity_bound
         ),
-        None => println!(),
-    }
-    println!(
+        None => writeln!(out),
+    }?;
+    writeln!(
+        out,
         "height lower bound {lower_bound} ({}): the plan is {} above it",
         if best.is_some() {
             "the smallest eccentricity of any seed"
@@ -142,20 +154,22 @@ fn print_summary(
             "this seed's eccentricity"
         },
         plan.height.saturating_sub(lower_bound)
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "{} precedence edges; sites per level: {}",
         plan.edges.len(),
         level_counts(plan)
-    );
+    )?;
     if plan.closing.is_empty() {
-        println!("no closing sites");
+        writeln!(out, "no closing sites")?;
     } else {
         let ids: Vec<String> = plan.closing.iter().map(ToString::to_string).collect();
-        println!(
+        writeln!(
+            out,
             "closing sites (dock to the structure and to fixed pieces at once): {}",
             ids.join(", ")
-        );
+        )?;
     }
     let width = blueprint
         .sites()
@@ -165,18 +179,20 @@ fn print_summary(
         .max()
         .unwrap_or(0);
     if width > MAX_PICTURE_COLUMNS || blueprint.rows() > MAX_PICTURE_ROWS {
-        println!(
+        writeln!(
+            out,
             "(blueprint too large to draw: {} rows x {width} columns)",
             blueprint.rows()
-        );
-        return;
+        )?;
+        return Ok(());
     }
-    println!();
+    writeln!(out)?;
     let wide = plan.height >= 100;
-    println!(
+    writeln!(
+        out,
         "levels at each site ({}`##` fixed, `()` seed):",
         if wide { "last two digits; " } else { "" }
-    );
+    )?;
     let mut canvas = vec![vec![' '; width]; blueprint.rows()];
     let level = plan.level_of(sites);
     for (id, place) in blueprint.sites().iter().enumerate() {
@@ -194,8 +210,9 @@ fn print_summary(
         canvas[place.row][place.col + 1] = '#';
     }
     for row in canvas {
-        println!("  {}", row.into_iter().collect::<String>().trim_end());
+        writeln!(out, "  {}", row.into_iter().collect::<String>().trim_end())?;
     }
+    Ok(())
 }
 
 fn level_counts(plan: &Plan) -> String {
