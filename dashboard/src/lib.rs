@@ -9,6 +9,9 @@ pub mod discover;
 pub mod model;
 mod remote;
 mod server;
+pub mod stats_watch;
+pub mod top;
+pub mod topic;
 
 use std::io::Write;
 use std::net::SocketAddr;

@@ -58,9 +58,9 @@ enum Command {
     Journal(commands::journal::Args),
     /// A host's topics as its actors measure them: list, echo, hz, bw.
     #[command(subcommand)]
-    Topic(commands::topic::Command),
+    Topic(flotilla_dashboard::topic::Command),
     /// Every local host's actors: state, restarts, CPU, memory and publish rates.
-    Top(commands::top::Args),
+    Top(flotilla_dashboard::top::Args),
     /// A live web page of the fleet and its JSON API, from every host's telemetry.
     Dashboard(flotilla_dashboard::Args),
     /// Active stiffness of a running fleet's connections (through the control plane).
@@ -98,8 +98,8 @@ fn main() -> ExitCode {
         Command::Journal(args) => commands::journal::run(args),
         Command::Stiffness(command) => commands::stiffness::run(command),
         Command::Dashboard(args) => flotilla_dashboard::run(args, &mut std::io::stdout()),
-        Command::Topic(command) => commands::topic::run(command),
-        Command::Top(args) => commands::top::run(args),
+        Command::Topic(command) => flotilla_dashboard::topic::run(command, &mut std::io::stdout()),
+        Command::Top(args) => flotilla_dashboard::top::run(args, &mut std::io::stdout()),
         Command::Record(args) => commands::record::run(args),
         Command::Replay(args) => commands::replay::run(args),
     };

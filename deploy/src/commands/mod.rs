@@ -8,10 +8,7 @@ pub mod journal;
 pub mod record;
 pub mod replay;
 pub mod sim;
-pub mod stats_watch;
 pub mod stiffness;
-pub mod top;
-pub mod topic;
 pub mod tree;
 pub mod up;
 

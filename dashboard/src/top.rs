@@ -2,6 +2,7 @@
 //! memory and the rates they publish at (from their own statistics).
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -9,12 +10,13 @@ use anyhow::bail;
 use flotilla_runtime::topic_stats::Direction;
 use serde_json::{json, Value};
 
-use super::stats_watch::StatsWatch;
+use crate::stats_watch::StatsWatch;
 use flotilla_control_plane::protocol::{Reply, Request};
 
 /// How long CPU use is sampled and statistics gathered for one view.
 const SAMPLE: Duration = Duration::from_millis(1500);
 
+/// `flotilla top`'s options.
 #[derive(clap::Args)]
 pub struct Args {
     /// Print one view and exit (otherwise refresh every few seconds until Ctrl-C).
@@ -29,13 +31,14 @@ pub struct Args {
     pub host: Option<String>,
 }
 
-pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+/// Runs `flotilla top`, its views (tables, or JSON objects with `--json`) to `out`.
+pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     loop {
         let view = view(args.host.as_deref())?;
         if args.json {
-            println!("{view}");
+            writeln!(out, "{view}")?;
         } else {
-            print(&view);
+            print(out, &view)?;
         }
         if args.once {
             return Ok(ExitCode::SUCCESS);
@@ -45,11 +48,11 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 
 fn view(only: Option<&str>) -> anyhow::Result<Value> {
     let trees: Vec<(String, String)> = match only {
-        Some(host) => match flotilla_dashboard::discover::prefix_of(host) {
+        Some(host) => match crate::discover::prefix_of(host) {
             Some(prefix) => vec![(host.to_owned(), prefix)],
             None => bail!("host {host} has no tree answering on this computer"),
         },
-        None => flotilla_dashboard::discover::local_trees(),
+        None => crate::discover::local_trees(),
     };
     if trees.is_empty() {
         bail!("no tree is running on this computer (start one with `flotilla up MANIFEST`)");
@@ -162,13 +165,14 @@ fn clock_ticks_per_s() -> f64 {
     }
 }
 
-fn print(view: &Value) {
+fn print(out: &mut dyn Write, view: &Value) -> std::io::Result<()> {
     for host in view["hosts"].as_array().into_iter().flatten() {
-        println!("host {}", host["host"].as_str().unwrap_or(""));
-        println!(
+        writeln!(out, "host {}", host["host"].as_str().unwrap_or(""))?;
+        writeln!(
+            out,
             "  {:<24} {:<9} {:>8} {:>8} {:>6} {:>9}  publishes",
             "actor", "state", "pid", "restarts", "cpu%", "rss MiB"
-        );
+        )?;
         for a in host["actors"].as_array().into_iter().flatten() {
             let rates: Vec<String> = a["publishes"]
                 .as_array()
@@ -182,7 +186,8 @@ fn print(view: &Value) {
                     )
                 })
                 .collect();
-            println!(
+            writeln!(
+                out,
                 "  {:<24} {:<9} {:>8} {:>8} {:>6} {:>9}  {}",
                 a["name"].as_str().unwrap_or(""),
                 a["state"].as_str().unwrap_or(""),
@@ -195,7 +200,8 @@ fn print(view: &Value) {
                     .as_u64()
                     .map_or("-".into(), |b| format!("{:.1}", b as f64 / 1048576.0)),
                 rates.join(", ")
-            );
+            )?;
         }
     }
+    Ok(())
 }

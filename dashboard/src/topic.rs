@@ -3,6 +3,7 @@
 //! types it knows.
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -13,12 +14,13 @@ use flotilla_runtime::tree_telemetry::{tree_topic, TREE_TOPIC};
 use flotilla_transports::{Deployment, EncodedSubscriber};
 use serde_json::json;
 
-use super::stats_watch::{HostChoice, StatsWatch};
-use flotilla_dashboard::model::STALE_AFTER;
+use crate::model::STALE_AFTER;
+use crate::stats_watch::{HostChoice, StatsWatch};
 
 /// Reports are once a second: gathering a little longer sees every actor at least once.
 const GATHER: Duration = Duration::from_millis(1500);
 
+/// `flotilla topic`'s subcommands.
 #[derive(clap::Subcommand)]
 pub enum Command {
     /// Every topic an actor of the host publishes or reads, with its publishers and readers.
@@ -31,8 +33,10 @@ pub enum Command {
     Bw(RateArgs),
 }
 
+/// `flotilla topic list`'s options.
 #[derive(clap::Args)]
 pub struct ListArgs {
+    /// Which host's topics.
     #[command(flatten)]
     pub host: HostChoice,
     /// One JSON object: `{"host", "topics": [{"name", "rate_hz", "bytes_per_s", "publishers", "subscribers"}]}`.
@@ -40,9 +44,12 @@ pub struct ListArgs {
     pub json: bool,
 }
 
+/// `flotilla topic echo`'s options.
 #[derive(clap::Args)]
 pub struct EchoArgs {
+    /// The telemetry topic to print.
     pub topic: String,
+    /// Which host's topic.
     #[command(flatten)]
     pub host: HostChoice,
     /// Stop after this many messages.
@@ -50,9 +57,12 @@ pub struct EchoArgs {
     pub count: Option<u64>,
 }
 
+/// `flotilla topic hz` and `bw`'s options.
 #[derive(clap::Args)]
 pub struct RateArgs {
+    /// The topic to measure.
     pub topic: String,
+    /// Which host's topic.
     #[command(flatten)]
     pub host: HostChoice,
     /// One JSON object a line: `{"topic", "rate_hz", "bytes_per_s", "publishers"}`.
@@ -63,16 +73,17 @@ pub struct RateArgs {
     pub count: Option<u64>,
 }
 
-pub fn run(command: Command) -> anyhow::Result<ExitCode> {
+/// Runs a `flotilla topic` subcommand, its lines to `out`.
+pub fn run(command: Command, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     match command {
-        Command::List(args) => list(args),
-        Command::Echo(args) => echo(args),
-        Command::Hz(args) => rate(args, false),
-        Command::Bw(args) => rate(args, true),
+        Command::List(args) => list(args, out),
+        Command::Echo(args) => echo(args, out),
+        Command::Hz(args) => rate(args, false, out),
+        Command::Bw(args) => rate(args, true, out),
     }
 }
 
-fn list(args: ListArgs) -> anyhow::Result<ExitCode> {
+fn list(args: ListArgs, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let (host, prefix) = args.host.resolve()?;
     let mut watch = StatsWatch::open(&prefix)?;
     watch.gather(GATHER);
@@ -95,27 +106,29 @@ fn list(args: ListArgs) -> anyhow::Result<ExitCode> {
         })
         .collect();
     if args.json {
-        println!("{}", json!({"host": host, "topics": rows}));
+        writeln!(out, "{}", json!({"host": host, "topics": rows}))?;
     } else {
-        println!(
+        writeln!(
+            out,
             "{:<40} {:>9} {:>11}  publishers / readers",
             "topic", "Hz", "B/s"
-        );
+        )?;
         for row in &rows {
-            println!(
+            writeln!(
+                out,
                 "{:<40} {:>9.2} {:>11.0}  {} / {}",
                 row["name"].as_str().unwrap_or(""),
                 row["rate_hz"].as_f64().unwrap_or(0.0),
                 row["bytes_per_s"].as_f64().unwrap_or(0.0),
                 row["publishers"],
                 row["subscribers"]
-            );
+            )?;
         }
     }
     Ok(ExitCode::SUCCESS)
 }
 
-fn rate(args: RateArgs, bandwidth: bool) -> anyhow::Result<ExitCode> {
+fn rate(args: RateArgs, bandwidth: bool, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let (_, prefix) = args.host.resolve()?;
     let mut watch = StatsWatch::open(&prefix)?;
     watch.gather(GATHER);
@@ -126,18 +139,24 @@ fn rate(args: RateArgs, bandwidth: bool) -> anyhow::Result<ExitCode> {
             Some((rate_hz, bytes_per_s, publishers)) => {
                 silent = Duration::ZERO;
                 if args.json {
-                    println!(
+                    writeln!(
+                        out,
                         "{}",
                         json!({"topic": args.topic, "rate_hz": rate_hz,
                                "bytes_per_s": bytes_per_s, "publishers": publishers})
-                    );
+                    )?;
                 } else if bandwidth {
-                    println!(
+                    writeln!(
+                        out,
                         "{}: {bytes_per_s:.0} B/s ({rate_hz:.2} Hz, {publishers} publishers)",
                         args.topic
-                    );
+                    )?;
                 } else {
-                    println!("{}: {rate_hz:.3} Hz ({publishers} publishers)", args.topic);
+                    writeln!(
+                        out,
+                        "{}: {rate_hz:.3} Hz ({publishers} publishers)",
+                        args.topic
+                    )?;
                 }
                 printed += 1;
             }
@@ -159,13 +178,16 @@ fn rate(args: RateArgs, bandwidth: bool) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn echo(args: EchoArgs) -> anyhow::Result<ExitCode> {
+fn echo(args: EchoArgs, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let (_, prefix) = args.host.resolve()?;
     let deployment = Deployment::new(&prefix)?;
     let node = deployment.node(&format!("topic-echo-{}", std::process::id()))?;
     let mut printed = 0u64;
     let mut print = |line: serde_json::Value| {
-        println!("{line}");
+        // A reader that went away ends the echo.
+        if writeln!(out, "{line}").is_err() {
+            return true;
+        }
         printed += 1;
         args.count.is_some_and(|count| printed >= count)
     };

@@ -26,12 +26,12 @@ impl HostChoice {
             return Ok((prefix.clone(), prefix.clone()));
         }
         if let Some(host) = &self.host {
-            let prefix = flotilla_dashboard::discover::prefix_of(host).with_context(|| {
+            let prefix = crate::discover::prefix_of(host).with_context(|| {
                 format!("host {host} has no tree answering on this computer (is `flotilla up` running?)")
             })?;
             return Ok((host.clone(), prefix));
         }
-        let mut trees = flotilla_dashboard::discover::local_trees();
+        let mut trees = crate::discover::local_trees();
         match trees.len() {
             0 => bail!("no tree is running on this computer (start one with `flotilla up MANIFEST`, or give --prefix)"),
             1 => Ok(trees.remove(0)),
