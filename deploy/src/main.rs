@@ -25,15 +25,15 @@ enum Command {
     /// Run a host's supervision tree from its launch manifest (foreground; Ctrl-C stops it).
     Up(commands::up::Args),
     /// The running tree: each actor's state, pid, restarts, uptime and last exit.
-    Status(commands::tree::StatusArgs),
+    Status(flotilla_control_plane::tree::StatusArgs),
     /// An actor's captured log.
-    Logs(commands::tree::LogsArgs),
+    Logs(flotilla_control_plane::tree::LogsArgs),
     /// SIGKILL an actor (fault injection); its supervisor reacts as to any crash.
-    Kill(commands::tree::ActorArgs),
+    Kill(flotilla_control_plane::tree::ActorArgs),
     /// Stop an actor gracefully and start it again.
-    Restart(commands::tree::ActorArgs),
+    Restart(flotilla_control_plane::tree::ActorArgs),
     /// Stop the running tree.
-    Down(commands::tree::DownArgs),
+    Down(flotilla_control_plane::tree::DownArgs),
     /// Run one actor process (supervisors start these).
     #[command(subcommand)]
     Actor(actors::Kind),
@@ -79,29 +79,8 @@ fn main() -> ExitCode {
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Up(args) => commands::up::run(args),
-        Command::Status(args) => commands::tree::status(args),
-        Command::Logs(args) => commands::tree::logs(args),
-        Command::Kill(args) => commands::tree::kill(args),
-        Command::Restart(args) => commands::tree::restart(args),
-        Command::Down(args) => commands::tree::down(args),
         Command::Actor(kind) => return actors::run_kind(kind),
-        Command::Plan(args) => flotilla_sim::plan::run(args, &mut std::io::stdout()),
-        Command::Assign(args) => commands::assign::run(args),
-        Command::Clock(command) => commands::clock::run(command),
-        Command::Bench(command) => {
-            flotilla_sim::bench::run(command, &mut std::io::stdout(), &mut std::io::stderr())
-        }
-        Command::Sim(args) => commands::sim::run(args),
-        Command::Certs(command) => commands::certs::run(command),
-        Command::Waves(args) => flotilla_sim::waves::run(args, &mut std::io::stdout()),
-        Command::Journal(args) => commands::journal::run(args),
-        Command::Stiffness(command) => commands::stiffness::run(command),
-        Command::Dashboard(args) => flotilla_dashboard::run(args, &mut std::io::stdout()),
-        Command::Topic(command) => flotilla_dashboard::topic::run(command, &mut std::io::stdout()),
-        Command::Top(args) => flotilla_dashboard::top::run(args, &mut std::io::stdout()),
-        Command::Record(args) => commands::record::run(args),
-        Command::Replay(args) => commands::replay::run(args),
+        command => dispatch(command),
     };
     match result {
         Ok(code) => code,
@@ -110,4 +89,33 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Runs every command but `actor`; the libraries write to the stdout and stderr handed in.
+fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
+    let out = &mut std::io::stdout();
+    let err = &mut std::io::stderr();
+    Ok(match command {
+        Command::Up(args) => commands::up::run(args)?,
+        Command::Status(args) => flotilla_control_plane::tree::status(args, out)?,
+        Command::Logs(args) => flotilla_control_plane::tree::logs(args, out)?,
+        Command::Kill(args) => flotilla_control_plane::tree::kill(args, out)?,
+        Command::Restart(args) => flotilla_control_plane::tree::restart(args, out)?,
+        Command::Down(args) => flotilla_control_plane::tree::down(args, out)?,
+        Command::Actor(kind) => actors::run_kind(kind),
+        Command::Plan(args) => flotilla_sim::plan::run(args, out)?,
+        Command::Assign(args) => commands::assign::run(args)?,
+        Command::Clock(command) => commands::clock::run(command)?,
+        Command::Bench(command) => flotilla_sim::bench::run(command, out, err)?,
+        Command::Sim(args) => commands::sim::run(args)?,
+        Command::Certs(command) => commands::certs::run(command)?,
+        Command::Waves(args) => flotilla_sim::waves::run(args, out)?,
+        Command::Journal(args) => commands::journal::run(args)?,
+        Command::Stiffness(command) => commands::stiffness::run(command)?,
+        Command::Dashboard(args) => flotilla_dashboard::run(args, out)?,
+        Command::Topic(command) => flotilla_dashboard::topic::run(command, out)?,
+        Command::Top(args) => flotilla_dashboard::top::run(args, out)?,
+        Command::Record(args) => commands::record::run(args)?,
+        Command::Replay(args) => commands::replay::run(args)?,
+    })
 }

@@ -9,7 +9,6 @@ pub mod record;
 pub mod replay;
 pub mod sim;
 pub mod stiffness;
-pub mod tree;
 pub mod up;
 
 /// Logs of a foreground command (`record`, `replay`) go to stderr, `RUST_LOG` filtered (`info`

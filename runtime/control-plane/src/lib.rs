@@ -15,6 +15,7 @@ pub mod lock;
 pub mod protocol;
 pub mod run_dir;
 pub mod server;
+pub mod tree;
 
 use std::path::PathBuf;
 
