@@ -57,7 +57,7 @@ pub enum Kind {
     /// Active stiffness (central): stiffness maps to every docked boat's winch tension.
     Stiffness(flotilla_stiffness::StiffnessArgs),
     /// Records this host's topics into an MCAP file (`flotilla record` as an actor).
-    Recorder(crate::commands::record::Args),
+    Recorder(flotilla_recorder::cli::Args),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -158,9 +158,7 @@ pub fn run_kind(kind: Kind) -> ExitCode {
             flotilla_station::StationPlanner::build(setup, &args)
         }),
         Kind::Coordinator(args) => run("coordinator", |setup| Coordinator::build(setup, &args)),
-        Kind::Recorder(args) => {
-            return blocking_exit_code(crate::commands::record::run_actor(args))
-        }
+        Kind::Recorder(args) => return blocking_exit_code(flotilla_recorder::cli::run_actor(args)),
         Kind::Stiffness(args) => run("stiffness", |setup| {
             flotilla_stiffness::StiffnessActor::build(setup, &args)
         }),

@@ -67,7 +67,7 @@ enum Command {
     #[command(subcommand)]
     Stiffness(commands::stiffness::Command),
     /// Record a host's topics into an MCAP file (JSON with JSON schemas, Foxglove channels).
-    Record(commands::record::Args),
+    Record(flotilla_recorder::cli::Args),
     /// Republish a recording into a running host's topics on its recorded timing.
     Replay(commands::replay::Args),
 }

@@ -10,6 +10,7 @@
 
 #![warn(missing_docs)]
 
+pub mod cli;
 pub mod foxglove;
 pub mod glob;
 pub mod recorder;

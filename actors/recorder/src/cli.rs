@@ -1,0 +1,183 @@
+//! The recorder's command line: `flotilla record` (in the foreground, until Ctrl-C, SIGTERM or
+//! `--duration`) and `flotilla actor recorder` (the same as a supervised actor, [`run_actor`])
+//! take the same [`Args`].
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use crate::{RecorderConfig, SplitPolicy, TopicGlob};
+
+/// Largest split size and duration accepted.
+const MAX_SPLIT_MB: f64 = 1_048_576.0;
+const MAX_SPLIT_S: f64 = 604_800.0;
+
+/// Why the arguments give no recorder configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum ArgsError {
+    /// `--connect` was given; recording over zenoh is not there yet.
+    #[error("--connect: recording over zenoh is not supported yet; run `flotilla record --host H` on the host")]
+    Remote,
+    /// Neither `--host` nor `--prefix` was given (nor their environment variables).
+    #[error("name the host to record with --host H")]
+    NoHost,
+    /// `--manifests-dir` could not be read.
+    #[error("cannot read {}", path.display())]
+    ManifestsDir {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// `flotilla record`'s and `flotilla actor recorder`'s options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Topics to record, as globs (`*` within a segment, `**` across); default every topic
+    /// whose type is known.
+    #[arg(long = "topics", num_args = 1..)]
+    pub topics: Vec<TopicGlob>,
+    /// The host whose topics to record (its iceoryx2 prefix unless `--prefix` says otherwise);
+    /// default the actor's own host under a supervisor.
+    #[arg(long, env = "FLOTILLA_HOST")]
+    pub host: Option<String>,
+    /// The host's iceoryx2 prefix, when it is not the host's name.
+    #[arg(long, env = "FLOTILLA_PREFIX")]
+    pub prefix: Option<String>,
+    /// Record a host over zenoh instead of its shared memory (not yet supported).
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// The recording's first file; later ones (splits, a restarted recorder) are numbered
+    /// beside it, and no file is overwritten.
+    #[arg(short = 'o', long = "out")]
+    pub out: PathBuf,
+    /// Start a new file after this many megabytes.
+    #[arg(long, value_parser = split_mb)]
+    pub split_size: Option<f64>,
+    /// Start a new file after this many seconds.
+    #[arg(long, value_parser = split_seconds)]
+    pub split_duration: Option<f64>,
+    /// Stop after this many seconds (default: until Ctrl-C or SIGTERM).
+    #[arg(long, value_parser = split_seconds)]
+    pub duration: Option<f64>,
+    /// Leave out the Foxglove channels (scene, transforms, plans, logs).
+    #[arg(long)]
+    pub no_foxglove: bool,
+    /// A launch manifest to keep in the recording's metadata; repeat per manifest.
+    #[arg(long = "manifest")]
+    pub manifests: Vec<PathBuf>,
+    /// Every `*.toml` in this folder is kept in the metadata too.
+    #[arg(long)]
+    pub manifests_dir: Option<PathBuf>,
+}
+
+fn in_range(text: &str, what: &str, max: f64) -> Result<f64, String> {
+    let value: f64 = text
+        .parse()
+        .map_err(|_| format!("{what} {text:?} is not a number"))?;
+    if value.is_finite() && value > 0.0 && value <= max {
+        Ok(value)
+    } else {
+        Err(format!("{what} {text} is outside (0, {max}]"))
+    }
+}
+
+fn split_mb(text: &str) -> Result<f64, String> {
+    in_range(text, "megabytes", MAX_SPLIT_MB)
+}
+
+fn split_seconds(text: &str) -> Result<f64, String> {
+    in_range(text, "seconds", MAX_SPLIT_S)
+}
+
+impl Args {
+    /// The recorder's configuration these arguments give.
+    pub fn config(&self) -> Result<RecorderConfig, ArgsError> {
+        if self.connect.is_some() {
+            return Err(ArgsError::Remote);
+        }
+        let host = self
+            .host
+            .clone()
+            .or_else(|| self.prefix.clone())
+            .ok_or(ArgsError::NoHost)?;
+        let prefix = self.prefix.clone().unwrap_or_else(|| host.clone());
+        let mut manifests = self.manifests.clone();
+        if let Some(dir) = &self.manifests_dir {
+            let entries = std::fs::read_dir(dir).map_err(|source| ArgsError::ManifestsDir {
+                path: dir.clone(),
+                source,
+            })?;
+            let mut found: Vec<PathBuf> = entries
+                .filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            found.sort();
+            manifests.extend(found);
+        }
+        if let Ok(own) = std::env::var("FLOTILLA_MANIFEST") {
+            manifests.push(PathBuf::from(own));
+        }
+        manifests.dedup();
+        let globs = if self.topics.is_empty() {
+            vec![TopicGlob::all()]
+        } else {
+            self.topics.clone()
+        };
+        Ok(RecorderConfig {
+            host,
+            prefix,
+            globs,
+            out: self.out.clone(),
+            split: SplitPolicy {
+                max_bytes: self.split_size.map(|mb| (mb * 1_048_576.0) as u64),
+                max_duration: self.split_duration.map(Duration::from_secs_f64),
+            },
+            foxglove: !self.no_foxglove,
+            manifests,
+            version: env!("CARGO_PKG_VERSION").to_owned(),
+            poll: Duration::from_millis(5),
+        })
+    }
+}
+
+/// `flotilla actor recorder`: the same under a supervisor (SIGTERM closes the recording).
+pub fn run_actor(args: Args) -> Result<(), flotilla_runtime::blocking::BlockingRunError> {
+    flotilla_runtime::blocking::run_blocking("recorder", move |_, stop| {
+        let config = args
+            .config()
+            .map_err(|e| flotilla_runtime::error_chain(&e))?;
+        let stats = crate::record(&config, stop).map_err(|e| e.to_string())?;
+        tracing::info!(
+            target: "flotilla::recorder",
+            messages = stats.messages,
+            topics = stats.topics.len(),
+            malformed = stats.malformed,
+            files = ?stats.files,
+            cpu_s = own_cpu_seconds(),
+            "recording closed"
+        );
+        Ok(())
+    })
+}
+
+/// This process's user and system CPU time so far (s), from `/proc/self/stat`; the recorder
+/// logs it when it closes, which is how its cost is measured.
+fn own_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let Some((_, rest)) = stat.rsplit_once(')') else {
+        return f64::NAN;
+    };
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok());
+    match (ticks(11), ticks(12)) {
+        // The kernel counts in USER_HZ, 100 on Linux.
+        (Some(user), Some(system)) => (user + system) / 100.0,
+        _ => f64::NAN,
+    }
+}
