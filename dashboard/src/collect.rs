@@ -39,6 +39,23 @@ pub struct Collector {
     thread: Option<JoinHandle<()>>,
 }
 
+/// Why a host's telemetry cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum CollectError {
+    /// The host's iceoryx2 deployment cannot be opened.
+    #[error("cannot open the host's deployment")]
+    Deployment(#[from] flotilla_transports::deployment::DeploymentError),
+    /// No iceoryx2 node for the dashboard.
+    #[error("cannot open an iceoryx2 node")]
+    Node(#[from] flotilla_transports::deployment::NodeCreateError),
+    /// A telemetry or simulation topic cannot be opened.
+    #[error("cannot open a topic")]
+    Topic(#[from] flotilla_transports::OpenTopicError),
+    /// The reading thread could not be started.
+    #[error("cannot start the collector's thread")]
+    Thread(#[source] std::io::Error),
+}
+
 impl Collector {
     /// Starts reading the telemetry of `host` (iceoryx2 prefix `prefix`) into `fleet`.
     pub fn start(
@@ -46,7 +63,7 @@ impl Collector {
         host: &str,
         prefix: &str,
         role: Role,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, CollectError> {
         let deployment = Deployment::new(prefix)?;
         let stop = Arc::new(AtomicBool::new(false));
         let host = host.to_owned();
@@ -56,9 +73,11 @@ impl Collector {
                 .name(format!("dash-{host}"))
                 .spawn(move || {
                     if let Err(e) = collect(&fleet, &deployment, &host, role, &stop) {
-                        tracing::warn!(host, error = %e, "dashboard cannot read the host's telemetry");
+                        let error = flotilla_runtime::error_chain(&e);
+                        tracing::warn!(host, %error, "dashboard cannot read the host's telemetry");
                     }
-                })?
+                })
+                .map_err(CollectError::Thread)?
         };
         Ok(Self {
             stop,
@@ -82,7 +101,7 @@ fn collect(
     host: &str,
     role: Role,
     stop: &AtomicBool,
-) -> anyhow::Result<()> {
+) -> Result<(), CollectError> {
     let node = deployment.node(&format!("dashboard-{}", std::process::id()))?;
     let trees = EncodedSubscriber::open(&node, &tree_topic())?;
     let stats = EncodedSubscriber::open(&node, &stats_topic())?;

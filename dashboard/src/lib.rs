@@ -85,7 +85,10 @@ pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
                     tracing::info!(host, prefix, "reading the host's telemetry");
                     collectors.insert(host, collector);
                 }
-                Err(e) => tracing::warn!(host, error = %e, "cannot read the host's telemetry"),
+                Err(e) => {
+                    let error = flotilla_runtime::error_chain(&e);
+                    tracing::warn!(host, %error, "cannot read the host's telemetry")
+                }
             }
         }
         let mut waited = Duration::ZERO;

@@ -7,7 +7,6 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use anyhow::Context as _;
 use flotilla_gateway::frame::{origin_of, wire_pattern, Frame};
 use flotilla_runtime::telemetry::LOG_TOPIC;
 use flotilla_runtime::topic_stats::STATS_TOPIC;
@@ -25,20 +24,53 @@ pub struct RemoteCollector {
     thread: Option<JoinHandle<()>>,
 }
 
+/// Why the remote collector did not start.
+#[derive(Debug, thiserror::Error)]
+pub enum RemoteCollectorError {
+    /// The endpoint does not answer.
+    #[error("cannot reach {endpoint}")]
+    Unreachable {
+        /// The endpoint dialled.
+        endpoint: String,
+        /// Why the session did not open.
+        #[source]
+        source: flotilla_transports::remote::OpenSessionError,
+    },
+    /// A telemetry topic could not be subscribed to.
+    #[error("cannot subscribe to {topic} over zenoh")]
+    Subscribe {
+        /// The telemetry topic.
+        topic: String,
+        /// Why.
+        #[source]
+        source: flotilla_transports::remote::RemoteError,
+    },
+    /// The reading thread could not be started.
+    #[error("cannot start the remote collector's thread")]
+    Thread(#[source] std::io::Error),
+}
+
 impl RemoteCollector {
     /// Dials `endpoint` and reads every host's bridged telemetry into `fleet`.
     pub fn start(
         fleet: Arc<Mutex<Fleet>>,
         endpoint: &str,
         tls: Option<LinkTls>,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, RemoteCollectorError> {
         let link = LinkConfig::client(vec![endpoint.to_owned()], tls);
-        let session = RemoteSession::open_within(&link, OPEN_TIMEOUT)
-            .with_context(|| format!("cannot reach {endpoint}"))?;
+        let session = RemoteSession::open_within(&link, OPEN_TIMEOUT).map_err(|source| {
+            RemoteCollectorError::Unreachable {
+                endpoint: endpoint.to_owned(),
+                source,
+            }
+        })?;
         let subscribe = |topic: &str| {
-            session
-                .subscriber(&wire_pattern(topic))
-                .with_context(|| format!("cannot subscribe to {topic} over zenoh"))
+            session.subscriber(&wire_pattern(topic)).map_err(|source| {
+                RemoteCollectorError::Subscribe {
+                    topic: topic.to_owned(),
+                    source,
+                }
+            })
         };
         let subscribers = [
             (Kind::Tree, subscribe(TREE_TOPIC)?),
@@ -65,7 +97,8 @@ impl RemoteCollector {
                             std::thread::sleep(Duration::from_millis(20));
                         }
                     }
-                })?
+                })
+                .map_err(RemoteCollectorError::Thread)?
         };
         Ok(Self {
             stop,

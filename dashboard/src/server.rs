@@ -9,7 +9,6 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use anyhow::Context as _;
 use axum::extract::State;
 use axum::http::header;
 use axum::response::sse::{Event, KeepAlive, Sse};
@@ -38,19 +37,38 @@ pub struct Server {
     thread: Option<JoinHandle<()>>,
 }
 
+/// Why the dashboard's server did not start.
+#[derive(Debug, thiserror::Error)]
+pub enum ServerError {
+    /// The async runtime or the serving thread could not be started.
+    #[error("cannot start the dashboard's runtime")]
+    Runtime(#[source] std::io::Error),
+    /// The address could not be bound.
+    #[error("cannot listen on {addr}")]
+    Listen {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
 impl Server {
     /// Binds `addr` and serves `fleet`. Fails at once (with the address) when it cannot bind.
-    pub fn start(addr: SocketAddr, fleet: Arc<Mutex<Fleet>>) -> anyhow::Result<Self> {
+    pub fn start(addr: SocketAddr, fleet: Arc<Mutex<Fleet>>) -> Result<Self, ServerError> {
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
             .thread_name("dashboard")
             .enable_all()
             .build()
-            .context("cannot start the dashboard's runtime")?;
+            .map_err(ServerError::Runtime)?;
         let listener = runtime
             .block_on(tokio::net::TcpListener::bind(addr))
-            .with_context(|| format!("cannot listen on {addr}"))?;
-        let addr = listener.local_addr()?;
+            .map_err(|source| ServerError::Listen { addr, source })?;
+        let addr = listener
+            .local_addr()
+            .map_err(|source| ServerError::Listen { addr, source })?;
         let (shutdown, stopped) = oneshot::channel::<()>();
         let (publish, latest) = watch::channel(Arc::new(snapshot_text(&fleet)));
         let state = AppState {
@@ -88,7 +106,8 @@ impl Server {
                 });
                 // Open event streams never end by themselves: do not wait for them.
                 runtime.shutdown_timeout(Duration::from_millis(200));
-            })?;
+            })
+            .map_err(ServerError::Runtime)?;
         Ok(Self {
             addr,
             shutdown: Some(shutdown),
