@@ -23,10 +23,10 @@ use std::time::Duration;
 use anyhow::Context as _;
 use flotilla_supervisor::SupervisorHandle;
 
-pub use collect::{Collector, Role};
+pub use collect::{CollectError, Collector, Role};
 use flotilla_control_plane::server::{HostIdentity, LocalControl};
 use model::Fleet;
-pub use server::Server;
+pub use server::{Server, ServerError};
 
 /// Where the dashboard listens unless told otherwise.
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8080";
@@ -102,6 +102,23 @@ pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Why a simulation's dashboard did not start.
+#[derive(Debug, thiserror::Error)]
+pub enum SimDashboardError {
+    /// A host's telemetry cannot be read.
+    #[error("cannot read the telemetry of host {host}")]
+    Collector {
+        /// The host.
+        host: String,
+        /// Why.
+        #[source]
+        source: CollectError,
+    },
+    /// The page's server did not start.
+    #[error(transparent)]
+    Server(#[from] ServerError),
+}
+
 /// One simulated host, as the launcher hands it to the dashboard.
 pub struct SimHost {
     /// The host's name.
@@ -129,7 +146,7 @@ impl SimDashboard {
         central: &str,
         pool: [f64; 4],
         sites: Vec<(f64, f64)>,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, SimDashboardError> {
         let fleet = Arc::new(Mutex::new(Fleet::new()));
         if let Ok(mut fleet) = fleet.lock() {
             fleet.set_map(pool, sites);
@@ -150,12 +167,12 @@ impl SimDashboard {
             } else {
                 Role::Host
             };
-            collectors.push(Collector::start(
-                fleet.clone(),
-                &host.host,
-                &host.prefix,
-                role,
-            )?);
+            let collector = Collector::start(fleet.clone(), &host.host, &host.prefix, role)
+                .map_err(|source| SimDashboardError::Collector {
+                    host: host.host.clone(),
+                    source,
+                })?;
+            collectors.push(collector);
             if run_dir_ok {
                 let identity = HostIdentity {
                     host: host.host.clone(),
