@@ -1,11 +1,7 @@
 //! `flotilla`: the CLI and every actor kind in one binary, so deploying to a boat is copying one file.
 
 mod actors;
-mod bench;
 mod commands;
-mod control;
-mod dashboard;
-mod sim;
 
 use std::process::ExitCode;
 
@@ -29,20 +25,20 @@ enum Command {
     /// Run a host's supervision tree from its launch manifest (foreground; Ctrl-C stops it).
     Up(commands::up::Args),
     /// The running tree: each actor's state, pid, restarts, uptime and last exit.
-    Status(commands::tree::StatusArgs),
+    Status(flotilla_control_plane::tree::StatusArgs),
     /// An actor's captured log.
-    Logs(commands::tree::LogsArgs),
+    Logs(flotilla_control_plane::tree::LogsArgs),
     /// SIGKILL an actor (fault injection); its supervisor reacts as to any crash.
-    Kill(commands::tree::ActorArgs),
+    Kill(flotilla_control_plane::tree::ActorArgs),
     /// Stop an actor gracefully and start it again.
-    Restart(commands::tree::ActorArgs),
+    Restart(flotilla_control_plane::tree::ActorArgs),
     /// Stop the running tree.
-    Down(commands::tree::DownArgs),
+    Down(flotilla_control_plane::tree::DownArgs),
     /// Run one actor process (supervisors start these).
     #[command(subcommand)]
     Actor(actors::Kind),
     /// The assembly plan of a blueprint (precedence DAG, levels, best seed).
-    Plan(commands::plan::Args),
+    Plan(flotilla_sim::plan::Args),
     /// Solve an assignment problem on an n x n cost matrix (little-endian f64, row-major).
     Assign(commands::assign::Args),
     /// Fleet clock status of this or another host.
@@ -50,28 +46,28 @@ enum Command {
     Clock(commands::clock::Command),
     /// Benchmarks; each prints its figures beside its baseline measured in the same run.
     #[command(subcommand)]
-    Bench(bench::Command),
+    Bench(flotilla_sim::bench::Command),
     /// The whole fleet simulated on this machine as supervised actor processes.
-    Sim(sim::Args),
+    Sim(flotilla_sim::Args),
     /// A fleet's certificates for mutual TLS: a CA, and one key and certificate per host.
     #[command(subcommand)]
     Certs(commands::certs::Command),
     /// An assembled structure's linear response to regular waves: RAOs and connection loads.
-    Waves(commands::waves::Args),
+    Waves(flotilla_sim::waves::Args),
     /// What a coordinator decided: its journal, one JSON line per step (`--site`, `--boat`).
     Journal(commands::journal::Args),
     /// A host's topics as its actors measure them: list, echo, hz, bw.
     #[command(subcommand)]
-    Topic(commands::topic::Command),
+    Topic(flotilla_dashboard::topic::Command),
     /// Every local host's actors: state, restarts, CPU, memory and publish rates.
-    Top(commands::top::Args),
+    Top(flotilla_dashboard::top::Args),
     /// A live web page of the fleet and its JSON API, from every host's telemetry.
-    Dashboard(dashboard::Args),
+    Dashboard(flotilla_dashboard::Args),
     /// Active stiffness of a running fleet's connections (through the control plane).
     #[command(subcommand)]
     Stiffness(commands::stiffness::Command),
     /// Record a host's topics into an MCAP file (JSON with JSON schemas, Foxglove channels).
-    Record(commands::record::Args),
+    Record(flotilla_recorder::cli::Args),
     /// Republish a recording into a running host's topics on its recorded timing.
     Replay(commands::replay::Args),
 }
@@ -83,27 +79,8 @@ fn main() -> ExitCode {
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Up(args) => commands::up::run(args),
-        Command::Status(args) => commands::tree::status(args),
-        Command::Logs(args) => commands::tree::logs(args),
-        Command::Kill(args) => commands::tree::kill(args),
-        Command::Restart(args) => commands::tree::restart(args),
-        Command::Down(args) => commands::tree::down(args),
         Command::Actor(kind) => return actors::run_kind(kind),
-        Command::Plan(args) => commands::plan::run(args),
-        Command::Assign(args) => commands::assign::run(args),
-        Command::Clock(command) => commands::clock::run(command),
-        Command::Bench(command) => bench::run(command),
-        Command::Sim(args) => sim::run(args),
-        Command::Certs(command) => commands::certs::run(command),
-        Command::Waves(args) => commands::waves::run(args),
-        Command::Journal(args) => commands::journal::run(args),
-        Command::Stiffness(command) => commands::stiffness::run(command),
-        Command::Dashboard(args) => dashboard::run(args),
-        Command::Topic(command) => commands::topic::run(command),
-        Command::Top(args) => commands::top::run(args),
-        Command::Record(args) => commands::record::run(args),
-        Command::Replay(args) => commands::replay::run(args),
+        command => dispatch(command),
     };
     match result {
         Ok(code) => code,
@@ -112,4 +89,33 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Runs every command but `actor`; the libraries write to the stdout and stderr handed in.
+fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
+    let out = &mut std::io::stdout();
+    let err = &mut std::io::stderr();
+    Ok(match command {
+        Command::Up(args) => commands::up::run(args)?,
+        Command::Status(args) => flotilla_control_plane::tree::status(args, out)?,
+        Command::Logs(args) => flotilla_control_plane::tree::logs(args, out)?,
+        Command::Kill(args) => flotilla_control_plane::tree::kill(args, out)?,
+        Command::Restart(args) => flotilla_control_plane::tree::restart(args, out)?,
+        Command::Down(args) => flotilla_control_plane::tree::down(args, out)?,
+        Command::Actor(kind) => actors::run_kind(kind),
+        Command::Plan(args) => flotilla_sim::plan::run(args, out)?,
+        Command::Assign(args) => commands::assign::run(args)?,
+        Command::Clock(command) => commands::clock::run(command)?,
+        Command::Bench(command) => flotilla_sim::bench::run(command, out, err)?,
+        Command::Sim(args) => commands::sim::run(args)?,
+        Command::Certs(command) => commands::certs::run(command)?,
+        Command::Waves(args) => flotilla_sim::waves::run(args, out)?,
+        Command::Journal(args) => commands::journal::run(args)?,
+        Command::Stiffness(command) => commands::stiffness::run(command)?,
+        Command::Dashboard(args) => flotilla_dashboard::run(args, out)?,
+        Command::Topic(command) => flotilla_dashboard::topic::run(command, out)?,
+        Command::Top(args) => flotilla_dashboard::top::run(args, out)?,
+        Command::Record(args) => commands::record::run(args)?,
+        Command::Replay(args) => commands::replay::run(args)?,
+    })
 }
