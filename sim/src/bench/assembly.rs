@@ -175,7 +175,7 @@ fn shapes(seed: u64, random: usize) -> Vec<(String, String)> {
         ),
         (
             "pier-l".to_owned(),
-            include_str!("../../blueprints/pier-l.txt").to_owned(),
+            include_str!("../../../deploy/blueprints/pier-l.txt").to_owned(),
         ),
         (
             // Two ramps stepped against the east wall.
