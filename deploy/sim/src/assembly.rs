@@ -29,7 +29,7 @@ use super::layout::Layout;
 use super::monitor::Observed;
 use super::scenario::{ActorLine, Marks, Scenario};
 
-const ISLAND: &str = include_str!("../../deploy/blueprints/island6.txt");
+const ISLAND: &str = include_str!("../../blueprints/island6.txt");
 /// A module is in place within this distance of its site.
 const SITE_TOLERANCE_M: f64 = 0.05;
 
@@ -477,7 +477,7 @@ mod tests {
         // the one it was compiled in).
         let deploy = std::env::var_os("CARGO_MANIFEST_DIR")
             .map_or_else(|| env!("CARGO_MANIFEST_DIR").into(), PathBuf::from);
-        let bridge_path = deploy.join("../deploy/blueprints/bridge33.txt");
+        let bridge_path = deploy.join("../blueprints/bridge33.txt");
         let bridge = bridge_path.as_path();
         let scenario = Assembly::new(None, Some(bridge), &work).unwrap();
         assert_eq!(scenario.starts.len(), super::super::layout::PHASE_BOATS);

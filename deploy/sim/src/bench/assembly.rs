@@ -152,22 +152,22 @@ fn shapes(seed: u64, random: usize) -> Vec<(String, String)> {
     let mut shapes = vec![
         (
             "island6".to_owned(),
-            include_str!("../../../deploy/blueprints/island6.txt").to_owned(),
+            include_str!("../../../blueprints/island6.txt").to_owned(),
         ),
         (
             "island17".to_owned(),
-            include_str!("../../../deploy/blueprints/island17.txt").to_owned(),
+            include_str!("../../../blueprints/island17.txt").to_owned(),
         ),
         ("rectangle-3x4".to_owned(), rectangle(3, 4)),
         ("rectangle-5x8".to_owned(), rectangle(5, 8)),
         ("ring-5x5".to_owned(), ring(5, 5, 1, 1)),
         (
             "harbour".to_owned(),
-            include_str!("../../../deploy/blueprints/harbour.txt").to_owned(),
+            include_str!("../../../blueprints/harbour.txt").to_owned(),
         ),
         (
             "pier-west".to_owned(),
-            include_str!("../../../deploy/blueprints/pier.txt").to_owned(),
+            include_str!("../../../blueprints/pier.txt").to_owned(),
         ),
         (
             "pier-north".to_owned(),
@@ -175,7 +175,7 @@ fn shapes(seed: u64, random: usize) -> Vec<(String, String)> {
         ),
         (
             "pier-l".to_owned(),
-            include_str!("../../../deploy/blueprints/pier-l.txt").to_owned(),
+            include_str!("../../../blueprints/pier-l.txt").to_owned(),
         ),
         (
             // Two ramps stepped against the east wall.
@@ -188,7 +188,7 @@ fn shapes(seed: u64, random: usize) -> Vec<(String, String)> {
         ),
         (
             "bridge33".to_owned(),
-            include_str!("../../../deploy/blueprints/bridge33.txt").to_owned(),
+            include_str!("../../../blueprints/bridge33.txt").to_owned(),
         ),
     ];
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -404,7 +404,7 @@ mod tests {
 
     #[test]
     fn the_island_of_six_keeps_its_place_north_of_the_middle_with_one_row_of_boats_under_it() {
-        let layout = layout(include_str!("../../deploy/blueprints/island6.txt"), None).unwrap();
+        let layout = layout(include_str!("../../blueprints/island6.txt"), None).unwrap();
         assert_eq!(layout.starts.len(), 6);
         assert!((layout.seed_location.x - ISLAND_CENTRE.x).abs() < 1e-9);
         assert!((layout.seed_location.y - ISLAND_CENTRE.y).abs() < 1e-9);
@@ -459,7 +459,7 @@ mod tests {
         assert!((pier.fixed[0].x - module.length / 2.0 - pool().min_x).abs() < 1e-9);
         assert!(pier.seeded_from_fixed && pier.starts.len() == PHASE_BOATS);
         assert_clear_and_inside(&pier);
-        let bridge = layout(include_str!("../../deploy/blueprints/bridge33.txt"), None).unwrap();
+        let bridge = layout(include_str!("../../blueprints/bridge33.txt"), None).unwrap();
         let north = bridge
             .fixed
             .iter()
@@ -469,7 +469,7 @@ mod tests {
         assert_clear_and_inside(&bridge);
         // A ramp at the west end of the southern row: the west wall, not the south one, where
         // the row's modules would have no water to be docked from.
-        let pier = layout(include_str!("../../deploy/blueprints/pier.txt"), None).unwrap();
+        let pier = layout(include_str!("../../blueprints/pier.txt"), None).unwrap();
         assert!((pier.fixed[0].x - module.length / 2.0 - pool().min_x).abs() < 1e-9);
         assert_clear_and_inside(&pier);
         let south = layout("[][][]\n ######", None).unwrap();
@@ -479,7 +479,7 @@ mod tests {
 
     #[test]
     fn more_boats_than_sites_or_start_places_are_refused() {
-        let island = include_str!("../../deploy/blueprints/island6.txt");
+        let island = include_str!("../../blueprints/island6.txt");
         assert!(matches!(
             layout(island, Some(7)),
             Err(LayoutError::Boats { most: 6, .. })

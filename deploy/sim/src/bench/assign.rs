@@ -167,8 +167,10 @@ fn scipy_script() -> anyhow::Result<PathBuf> {
             )
         };
     }
+    // deploy/sim: the checkout is two folders up.
     let manifest_root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
+        .and_then(Path::parent)
         .map(Path::to_path_buf);
     let current = std::env::current_dir().ok();
     for root in [manifest_root, current].into_iter().flatten() {
