@@ -383,14 +383,15 @@ fn a_site_whose_parent_is_lost_closes_again_and_frees_the_boat_docking_there() {
     assert!(freed.contains(&30) && freed.contains(&(parent as u32)));
 }
 
-/// The bridge of 33 with its first `filled` sites filled by boats 0, 1, ..., all docked.
-fn bridge_in_phases(filled: usize) -> (Machine, State) {
-    let blueprint = Blueprint::parse(BRIDGE).unwrap();
-    let plan = plan(&blueprint, 2).unwrap();
+/// `text` planned from `seed` at `seed_location`, its first `filled` sites filled by boats 0,
+/// 1, ... (all docked), and every boat a home.
+fn in_phases(text: &str, seed: usize, seed_location: Point, filled: usize) -> (Machine, State) {
+    let blueprint = Blueprint::parse(text).unwrap();
+    let plan = plan(&blueprint, seed).unwrap();
     let homes: Vec<Pose2> = (0..filled)
-        .map(|b| Pose2::new(-5.0, b as f64 * 0.1, 0.0))
+        .map(|b| Pose2::new(-5.0, b as f64 * 0.4, 0.0))
         .collect();
-    let mut state = State::new(&blueprint, 2, Point::new(2.7, 1.59), filled as u32, &homes);
+    let mut state = State::new(&blueprint, seed, seed_location, filled as u32, &homes);
     for site in 0..filled {
         state.sites[site].state = SiteState::Filled {
             by: Holder::Boat(site as u32),
@@ -401,6 +402,11 @@ fn bridge_in_phases(filled: usize) -> (Machine, State) {
         Machine::new(blueprint, &plan, MachineConfig::default()),
         state,
     )
+}
+
+/// The bridge of 33 with its first `filled` sites filled by boats 0, 1, ..., all docked.
+fn bridge_in_phases(filled: usize) -> (Machine, State) {
+    in_phases(BRIDGE, 2, Point::new(2.7, 1.59), filled)
 }
 
 /// How far `site` lies from the nearest fixed piece.
@@ -447,25 +453,8 @@ fn a_structure_on_ramps_keeps_a_boat_per_four_filled_sites_docked_the_farthest_f
 /// An island of 40 sites with its first `filled` filled by boats 0, 1, ... (all docked),
 /// the seed at site 0, and every boat a home.
 fn island_in_phases(filled: usize) -> (Machine, State) {
-    let blueprint = Blueprint::parse(include_str!(
-        "../../../../deploy/blueprints/rectangle5x8.txt"
-    ))
-    .unwrap();
-    let plan = plan(&blueprint, 0).unwrap();
-    let homes: Vec<Pose2> = (0..filled)
-        .map(|b| Pose2::new(-5.0, b as f64 * 0.4, 0.0))
-        .collect();
-    let mut state = State::new(&blueprint, 0, Point::new(0.0, 0.6), filled as u32, &homes);
-    for site in 0..filled {
-        state.sites[site].state = SiteState::Filled {
-            by: Holder::Boat(site as u32),
-        };
-        state.boats[site].state = BoatState::Docked { site };
-    }
-    (
-        Machine::new(blueprint, &plan, MachineConfig::default()),
-        state,
-    )
+    let text = include_str!("../../../../deploy/blueprints/rectangle5x8.txt");
+    in_phases(text, 0, Point::new(0.0, 0.6), filled)
 }
 
 #[test]
