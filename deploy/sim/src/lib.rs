@@ -176,25 +176,22 @@ struct Host {
     _telemetry: flotilla_runtime::tree_telemetry::TreeTelemetry,
 }
 
+/// An option that must be a positive finite number, refused with its name and value otherwise.
+pub(crate) fn ensure_positive(flag: &str, value: f64) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        value.is_finite() && value > 0.0,
+        "{flag} {value} must be positive"
+    );
+    Ok(())
+}
+
 /// Runs the simulation `args` describes to its end, writing a progress line to `progress` as it
 /// goes; `kinds` are the actor kinds the binary carries (every manifest is checked against
 /// them). The results are in the folder the report names.
 pub fn run(args: Args, kinds: &[&str], progress: &mut dyn Write) -> anyhow::Result<Report> {
-    anyhow::ensure!(
-        args.speed.is_finite() && args.speed > 0.0,
-        "--speed {} must be positive",
-        args.speed
-    );
-    anyhow::ensure!(
-        args.timeout.is_finite() && args.timeout > 0.0,
-        "--timeout {} must be positive",
-        args.timeout
-    );
-    anyhow::ensure!(
-        args.stall_after.is_finite() && args.stall_after > 0.0,
-        "--stall-after {} must be positive",
-        args.stall_after
-    );
+    ensure_positive("--speed", args.speed)?;
+    ensure_positive("--timeout", args.timeout)?;
+    ensure_positive("--stall-after", args.stall_after)?;
     let link = link_profile(&args)?;
     let out = args.out.clone().unwrap_or_else(default_out);
     std::fs::create_dir_all(out.join("manifests"))

@@ -230,16 +230,8 @@ fn parallelism(journal: &Path) -> Option<f64> {
 }
 
 pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(
-        args.timeout.is_finite() && args.timeout > 0.0,
-        "--timeout {} must be positive",
-        args.timeout
-    );
-    anyhow::ensure!(
-        args.speed.is_finite() && args.speed > 0.0,
-        "--speed {} must be positive",
-        args.speed
-    );
+    crate::ensure_positive("--timeout", args.timeout)?;
+    crate::ensure_positive("--speed", args.speed)?;
     let program = std::env::current_exe().context("cannot find the flotilla executable")?;
     let keep = args.out.is_some();
     let root = args.out.clone().unwrap_or_else(|| {
