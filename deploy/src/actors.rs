@@ -3,6 +3,7 @@
 
 use std::net::{SocketAddr, UdpSocket};
 use std::process::ExitCode;
+use std::sync::OnceLock;
 
 use clap::Subcommand;
 use flotilla_boat::{BoatActor, BoatArgs};
@@ -54,6 +55,8 @@ pub enum Kind {
     StationPlanner(flotilla_station::StationPlannerArgs),
     /// The central computer's coordinator: assembles a blueprint, journaled so it resumes.
     Coordinator(CoordinatorArgs),
+    /// The trajectory planner (central): answers the coordinator's REPLAN trajectory requests.
+    TrajectoryPlanner(flotilla_trajectory_planner::TrajectoryPlannerArgs),
     /// Active stiffness (central): stiffness maps to every docked boat's winch tension.
     Stiffness(flotilla_stiffness::StiffnessArgs),
     /// Records this host's topics into an MCAP file (`flotilla record` as an actor).
@@ -76,29 +79,18 @@ pub struct ClockClientArgs {
     pub rate_hz: f64,
 }
 
-/// The kind names manifests may use, as clap spells them.
-pub const KINDS: &[&str] = &[
-    "ticker",
-    "listener",
-    "gateway",
-    "crash-after",
-    "hang-after-init",
-    "ignore-sigterm",
-    "crash-loop",
-    "exit-clean",
-    "clock-server",
-    "clock-client",
-    "pool",
-    "camera",
-    "localizer",
-    "distributor",
-    "boat",
-    "free10-planner",
-    "station-planner",
-    "coordinator",
-    "stiffness",
-    "recorder",
-];
+/// The kind names manifests may use: the `flotilla actor` subcommands, as clap spells them.
+pub fn kinds() -> &'static [&'static str] {
+    static ACTOR: OnceLock<clap::Command> = OnceLock::new();
+    static KINDS: OnceLock<Vec<&'static str>> = OnceLock::new();
+    KINDS.get_or_init(|| {
+        ACTOR
+            .get_or_init(|| Kind::augment_subcommands(clap::Command::new("actor")))
+            .get_subcommands()
+            .map(|kind| kind.get_name())
+            .collect()
+    })
+}
 
 pub fn run_kind(kind: Kind) -> ExitCode {
     let result = match kind {
@@ -158,6 +150,9 @@ pub fn run_kind(kind: Kind) -> ExitCode {
             flotilla_station::StationPlanner::build(setup, &args)
         }),
         Kind::Coordinator(args) => run("coordinator", |setup| Coordinator::build(setup, &args)),
+        Kind::TrajectoryPlanner(args) => run("trajectory-planner", |setup| {
+            flotilla_trajectory_planner::TrajectoryPlanner::build(setup, &args)
+        }),
         Kind::Recorder(args) => return blocking_exit_code(flotilla_recorder::cli::run_actor(args)),
         Kind::Stiffness(args) => run("stiffness", |setup| {
             flotilla_stiffness::StiffnessActor::build(setup, &args)
@@ -221,5 +216,24 @@ fn exit_code(result: Result<Stopped, RunError>) -> ExitCode {
             eprintln!("{}", flotilla_runtime::error_chain(&e));
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_manifest_kinds_are_the_actor_subcommands_without_clap_help() {
+        let kinds = super::kinds();
+        for kind in [
+            "ticker",
+            "ignore-sigterm",
+            "clock-server",
+            "coordinator",
+            "trajectory-planner",
+            "recorder",
+        ] {
+            assert!(kinds.contains(&kind), "{kind} missing from {kinds:?}");
+        }
+        assert!(!kinds.contains(&"help"), "{kinds:?}");
     }
 }

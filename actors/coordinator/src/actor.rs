@@ -3,18 +3,21 @@
 //! resumes from the journal (and repeats the recycle requests of boats still returning).
 
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use flotilla_messages::fleet::{
     diagnosis_topic, planned_topic, plans_topic, poses_topic, progress_topic, recycle_topic,
     AssemblyDiagnosis, AssemblyProgress, BoatPlan, Planned, PoseBatch, Recycle,
+};
+use flotilla_messages::planner::{
+    trajectory_answers_topic, trajectory_requests_topic, TrajectoryAnswer, TrajectoryRequest,
 };
 use flotilla_model::Pose2;
 use flotilla_planning::{Blueprint, Point};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
-use crate::assembly::{choose_seed, Assembly, SeedChoice};
+use crate::assembly::{choose_seed, Assembly, SeedChoice, TrajectoryPlanning};
 use crate::journal::{Genesis, Seeding};
 use crate::machine::MachineConfig;
 
@@ -52,6 +55,10 @@ pub struct CoordinatorArgs {
     /// batches, never from the wall-time timer), so a seed gives the same run.
     #[arg(long)]
     pub lockstep: bool,
+    /// Who answers REPLAN's trajectory questions: the `trajectory-planner` actor, over the
+    /// planner topics, or the planner called in this process.
+    #[arg(long, value_enum, default_value = "actor")]
+    pub trajectory_planner: TrajectoryPlanning,
 }
 
 fn parse_home(text: &str) -> Result<Pose2, String> {
@@ -89,7 +96,45 @@ pub struct Coordinator {
     /// Fleet time of the last repeat of the plans.
     repeated_s: f64,
     reported: Option<AssemblyProgress>,
+    /// With the trajectory planner an actor: its topics and the question last sent.
+    planner: Option<PlannerLink>,
+    /// In lock step, the batch whose word to the pool waits for the trajectory planner's answer.
+    held_batch_s: Option<f64>,
 }
+
+/// The coordinator's side of the trajectory planner's topics.
+struct PlannerLink {
+    requests: EncodedPublisher<TrajectoryRequest>,
+    answers: EncodedSubscriber<TrajectoryAnswer>,
+    /// The question last sent, when, and how long to wait before asking it again.
+    sent: Option<(u64, Instant, Duration)>,
+}
+
+impl PlannerLink {
+    /// Sends `request` if it was not sent yet, or again once its answer is overdue (the planner
+    /// was killed or is slow), each wait twice the last, up to `ASK_AGAIN_MAX`.
+    fn ask(&mut self, request: &TrajectoryRequest) {
+        let wait = match self.sent {
+            Some((id, at, wait)) if id == request.id => {
+                if at.elapsed() < wait {
+                    return;
+                }
+                tracing::warn!(target: "flotilla::coordinator", id, waited_s = wait.as_secs_f64(), "no answer from the trajectory planner: asking again");
+                (wait * 2).min(ASK_AGAIN_MAX)
+            }
+            _ => ASK_AGAIN_AFTER,
+        };
+        if let Err(e) = self.requests.send(request) {
+            tracing::warn!(target: "flotilla::coordinator", id = request.id, error = %e, "trajectory request not sent");
+        }
+        self.sent = Some((request.id, Instant::now(), wait));
+    }
+}
+
+/// A trajectory question unanswered this long (wall time) is asked again...
+const ASK_AGAIN_AFTER: Duration = Duration::from_millis(500);
+/// ...then after twice as long each time, up to this.
+const ASK_AGAIN_MAX: Duration = Duration::from_secs(8);
 
 /// Boats' commands go stale after a second of fleet time without one, so plans are repeated
 /// every `REPEAT_S` of fleet time (the pose batches' clock: a simulation faster than real time
@@ -135,7 +180,7 @@ impl Coordinator {
             },
             homes: args.homes.clone(),
         };
-        let assembly = Assembly::open(&args.journal, genesis, config)
+        let assembly = Assembly::open(&args.journal, genesis, config, args.trajectory_planner)
             .map_err(|e| ActorError::caused("cannot open the journal", e))?;
         let progress = assembly.progress();
         tracing::info!(
@@ -165,7 +210,58 @@ impl Coordinator {
             },
             repeated_s: f64::NEG_INFINITY,
             reported: None,
+            planner: match args.trajectory_planner {
+                TrajectoryPlanning::Actor => Some(PlannerLink {
+                    requests: setup.publish_encoded(&trajectory_requests_topic())?,
+                    answers: setup.subscribe_encoded(&trajectory_answers_topic())?,
+                    sent: None,
+                }),
+                TrajectoryPlanning::InProcess => None,
+            },
+            held_batch_s: None,
         })
+    }
+
+    /// Sends the trajectory question that waits, if it is new or its answer is overdue.
+    fn ask(&mut self) {
+        if let (Some(planner), Some(request)) = (&mut self.planner, self.assembly.asked()) {
+            planner.ask(&request);
+        }
+    }
+
+    /// Acts on the trajectory planner's answers.
+    fn take_answers(&mut self) -> Result<(), ActorError> {
+        let Some(planner) = &mut self.planner else {
+            return Ok(());
+        };
+        let mut plans = Vec::new();
+        while let Some(answer) = planner.answers.next()? {
+            if let Some(problem) = &answer.problem {
+                tracing::debug!(target: "flotilla::coordinator", id = answer.id, problem, "trajectory answer");
+            }
+            plans.extend(
+                self.assembly
+                    .answer(&answer, self.time_s)
+                    .map_err(|e| ActorError::caused("cannot act on the trajectory answer", e))?,
+            );
+        }
+        if !plans.is_empty() {
+            self.send_recycles();
+        }
+        for plan in &plans {
+            Self::send(&mut self.plans, plan);
+        }
+        Ok(())
+    }
+
+    /// In lock step, the pool hears that a batch was acted on once no trajectory question
+    /// waits: the plans its answer gives belong to that batch's round.
+    fn release_held_batch(&mut self) {
+        if self.assembly.asked().is_none() {
+            if let Some(time_s) = self.held_batch_s.take() {
+                self.acted_on(time_s);
+            }
+        }
     }
 
     fn send(plans: &mut EncodedPublisher<BoatPlan>, plan: &BoatPlan) {
@@ -247,14 +343,19 @@ impl Actor for Coordinator {
             if self.planned.is_none() {
                 self.repeat_plans();
             }
+            self.ask();
             self.report(true);
             self.diagnose();
             return Ok(Flow::Continue);
         }
+        self.take_answers()?;
         while let Some(batch) = self.poses.next()? {
-            // The pool sends a round again when an answer went missing: the batch was acted on.
+            // The pool sends a round again when an answer went missing: the batch was acted on
+            // (unless its word waits for the trajectory planner).
             if self.planned.is_some() && batch.time_s <= self.batch_s {
-                self.acted_on(batch.time_s);
+                if self.held_batch_s.is_none() {
+                    self.acted_on(batch.time_s);
+                }
                 continue;
             }
             self.batch_s = batch.time_s;
@@ -276,8 +377,16 @@ impl Actor for Coordinator {
             for plan in &plans {
                 Self::send(&mut self.plans, plan);
             }
-            self.acted_on(batch.time_s);
+            self.ask();
+            if self.planned.is_some() && self.assembly.asked().is_some() {
+                self.held_batch_s = Some(batch.time_s);
+            } else {
+                self.acted_on(batch.time_s);
+            }
         }
+        self.take_answers()?;
+        self.ask();
+        self.release_held_batch();
         self.report(false);
         self.diagnose();
         Ok(Flow::Continue)

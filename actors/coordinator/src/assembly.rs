@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use flotilla_messages::fleet::{AssemblyDiagnosis, AssemblyProgress, BoatPlan, Recycle};
+use flotilla_messages::planner::{TrajectoryAnswer, TrajectoryRequest};
 use flotilla_model::{Fiducial, Pose2};
 use flotilla_planning::{
     best_seed, plan, Blueprint, Cell, ModuleSize, ParseError, PlanError, Point, SiteId,
@@ -76,6 +77,17 @@ pub enum AssemblyError {
     Journal(#[from] JournalError),
 }
 
+/// Who answers REPLAN's trajectory questions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrajectoryPlanning {
+    /// The trajectory planner actor, over the planner topics: the coordinator sends each
+    /// question (see [`Assembly::asked`]) and hands the answer to [`Assembly::answer`].
+    Actor,
+    /// The planner called in this process, each question answered as it is asked (for tests,
+    /// benchmarks and a coordinator run alone).
+    InProcess,
+}
+
 /// The boat registered docked at the seed site (unless the structure is seeded from a fixed
 /// end).
 pub const SEED_BOAT: u32 = 0;
@@ -88,6 +100,9 @@ pub struct Assembly {
     journal: Journal,
     /// Re-plan every boat at the next step (after a restart: boats in flight).
     replan_pending: bool,
+    planning: TrajectoryPlanning,
+    /// A REPLAN came while a trajectory question waited: ask again once it is answered.
+    ask_again: bool,
 }
 
 impl Assembly {
@@ -97,6 +112,7 @@ impl Assembly {
         journal: &Path,
         genesis: Genesis,
         config: MachineConfig,
+        planning: TrajectoryPlanning,
     ) -> Result<Assembly, AssemblyError> {
         if genesis.boats == 0 {
             return Err(AssemblyError::NoBoats);
@@ -157,21 +173,27 @@ impl Assembly {
                 state.apply(change);
             }
         }
-        if replay.steps.is_empty() {
+        let resumed = !replay.steps.is_empty();
+        let mut assembly = Assembly {
+            machine,
+            state,
+            journal,
+            replan_pending: resumed,
+            planning,
+            ask_again: false,
+        };
+        if !resumed {
             let seed_boat = match genesis.seeding {
                 Seeding::SeedBoat => Some(SEED_BOAT),
                 Seeding::FixedEnd => None,
             };
-            let changes = machine.genesis(&state, genesis.seed, seed_boat, 0.0);
-            journal.commit(&changes)?;
-            changes.iter().for_each(|c| state.apply(c));
+            let changes = assembly
+                .machine
+                .genesis(&assembly.state, genesis.seed, seed_boat, 0.0);
+            assembly.commit(&changes)?;
+            assembly.answer_in_process(0.0)?;
         }
-        Ok(Assembly {
-            machine,
-            state,
-            journal,
-            replan_pending: !replay.steps.is_empty(),
-        })
+        Ok(assembly)
     }
 
     /// One pose update at `time_s`: the plans to issue, already journaled.
@@ -202,20 +224,73 @@ impl Assembly {
                 };
             }
         }
+        let waiting = self.state.asked.is_some();
         let changes = self.machine.step(&self.state, time_s, self.replan_pending);
+        // A question asked before a restart is answered (in process) on the first step.
+        let mut plans = self.commit(&changes)?;
+        plans.extend(self.answer_in_process(time_s)?);
+        if changes.is_empty() {
+            return Ok(plans);
+        }
+        // The step's REPLAN could not ask for the free boats while a question waited.
+        self.ask_again |= waiting;
+        if !plans.is_empty() {
+            self.replan_pending = false;
+        }
+        Ok(plans)
+    }
+
+    /// The trajectory planner's answer at `time_s`: the plans it gives, already journaled (none
+    /// for an answer to a question that no longer waits).
+    pub fn answer(
+        &mut self,
+        answer: &TrajectoryAnswer,
+        time_s: f64,
+    ) -> Result<Vec<BoatPlan>, AssemblyError> {
+        let changes = self
+            .machine
+            .answer_trajectories(&self.state, answer, time_s);
         if changes.is_empty() {
             return Ok(Vec::new());
         }
-        self.journal.commit(&changes)?;
+        let mut plans = self.commit(&changes)?;
+        if std::mem::take(&mut self.ask_again) {
+            let again = self.machine.ask_again(&self.state, time_s);
+            plans.extend(self.commit(&again)?);
+            plans.extend(self.answer_in_process(time_s)?);
+        }
+        Ok(plans)
+    }
+
+    /// The trajectory question waiting for its answer, as the planner reads it: to send, and to
+    /// send again while no answer comes.
+    pub fn asked(&self) -> Option<TrajectoryRequest> {
+        self.state.asked.as_ref().map(|q| q.request())
+    }
+
+    /// In process, the question waiting is answered at once.
+    fn answer_in_process(&mut self, time_s: f64) -> Result<Vec<BoatPlan>, AssemblyError> {
+        match (&self.state.asked, self.planning) {
+            (Some(query), TrajectoryPlanning::InProcess) => {
+                let answer = flotilla_trajectory_planner::answer(&query.request());
+                self.answer(&answer, time_s)
+            }
+            _ => Ok(Vec::new()),
+        }
+    }
+
+    /// Journals `changes`, then applies them: the plans among them.
+    fn commit(&mut self, changes: &[Change]) -> Result<Vec<BoatPlan>, AssemblyError> {
+        if changes.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.journal.commit(changes)?;
         let mut plans = Vec::new();
-        for change in &changes {
+        for change in changes {
             self.state.apply(change);
             if let Change::Planned(plan) = change {
                 plans.push(plan.clone());
             }
-        }
-        if !plans.is_empty() {
-            self.replan_pending = false;
         }
         Ok(plans)
     }

@@ -13,12 +13,15 @@ pub mod docking;
 pub mod journal;
 pub mod machine;
 pub mod state;
+pub mod trajectories;
 
 pub use actor::{Coordinator, CoordinatorArgs};
 pub use assembly::{
-    choose_seed, fixed_locations, site_locations, Assembly, AssemblyError, SeedChoice, SEED_BOAT,
+    choose_seed, fixed_locations, site_locations, Assembly, AssemblyError, SeedChoice,
+    TrajectoryPlanning, SEED_BOAT,
 };
 pub use docking::{DockingConfig, Stage};
 pub use journal::{Genesis, Journal, JournalError, Replay, Seeding};
 pub use machine::{Machine, MachineConfig, HOME_TOLERANCE_M};
 pub use state::{Approach, BoatState, Change, Holder, Neighbour, SiteState, State};
+pub use trajectories::TrajectoryQuery;

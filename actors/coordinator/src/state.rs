@@ -10,6 +10,7 @@ use flotilla_planning::{Blueprint, Cell, ConvexPolygon, ModuleSize, Point, Posit
 use serde::{Deserialize, Serialize};
 
 use crate::docking::Stage;
+use crate::trajectories::TrajectoryQuery;
 
 /// A boat's state in the coordinator (paper Fig. 10).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -213,6 +214,13 @@ pub enum Change {
         /// What held it.
         holder: Holder,
     },
+    /// REPLAN asked the trajectory planner this; it waits for the answer.
+    TrajectoriesAsked(TrajectoryQuery),
+    /// The answer to the request `id` came and was acted on.
+    TrajectoriesAnswered {
+        /// The request answered.
+        id: u64,
+    },
 }
 
 /// Boats, sites and what was issued.
@@ -236,6 +244,10 @@ pub struct State {
     pub modules: Vec<(u32, Pose2)>,
     /// Since when each filled site's module has not been sensed in place; not durable.
     pub missing_since: Vec<Option<f64>>,
+    /// The trajectory question waiting for its answer.
+    pub asked: Option<TrajectoryQuery>,
+    /// The id the next trajectory request gets.
+    pub next_request: u64,
 }
 
 impl State {
@@ -274,6 +286,8 @@ impl State {
             lost: vec![false; site_count],
             modules: Vec::new(),
             missing_since: vec![None; site_count],
+            asked: None,
+            next_request: 1,
         }
     }
 
@@ -324,6 +338,15 @@ impl State {
                 self.next_seq = self.next_seq.max(plan.seq + 1);
                 if let Some(b) = self.boats.get_mut(plan.boat as usize) {
                     b.plan = Some(plan.clone());
+                }
+            }
+            Change::TrajectoriesAsked(query) => {
+                self.next_request = self.next_request.max(query.id + 1);
+                self.asked = Some(query.clone());
+            }
+            Change::TrajectoriesAnswered { id } => {
+                if self.asked.as_ref().is_some_and(|q| q.id == *id) {
+                    self.asked = None;
                 }
             }
             Change::Recycled { boat, site } => {

@@ -9,11 +9,15 @@ use flotilla_control::{Pilot, Staleness, StalenessPolicy, Tracker, Trajectory};
 use flotilla_coordinator::{
     choose_seed, fixed_locations, site_locations, Assembly, BoatState, Change, Genesis, Holder,
     Journal, JournalError, MachineConfig, SeedChoice, Seeding, SiteState, State,
+    TrajectoryPlanning,
 };
 use flotilla_messages::fleet::RECYCLE_REACH_M;
 use flotilla_model::{BoatCommand, Fiducial, Pose2};
 use flotilla_physics::{BodyId, DisturbanceParams, World, WorldConfig};
 use flotilla_planning::{Blueprint, Cell, ModuleSize, Point};
+
+/// The closed loops here call the planner in process: the loop is the test, not the topics.
+const IN_PROCESS: TrajectoryPlanning = TrajectoryPlanning::InProcess;
 
 const ISLAND: &str = include_str!("../../../deploy/blueprints/island6.txt");
 const BRIDGE: &str = include_str!("../../../deploy/blueprints/bridge33.txt");
@@ -137,7 +141,7 @@ fn run_loop(
     mut finished: impl FnMut(&Assembly, &mut World, f64) -> bool,
 ) -> Assembly {
     let config = MachineConfig::default();
-    let mut assembly = Assembly::open(journal, genesis.clone(), config).unwrap();
+    let mut assembly = Assembly::open(journal, genesis.clone(), config, IN_PROCESS).unwrap();
     let boats = world.boat_count();
     let mut pilots: Vec<Pilot> = (0..boats)
         .map(|_| {
@@ -470,8 +474,13 @@ fn a_bridge_coordinator_dropped_and_reopened_across_its_phases_still_completes()
             drop(assembly);
             restarts += 1;
             phase_restarts += usize::from(returning);
-            let reopened =
-                Assembly::open(&journal, genesis.clone(), MachineConfig::default()).unwrap();
+            let reopened = Assembly::open(
+                &journal,
+                genesis.clone(),
+                MachineConfig::default(),
+                IN_PROCESS,
+            )
+            .unwrap();
             assert_eq!(
                 durable(reopened.state()),
                 before,
@@ -503,7 +512,8 @@ fn a_coordinator_dropped_after_any_commit_replays_to_the_same_state_and_still_co
         // After every commit: what a restarted coordinator would replay equals what it had.
         let copy = scratch.file(&format!("copy-{commit}.redb"));
         std::fs::copy(&journal, &copy).unwrap();
-        let reopened = Assembly::open(&copy, genesis.clone(), MachineConfig::default()).unwrap();
+        let reopened =
+            Assembly::open(&copy, genesis.clone(), MachineConfig::default(), IN_PROCESS).unwrap();
         assert_eq!(
             durable(reopened.state()),
             durable(assembly.state()),
@@ -515,7 +525,13 @@ fn a_coordinator_dropped_after_any_commit_replays_to_the_same_state_and_still_co
         if commit % 4 == 0 {
             crashes += 1;
             drop(assembly);
-            Assembly::open(&journal, genesis.clone(), MachineConfig::default()).unwrap()
+            Assembly::open(
+                &journal,
+                genesis.clone(),
+                MachineConfig::default(),
+                IN_PROCESS,
+            )
+            .unwrap()
         } else {
             assembly
         }
@@ -539,9 +555,14 @@ fn a_garbage_or_torn_journal_is_a_clear_error_and_another_assemblys_journal_is_r
     )
     .unwrap();
     let (genesis, _) = island();
-    let error = Assembly::open(&garbage, genesis.clone(), MachineConfig::default())
-        .err()
-        .unwrap();
+    let error = Assembly::open(
+        &garbage,
+        genesis.clone(),
+        MachineConfig::default(),
+        IN_PROCESS,
+    )
+    .err()
+    .unwrap();
     let message = error.to_string();
     assert!(
         message.contains("garbage.redb") && message.contains("cannot open"),
@@ -549,7 +570,15 @@ fn a_garbage_or_torn_journal_is_a_clear_error_and_another_assemblys_journal_is_r
     );
 
     let journal = scratch.file("journal.redb");
-    drop(Assembly::open(&journal, genesis.clone(), MachineConfig::default()).unwrap());
+    drop(
+        Assembly::open(
+            &journal,
+            genesis.clone(),
+            MachineConfig::default(),
+            IN_PROCESS,
+        )
+        .unwrap(),
+    );
     let length = std::fs::metadata(&journal).unwrap().len();
     let torn = scratch.file("torn.redb");
     std::fs::copy(&journal, &torn).unwrap();
@@ -571,7 +600,7 @@ fn a_garbage_or_torn_journal_is_a_clear_error_and_another_assemblys_journal_is_r
         boats: 7,
         ..genesis
     };
-    let error = Assembly::open(&journal, other, MachineConfig::default())
+    let error = Assembly::open(&journal, other, MachineConfig::default(), IN_PROCESS)
         .err()
         .unwrap();
     assert!(
@@ -610,6 +639,7 @@ fn a_fixed_seed_needs_fixed_pieces_and_phases_need_a_home_for_every_boat() {
         &scratch.file("journal.redb"),
         homeless,
         MachineConfig::default(),
+        IN_PROCESS,
     )
     .err()
     .unwrap();
@@ -623,5 +653,101 @@ fn a_fixed_seed_needs_fixed_pieces_and_phases_need_a_home_for_every_boat() {
             }
         ),
         "{error}"
+    );
+}
+
+/// The island's boats where `island` puts them, as the cameras would report them.
+fn island_poses() -> Vec<(u32, Pose2)> {
+    let mut poses = vec![(0, Pose2::new(0.0, 0.6, 0.0))];
+    poses.extend((0..5).map(|k| (k + 1, Pose2::new(-2.0 + f64::from(k), -1.2, 0.0))));
+    poses
+}
+
+#[test]
+fn a_question_the_planner_actor_answers_at_once_gives_the_plans_the_planner_gives_in_process() {
+    let scratch = Scratch::new("ask-equal");
+    let (genesis, _) = island();
+    let config = MachineConfig::default();
+    let mut local = Assembly::open(
+        &scratch.file("local.redb"),
+        genesis.clone(),
+        config,
+        IN_PROCESS,
+    )
+    .unwrap();
+    let mut remote = Assembly::open(
+        &scratch.file("remote.redb"),
+        genesis,
+        config,
+        TrajectoryPlanning::Actor,
+    )
+    .unwrap();
+    for step in 0..5 {
+        let t = 0.1 * f64::from(step);
+        let expected = local.update(t, island_poses()).unwrap();
+        let mut plans = remote.update(t, island_poses()).unwrap();
+        if let Some(request) = remote.asked() {
+            let answer = flotilla_trajectory_planner::answer(&request);
+            plans.extend(remote.answer(&answer, t).unwrap());
+        }
+        assert_eq!(plans, expected, "step {step}");
+        assert_eq!(remote.state(), local.state(), "step {step}");
+    }
+    let sent = local
+        .state()
+        .boats
+        .iter()
+        .filter(|b| matches!(b.state, BoatState::Free { site: Some(_) }))
+        .count();
+    assert!(sent >= 1, "REPLAN sent free boats to the open sites");
+}
+
+#[test]
+fn a_question_waits_for_its_own_answer_and_is_asked_again_after_the_coordinator_restarts() {
+    let scratch = Scratch::new("ask-restart");
+    let journal = scratch.file("journal.redb");
+    let (genesis, _) = island();
+    let open = || {
+        Assembly::open(
+            &journal,
+            genesis.clone(),
+            MachineConfig::default(),
+            TrajectoryPlanning::Actor,
+        )
+        .unwrap()
+    };
+    let mut assembly = open();
+    let plans = assembly.update(0.1, island_poses()).unwrap();
+    assert!(
+        plans.iter().all(|p| p.boat == 0),
+        "only the seed boat has a plan before the answer: {plans:?}"
+    );
+    let request = assembly.asked().expect("REPLAN asked for the free boats");
+    assert_eq!(request.starts.len(), 5);
+    let answer = flotilla_trajectory_planner::answer(&request);
+    let stale = flotilla_messages::planner::TrajectoryAnswer {
+        id: request.id + 1,
+        ..answer.clone()
+    };
+    assert!(assembly.answer(&stale, 0.2).unwrap().is_empty());
+
+    drop(assembly);
+    let mut assembly = open();
+    assert_eq!(
+        assembly.asked(),
+        Some(request),
+        "the journal keeps the question"
+    );
+    let plans = assembly.answer(&answer, 0.3).unwrap();
+    let free: Vec<u32> = plans.iter().map(|p| p.boat).filter(|&b| b != 0).collect();
+    assert_eq!(free.len(), 5, "every free boat gets its plan: {plans:?}");
+    assert!(assembly
+        .state()
+        .boats
+        .iter()
+        .any(|b| matches!(b.state, BoatState::Free { site: Some(_) })));
+    assert!(
+        assembly.answer(&answer, 0.4).unwrap().is_empty(),
+        "an answer acts once"
     );
 }

@@ -9,6 +9,7 @@
 
 pub mod demo;
 pub mod fleet;
+pub mod planner;
 pub mod stiffness;
 pub mod topics;
 pub mod truth;

@@ -103,6 +103,18 @@ pub const OUT_OF_PLANE: TopicDeclaration = TopicDeclaration::new(
     TopicLimits::STATE,
     FLEET_MESSAGE_LEN,
 );
+/// Requests for trajectories (coordinator → trajectory planner): every request counts.
+pub const TRAJECTORY_REQUESTS: TopicDeclaration = TopicDeclaration::new(
+    "flotilla/planner/trajectory/requests",
+    TopicLimits::COMMANDS,
+    FLEET_MESSAGE_LEN,
+);
+/// The trajectory planner's answers (trajectory planner → coordinator): every answer counts.
+pub const TRAJECTORY_ANSWERS: TopicDeclaration = TopicDeclaration::new(
+    "flotilla/planner/trajectory/answers",
+    TopicLimits::COMMANDS,
+    FLEET_MESSAGE_LEN,
+);
 
 /// Every fleet topic, for the manifest loader and the gateway.
 pub const DECLARATIONS: &[TopicDeclaration] = &[
@@ -122,6 +134,8 @@ pub const DECLARATIONS: &[TopicDeclaration] = &[
     STIFFNESS,
     TENSION_ORDER,
     OUT_OF_PLANE,
+    TRAJECTORY_REQUESTS,
+    TRAJECTORY_ANSWERS,
 ];
 
 #[cfg(test)]

@@ -9,6 +9,10 @@ use flotilla_messages::fleet::{
     AssemblyDiagnosis, AssemblyProgress, BoatActuation, BoatPlan, BoatPose, OpenSite, Planned,
     PoseBatch, PullOut, Recycle, SiteWait, TruthFrame,
 };
+use flotilla_messages::planner::{
+    Obstacle, PlanePoint, PlannedPath, TimedPlanePoint, TrajectoryAnswer, TrajectoryLimits,
+    TrajectoryRequest,
+};
 use flotilla_messages::stiffness::{
     ConnectionStiffness, JointMotion, ModuleMotion, OutOfPlaneFrame, StiffnessCommand,
     TensionApplied, TensionOrder, TensionSetPoint,
@@ -294,6 +298,44 @@ fn every_message_type_encodes_to_its_pinned_postcard_bytes() {
                 }),
             },
             "000000000000284001017b14ae47e17a843f7b14ae47e17a943fb81e85eb51b89e3f01010201000000000000e03f0000000000409f40fca9f1d24d62503f010700000000000024400000000000002540",
+        ),
+        check(
+            "TrajectoryRequest",
+            &TrajectoryRequest {
+                id: 9,
+                starts: vec![PlanePoint { x: -4.0, y: 0.5 }],
+                goals: vec![PlanePoint { x: 1.0, y: -0.5 }],
+                obstacles: vec![Obstacle {
+                    vertices: vec![
+                        PlanePoint { x: 0.0, y: 0.0 },
+                        PlanePoint { x: 0.5, y: 0.0 },
+                        PlanePoint { x: 0.0, y: 0.25 },
+                    ],
+                }],
+                limits: TrajectoryLimits {
+                    boat_radius_m: 0.25,
+                    safety_distance_m: 0.5,
+                    speed_m_s: 0.125,
+                    delay_step_s: 1.0,
+                },
+            },
+            "090100000000000010c0000000000000e03f01000000000000f03f000000000000e0bf010300000000000000000000000000000000000000000000e03f00000000000000000000000000000000000000000000d03f000000000000d03f000000000000e03f000000000000c03f000000000000f03f",
+        ),
+        check(
+            "TrajectoryAnswer",
+            &TrajectoryAnswer {
+                id: 9,
+                goals_used: 1,
+                paths: vec![PlannedPath {
+                    goal: Some(0),
+                    waypoints: vec![TimedPlanePoint {
+                        t_s: 2.0,
+                        point: PlanePoint { x: 1.0, y: -0.5 },
+                    }],
+                }],
+                problem: Some("1 of 2 goals planned".into()),
+            },
+            "0901010100010000000000000040000000000000f03f000000000000e0bf011431206f66203220676f616c7320706c616e6e6564",
         ),
         check(
             "TickReport",

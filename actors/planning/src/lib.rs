@@ -40,8 +40,8 @@ pub use schedule::{
     min_separation, schedule, ScheduleError, ScheduleParams, TimedPoint, Trajectory,
 };
 pub use trajectory::{
-    plan_trajectories, plan_trajectories_by_stage, BoatTrajectory, Stage, TrajectoryError,
-    TrajectoryParams, TrajectoryPlan,
+    plan_most_goals, plan_trajectories, plan_trajectories_by_stage, BoatTrajectory, MostGoalsError,
+    Stage, TrajectoryError, TrajectoryParams, TrajectoryPlan,
 };
 pub use validity::{check, Violation};
 pub use visibility::VisibilityGraph;

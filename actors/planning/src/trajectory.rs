@@ -150,6 +150,41 @@ pub fn plan_trajectories(
     plan_trajectories_by_stage(boats, goals, obstacles, params, |_| {})
 }
 
+/// [`plan_trajectories`] to as many of `goals` as can be scheduled, taken in priority order:
+/// all of them, else one fewer from the end, and so on (a boat may wait too close to a goal, or
+/// two boats may block each other). How many goals the plan serves and the plan; the error of
+/// the last try when not even the first goal can be planned (or no plan is possible: no boats or
+/// no goals).
+pub fn plan_most_goals(
+    boats: &[Point],
+    goals: &[Point],
+    obstacles: &[ConvexPolygon],
+    params: TrajectoryParams,
+) -> Result<(usize, TrajectoryPlan), MostGoalsError> {
+    if boats.is_empty() || goals.is_empty() {
+        return Err(MostGoalsError::Nothing);
+    }
+    let mut last = None;
+    for used in (1..=goals.len()).rev() {
+        match plan_trajectories(boats, &goals[..used], obstacles, params) {
+            Ok(plan) => return Ok((used, plan)),
+            Err(error) => last = Some(error),
+        }
+    }
+    Err(last.map_or(MostGoalsError::Nothing, MostGoalsError::NoGoal))
+}
+
+/// Why [`plan_most_goals`] planned no goal.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum MostGoalsError {
+    /// There were no boats or no goals.
+    #[error("nothing to plan: no boats or no goals")]
+    Nothing,
+    /// Not even the first goal could be planned: the error of that try.
+    #[error("not even the first goal can be planned: {0}")]
+    NoGoal(TrajectoryError),
+}
+
 /// [`plan_trajectories`], calling `stage_done` as each [`Stage`] ends.
 pub fn plan_trajectories_by_stage(
     boats: &[Point],

@@ -197,11 +197,18 @@ impl Scenario for Assembly {
                 .iter()
                 .map(|p| format!("--home={},{},{}", p.x, p.y, p.heading)),
         );
-        vec![ActorLine {
-            name: "coordinator".into(),
-            kind: "coordinator".into(),
-            args,
-        }]
+        vec![
+            ActorLine {
+                name: "coordinator".into(),
+                kind: "coordinator".into(),
+                args,
+            },
+            ActorLine {
+                name: "trajectory-planner".into(),
+                kind: "trajectory-planner".into(),
+                args: Vec::new(),
+            },
+        ]
     }
 
     /// Every site filled in the pool's truth, and the coordinator, which checks its journal

@@ -23,6 +23,10 @@ pub struct Args {
 
 /// Whether `change` names `site` (when asked for) and `boat` (when asked for).
 fn wanted(change: &Change, site: Option<usize>, boat: Option<u32>) -> bool {
+    if let Change::TrajectoriesAsked(query) = change {
+        return site.is_none_or(|s| query.goals.iter().any(|g| g.0 == s))
+            && boat.is_none_or(|b| query.free.iter().any(|f| f.0 == b));
+    }
     let (its_site, its_boat) = match change {
         Change::Boat { boat, state } => (state.site(), Some(*boat)),
         Change::Site { site, .. } | Change::Lost { site, .. } => (Some(*site), None),
@@ -30,6 +34,7 @@ fn wanted(change: &Change, site: Option<usize>, boat: Option<u32>) -> bool {
             (Some(*site), Some(*boat))
         }
         Change::Planned(plan) => (None, Some(plan.boat)),
+        Change::TrajectoriesAsked(_) | Change::TrajectoriesAnswered { .. } => (None, None),
     };
     site.is_none_or(|s| its_site == Some(s)) && boat.is_none_or(|b| its_boat == Some(b))
 }

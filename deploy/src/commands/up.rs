@@ -30,7 +30,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut manifest = Manifest::load(&args.manifest)?;
-    manifest.check_kinds(crate::actors::KINDS)?;
+    manifest.check_kinds(crate::actors::kinds())?;
     manifest.resolve_bridges(flotilla_messages::topics::DECLARATIONS)?;
     // The fleet's manifests are read here too, so a bad one stops `up` instead of the gateway.
     let access = flotilla_gateway::access::FleetAccess::load(&manifest)?;

@@ -34,9 +34,6 @@ use serde::{Deserialize, Serialize};
 use crate::docking::DockingConfig;
 use crate::state::{BoatState, Change, Holder, SiteState, State};
 
-/// A boat by id, and where it is.
-type BoatAt = (u32, Point);
-
 /// A returning boat seen this close to its home is free again.
 pub const HOME_TOLERANCE_M: f64 = 0.15;
 /// A boat waiting at a standoff point keeps this far from every piece.

@@ -2,12 +2,14 @@
 //! and when to plan again.
 
 use flotilla_messages::fleet::BoatPlan;
+use flotilla_messages::planner::{TimedPlanePoint, TrajectoryAnswer};
 use flotilla_model::{Pose2, Waypoint};
-use flotilla_planning::{plan_trajectories, ConvexPolygon, Point, SiteId, VisibilityGraph};
+use flotilla_planning::{ConvexPolygon, Point, SiteId, VisibilityGraph};
 
-use super::{push, reachable, BoatAt, Machine};
+use super::{push, reachable, Machine};
 use crate::docking::{self, Stage};
 use crate::state::{BoatState, Change, SiteState, State};
+use crate::trajectories::{BoatAt, TrajectoryQuery};
 
 /// ...out to this far (about a module's length and a boat's clearance).
 const ESCAPE_REACH_M: f64 = 1.0;
@@ -54,7 +56,7 @@ impl Machine {
         now: f64,
         moved: &[u32],
     ) {
-        self.plan_free_boats(next, changes, now);
+        self.ask_trajectories(next, changes, now);
         for boat in 0..next.boats.len() as u32 {
             let b = &next.boats[boat as usize];
             if matches!(b.state, BoatState::Free { .. }) {
@@ -84,9 +86,15 @@ impl Machine {
     }
 
     /// Free boats to the open sites' targets. The trajectory planner needs its boats to start
-    /// the safety distance apart, so it gets a spaced set of them, nearest the targets first;
-    /// the others hold station and are obstacles to it.
-    pub(super) fn plan_free_boats(&self, next: &mut State, changes: &mut Vec<Change>, now: f64) {
+    /// the safety distance apart, so it is asked for a spaced set of them, nearest the targets
+    /// first; the others hold station and are obstacles to it. The question is journaled as
+    /// asked, and [`Machine::answer_trajectories`] turns its answer into plans (without a goal or
+    /// a boat to move there is nothing to ask: the boats get their plans at once). While a
+    /// question waits for its answer, no other is asked: the boats keep the plans they hold.
+    pub(super) fn ask_trajectories(&self, next: &mut State, changes: &mut Vec<Change>, now: f64) {
+        if next.asked.is_some() {
+            return;
+        }
         let radius = self.config.trajectory.boat_radius;
         let mut obstacles = next.obstacles();
         let structure = VisibilityGraph::new(&obstacles, radius);
@@ -128,7 +136,7 @@ impl Machine {
         );
         let graph = VisibilityGraph::new(&obstacles, radius);
         // A moving boat that starts inside a held boat's clearance backs off from it first.
-        let (planned_boats, blocked): (Vec<BoatAt>, Vec<BoatAt>) = free
+        let (planned, blocked): (Vec<BoatAt>, Vec<BoatAt>) = free
             .iter()
             .copied()
             .filter(|(boat, _)| moving.contains(boat))
@@ -144,33 +152,95 @@ impl Machine {
                 goals.push((site, target));
             }
         }
-        let starts: Vec<Point> = planned_boats.iter().map(|f| f.1).collect();
-        let mut planned = None;
-        // Fewer goals until the planner finds a schedule (a boat that stays may sit too close
-        // to a goal, or two boats may block each other).
-        while !goals.is_empty() && !starts.is_empty() {
-            let targets: Vec<Point> = goals.iter().map(|g| g.1).collect();
-            match plan_trajectories(&starts, &targets, &obstacles, self.config.trajectory) {
-                Ok(plan) => {
-                    planned = Some(plan);
-                    break;
-                }
-                Err(error) => {
-                    tracing::warn!(target: "flotilla::coordinator", %error, goals = goals.len(), "trajectory planning failed; planning for one goal fewer");
-                    goals.pop();
-                }
-            }
+        let query = TrajectoryQuery {
+            id: next.next_request,
+            free,
+            planned,
+            blocked,
+            goals,
+            obstacles,
+            params: self.config.trajectory,
+        };
+        if query.planned.is_empty() || query.goals.is_empty() {
+            self.plan_from_answer(next, changes, &query, None, now);
+        } else {
+            push(next, changes, Change::TrajectoriesAsked(query));
         }
-        for &(boat, start) in &free {
-            let assigned = planned_boats
+    }
+
+    /// The plans of the free boats from the trajectory planner's `answer` to the question that
+    /// waits for it, as it stands at `now`: a boat no longer free is left alone, a boat sent to a
+    /// site no longer open with the same target holds station. An answer to another question
+    /// (asked before a restart, or already answered) changes nothing.
+    pub fn answer_trajectories(
+        &self,
+        state: &State,
+        answer: &TrajectoryAnswer,
+        now: f64,
+    ) -> Vec<Change> {
+        let Some(query) = state.asked.as_ref().filter(|q| q.id == answer.id) else {
+            return Vec::new();
+        };
+        let mut next = state.clone();
+        let mut changes = Vec::new();
+        self.plan_from_answer(&mut next, &mut changes, query, Some(answer), now);
+        push(
+            &mut next,
+            &mut changes,
+            Change::TrajectoriesAnswered { id: query.id },
+        );
+        changes
+    }
+
+    /// Asks the trajectory planner again for the free boats, as REPLAN does, once no question
+    /// waits: after an answer that came while the state moved on.
+    pub fn ask_again(&self, state: &State, now: f64) -> Vec<Change> {
+        let mut next = state.clone();
+        let mut changes = Vec::new();
+        self.ask_trajectories(&mut next, &mut changes, now);
+        changes
+    }
+
+    fn plan_from_answer(
+        &self,
+        next: &mut State,
+        changes: &mut Vec<Change>,
+        query: &TrajectoryQuery,
+        answer: Option<&TrajectoryAnswer>,
+        now: f64,
+    ) {
+        let goals_used = answer.map_or(0, |a| a.goals_used as usize);
+        let radius = self.config.trajectory.boat_radius;
+        let mut graph = None;
+        for &(boat, start) in &query.free {
+            let Some(b) = next.boats.get(boat as usize) else {
+                continue;
+            };
+            if !matches!(b.state, BoatState::Free { .. }) {
+                continue;
+            }
+            let here = b.pose.map_or(start, |p| Point::new(p.x, p.y));
+            let assigned = query
+                .planned
                 .iter()
                 .position(|&(b, _)| b == boat)
-                .and_then(|k| planned.as_ref()?.boats.get(k));
-            let site = assigned.and_then(|a| a.goal).map(|g| goals[g].0);
-            let trajectory = match assigned {
-                Some(a) if site.is_some() => timed(&a.trajectory.waypoints, now),
-                _ if blocked.iter().any(|&(b, _)| b == boat) => self.back_off(&graph, start, now),
-                _ => vec![station(start, now)],
+                .and_then(|k| answer?.paths.get(k));
+            let site = assigned
+                .and_then(|a| a.goal)
+                .map(|g| g as usize)
+                .filter(|&g| g < goals_used)
+                .and_then(|g| query.goals.get(g))
+                .filter(|&&(site, target)| still_open(next, site, target))
+                .map(|&(site, _)| site);
+            let trajectory = assigned.and_then(|a| timed(&a.waypoints, now));
+            let trajectory = match (site, trajectory) {
+                (Some(_), Some(trajectory)) => trajectory,
+                _ if query.blocked.iter().any(|&(b, _)| b == boat) => {
+                    let graph =
+                        graph.get_or_insert_with(|| VisibilityGraph::new(&query.obstacles, radius));
+                    self.back_off(graph, here, now)
+                }
+                _ => vec![station(here, now)],
             };
             self.plan_free(next, changes, boat, site, trajectory, now);
         }
@@ -351,15 +421,28 @@ pub(super) fn straight(from: Point, to: Point, now: f64, speed: f64) -> Vec<Wayp
 }
 
 /// A planned trajectory (times from 0) as waypoints from `now`, heading 0, times strictly
-/// increasing.
-pub(super) fn timed(points: &[flotilla_planning::TimedPoint], now: f64) -> Vec<Waypoint> {
+/// increasing; `None` if it has no waypoint or one that is not finite.
+pub(super) fn timed(points: &[TimedPlanePoint], now: f64) -> Option<Vec<Waypoint>> {
+    let finite =
+        |p: &TimedPlanePoint| p.t_s.is_finite() && p.point.x.is_finite() && p.point.y.is_finite();
+    if points.is_empty() || !points.iter().all(finite) {
+        return None;
+    }
     let mut out: Vec<Waypoint> = Vec::with_capacity(points.len());
     for p in points {
-        let time_s = now + p.t;
+        let time_s = now + p.t_s;
         if out.last().is_some_and(|w| time_s <= w.time_s) {
             continue;
         }
-        out.push(station(p.point, time_s));
+        out.push(station(Point::new(p.point.x, p.point.y), time_s));
     }
-    out
+    Some(out)
+}
+
+/// Whether `site` is still open, waiting for a boat, with its target at `target`.
+fn still_open(state: &State, site: SiteId, target: Point) -> bool {
+    matches!(
+        state.sites.get(site).map(|s| &s.state),
+        Some(SiteState::Active { target: t, docking: None, .. }) if *t == target
+    )
 }

@@ -25,6 +25,24 @@ fn last_row_open() -> (Machine, State) {
     )
 }
 
+impl Machine {
+    /// REPLAN's planning of the free boats, its question answered in process.
+    fn plan_free_boats(&self, state: &mut State, changes: &mut Vec<Change>, now: f64) {
+        self.ask_trajectories(state, changes, now);
+        answer_in_process(self, state, changes, now);
+    }
+}
+
+/// The trajectory question waiting in `state` (if any) answered by the planner in process.
+fn answer_in_process(machine: &Machine, state: &mut State, changes: &mut Vec<Change>, now: f64) {
+    if let Some(query) = &state.asked {
+        let answer = flotilla_trajectory_planner::answer(&query.request());
+        for change in machine.answer_trajectories(state, &answer, now) {
+            push(state, changes, change);
+        }
+    }
+}
+
 fn activate(machine: &Machine, state: &mut State) {
     let mut changes = Vec::new();
     machine.activate_open_sites(state, &mut changes);
