@@ -1,7 +1,7 @@
-//! The trajectory planner is an actor of its own (DESIGN.md): the coordinator asks it over the
-//! planner topics, its boats keep the plans they hold while no answer comes, and a planner
-//! killed mid-REPLAN is asked again once its supervisor has restarted it. The test plays the
-//! localizer (pose batches in) and reads the plans the coordinator sends out.
+//! The planners are actors of their own (DESIGN.md): the coordinator asks them over the planner
+//! topics, its boats keep the plans they hold while no answer comes, and a planner killed while
+//! a question waits is asked again once its supervisor has restarted it. The tests play the
+//! localizer (pose batches in) and read the plans the coordinator sends out.
 
 mod support;
 
@@ -73,34 +73,79 @@ fn sent(plan: &BoatPlan) -> bool {
     plan.boat != 0 && plan.trajectory.len() > 1
 }
 
-#[test]
-fn a_trajectory_planner_killed_mid_replan_is_asked_again_and_the_free_boats_then_get_their_trajectories(
-) {
+/// A tree of the coordinator of the island of six and both planners, heartbeats off for the
+/// planners (only a test's SIGKILL ends a frozen one), and its journal.
+fn planners_tree(stem: &str, scratch: &std::path::Path) -> (Tree, std::path::PathBuf) {
     let blueprint = support::deploy_dir().join("blueprints/island6.txt");
-    let scratch = std::env::temp_dir().join(support::unique("replan-journal-"));
-    std::fs::create_dir_all(&scratch).expect("scratch dir");
+    std::fs::create_dir_all(scratch).expect("scratch dir");
     let journal = scratch.join("journal.redb");
-    // Heartbeats off for the planner: only the test's SIGKILL ends the frozen one.
     let tree = Tree::up(
-        "replan",
+        stem,
         &format!(
-            "[[child]]\nname = \"coordinator\"\nactor = \"coordinator\"\n\
-             args = [\"--blueprint\", \"{}\", \"--journal\", \"{}\", \"--boats\", \"{BOATS}\"]\n\
-             [[child]]\nname = \"trajectory-planner\"\nactor = \"trajectory-planner\"\nheartbeat_ms = 0\n",
+            "[[child]]\nname = \"assembly-planner\"\nactor = \"assembly-planner\"\nheartbeat_ms = 0\n\
+             [[child]]\nname = \"trajectory-planner\"\nactor = \"trajectory-planner\"\nheartbeat_ms = 0\n\
+             [[child]]\nname = \"coordinator\"\nactor = \"coordinator\"\n\
+             args = [\"--blueprint\", \"{}\", \"--journal\", \"{}\", \"--boats\", \"{BOATS}\"]\n",
             blueprint.display(),
             journal.display()
         ),
     );
-    tree.wait_for(Duration::from_secs(30), "both actors running", |t| {
-        ["coordinator", "trajectory-planner"]
-            .iter()
-            .all(|n| t.actor(n)["state"] == "running")
+    tree.wait_for(Duration::from_secs(30), "the assembly begun", |t| {
+        t.log("coordinator").contains("coordinator ready")
     });
+    (tree, journal)
+}
+
+/// Stops (SIGSTOP) the running actor `name` of `tree`: it takes requests and answers none.
+fn freeze(tree: &Tree, name: &str) -> (u64, Pid) {
+    let pid = tree.pid(name).expect("actor runs");
+    let frozen = Pid::from_raw(pid as i32).expect("a pid");
+    // The actor is the tree's child, alive and not reaped: its pid names no stranger.
+    kill_process(frozen, Signal::STOP).expect("actor stopped");
+    (pid, frozen)
+}
+
+#[test]
+fn an_assembly_planner_killed_while_a_new_coordinator_waits_for_its_plan_is_asked_again() {
+    let scratch = std::env::temp_dir().join(support::unique("plan-journal-"));
+    let (tree, journal) = planners_tree("plan", &scratch);
+    let (planner, frozen) = freeze(&tree, "assembly-planner");
+    // A coordinator that finds no journal asks for a plan again: the running one's journal is
+    // unlinked (it keeps its open file) and the coordinator killed.
+    std::fs::remove_file(&journal).expect("journal removed");
+    let coordinator = tree.kill("coordinator");
+    tree.wait_for(Duration::from_secs(20), "a new coordinator", |t| {
+        t.pid("coordinator").is_some_and(|p| p != coordinator)
+    });
+    tree.wait_for(Duration::from_secs(10), "the plan asked again", |t| {
+        t.log("coordinator").contains("no answer: asking again")
+    });
+    assert_eq!(
+        tree.log("coordinator").matches("coordinator ready").count(),
+        1,
+        "no assembly begins without a plan"
+    );
+    kill_process(frozen, Signal::KILL).expect("planner killed");
+    tree.wait_for(Duration::from_secs(20), "a new assembly planner", |t| {
+        t.pid("assembly-planner").is_some_and(|p| p != planner)
+    });
+    tree.wait_for(
+        Duration::from_secs(20),
+        "the assembly begun on its answer",
+        |t| t.log("coordinator").matches("coordinator ready").count() == 2,
+    );
+    assert!(journal.exists(), "the new assembly is journaled");
+    drop(tree);
+    let _ = std::fs::remove_dir_all(&scratch);
+}
+
+#[test]
+fn a_trajectory_planner_killed_mid_replan_is_asked_again_and_the_free_boats_then_get_their_trajectories(
+) {
+    let scratch = std::env::temp_dir().join(support::unique("replan-journal-"));
+    let (tree, _) = planners_tree("replan", &scratch);
     let coordinator = tree.pid("coordinator").expect("coordinator runs");
-    let planner = tree.pid("trajectory-planner").expect("planner runs");
-    let frozen = Pid::from_raw(planner as i32).expect("a pid");
-    // The planner is ours (the tree's child), alive and not reaped: its pid names no stranger.
-    kill_process(frozen, Signal::STOP).expect("planner stopped");
+    let (planner, frozen) = freeze(&tree, "trajectory-planner");
 
     let deployment = Deployment::new(&tree.host).expect("the tree's deployment");
     let node = deployment.node("test-fleet").expect("a node");

@@ -55,6 +55,8 @@ pub enum Kind {
     StationPlanner(flotilla_station::StationPlannerArgs),
     /// The central computer's coordinator: assembles a blueprint, journaled so it resumes.
     Coordinator(CoordinatorArgs),
+    /// The assembly planner (central): answers the coordinator's plan requests.
+    AssemblyPlanner(flotilla_assembly_planner::AssemblyPlannerArgs),
     /// The trajectory planner (central): answers the coordinator's REPLAN trajectory requests.
     TrajectoryPlanner(flotilla_trajectory_planner::TrajectoryPlannerArgs),
     /// Active stiffness (central): stiffness maps to every docked boat's winch tension.
@@ -150,6 +152,9 @@ pub fn run_kind(kind: Kind) -> ExitCode {
             flotilla_station::StationPlanner::build(setup, &args)
         }),
         Kind::Coordinator(args) => run("coordinator", |setup| Coordinator::build(setup, &args)),
+        Kind::AssemblyPlanner(args) => run("assembly-planner", |setup| {
+            flotilla_assembly_planner::AssemblyPlanner::build(setup, &args)
+        }),
         Kind::TrajectoryPlanner(args) => run("trajectory-planner", |setup| {
             flotilla_trajectory_planner::TrajectoryPlanner::build(setup, &args)
         }),
@@ -229,6 +234,7 @@ mod tests {
             "ignore-sigterm",
             "clock-server",
             "coordinator",
+            "assembly-planner",
             "trajectory-planner",
             "recorder",
         ] {

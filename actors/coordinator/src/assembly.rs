@@ -7,39 +7,13 @@ use flotilla_messages::fleet::{AssemblyDiagnosis, AssemblyProgress, BoatPlan, Re
 use flotilla_messages::planner::{TrajectoryAnswer, TrajectoryRequest};
 use flotilla_model::{Fiducial, Pose2};
 use flotilla_planning::{
-    best_seed, plan, Blueprint, Cell, ModuleSize, ParseError, PlanError, Point, SiteId,
+    check, Blueprint, ModuleSize, ParseError, Point, SeedChoiceError, SiteId, Violation,
 };
 use thiserror::Error;
 
-use crate::journal::{Genesis, Journal, JournalError, Seeding};
+use crate::journal::{Genesis, Journal, JournalError, Replay, Seeding};
 use crate::machine::{Machine, MachineConfig};
 use crate::state::{BoatState, Change, State};
-
-/// The seed site: the plan of least height, a given site, or (`Fixed`) the site of least plan
-/// height beside the fixed pieces at one end of the blueprint.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SeedChoice {
-    /// The seed site whose plan has the least height.
-    Auto,
-    /// The site of least plan height beside the fixed pieces at one end; no boat starts docked.
-    Fixed,
-    /// This site.
-    Site(SiteId),
-}
-
-impl std::str::FromStr for SeedChoice {
-    type Err = String;
-    fn from_str(text: &str) -> Result<Self, String> {
-        match text {
-            "auto" => Ok(SeedChoice::Auto),
-            "fixed" => Ok(SeedChoice::Fixed),
-            id => id
-                .parse()
-                .map(SeedChoice::Site)
-                .map_err(|_| format!("seed site must be `auto`, `fixed` or a site id, got {id:?}")),
-        }
-    }
-}
 
 /// Why an assembly cannot be begun or resumed.
 #[derive(Debug, Error)]
@@ -47,15 +21,15 @@ pub enum AssemblyError {
     /// The blueprint does not parse.
     #[error("blueprint: {0}")]
     Blueprint(#[from] ParseError),
-    /// The blueprint has no assembly plan from the seed.
+    /// The assembly plan is not a valid plan for the blueprint.
     #[error("assembly plan: {0}")]
-    Plan(#[from] PlanError),
+    Plan(#[from] Violation),
+    /// No plan can be chosen for the blueprint.
+    #[error(transparent)]
+    Seed(#[from] SeedChoiceError),
     /// The fleet has no boats.
     #[error("an assembly needs at least one boat")]
     NoBoats,
-    /// A seed fixed at one end was asked, but no site lies beside the blueprint's fixed pieces.
-    #[error("a seed fixed at one end needs a site sharing a long side with the blueprint's first fixed piece `##` or the pieces it touches; this blueprint has none")]
-    NoFixedSeed,
     /// The number of home poses is neither zero nor one per boat (and homes are needed).
     #[error("{homes} home poses given for {boats} boats: give one per boat (in boat-id order), or none when there are at least as many boats as the {sites} sites")]
     Homes {
@@ -77,11 +51,11 @@ pub enum AssemblyError {
     Journal(#[from] JournalError),
 }
 
-/// Who answers REPLAN's trajectory questions.
+/// Where a planner runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum TrajectoryPlanning {
-    /// The trajectory planner actor, over the planner topics: the coordinator sends each
-    /// question (see [`Assembly::asked`]) and hands the answer to [`Assembly::answer`].
+pub enum Planning {
+    /// The planner's actor, over the planner topics: the coordinator sends each question (for
+    /// trajectories see [`Assembly::asked`] and [`Assembly::answer`]).
     Actor,
     /// The planner called in this process, each question answered as it is asked (for tests,
     /// benchmarks and a coordinator run alone).
@@ -100,7 +74,7 @@ pub struct Assembly {
     journal: Journal,
     /// Re-plan every boat at the next step (after a restart: boats in flight).
     replan_pending: bool,
-    planning: TrajectoryPlanning,
+    planning: Planning,
     /// A REPLAN came while a trajectory question waited: ask again once it is answered.
     ask_again: bool,
 }
@@ -112,7 +86,19 @@ impl Assembly {
         journal: &Path,
         genesis: Genesis,
         config: MachineConfig,
-        planning: TrajectoryPlanning,
+        planning: Planning,
+    ) -> Result<Assembly, AssemblyError> {
+        let (journal, replay) = Journal::open(journal)?;
+        Self::with_journal(journal, replay, genesis, config, planning)
+    }
+
+    /// [`Assembly::open`] on a journal already opened, which held `replay`.
+    pub fn with_journal(
+        mut journal: Journal,
+        replay: Replay,
+        genesis: Genesis,
+        config: MachineConfig,
+        planning: Planning,
     ) -> Result<Assembly, AssemblyError> {
         if genesis.boats == 0 {
             return Err(AssemblyError::NoBoats);
@@ -131,23 +117,24 @@ impl Assembly {
         if recycles && genesis.boats < 2 && genesis.seeding == Seeding::SeedBoat {
             return Err(AssemblyError::SeedBoatAlone { sites });
         }
-        let plan = plan(&blueprint, genesis.seed)?;
-        let (mut journal, replay) = Journal::open(journal)?;
+        // The plan may come from another process: it is checked, not trusted.
+        check(&blueprint, &genesis.plan)?;
+        let plan = &genesis.plan;
         let mut state = State::new(
             &blueprint,
-            genesis.seed,
+            plan.seed,
             genesis.seed_location,
             genesis.boats,
             &genesis.homes,
         );
-        let machine = Machine::new(blueprint, &plan, config);
+        let machine = Machine::new(blueprint, plan, config);
         match &replay.genesis {
             None => journal.begin(&genesis)?,
             Some(held) => {
                 let what = if held.blueprint != genesis.blueprint {
                     Some("the blueprint")
-                } else if held.seed != genesis.seed {
-                    Some("the seed site")
+                } else if held.plan != genesis.plan {
+                    Some("the assembly plan")
                 } else if held.boats != genesis.boats {
                     Some("the number of boats")
                 } else if held.seed_location != genesis.seed_location {
@@ -189,7 +176,7 @@ impl Assembly {
             };
             let changes = assembly
                 .machine
-                .genesis(&assembly.state, genesis.seed, seed_boat, 0.0);
+                .genesis(&assembly.state, genesis.seed(), seed_boat, 0.0);
             assembly.commit(&changes)?;
             assembly.answer_in_process(0.0)?;
         }
@@ -271,7 +258,7 @@ impl Assembly {
     /// In process, the question waiting is answered at once.
     fn answer_in_process(&mut self, time_s: f64) -> Result<Vec<BoatPlan>, AssemblyError> {
         match (&self.state.asked, self.planning) {
-            (Some(query), TrajectoryPlanning::InProcess) => {
+            (Some(query), Planning::InProcess) => {
                 let answer = flotilla_trajectory_planner::answer(&query.request());
                 self.answer(&answer, time_s)
             }
@@ -293,6 +280,11 @@ impl Assembly {
             }
         }
         Ok(plans)
+    }
+
+    /// The seed site of the assembly's plan.
+    pub fn seed(&self) -> SiteId {
+        self.machine.seed()
     }
 
     /// The coordinator's model of boats and sites now.
@@ -345,61 +337,6 @@ impl Assembly {
     pub fn diagnosis(&self, time_s: f64) -> AssemblyDiagnosis {
         self.machine.diagnose(&self.state, time_s)
     }
-}
-
-/// Resolves the seed of `blueprint`.
-pub fn choose_seed(blueprint: &Blueprint, choice: SeedChoice) -> Result<SiteId, AssemblyError> {
-    match choice {
-        SeedChoice::Auto => Ok(best_seed(blueprint)?.plan.seed),
-        SeedChoice::Site(site) => Ok(plan(blueprint, site)?.seed),
-        SeedChoice::Fixed => fixed_seed(blueprint),
-    }
-}
-
-/// Among the sites sharing a long side with the land of fixed piece 0 (the first `##` and
-/// the pieces it touches, also end to end), the one whose plan has least height; the lowest id
-/// on a tie.
-fn fixed_seed(blueprint: &Blueprint) -> Result<SiteId, AssemblyError> {
-    let land = land_of_first_fixed_piece(blueprint);
-    let beside = |site: SiteId| {
-        blueprint
-            .north(site)
-            .chain(blueprint.south(site))
-            .any(|cell| matches!(cell, Cell::Fixed(piece) if land.contains(&piece)))
-    };
-    let mut best: Option<(usize, SiteId)> = None;
-    for site in (0..blueprint.sites().len()).filter(|&s| beside(s)) {
-        let height = plan(blueprint, site)?.height;
-        if best.is_none_or(|(h, _)| height < h) {
-            best = Some((height, site));
-        }
-    }
-    best.map(|(_, site)| site).ok_or(AssemblyError::NoFixedSeed)
-}
-
-/// Fixed piece 0 and every fixed piece joined to it through touching fixed pieces.
-fn land_of_first_fixed_piece(blueprint: &Blueprint) -> Vec<usize> {
-    let pieces = blueprint.fixed_pieces();
-    if pieces.is_empty() {
-        return Vec::new();
-    }
-    let touch = |a: usize, b: usize| {
-        let (p, q) = (pieces[a], pieces[b]);
-        let rows = p.row.abs_diff(q.row);
-        let cols = p.col.abs_diff(q.col);
-        (rows == 0 && cols == 2) || (rows == 1 && cols <= 1)
-    };
-    let mut land = vec![0];
-    let mut k = 0;
-    while let Some(&piece) = land.get(k) {
-        for other in 0..pieces.len() {
-            if !land.contains(&other) && touch(piece, other) {
-                land.push(other);
-            }
-        }
-        k += 1;
-    }
-    land
 }
 
 /// Where the launcher must place each site's module, seed at `seed_location`.

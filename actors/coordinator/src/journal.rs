@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use flotilla_model::Pose2;
-use flotilla_planning::{Point, SiteId};
+use flotilla_planning::{Plan, Point, SiteId};
 use redb::{Database, ReadableTable, TableDefinition};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -28,13 +28,14 @@ pub enum Seeding {
     FixedEnd,
 }
 
-/// What the journal assembles: a restarted coordinator must be given the same.
+/// What the journal assembles: a restarted coordinator must be given the same (or asks for no
+/// plan and takes the journal's).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Genesis {
     /// The blueprint's text.
     pub blueprint: String,
-    /// The seed site of the assembly plan.
-    pub seed: SiteId,
+    /// The assembly plan (from the assembly planner), its seed site first.
+    pub plan: Plan,
     /// Where the seed site lies in the pool frame (m).
     pub seed_location: Point,
     /// Boats in the fleet.
@@ -44,6 +45,13 @@ pub struct Genesis {
     /// Where each boat (by id) returns when it is recycled; empty if there is nothing to
     /// recycle (at least as many boats as sites).
     pub homes: Vec<Pose2>,
+}
+
+impl Genesis {
+    /// The seed site: the plan's, filled first.
+    pub fn seed(&self) -> SiteId {
+        self.plan.seed
+    }
 }
 
 /// Why the journal cannot be opened, read or written.

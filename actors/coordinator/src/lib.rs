@@ -12,15 +12,14 @@ pub mod assembly;
 pub mod docking;
 pub mod journal;
 pub mod machine;
+mod planner_link;
 pub mod state;
 pub mod trajectories;
 
 pub use actor::{Coordinator, CoordinatorArgs};
-pub use assembly::{
-    choose_seed, fixed_locations, site_locations, Assembly, AssemblyError, SeedChoice,
-    TrajectoryPlanning, SEED_BOAT,
-};
+pub use assembly::{fixed_locations, site_locations, Assembly, AssemblyError, Planning, SEED_BOAT};
 pub use docking::{DockingConfig, Stage};
+pub use flotilla_planning::{choose_plan, choose_seed, SeedChoice};
 pub use journal::{Genesis, Journal, JournalError, Replay, Seeding};
 pub use machine::{Machine, MachineConfig, HOME_TOLERANCE_M};
 pub use state::{Approach, BoatState, Change, Holder, Neighbour, SiteState, State};

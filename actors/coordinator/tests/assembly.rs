@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 
 use flotilla_control::{Pilot, Staleness, StalenessPolicy, Tracker, Trajectory};
 use flotilla_coordinator::{
-    choose_seed, fixed_locations, site_locations, Assembly, BoatState, Change, Genesis, Holder,
-    Journal, JournalError, MachineConfig, SeedChoice, Seeding, SiteState, State,
-    TrajectoryPlanning,
+    choose_plan, choose_seed, fixed_locations, site_locations, Assembly, BoatState, Change,
+    Genesis, Holder, Journal, JournalError, MachineConfig, Planning, SeedChoice, Seeding,
+    SiteState, State,
 };
 use flotilla_messages::fleet::RECYCLE_REACH_M;
 use flotilla_model::{BoatCommand, Fiducial, Pose2};
@@ -17,7 +17,7 @@ use flotilla_physics::{BodyId, DisturbanceParams, World, WorldConfig};
 use flotilla_planning::{Blueprint, Cell, ModuleSize, Point};
 
 /// The closed loops here call the planner in process: the loop is the test, not the topics.
-const IN_PROCESS: TrajectoryPlanning = TrajectoryPlanning::InProcess;
+const IN_PROCESS: Planning = Planning::InProcess;
 
 const ISLAND: &str = include_str!("../../../deploy/blueprints/island6.txt");
 const BRIDGE: &str = include_str!("../../../deploy/blueprints/bridge33.txt");
@@ -59,7 +59,7 @@ fn calm_pool() -> World {
 /// The island of six with boat 0 at the seed and five free boats along the south of the pool.
 fn island() -> (Genesis, World) {
     let blueprint = Blueprint::parse(ISLAND).unwrap();
-    let seed = choose_seed(&blueprint, SeedChoice::Auto).unwrap();
+    let plan = choose_plan(&blueprint, SeedChoice::Auto).unwrap();
     let seed_location = Point::new(0.0, 0.6);
     let mut world = calm_pool();
     world
@@ -72,7 +72,7 @@ fn island() -> (Genesis, World) {
     }
     let genesis = Genesis {
         blueprint: ISLAND.to_owned(),
-        seed,
+        plan,
         seed_location,
         boats: 6,
         seeding: Seeding::SeedBoat,
@@ -86,7 +86,8 @@ fn island() -> (Genesis, World) {
 /// corner lies at (1.5, -0.4), so the north ramp runs along the north wall.
 fn bridge(boats: usize) -> (Genesis, World) {
     let blueprint = Blueprint::parse(BRIDGE).unwrap();
-    let seed = choose_seed(&blueprint, SeedChoice::Fixed).unwrap();
+    let plan = choose_plan(&blueprint, SeedChoice::Fixed).unwrap();
+    let seed = plan.seed;
     let at = blueprint.positions(ModuleSize::POOL)[seed];
     let seed_location = Point::new(1.5 + at.x, -0.4 + at.y);
     let mut world = calm_pool();
@@ -102,7 +103,7 @@ fn bridge(boats: usize) -> (Genesis, World) {
     }
     let genesis = Genesis {
         blueprint: BRIDGE.to_owned(),
-        seed,
+        plan,
         seed_location,
         boats: boats as u32,
         seeding: Seeding::FixedEnd,
@@ -620,7 +621,7 @@ fn a_fixed_seed_needs_fixed_pieces_and_phases_need_a_home_for_every_boat() {
     let island = Blueprint::parse(ISLAND).unwrap();
     assert!(matches!(
         choose_seed(&island, SeedChoice::Fixed),
-        Err(flotilla_coordinator::AssemblyError::NoFixedSeed)
+        Err(flotilla_planning::SeedChoiceError::NoFixedSeed)
     ));
     // The bridge's seed lies under the north ramp, the land of fixed piece 0 (pieces 0 to 2).
     let bridge_blueprint = Blueprint::parse(BRIDGE).unwrap();
@@ -679,7 +680,7 @@ fn a_question_the_planner_actor_answers_at_once_gives_the_plans_the_planner_give
         &scratch.file("remote.redb"),
         genesis,
         config,
-        TrajectoryPlanning::Actor,
+        Planning::Actor,
     )
     .unwrap();
     for step in 0..5 {
@@ -712,7 +713,7 @@ fn a_question_waits_for_its_own_answer_and_is_asked_again_after_the_coordinator_
             &journal,
             genesis.clone(),
             MachineConfig::default(),
-            TrajectoryPlanning::Actor,
+            Planning::Actor,
         )
         .unwrap()
     };

@@ -1,12 +1,14 @@
-//! REPLAN as messages (paper VI-A-2): the coordinator asks the trajectory planner for
-//! collision-free trajectories from the free boats to the open sites' targets, and the planner
-//! answers with the request's id.
+//! The planners' questions and answers (paper VI-A): the coordinator asks the assembly planner
+//! for the assembly plan of its blueprint (which sites open once which are filled), and at every
+//! REPLAN asks the trajectory planner for collision-free trajectories from the free boats to the
+//! open sites' targets. Each planner answers with the request's id.
 //!
 //! ```text
+//! coordinator ──plan requests──▶ assembly planner ──plan answers──▶ coordinator
 //! coordinator ──trajectory requests──▶ trajectory planner ──trajectory answers──▶ coordinator
 //! ```
 //!
-//! The planner holds no state: a request carries the whole problem, so a restarted planner
+//! The planners hold no state: a request carries the whole problem, so a restarted planner
 //! answers a request asked again exactly as the one it lost.
 
 use flotilla_transports::EncodedTopic;
@@ -88,6 +90,62 @@ pub struct TrajectoryAnswer {
     pub paths: Vec<PlannedPath>,
     /// Why the whole list of goals could not be planned (or why the request was refused).
     pub problem: Option<String>,
+}
+
+/// Where an assembly starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SeedWish {
+    /// The seed whose plan has the least height.
+    LeastHeight,
+    /// The site of least plan height beside the fixed pieces at one end.
+    FixedEnd,
+    /// This site.
+    Site(u32),
+}
+
+/// The assembly plan wanted for `blueprint` (its text) from the seed `seed` names.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanRequest {
+    /// Names the request; the answer carries it back.
+    pub id: u64,
+    /// The blueprint, as its file reads.
+    pub blueprint: String,
+    /// Where the assembly starts.
+    pub seed: SeedWish,
+}
+
+/// An assembly plan: a precedence DAG over the blueprint's sites, rooted at the seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AssemblyPlan {
+    /// The site filled first.
+    pub seed: u32,
+    /// Precedences, `[parent, child]`: the child is filled only after the parent.
+    pub edges: Vec<[u32; 2]>,
+    /// The sites by level (longest chain from the seed).
+    pub levels: Vec<Vec<u32>>,
+    /// The number of levels minus one.
+    pub height: u32,
+    /// The sites that may be filled with neighbours on both long sides.
+    pub closing: Vec<u32>,
+}
+
+/// The assembly planner's answer to the request `id`: the plan, or why there is none.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanAnswer {
+    /// The request answered.
+    pub id: u64,
+    /// The plan, or why the blueprint has none from the seed asked.
+    pub plan: Result<AssemblyPlan, String>,
+}
+
+/// Requests for an assembly plan (coordinator → assembly planner).
+pub fn plan_requests_topic() -> EncodedTopic<PlanRequest> {
+    topics::PLAN_REQUESTS.encoded()
+}
+
+/// The assembly planner's answers (assembly planner → coordinator).
+pub fn plan_answers_topic() -> EncodedTopic<PlanAnswer> {
+    topics::PLAN_ANSWERS.encoded()
 }
 
 /// Requests for trajectories (coordinator → trajectory planner).

@@ -103,6 +103,18 @@ pub const OUT_OF_PLANE: TopicDeclaration = TopicDeclaration::new(
     TopicLimits::STATE,
     FLEET_MESSAGE_LEN,
 );
+/// Requests for an assembly plan (coordinator → assembly planner): every request counts.
+pub const PLAN_REQUESTS: TopicDeclaration = TopicDeclaration::new(
+    "flotilla/planner/assembly/requests",
+    TopicLimits::COMMANDS,
+    FLEET_MESSAGE_LEN,
+);
+/// The assembly planner's answers (assembly planner → coordinator): every answer counts.
+pub const PLAN_ANSWERS: TopicDeclaration = TopicDeclaration::new(
+    "flotilla/planner/assembly/answers",
+    TopicLimits::COMMANDS,
+    FLEET_MESSAGE_LEN,
+);
 /// Requests for trajectories (coordinator → trajectory planner): every request counts.
 pub const TRAJECTORY_REQUESTS: TopicDeclaration = TopicDeclaration::new(
     "flotilla/planner/trajectory/requests",
@@ -134,6 +146,8 @@ pub const DECLARATIONS: &[TopicDeclaration] = &[
     STIFFNESS,
     TENSION_ORDER,
     OUT_OF_PLANE,
+    PLAN_REQUESTS,
+    PLAN_ANSWERS,
     TRAJECTORY_REQUESTS,
     TRAJECTORY_ANSWERS,
 ];

@@ -26,6 +26,7 @@ pub mod plan;
 pub mod reference;
 mod rules;
 pub mod schedule;
+pub mod seed_choice;
 pub mod trajectory;
 pub mod validity;
 pub mod visibility;
@@ -39,6 +40,7 @@ pub use plan::{plan, DeadEnd, HopelessReason, Method, Plan, PlanError, Planner, 
 pub use schedule::{
     min_separation, schedule, ScheduleError, ScheduleParams, TimedPoint, Trajectory,
 };
+pub use seed_choice::{choose_plan, choose_seed, SeedChoice, SeedChoiceError};
 pub use trajectory::{
     plan_most_goals, plan_trajectories, plan_trajectories_by_stage, BoatTrajectory, MostGoalsError,
     Stage, TrajectoryError, TrajectoryParams, TrajectoryPlan,

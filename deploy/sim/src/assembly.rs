@@ -204,6 +204,11 @@ impl Scenario for Assembly {
                 args,
             },
             ActorLine {
+                name: "assembly-planner".into(),
+                kind: "assembly-planner".into(),
+                args: Vec::new(),
+            },
+            ActorLine {
                 name: "trajectory-planner".into(),
                 kind: "trajectory-planner".into(),
                 args: Vec::new(),

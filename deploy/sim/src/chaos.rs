@@ -18,6 +18,7 @@ use rand_chacha::ChaCha8Rng;
 /// Every kind the fleet can lose and recover from. The pool is the physical world, not a fault.
 const DEFAULT_KINDS: &[&str] = &[
     "coordinator",
+    "assembly-planner",
     "trajectory-planner",
     "free10-planner",
     "localizer",

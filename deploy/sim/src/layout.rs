@@ -13,9 +13,7 @@
 //! the seed boat's, whose start is in the structure: its home is the first slot left over.
 //! A structure that does not fit is refused here, before anything starts.
 
-use flotilla_coordinator::{
-    choose_seed, fixed_locations, site_locations, AssemblyError, SeedChoice,
-};
+use flotilla_coordinator::{choose_seed, fixed_locations, site_locations, SeedChoice};
 use flotilla_model::{Pose2, Rect};
 use flotilla_planning::{Blueprint, ModuleSize, Place, Point, Position, SiteId};
 
@@ -91,7 +89,7 @@ pub enum LayoutError {
     #[error("the blueprint has no sites to assemble")]
     Empty,
     #[error(transparent)]
-    Seed(#[from] AssemblyError),
+    Seed(#[from] flotilla_planning::SeedChoiceError),
 }
 
 /// The box the structure's modules and fixed pieces cover, in the blueprint's metric frame.

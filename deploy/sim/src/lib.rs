@@ -107,8 +107,8 @@ pub struct Args {
     #[arg(long)]
     calibration_error: bool,
     /// Fault injection: `kill-every=SECONDS[,actors=KIND,...]` SIGKILLs a random actor at that
-    /// period (kinds: coordinator, trajectory-planner, free10-planner, localizer, distributor,
-    /// camera, gateway, boat);
+    /// period (kinds: coordinator, assembly-planner, trajectory-planner, free10-planner,
+    /// localizer, distributor, camera, gateway, boat);
     /// wall seconds, or pool seconds with `--lockstep`.
     #[arg(long)]
     chaos: Option<chaos::ChaosSpec>,

@@ -49,7 +49,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if let Some(genesis) = &replay.genesis {
         println!(
             "{}",
-            json!({"genesis": {"seed": genesis.seed, "boats": genesis.boats}})
+            json!({"genesis": {"seed": genesis.seed(), "height": genesis.plan.height, "boats": genesis.boats}})
         );
     }
     for (step, changes) in replay.steps.iter().enumerate() {

@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod actor;
+pub mod answering;
 pub mod blocking;
 pub mod bounded_read;
 pub mod environment;
@@ -20,7 +21,10 @@ pub mod numbers;
 pub mod telemetry;
 pub mod topic_stats;
 pub mod tree_telemetry;
+pub mod worker;
 
 pub use actor::{error_chain, Actor, ActorError, Context, Flow, Setup, TimerId, Wake};
+pub use answering::Answering;
 pub use environment::ActorEnvironment;
 pub use event_loop::{run, RunError, Stopped};
+pub use worker::{Worker, WorkerGone};

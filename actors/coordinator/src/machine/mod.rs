@@ -109,6 +109,11 @@ impl Machine {
         }
     }
 
+    /// The plan's seed site.
+    pub fn seed(&self) -> SiteId {
+        self.seed
+    }
+
     /// What the machine was tuned with.
     pub fn config(&self) -> &MachineConfig {
         &self.config
