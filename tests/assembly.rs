@@ -67,6 +67,26 @@ fn island_completes_under_chaos_with_every_kind_killed_and_each_site_filled_once
     );
 }
 
+#[test]
+fn island_completes_with_its_planners_killed_every_four_pool_seconds() {
+    let (ok, summary, stderr) = sim(&[
+        "--chaos",
+        "kill-every=4,actors=assembly-planner,trajectory-planner",
+    ]);
+    assert!(
+        ok,
+        "sim failed with its planners killed: {summary}\nstderr:\n{stderr}"
+    );
+    support::assert_assembled_with_each_site_filled_once(&summary, 6);
+    let by_kind = &summary["chaos_kills_by_kind"];
+    for kind in ["assembly-planner", "trajectory-planner"] {
+        assert!(
+            by_kind[kind].as_u64().is_some_and(|n| n >= 1),
+            "{kind} was killed at least once: {summary}"
+        );
+    }
+}
+
 /// The bridge of 33 in lock step at speed 6 at most with `extra` options; its summary, once it
 /// has assembled.
 fn bridge(extra: &[&str]) -> Value {
