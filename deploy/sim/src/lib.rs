@@ -15,6 +15,8 @@
 
 #![warn(missing_docs)]
 
+use std::collections::BTreeMap;
+
 mod assembly;
 pub mod bench;
 mod chaos;
@@ -35,8 +37,11 @@ mod sim_dashboard;
 mod stall;
 mod station;
 mod stiffness20;
+mod summary;
 mod svg;
 pub mod waves;
+
+pub use summary::Summary;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -53,7 +58,7 @@ use flotilla_runtime::manifest::Manifest;
 use flotilla_runtime::manifest_file::ManifestFile;
 use flotilla_supervisor::{Supervisor, SupervisorEvent, SupervisorHandle, SupervisorOptions};
 use flotilla_transports::Deployment;
-use serde_json::{json, Value};
+use serde_json::Value;
 
 // The CLI checks its numbers as the actors do (`crate::numbers::...` in the value parsers).
 use flotilla_runtime::numbers;
@@ -447,53 +452,42 @@ pub fn run(args: Args, kinds: &[&str], progress: &mut dyn Write) -> anyhow::Resu
         host.tree.shutdown();
     }
     let observed = &monitor.observed;
-    let mut summary = summary(
-        scenario.as_ref(),
-        observed,
-        &args,
-        finished,
-        restarts,
-        wall_seconds,
-    );
     let diagnosis = if stalled {
         scenario.diagnose(observed)
     } else {
         Vec::new()
     };
-    summary["stalled"] = json!(stalled);
-    summary["restarts_by_actor"] = json!(restarted);
-    summary["pulled_out"] = json!(pulls.performed());
-    summary["network"] = json!(args.network.name());
-    summary["link"] = json!(link);
-    summary["faults"] = faults.summary();
-    summary["pose_age_p50_s"] = json!(pose_ages.quantile(0.5));
-    summary["pose_age_p99_s"] = json!(pose_ages.quantile(0.99));
-    summary["pose_age_samples"] = json!(pose_ages.count());
-    if let Some(net) = &net {
-        summary["link_stats"] = net.summary();
-    }
-    if stalled {
-        summary["stalled_since_s"] = json!(stall.since_s());
-        summary["diagnosis"] = json!(diagnosis);
-    }
-    if let Some(chaos) = &chaos {
-        summary["chaos_kills"] = json!(chaos.kills().values().sum::<u64>());
-        summary["chaos_kills_by_kind"] = json!(chaos.kills());
-    }
+    let summary = summary(
+        scenario.as_ref(),
+        observed,
+        &args,
+        RunFigures {
+            finished,
+            restarts,
+            restarts_by_actor: restarted,
+            wall_seconds,
+            stalled: stalled.then(|| (stall.since_s(), diagnosis.clone())),
+            pulled_out: pulls.performed(),
+            link,
+            faults: faults.summary(),
+            link_stats: net.as_ref().map(|net| net.summary()),
+            pose_ages: &pose_ages,
+            chaos: chaos.as_ref().map(|chaos| chaos.kills()),
+        },
+    );
     let headline = scenario.headline(observed);
     let pool = WorldConfig::default().pool;
-    let written =
-        std::fs::write(out.join("summary.json"), format!("{summary:#}\n")).and_then(|()| {
-            std::fs::write(
-                out.join("paths.svg"),
-                svg::render(
-                    &pool,
-                    &observed.sensed,
-                    &scenario.marks(),
-                    &scenario.structure(observed),
-                ),
-            )
-        });
+    let written = std::fs::write(out.join("summary.json"), pretty(&summary)).and_then(|()| {
+        std::fs::write(
+            out.join("paths.svg"),
+            svg::render(
+                &pool,
+                &observed.sensed,
+                &scenario.marks(),
+                &scenario.structure(observed),
+            ),
+        )
+    });
     let written = written.and_then(|()| {
         scenario
             .figures(observed)
@@ -527,8 +521,8 @@ pub fn run(args: Args, kinds: &[&str], progress: &mut dyn Write) -> anyhow::Resu
 /// What a run found: the summary (also in `summary.json`), and how it ended.
 #[derive(Debug, Clone)]
 pub struct Report {
-    /// The summary object `summary.json` holds.
-    pub summary: Value,
+    /// What `summary.json` holds.
+    pub summary: Summary,
     /// The scenario's one-line result.
     pub headline: String,
     /// The results folder.
@@ -579,7 +573,11 @@ impl Report {
             }
         }
         if self.json {
-            writeln!(out, "{}", self.summary)?;
+            writeln!(
+                out,
+                "{}",
+                serde_json::to_string(&self.summary).unwrap_or_default()
+            )?;
         }
         Ok(())
     }
@@ -703,84 +701,117 @@ fn show_progress(
     let _ = progress.flush();
 }
 
+/// Everything a run found but what only the end of the run knows.
+struct RunFigures<'a> {
+    finished: bool,
+    restarts: u64,
+    restarts_by_actor: BTreeMap<String, u64>,
+    wall_seconds: f64,
+    stalled: Option<(f64, Vec<String>)>,
+    pulled_out: usize,
+    link: Option<String>,
+    faults: Value,
+    link_stats: Option<Value>,
+    pose_ages: &'a pose_age::PoseAges,
+    chaos: Option<&'a BTreeMap<String, u64>>,
+}
+
 fn summary(
     scenario: &dyn Scenario,
     o: &monitor::Observed,
     args: &Args,
-    finished: bool,
-    restarts: u64,
-    wall_seconds: f64,
-) -> Value {
-    let mut summary = json!({
-        "scenario": format!("{:?}", args.scenario).to_lowercase(),
-        "complete": finished,
-        "boats": scenario.start_poses().len(),
-        "reached": scenario.reached(o),
-        "collisions": o.collisions,
-        "touches": o.touches,
-        "collision_log": o.collision_log,
-        "min_separation_m": o.min_separation_m,
-        "max_tracking_error_m": o.max_tracking_error_m,
-        "localization_rmse_m": o.kalman.value(),
-        "lowpass_rmse_m": o.low_pass.value(),
-        "localization_samples": o.kalman.count(),
-        "sim_seconds": o.time_s,
-        "wall_seconds": wall_seconds,
-        "speed": args.speed,
-        "achieved_speed": o.time_s / wall_seconds.max(1e-9),
-        "restarts": restarts,
-        "seed": args.seed,
-        "calibration_error": args.calibration_error,
-    });
-    if let Value::Object(map) = &mut summary {
-        map.extend(o.pool_summary());
-        map.extend(scenario.summary(o));
+    run: RunFigures<'_>,
+) -> Summary {
+    let lockstep = o.lockstep();
+    let lockstep_stalls = o.lockstep_stalls();
+    let (stalled_since_s, diagnosis) = run.stalled.clone().unzip();
+    Summary {
+        scenario: format!("{:?}", args.scenario).to_lowercase(),
+        complete: run.finished,
+        boats: scenario.start_poses().len(),
+        reached: scenario.reached(o),
+        collisions: o.collisions,
+        touches: o.touches,
+        collision_log: o.collision_log.clone(),
+        min_separation_m: o.min_separation_m,
+        max_tracking_error_m: o.max_tracking_error_m,
+        localization_rmse_m: o.kalman.value(),
+        lowpass_rmse_m: o.low_pass.value(),
+        localization_samples: o.kalman.count(),
+        sim_seconds: o.time_s,
+        wall_seconds: run.wall_seconds,
+        speed: args.speed,
+        achieved_speed: o.time_s / run.wall_seconds.max(1e-9),
+        restarts: run.restarts,
+        restarts_by_actor: run.restarts_by_actor,
+        seed: args.seed,
+        calibration_error: args.calibration_error,
+        truth_digest: o.truth_digest_hex(),
+        completed_at_s: o.completed.map(|(t, _)| t),
+        truth_frames: o.truth_frames,
+        lockstep,
+        lockstep_stalls,
         // A restarted actor or a stalled round changes the run without the digest saying why.
-        let repeatable = scenario.repeatable_in_lockstep()
-            && map.get("lockstep") == Some(&json!(true))
-            && map.get("lockstep_stalls") == Some(&json!(0))
-            && restarts == 0;
-        map.insert("repeatable".into(), json!(repeatable));
+        repeatable: scenario.repeatable_in_lockstep()
+            && lockstep
+            && lockstep_stalls == 0
+            && run.restarts == 0,
+        occluded_detections: o.occluded_detections(),
+        stalled: run.stalled.is_some(),
+        stalled_since_s,
+        diagnosis,
+        pulled_out: run.pulled_out,
+        network: args.network.name().to_owned(),
+        link: run.link,
+        faults: run.faults,
+        link_stats: run.link_stats,
+        pose_age_p50_s: run.pose_ages.quantile(0.5),
+        pose_age_p99_s: run.pose_ages.quantile(0.99),
+        pose_age_samples: run.pose_ages.count(),
+        chaos_kills: run.chaos.map(|kills| kills.values().sum()),
+        chaos_kills_by_kind: run.chaos.cloned(),
+        scenario_fields: scenario.summary(o),
     }
-    summary
+}
+
+/// The summary as `summary.json` holds it: pretty JSON, a newline at the end.
+fn pretty(summary: &Summary) -> String {
+    // A summary is plain data: encoding it cannot fail.
+    serde_json::to_string_pretty(summary).unwrap_or_default() + "\n"
 }
 
 fn write_summary(
     w: &mut dyn Write,
-    summary: &Value,
+    summary: &Summary,
     headline: &str,
     out: &Path,
 ) -> std::io::Result<()> {
-    let f = |key: &str| {
-        summary[key]
-            .as_f64()
-            .map_or("-".to_owned(), |v| format!("{v:.3}"))
-    };
+    let f = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
     writeln!(
         w,
         "{}: {headline}, {} collisions, min separation {} m, max tracking error {} m",
-        if summary["complete"] == true {
+        if summary.complete {
             "complete"
         } else {
             "incomplete"
         },
-        summary["collisions"],
-        f("min_separation_m"),
-        f("max_tracking_error_m")
+        summary.collisions,
+        f(summary.min_separation_m),
+        f(Some(summary.max_tracking_error_m))
     )?;
     writeln!(
         w,
         "localization RMSE: Kalman {} m, low-pass {} m",
-        f("localization_rmse_m"),
-        f("lowpass_rmse_m")
+        f(summary.localization_rmse_m),
+        f(summary.lowpass_rmse_m)
     )?;
     writeln!(
         w,
         "simulated {} s in {} s wall (x{}), {} restarts; results in {}",
-        f("sim_seconds"),
-        f("wall_seconds"),
-        f("achieved_speed"),
-        summary["restarts"],
+        f(Some(summary.sim_seconds)),
+        f(Some(summary.wall_seconds)),
+        f(Some(summary.achieved_speed)),
+        summary.restarts,
         out.display()
     )
 }

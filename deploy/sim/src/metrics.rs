@@ -56,7 +56,7 @@ pub struct Collisions {
 }
 
 /// One collision: when, between which bodies, how fast they closed.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Collision {
     pub time_s: f64,
     pub a: Body,

@@ -32,7 +32,6 @@ use flotilla_model::Pose2;
 use flotilla_model::{paper_rig, Detection, Frame};
 use flotilla_pool_sim::status::{camera_status_topic, pool_status_topic, CameraStatus, PoolStatus};
 use flotilla_transports::{Deployment, EncodedPublisher, EncodedSubscriber, LocalNode};
-use serde_json::{json, Map, Value};
 
 use super::metrics::{distance, min_separation, Collision, Collisions, Rmse, TruthHistory};
 
@@ -135,32 +134,23 @@ impl Observed {
         self.occluded.values().sum()
     }
 
-    /// The summary's figures on the pool itself: the truth digest, lock step and shadows.
-    pub fn pool_summary(&self) -> Map<String, Value> {
-        let stalls = self.pool.map_or(0, |p| p.stalls);
-        let lockstep = self.pool.is_some_and(|p| p.lockstep);
-        Map::from_iter([
-            // Up to the first frame the goal was reached at (a lock-step run ends some rounds
-            // after it, as the launcher's polls fall), else every frame.
-            (
-                "truth_digest".to_owned(),
-                json!(format!(
-                    "{:016x}",
-                    self.completed.map_or(self.truth_digest, |(_, d)| d).0
-                )),
-            ),
-            (
-                "completed_at_s".to_owned(),
-                json!(self.completed.map(|(t, _)| t)),
-            ),
-            ("truth_frames".to_owned(), json!(self.truth_frames)),
-            ("lockstep".to_owned(), json!(lockstep)),
-            ("lockstep_stalls".to_owned(), json!(stalls)),
-            (
-                "occluded_detections".to_owned(),
-                json!(self.occluded_detections()),
-            ),
-        ])
+    /// The truth digest up to the first frame the goal was reached at (a lock-step run ends
+    /// some rounds after it, as the launcher's polls fall), else over every frame; hex.
+    pub fn truth_digest_hex(&self) -> String {
+        format!(
+            "{:016x}",
+            self.completed.map_or(self.truth_digest, |(_, d)| d).0
+        )
+    }
+
+    /// The pool ran in lock step.
+    pub fn lockstep(&self) -> bool {
+        self.pool.is_some_and(|p| p.lockstep)
+    }
+
+    /// Rounds the lock-step pool stepped a silent boat with its jets off.
+    pub fn lockstep_stalls(&self) -> u64 {
+        self.pool.map_or(0, |p| p.stalls)
     }
 }
 

@@ -19,6 +19,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 
+use crate::Summary;
+
 #[derive(clap::Args)]
 pub struct Args {
     /// Seed of the random shapes.
@@ -283,25 +285,30 @@ pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
             .output()
             .with_context(|| format!("cannot run flotilla sim for {name}"))?;
         let wall = started.elapsed().as_secs_f64();
-        let summary: Value = String::from_utf8_lossy(&output.stdout)
+        // A run that printed no summary (it failed to start) counts as not assembled.
+        let summary: Option<Summary> = String::from_utf8_lossy(&output.stdout)
             .lines()
             .last()
-            .and_then(|l| serde_json::from_str(l).ok())
-            .unwrap_or_else(
-                || json!({"error": format!("no summary (exit {:?})", output.status.code())}),
-            );
+            .and_then(|l| serde_json::from_str(l).ok());
+        let field = |key: &str| {
+            summary
+                .as_ref()
+                .and_then(|s| s.field(key))
+                .cloned()
+                .unwrap_or(Value::Null)
+        };
         let sites = blueprint.sites().len();
-        let assembled = summary["assembled"] == true;
-        let once = summary["journal_fills_per_site"]
+        let assembled = field("assembled") == true;
+        let once = field("journal_fills_per_site")
             .as_array()
             .is_some_and(|f| f.iter().all(|n| n == 1));
         all &= assembled && once;
-        let pool_s = summary["sim_seconds"].as_f64().unwrap_or(f64::NAN);
+        let pool_s = summary.as_ref().map_or(f64::NAN, |s| s.sim_seconds);
         let docking = parallelism(&dir.join("run").join("journal").join("journal.redb"));
         let per_site = pool_s / sites.max(1) as f64;
         writeln!(out,
             "{name:<22} {sites:>5} {assembled:>9} {once:>8} {pool_s:>9.0} {wall:>9.0} {:>11} {:>7} {per_site:>8.1} {:>8}",
-            format!("{}/{}", summary["dock_attempts"], summary["dock_failures"]),
+            format!("{}/{}", field("dock_attempts"), field("dock_failures")),
             height.map_or("-".to_owned(), |h| h.to_string()),
             docking.map_or("-".to_owned(), |d| format!("{d:.2}")),
         )?;
@@ -312,12 +319,12 @@ pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
             "each_site_once": once,
             "pool_seconds": pool_s,
             "wall_seconds": wall,
-            "dock_attempts": summary["dock_attempts"],
-            "dock_failures": summary["dock_failures"],
+            "dock_attempts": field("dock_attempts"),
+            "dock_failures": field("dock_failures"),
             "plan_height": height,
             "pool_seconds_per_site": per_site,
             "mean_docking_at_once": docking,
-            "stalled": summary["stalled"],
+            "stalled": summary.as_ref().map(|s| s.stalled),
             "exit_code": output.status.code(),
         }));
     }
