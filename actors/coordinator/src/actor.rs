@@ -151,23 +151,23 @@ fn genesis(args: &CoordinatorArgs, blueprint: &str, plan: Plan) -> Genesis {
 /// What a coordinator cannot start without.
 fn read(args: &CoordinatorArgs) -> Result<(String, MachineConfig, Blueprint), ActorError> {
     let text = std::fs::read_to_string(&args.blueprint).map_err(|e| {
-        ActorError::failed(format!(
-            "cannot read blueprint {}: {e}",
-            args.blueprint.display()
-        ))
+        ActorError::caused(
+            format!("cannot read blueprint {}", args.blueprint.display()),
+            e,
+        )
     })?;
     let config = match &args.config {
         None => MachineConfig::default(),
         Some(path) => {
             let raw = std::fs::read_to_string(path).map_err(|e| {
-                ActorError::failed(format!("cannot read config {}: {e}", path.display()))
+                ActorError::caused(format!("cannot read config {}", path.display()), e)
             })?;
             toml::from_str(&raw)
-                .map_err(|e| ActorError::failed(format!("config {}: {e}", path.display())))?
+                .map_err(|e| ActorError::caused(format!("config {}", path.display()), e))?
         }
     };
     let blueprint = Blueprint::parse(&text)
-        .map_err(|e| ActorError::failed(format!("blueprint {}: {e}", args.blueprint.display())))?;
+        .map_err(|e| ActorError::caused(format!("blueprint {}", args.blueprint.display()), e))?;
     Ok((text, config, blueprint))
 }
 

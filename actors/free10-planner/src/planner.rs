@@ -58,14 +58,14 @@ pub fn plan_fleet(
     let r = VIRTUAL_OBSTACLE;
     let obstacle =
         ConvexPolygon::rectangle(Point::new(r.min_x, r.min_y), Point::new(r.max_x, r.max_y))
-            .map_err(ActorError::failed)?;
+            .map_err(|e| ActorError::caused("the virtual obstacle", e))?;
     let params = TrajectoryParams {
         safety_distance: layout.safety_distance_m,
         speed: boat_speed,
         ..TrajectoryParams::default()
     };
     let plan = plan_trajectories(starts, &layout.goals, &[obstacle], params)
-        .map_err(|e| ActorError::failed(format!("no plan: {e}")))?;
+        .map_err(|e| ActorError::caused("no plan", e))?;
     Ok(plan
         .boats
         .iter()
@@ -95,7 +95,8 @@ pub fn plan_fleet(
 impl Planner {
     /// The planner on its topics: poses in, plans out.
     pub fn build(setup: &mut Setup<'_>, args: &PlannerArgs) -> Result<Self, ActorError> {
-        let layout = Layout::new(args.boats, args.seed).map_err(ActorError::failed)?;
+        let layout =
+            Layout::new(args.boats, args.seed).map_err(|e| ActorError::caused("no layout", e))?;
         Ok(Self {
             args: args.clone(),
             layout,

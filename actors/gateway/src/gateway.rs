@@ -90,10 +90,11 @@ impl Gateway {
     /// bridged topic, and starts the in-bound threads; fails if the manifest has no `[link]`
     /// section.
     pub fn build(setup: &mut Setup<'_>, args: &GatewayArgs) -> Result<Self, ActorError> {
-        let mut manifest = Manifest::load(&args.manifest).map_err(ActorError::failed)?;
+        let mut manifest = Manifest::load(&args.manifest)
+            .map_err(|e| ActorError::caused("cannot load the host's manifest", e))?;
         manifest
             .resolve_bridges(topics::DECLARATIONS)
-            .map_err(ActorError::failed)?;
+            .map_err(|e| ActorError::caused("cannot resolve the bridged topics", e))?;
         let link = manifest.link.as_ref().ok_or_else(|| {
             ActorError::failed(format!(
                 "{}: a gateway needs a [link] section",
@@ -101,7 +102,7 @@ impl Gateway {
             ))
         })?;
         let access = FleetAccess::load(&manifest)
-            .map_err(ActorError::failed)?
+            .map_err(|e| ActorError::caused("cannot load the fleet's access rules", e))?
             .map(Arc::new);
         let session = match &access {
             Some(access) if link.role == LinkRole::Router => {
@@ -110,7 +111,7 @@ impl Gateway {
             }
             _ => RemoteSession::open(link),
         }
-        .map_err(ActorError::failed)?;
+        .map_err(|e| ActorError::caused("cannot open the zenoh session", e))?;
         let deployment = setup.node().deployment().clone();
         let host = manifest.host.clone();
         let stats = Arc::new(GatewayStats::default());
@@ -126,7 +127,9 @@ impl Gateway {
             setup.wake_on(subscriber.wakeup());
             let publisher = session
                 .publisher(&wire_key(&host, &bridge.topic))
-                .map_err(ActorError::failed)?;
+                .map_err(|e| {
+                    ActorError::caused(format!("cannot bridge {} out", bridge.topic), e)
+                })?;
             outbound.push((subscriber, publisher));
         }
         for bridge in manifest
@@ -149,7 +152,8 @@ impl Gateway {
                 stopping.clone(),
             )?;
         }
-        let mut liveliness = Liveliness::declare(&session, &host).map_err(ActorError::failed)?;
+        let mut liveliness = Liveliness::declare(&session, &host)
+            .map_err(|e| ActorError::caused("cannot declare the host's liveliness", e))?;
         liveliness.refresh(&session, &deployment);
         setup.every(Duration::from_secs(1));
         tracing::info!(
@@ -245,7 +249,7 @@ fn spawn_inbound(
 ) -> Result<(), ActorError> {
     let subscriber = session
         .subscriber(&wire_pattern(&inbound.topic))
-        .map_err(ActorError::failed)?;
+        .map_err(|e| ActorError::caused(format!("cannot bridge {} in", inbound.topic), e))?;
     let thread_name = format!("gateway-in {}", inbound.topic);
     let deployment = deployment.clone();
     let topic = inbound.topic.clone();
@@ -300,7 +304,7 @@ fn spawn_inbound(
                 }
             }
         })
-        .map_err(|e| ActorError::failed(format!("cannot start {thread_name}: {e}")))?;
+        .map_err(|e| ActorError::caused(format!("cannot start {thread_name}"), e))?;
     Ok(())
 }
 

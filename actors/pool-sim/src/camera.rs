@@ -115,7 +115,7 @@ impl CameraActor {
             args.occlusions.clone(),
             args.seed,
         )
-        .map_err(|e| ActorError::failed(format!("camera {}: {e}", args.id)))?;
+        .map_err(|e| ActorError::caused(format!("camera {}", args.id), e))?;
         Ok(Self {
             camera,
             occlusions: args.occlusions.clone(),

@@ -180,21 +180,21 @@ impl PoolActor {
             seed: args.seed,
             ..WorldConfig::default()
         })
-        .map_err(|e| ActorError::failed(format!("bad world: {e}")))?;
+        .map_err(|e| ActorError::caused("bad world", e))?;
         for pose in &args.boats {
             world
                 .add_boat(*pose)
-                .map_err(|e| ActorError::failed(format!("boat at {pose:?}: {e}")))?;
+                .map_err(|e| ActorError::caused(format!("boat at {pose:?}"), e))?;
         }
         for pose in &args.anchored {
             world
                 .add_anchored(*pose)
-                .map_err(|e| ActorError::failed(format!("anchored piece at {pose:?}: {e}")))?;
+                .map_err(|e| ActorError::caused(format!("anchored piece at {pose:?}"), e))?;
         }
         for rect in &args.obstacles {
             let polygon =
                 ConvexPolygon::rectangle(rect.max_x - rect.min_x, rect.max_y - rect.min_y)
-                    .map_err(|e| ActorError::failed(format!("obstacle {rect:?}: {e}")))?
+                    .map_err(|e| ActorError::caused(format!("obstacle {rect:?}"), e))?
                     .transformed(&Pose2::new(
                         (rect.min_x + rect.max_x) / 2.0,
                         (rect.min_y + rect.max_y) / 2.0,
@@ -218,7 +218,7 @@ impl PoolActor {
         let out_of_plane = if args.wave_height_m > 0.0 {
             let waves = &world.config().disturbances.waves;
             let field = WaveField::new(waves.wavelength_m, args.wave_height_m, waves.direction_rad)
-                .map_err(|e| ActorError::failed(format!("--wave-height-m: {e}")))?;
+                .map_err(|e| ActorError::caused("--wave-height-m", e))?;
             Some(OutOfPlanePorts {
                 model: OutOfPlane::new(field),
                 frames: setup.publish_encoded(&out_of_plane_topic())?,
@@ -426,7 +426,7 @@ impl PoolActor {
                 let events = self
                     .world
                     .step(dt, &self.commands)
-                    .map_err(|e| ActorError::failed(format!("step failed: {e}")))?;
+                    .map_err(|e| ActorError::caused("step failed", e))?;
                 self.events.extend(events);
             }
         }

@@ -87,7 +87,7 @@ impl StationPlanner {
     /// The planner on its topics: poses in, plans out.
     pub fn build(setup: &mut Setup<'_>, args: &StationPlannerArgs) -> Result<Self, ActorError> {
         Ok(Self {
-            homes: grid(args.boats).map_err(ActorError::failed)?,
+            homes: grid(args.boats).map_err(|e| ActorError::caused("no grid", e))?,
             poses: setup.subscribe_encoded(&poses_topic())?,
             plans: setup.publish_encoded(&plans_topic())?,
             epoch_s: None,

@@ -103,7 +103,7 @@ impl StiffnessActor {
             connections: Vec::new(),
         });
         if let Some(command) = &initial {
-            validate(command).map_err(|e| ActorError::failed(format!("--initial: {e}")))?;
+            validate(command).map_err(|e| ActorError::caused("--initial", e))?;
         }
         let tensions = (0..args.boats)
             .map(|boat| setup.publish_encoded(&boat_tension_topic(boat)))
