@@ -2,7 +2,7 @@
 //! free boats, the goals they may be sent to and the obstacles around them, with what the
 //! machine needs to turn the answer into plans.
 
-use flotilla_messages::planner::{PlanePoint, TrajectoryRequest};
+use flotilla_messages::planner::TrajectoryRequest;
 use flotilla_planning::{ConvexPolygon, Point, SiteId, TrajectoryParams};
 use flotilla_trajectory_planner::answer::{limits, plane_point, wire_obstacle};
 use serde::{Deserialize, Serialize};
@@ -32,13 +32,10 @@ pub struct TrajectoryQuery {
 impl TrajectoryQuery {
     /// The question as the trajectory planner reads it.
     pub fn request(&self) -> TrajectoryRequest {
-        let points = |points: &mut dyn Iterator<Item = Point>| -> Vec<PlanePoint> {
-            points.map(plane_point).collect()
-        };
         TrajectoryRequest {
             id: self.id,
-            starts: points(&mut self.planned.iter().map(|b| b.1)),
-            goals: points(&mut self.goals.iter().map(|g| g.1)),
+            starts: self.planned.iter().map(|b| plane_point(b.1)).collect(),
+            goals: self.goals.iter().map(|g| plane_point(g.1)).collect(),
             obstacles: self.obstacles.iter().map(wire_obstacle).collect(),
             limits: limits(self.params),
         }

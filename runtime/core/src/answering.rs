@@ -1,7 +1,7 @@
 //! An actor that answers requests: requests off one topic handed to a [`Worker`] thread, each
 //! answer published on another as soon as it is ready, in request order.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber, EncodedTopic};
 use serde::de::DeserializeOwned;
@@ -9,8 +9,12 @@ use serde::Serialize;
 
 use crate::{ActorError, Setup, Worker, WorkerGone};
 
-/// How often the event loop looks for answers the worker has finished.
+/// How often the event loop looks for answers the worker has finished...
 const POLL: Duration = Duration::from_millis(5);
+/// ...after waiting this long, on the wake that brought requests, for a quick one (most plans
+/// take a millisecond): it goes out at once, not at the next poll. A wait this short keeps the
+/// heartbeat.
+const QUICK: Duration = Duration::from_millis(20);
 
 /// The requests topic, the answers topic and the thread between them.
 pub struct Answering<Req, Ans> {
@@ -46,14 +50,16 @@ where
     /// Hands every waiting request to the thread and publishes every answer it has finished
     /// (one not sent is logged: the asker asks again when no answer comes). Call on every wake.
     pub fn serve(&mut self) -> Result<(), ActorError> {
+        let mut until = Instant::now();
         while let Some(request) = self.requests.next()? {
             self.worker
                 .submit(request)
                 .map_err(|_| ActorError::caused("cannot hand the request over", WorkerGone(())))?;
+            until = Instant::now() + QUICK;
         }
         while let Some(answer) = self
             .worker
-            .try_take()
+            .take_within(until.saturating_duration_since(Instant::now()))
             .map_err(|e| ActorError::caused("the answering thread failed", e))?
         {
             if let Err(e) = self.answers.send(&answer) {

@@ -2,8 +2,9 @@
 //! supervisor's heartbeat on every turn, so a plan that takes seconds must not run in it, or the
 //! supervisor takes the actor for hung and kills it (again at every request asked again).
 
-use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::thread::JoinHandle;
+use std::time::Duration;
 
 /// The worker thread is gone (its work panicked); the request not handed over is returned.
 #[derive(Debug, thiserror::Error)]
@@ -65,6 +66,21 @@ impl<Req: Send + 'static, Ans: Send + 'static> Worker<Req, Ans> {
         }
     }
 
+    /// The next answer, waiting up to `timeout` for one while requests are unanswered.
+    pub fn take_within(&mut self, timeout: Duration) -> Result<Option<Ans>, WorkerGone<()>> {
+        if self.pending == 0 || timeout.is_zero() {
+            return self.try_take();
+        }
+        match self.answers.recv_timeout(timeout) {
+            Ok(answer) => {
+                self.pending -= 1;
+                Ok(Some(answer))
+            }
+            Err(RecvTimeoutError::Timeout) => Ok(None),
+            Err(RecvTimeoutError::Disconnected) => Err(WorkerGone(())),
+        }
+    }
+
     /// Requests handed over and not answered yet.
     pub fn pending(&self) -> usize {
         self.pending
@@ -107,6 +123,17 @@ mod tests {
         assert_eq!(take_within(&mut worker, limit), Some(2));
         assert_eq!(take_within(&mut worker, limit), Some(4));
         assert_eq!(worker.pending(), 0);
+        worker.submit(3).unwrap();
+        assert_eq!(
+            worker.take_within(limit).unwrap(),
+            Some(6),
+            "waits for a quick answer"
+        );
+        assert_eq!(
+            worker.take_within(limit).unwrap(),
+            None,
+            "nothing to wait for"
+        );
     }
 
     #[test]

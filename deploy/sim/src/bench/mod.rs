@@ -12,6 +12,7 @@ mod ipc;
 mod latency;
 mod plan;
 mod pool;
+mod replan;
 mod restart;
 mod waves;
 
@@ -32,6 +33,8 @@ pub enum Command {
     Clock(clock::Args),
     /// Pool physics step cost per boat, and localization RMSE (Kalman against low-pass).
     Pool(pool::Args),
+    /// One REPLAN's trajectory question: the planner actor over iceoryx2 against in process.
+    Replan(replan::Args),
     /// Wave response of a 1,000-module raft across 50 frequencies: band LU against dense LU.
     Waves(waves::Args),
 }
@@ -46,6 +49,7 @@ pub fn run(command: Command, out: &mut dyn Write, err: &mut dyn Write) -> anyhow
         Command::Assign(args) => assign::run(args, out, err),
         Command::Clock(args) => clock::run(args, out, err),
         Command::Pool(args) => pool::run(args, out),
+        Command::Replan(args) => replan::run(args, out),
         Command::Waves(args) => waves::run(args, out),
     }
 }
