@@ -7,7 +7,7 @@ use flotilla_messages::fleet::{AssemblyDiagnosis, AssemblyProgress, BoatPlan, Re
 use flotilla_messages::planner::{TrajectoryAnswer, TrajectoryRequest};
 use flotilla_model::{Fiducial, Pose2};
 use flotilla_planning::{
-    check, Blueprint, ModuleSize, ParseError, Point, SeedChoiceError, SiteId, Violation,
+    check, Blueprint, ModuleSize, ParseError, Point, SiteId, Violation,
 };
 use thiserror::Error;
 
@@ -24,9 +24,6 @@ pub enum AssemblyError {
     /// The assembly plan is not a valid plan for the blueprint.
     #[error("assembly plan: {0}")]
     Plan(#[from] Violation),
-    /// No plan can be chosen for the blueprint.
-    #[error(transparent)]
-    Seed(#[from] SeedChoiceError),
     /// The fleet has no boats.
     #[error("an assembly needs at least one boat")]
     NoBoats,
