@@ -51,11 +51,10 @@ pub enum AssemblyError {
 /// Where a planner runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Planning {
-    /// The planner's actor, over the planner topics: the coordinator sends each question (for
-    /// trajectories see [`Assembly::asked`] and [`Assembly::answer`]).
+    /// The planner's own actor, asked over the planner topics.
     Actor,
-    /// The planner called in this process, each question answered as it is asked (for tests,
-    /// benchmarks and a coordinator run alone).
+    /// The planner called in the coordinator's process, each question answered as it is asked
+    /// (for tests, benchmarks and a coordinator run alone).
     InProcess,
 }
 
