@@ -6,9 +6,7 @@ use std::path::Path;
 use flotilla_messages::fleet::{AssemblyDiagnosis, AssemblyProgress, BoatPlan, Recycle};
 use flotilla_messages::planner::{TrajectoryAnswer, TrajectoryRequest};
 use flotilla_model::{Fiducial, Pose2};
-use flotilla_planning::{
-    check, Blueprint, ModuleSize, ParseError, Point, SiteId, Violation,
-};
+use flotilla_planning::{check, Blueprint, ModuleSize, ParseError, Point, SiteId, Violation};
 use thiserror::Error;
 
 use crate::journal::{Genesis, Journal, JournalError, Replay, Seeding};
