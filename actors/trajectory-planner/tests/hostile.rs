@@ -73,3 +73,20 @@ proptest! {
         }
     }
 }
+
+/// Every file of the fuzz corpus `trajectory_request`, decoded and answered as the fuzz target
+/// does (the corpus is read at run time from the checkout).
+#[test]
+fn the_fuzz_corpus_replays_without_panic() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/corpus/trajectory_request");
+    let mut decoded = 0;
+    for entry in std::fs::read_dir(&dir).expect("the corpus folder") {
+        let bytes = std::fs::read(entry.expect("an entry").path()).expect("a corpus file");
+        if let Ok(request) = postcard::from_bytes::<TrajectoryRequest>(&bytes) {
+            assert_eq!(answer(&request).id, request.id);
+            decoded += 1;
+        }
+    }
+    assert!(decoded > 0, "the corpus holds well-formed requests too");
+}
