@@ -13,6 +13,15 @@ pub const MAX_POINTS: usize = 2_000;
 pub const MAX_OBSTACLES: usize = 10_000;
 /// At most this many vertices in one obstacle.
 pub const MAX_VERTICES: usize = 64;
+/// Every coordinate lies this close to the origin (m): a harbour, not the planet.
+pub const MAX_COORDINATE_M: f64 = 1_000.0;
+/// A boat radius or safety distance (m).
+const LENGTH_M: std::ops::RangeInclusive<f64> = 0.0..=10.0;
+/// A speed limit (m/s). A speed near zero (a fuzzer found 8e-320) makes every path last for
+/// ever and the schedule's search for departure delays never end.
+const SPEED_M_S: std::ops::RangeInclusive<f64> = 0.01..=10.0;
+/// A granularity of departure delays (s): a step near zero makes that search endless too.
+const DELAY_STEP_S: std::ops::RangeInclusive<f64> = 0.05..=60.0;
 
 /// Why a request was refused before planning.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -27,8 +36,9 @@ pub enum RequestError {
         /// How many the planner takes.
         max: usize,
     },
-    /// A start or goal that is not a finite point.
-    #[error("{what} {index} is not a finite point")]
+    /// A start, goal or vertex that is not a finite point within [`MAX_COORDINATE_M`] of the
+    /// origin.
+    #[error("{what} {index} is not a finite point within 1000 m of the origin")]
     NotFinite {
         /// Starts or goals.
         what: &'static str,
@@ -121,7 +131,7 @@ fn problem(request: &TrajectoryRequest) -> Result<Problem, RequestError> {
             .iter()
             .enumerate()
             .map(|(index, p)| {
-                if p.x.is_finite() && p.y.is_finite() {
+                if within_reach(p.x) && within_reach(p.y) {
                     Ok(Point::new(p.x, p.y))
                 } else {
                     Err(RequestError::NotFinite { what, index })
@@ -143,6 +153,10 @@ fn problem(request: &TrajectoryRequest) -> Result<Problem, RequestError> {
     })
 }
 
+fn within_reach(coordinate: f64) -> bool {
+    coordinate.is_finite() && coordinate.abs() <= MAX_COORDINATE_M
+}
+
 fn obstacle(index: usize, obstacle: &Obstacle) -> Result<ConvexPolygon, RequestError> {
     let count = obstacle.vertices.len();
     if count > MAX_VERTICES {
@@ -150,6 +164,16 @@ fn obstacle(index: usize, obstacle: &Obstacle) -> Result<ConvexPolygon, RequestE
             what: "vertices in one obstacle",
             count,
             max: MAX_VERTICES,
+        });
+    }
+    if let Some(vertex) = obstacle
+        .vertices
+        .iter()
+        .position(|v| !within_reach(v.x) || !within_reach(v.y))
+    {
+        return Err(RequestError::NotFinite {
+            what: "vertex",
+            index: vertex,
         });
     }
     let vertices = obstacle
@@ -161,25 +185,18 @@ fn obstacle(index: usize, obstacle: &Obstacle) -> Result<ConvexPolygon, RequestE
 }
 
 fn params(limits: TrajectoryLimits) -> Result<TrajectoryParams, RequestError> {
-    let at_least_zero = |v: f64| v.is_finite() && v >= 0.0;
-    let positive = |v: f64| v.is_finite() && v > 0.0;
-    if !at_least_zero(limits.boat_radius_m) {
-        return Err(RequestError::Limit("boat_radius_m"));
-    }
-    if !at_least_zero(limits.safety_distance_m) {
-        return Err(RequestError::Limit("safety_distance_m"));
-    }
-    if !positive(limits.speed_m_s) {
-        return Err(RequestError::Limit("speed_m_s"));
-    }
-    if !positive(limits.delay_step_s) {
-        return Err(RequestError::Limit("delay_step_s"));
-    }
+    let checked = |name, value: f64, range: &std::ops::RangeInclusive<f64>| {
+        if range.contains(&value) {
+            Ok(value)
+        } else {
+            Err(RequestError::Limit(name))
+        }
+    };
     Ok(TrajectoryParams {
-        boat_radius: limits.boat_radius_m,
-        safety_distance: limits.safety_distance_m,
-        speed: limits.speed_m_s,
-        delay_step: limits.delay_step_s,
+        boat_radius: checked("boat_radius_m", limits.boat_radius_m, &LENGTH_M)?,
+        safety_distance: checked("safety_distance_m", limits.safety_distance_m, &LENGTH_M)?,
+        speed: checked("speed_m_s", limits.speed_m_s, &SPEED_M_S)?,
+        delay_step: checked("delay_step_s", limits.delay_step_s, &DELAY_STEP_S)?,
     })
 }
 
@@ -279,6 +296,12 @@ mod tests {
         });
         let mut stopped = request(&[(-2.0, 0.0)], &[(2.0, 0.0)]);
         stopped.limits.speed_m_s = 0.0;
+        // What a fuzzer found: a speed and a delay step of denormals kept the planner busy.
+        let mut crawling = request(&[(-2.0, 0.0)], &[(2.0, 0.0)]);
+        crawling.limits.speed_m_s = 8.063e-320;
+        let mut tiny_steps = request(&[(-2.0, 0.0)], &[(2.0, 0.0)]);
+        tiny_steps.limits.delay_step_s = 2.49e-316;
+        let far = request(&[(-2.0, 1e9)], &[(2.0, 0.0)]);
         let mut crowded = request(&[(-2.0, 0.0)], &[(2.0, 0.0)]);
         crowded.goals = vec![PlanePoint { x: 2.0, y: 0.0 }; MAX_POINTS + 1];
         not_finite.id = 7;
@@ -286,6 +309,9 @@ mod tests {
             (not_finite, "start 0 is not a finite point"),
             (flat, "obstacle 1"),
             (stopped, "speed_m_s"),
+            (crawling, "speed_m_s"),
+            (tiny_steps, "delay_step_s"),
+            (far, "start 0 is not a finite point within"),
             (crowded, "goals: 2001"),
         ] {
             let answer = answer(&request);
