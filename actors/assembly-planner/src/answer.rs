@@ -48,13 +48,9 @@ pub fn to_wire(plan: &Plan) -> AssemblyPlan {
     AssemblyPlan {
         seed: id(plan.seed),
         edges: plan.edges.iter().map(|&[p, c]| [id(p), id(c)]).collect(),
-        levels: plan
-            .levels
-            .iter()
-            .map(|level| level.iter().map(|&s| id(s)).collect())
-            .collect(),
-        height: u32::try_from(plan.height).unwrap_or(u32::MAX),
-        closing: plan.closing.iter().map(|&s| id(s)).collect(),
+        levels: plan.levels.iter().map(|level| mapped(level, id)).collect(),
+        height: id(plan.height),
+        closing: mapped(&plan.closing, id),
     }
 }
 
@@ -65,14 +61,15 @@ pub fn from_wire(plan: &AssemblyPlan) -> Plan {
     Plan {
         seed: id(plan.seed),
         edges: plan.edges.iter().map(|&[p, c]| [id(p), id(c)]).collect(),
-        levels: plan
-            .levels
-            .iter()
-            .map(|level| level.iter().map(|&s| id(s)).collect())
-            .collect(),
-        height: plan.height as usize,
-        closing: plan.closing.iter().map(|&s| id(s)).collect(),
+        levels: plan.levels.iter().map(|level| mapped(level, id)).collect(),
+        height: id(plan.height),
+        closing: mapped(&plan.closing, id),
     }
+}
+
+/// Every site id of `sites` converted by `id`.
+fn mapped<A: Copy, B>(sites: &[A], id: impl Fn(A) -> B) -> Vec<B> {
+    sites.iter().map(|&site| id(site)).collect()
 }
 
 #[cfg(test)]
