@@ -255,6 +255,7 @@ pub fn decide(stage: Stage, elapsed_s: f64, view: &DockView, config: &DockingCon
 #[cfg(test)]
 mod tests {
     use super::*;
+    use flotilla_model::distance;
 
     fn view(pose: Pose2, neighbour: Pose2) -> DockView {
         DockView {
@@ -318,13 +319,13 @@ mod tests {
         let mut seen = vec![nominal];
         for attempt in 1..=6 {
             let point = standoff_point(centroid, Approach::FromSouth, attempt, &config);
-            let radius = point.distance(nominal);
+            let radius = distance(point, nominal);
             assert!(
                 radius > last_radius,
                 "attempt {attempt} is not farther out: {radius}"
             );
             assert!(
-                seen.iter().all(|p| p.distance(point) > 1e-6),
+                seen.iter().all(|p| distance(*p, point) > 1e-6),
                 "attempt {attempt} repeats a point"
             );
             last_radius = radius;
@@ -340,7 +341,7 @@ mod tests {
             let nominal = standoff_point(centroid, approach, 0, &config);
             let farthest = (1..40)
                 .map(|attempt| standoff_point(centroid, approach, attempt, &config))
-                .map(|point| point.distance(nominal))
+                .map(|point| distance(point, nominal))
                 .fold(0.0, f64::max);
             assert!(
                 farthest <= config.spiral_max_radius_m + 1e-9,

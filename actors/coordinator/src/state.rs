@@ -477,7 +477,7 @@ impl State {
     /// Footprint of a module at `centre` (heading 0).
     pub fn footprint(&self, centre: Point) -> Option<ConvexPolygon> {
         let (hx, hy) = (self.module.length / 2.0, self.module.width / 2.0);
-        ConvexPolygon::rectangle(
+        ConvexPolygon::spanning(
             Point::new(centre.x - hx, centre.y - hy),
             Point::new(centre.x + hx, centre.y + hy),
         )

@@ -148,8 +148,7 @@ mod tests {
 
     fn obstacle() -> ConvexPolygon {
         let r = VIRTUAL_OBSTACLE;
-        ConvexPolygon::rectangle(Point::new(r.min_x, r.min_y), Point::new(r.max_x, r.max_y))
-            .unwrap()
+        ConvexPolygon::spanning(Point::new(r.min_x, r.min_y), Point::new(r.max_x, r.max_y)).unwrap()
     }
 
     #[test]

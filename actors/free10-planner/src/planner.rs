@@ -57,7 +57,7 @@ pub fn plan_fleet(
 ) -> Result<Vec<BoatPlan>, ActorError> {
     let r = VIRTUAL_OBSTACLE;
     let obstacle =
-        ConvexPolygon::rectangle(Point::new(r.min_x, r.min_y), Point::new(r.max_x, r.max_y))
+        ConvexPolygon::spanning(Point::new(r.min_x, r.min_y), Point::new(r.max_x, r.max_y))
             .map_err(|e| ActorError::caused("the virtual obstacle", e))?;
     let params = TrajectoryParams {
         safety_distance: layout.safety_distance_m,

@@ -1,10 +1,17 @@
-//! Planar poses, velocities, wrenches and convex polygons: the vocabulary every model shares.
+//! Planar points, poses, velocities and wrenches: the vocabulary every model shares.
 
 use std::f64::consts::{PI, TAU};
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
+
+/// A point in the pool's plane, or a vector in it (m): x east, y north.
+pub type Point = Vector2<f64>;
+
+/// The distance between two points (m).
+pub fn distance(a: Point, b: Point) -> f64 {
+    (a.x - b.x).hypot(a.y - b.y)
+}
 
 /// Wraps an angle to (-pi, pi].
 pub fn wrap_angle(angle: f64) -> f64 {
@@ -226,202 +233,6 @@ impl Rect {
     }
 }
 
-/// Why points do not make a convex polygon.
-#[derive(Debug, Error, PartialEq)]
-pub enum PolygonError {
-    /// A vertex is not finite.
-    #[error("polygon has a non-finite vertex")]
-    NonFinite,
-    /// The polygon has no area: this many points, fewer than three or all on one line.
-    #[error("polygon has no area: its {0} points are fewer than three or all on one line")]
-    Degenerate(usize),
-}
-
-/// A convex polygon, vertices counter-clockwise.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ConvexPolygon {
-    vertices: Vec<Vector2<f64>>,
-}
-
-/// How deep two convex shapes overlap, and along which unit normal (pointing from the first to the second).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Penetration {
-    /// Unit normal of the overlap, from the first shape to the second.
-    pub normal: Vector2<f64>,
-    /// How deep the shapes overlap along the normal (m).
-    pub depth: f64,
-}
-
-impl ConvexPolygon {
-    /// The convex hull of `points`.
-    pub fn hull_of(points: &[Vector2<f64>]) -> Result<Self, PolygonError> {
-        if points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
-            return Err(PolygonError::NonFinite);
-        }
-        let vertices = convex_hull(points);
-        if vertices.len() < 3 {
-            return Err(PolygonError::Degenerate(points.len()));
-        }
-        Ok(Self { vertices })
-    }
-
-    /// A `length` x `width` rectangle centred at the origin, long side along x.
-    pub fn rectangle(length: f64, width: f64) -> Result<Self, PolygonError> {
-        let (a, b) = (length / 2.0, width / 2.0);
-        Self::hull_of(&[
-            Vector2::new(-a, -b),
-            Vector2::new(a, -b),
-            Vector2::new(a, b),
-            Vector2::new(-a, b),
-        ])
-    }
-
-    /// The vertices, counter-clockwise.
-    pub fn vertices(&self) -> &[Vector2<f64>] {
-        &self.vertices
-    }
-
-    /// This polygon (given in `pose`'s frame) in the parent frame.
-    pub fn transformed(&self, pose: &Pose2) -> ConvexPolygon {
-        ConvexPolygon {
-            vertices: self
-                .vertices
-                .iter()
-                .map(|v| pose.transform_point(*v))
-                .collect(),
-        }
-    }
-
-    /// The polygon mirrored through the origin.
-    pub fn negated(&self) -> ConvexPolygon {
-        // Point reflection keeps counter-clockwise order.
-        ConvexPolygon {
-            vertices: self.vertices.iter().map(|v| -v).collect(),
-        }
-    }
-
-    /// The Minkowski sum (the convolution of the two shapes' indicator functions, thresholded).
-    pub fn minkowski_sum(&self, other: &ConvexPolygon) -> ConvexPolygon {
-        let sums: Vec<Vector2<f64>> = self
-            .vertices
-            .iter()
-            .flat_map(|a| other.vertices.iter().map(move |b| a + b))
-            .collect();
-        ConvexPolygon {
-            vertices: convex_hull(&sums),
-        }
-    }
-
-    /// Whether `p` lies inside or on the boundary.
-    pub fn contains(&self, p: Vector2<f64>) -> bool {
-        let n = self.vertices.len();
-        (0..n).all(|i| {
-            let a = self.vertices[i];
-            let b = self.vertices[(i + 1) % n];
-            cross(b - a, p - a) >= -1e-12
-        })
-    }
-
-    /// The mean of the vertices (see [`centroid`]).
-    pub fn centroid(&self) -> Vector2<f64> {
-        centroid(&self.vertices)
-    }
-
-    /// The axis-aligned bounding box.
-    pub fn bounds(&self) -> Rect {
-        Rect::bounding(&self.vertices, 0.0)
-    }
-
-    /// Separating-axis overlap test with the minimum translation to separate.
-    pub fn penetration(&self, other: &ConvexPolygon) -> Option<Penetration> {
-        penetration(&self.vertices, &other.vertices)
-    }
-}
-
-/// Centroid of a polygon's vertices (the mean vertex: enough for contact normals).
-pub fn centroid(vertices: &[Vector2<f64>]) -> Vector2<f64> {
-    let sum = vertices.iter().fold(Vector2::zeros(), |acc, v| acc + v);
-    sum / vertices.len().max(1) as f64
-}
-
-/// Separating-axis test of two convex counter-clockwise polygons; the normal points from `a` to `b`.
-pub fn penetration(a: &[Vector2<f64>], b: &[Vector2<f64>]) -> Option<Penetration> {
-    let mut best = Penetration {
-        normal: Vector2::zeros(),
-        depth: f64::INFINITY,
-    };
-    for polygon in [a, b] {
-        let n = polygon.len();
-        for i in 0..n {
-            let edge = polygon[(i + 1) % n] - polygon[i];
-            let norm = edge.norm();
-            if norm < 1e-15 {
-                continue;
-            }
-            let axis = Vector2::new(edge.y, -edge.x) / norm;
-            let (a_min, a_max) = project(a, axis);
-            let (b_min, b_max) = project(b, axis);
-            let overlap = (a_max - b_min).min(b_max - a_min);
-            if overlap <= 0.0 {
-                return None;
-            }
-            if overlap < best.depth {
-                best = Penetration {
-                    normal: axis,
-                    depth: overlap,
-                };
-            }
-        }
-    }
-    if !best.depth.is_finite() {
-        return None;
-    }
-    if (centroid(b) - centroid(a)).dot(&best.normal) < 0.0 {
-        best.normal = -best.normal;
-    }
-    Some(best)
-}
-
-fn project(polygon: &[Vector2<f64>], axis: Vector2<f64>) -> (f64, f64) {
-    polygon
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            let d = v.dot(&axis);
-            (lo.min(d), hi.max(d))
-        })
-}
-
-/// Andrew's monotone chain; drops collinear points; counter-clockwise.
-fn convex_hull(points: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
-    let mut sorted: Vec<Vector2<f64>> = points.to_vec();
-    sorted.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    sorted.dedup();
-    if sorted.len() < 3 {
-        return sorted;
-    }
-    let mut hull = half_hull(sorted.iter());
-    hull.extend(half_hull(sorted.iter().rev()));
-    hull
-}
-
-/// One chain of the monotone-chain hull, without its last point (the next chain's first).
-fn half_hull<'a>(points: impl Iterator<Item = &'a Vector2<f64>>) -> Vec<Vector2<f64>> {
-    let mut chain: Vec<Vector2<f64>> = Vec::new();
-    for p in points {
-        while chain.len() >= 2
-            && cross(
-                chain[chain.len() - 1] - chain[chain.len() - 2],
-                p - chain[chain.len() - 2],
-            ) <= 1e-15
-        {
-            chain.pop();
-        }
-        chain.push(*p);
-    }
-    chain.pop();
-    chain
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -445,44 +256,5 @@ mod tests {
         let back = p.compose(&q.relative_to(&p));
         assert!((back.x - q.x).abs() < 1e-12 && (back.y - q.y).abs() < 1e-12);
         assert!(wrap_angle(back.heading - q.heading).abs() < 1e-12);
-    }
-
-    #[test]
-    fn minkowski_sum_of_two_squares_is_the_square_of_summed_sides() {
-        let a = ConvexPolygon::rectangle(2.0, 2.0).unwrap();
-        let b = ConvexPolygon::rectangle(1.0, 1.0).unwrap();
-        let sum = a.minkowski_sum(&b);
-        assert_eq!(sum.vertices().len(), 4);
-        assert!(sum.contains(Vector2::new(1.49, 1.49)));
-        assert!(!sum.contains(Vector2::new(1.51, 0.0)));
-    }
-
-    #[test]
-    fn penetration_depth_and_normal_match_overlapping_boxes() {
-        let a = ConvexPolygon::rectangle(2.0, 1.0).unwrap();
-        let b = a.transformed(&Pose2::new(1.9, 0.2, 0.0));
-        let pen = a.penetration(&b).unwrap();
-        assert!((pen.depth - 0.1).abs() < 1e-12);
-        assert!((pen.normal - Vector2::new(1.0, 0.0)).norm() < 1e-12);
-        assert!(a
-            .penetration(&a.transformed(&Pose2::new(2.1, 0.0, 0.0)))
-            .is_none());
-    }
-
-    #[test]
-    fn collinear_points_are_rejected_as_a_polygon() {
-        let line = [
-            Vector2::new(0.0, 0.0),
-            Vector2::new(1.0, 1.0),
-            Vector2::new(2.0, 2.0),
-        ];
-        assert_eq!(
-            ConvexPolygon::hull_of(&line),
-            Err(PolygonError::Degenerate(3))
-        );
-        assert_eq!(
-            ConvexPolygon::hull_of(&[Vector2::new(f64::NAN, 0.0)]),
-            Err(PolygonError::NonFinite)
-        );
     }
 }

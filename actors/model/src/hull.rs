@@ -20,7 +20,8 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::geometry::{wrap_angle, ConvexPolygon, Pose2, Twist2, Wrench2};
+use crate::geometry::{wrap_angle, Pose2, Twist2, Wrench2};
+use crate::polygon::{ConvexPolygon, PolygonError};
 
 /// Physical parameters of one hull.
 ///
@@ -164,7 +165,7 @@ impl HullParams {
     }
 
     /// The footprint at the waterline, centred at the body origin.
-    pub fn footprint(&self) -> Result<ConvexPolygon, crate::geometry::PolygonError> {
+    pub fn footprint(&self) -> Result<ConvexPolygon, PolygonError> {
         ConvexPolygon::rectangle(self.length_m, self.width_m)
     }
 

@@ -13,6 +13,7 @@ pub mod connector;
 pub mod estimate;
 pub mod geometry;
 pub mod hull;
+pub mod polygon;
 pub mod thrusters;
 pub mod trajectory;
 
@@ -20,9 +21,10 @@ pub use camera::{paper_rig, CameraParams, Detection, Fiducial, Frame, FIDUCIAL_S
 pub use command::BoatCommand;
 pub use connector::{HookCommand, HookState, MechanismCommand, WinchCommand, WinchState};
 pub use estimate::{Estimate, WorldPose};
-pub use geometry::{wrap_angle, ConvexPolygon, PolygonError, Pose2, Rect, Twist2, Wrench2};
+pub use geometry::{distance, wrap_angle, Point, Pose2, Rect, Twist2, Wrench2};
 pub use hull::{HullParams, HullParamsError, HullState};
 /// The planar vector type of the public API.
 pub use nalgebra::Vector2;
+pub use polygon::{ConvexPolygon, PolygonError};
 pub use thrusters::{Jet, LayoutError, NonFiniteWrench, ThrusterLayout};
 pub use trajectory::Waypoint;

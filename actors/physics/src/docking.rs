@@ -28,8 +28,9 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use flotilla_model::geometry::{wrap_angle, ConvexPolygon, PolygonError, Pose2};
+use flotilla_model::geometry::{wrap_angle, Pose2};
 use flotilla_model::hull::HullParams;
+use flotilla_model::polygon::{ConvexPolygon, PolygonError};
 use flotilla_model::{HookCommand, HookState, MechanismCommand, WinchCommand, WinchState};
 
 /// Geometry and stiffness of the docking connectors.

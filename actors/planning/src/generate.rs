@@ -7,7 +7,7 @@
 //! neighbouring row.
 
 use crate::blueprint::Blueprint;
-use crate::geometry::{ConvexPolygon, Point, PolygonError};
+use flotilla_model::{ConvexPolygon, Point, PolygonError};
 
 /// A rectangular basin in a rectangle: `rows` rows from `row`, `modules` cells from cell `module`
 /// of each of those rows.
@@ -441,14 +441,14 @@ pub struct Fleet {
 pub fn crossing_fleet(count: usize, seed: u64) -> Result<Fleet, PolygonError> {
     let mut random = SplitMix(seed);
     let mut obstacles = vec![
-        ConvexPolygon::rectangle(Point::new(-1.0, -1.0), Point::new(121.0, 0.0))?,
-        ConvexPolygon::rectangle(Point::new(-1.0, 60.0), Point::new(121.0, 61.0))?,
-        ConvexPolygon::rectangle(Point::new(-1.0, 0.0), Point::new(0.0, 60.0))?,
-        ConvexPolygon::rectangle(Point::new(120.0, 0.0), Point::new(121.0, 60.0))?,
+        ConvexPolygon::spanning(Point::new(-1.0, -1.0), Point::new(121.0, 0.0))?,
+        ConvexPolygon::spanning(Point::new(-1.0, 60.0), Point::new(121.0, 61.0))?,
+        ConvexPolygon::spanning(Point::new(-1.0, 0.0), Point::new(0.0, 60.0))?,
+        ConvexPolygon::spanning(Point::new(120.0, 0.0), Point::new(121.0, 60.0))?,
     ];
     for k in 0..4 {
         let y = 5.0 + 15.0 * k as f64;
-        obstacles.push(ConvexPolygon::rectangle(
+        obstacles.push(ConvexPolygon::spanning(
             Point::new(60.0, y),
             Point::new(62.0, y + 7.0),
         )?);

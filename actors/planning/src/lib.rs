@@ -19,7 +19,6 @@ pub mod blueprint;
 mod disassembly;
 mod eccentricity;
 pub mod generate;
-pub mod geometry;
 mod levels;
 pub mod plan;
 #[doc(hidden)]
@@ -35,7 +34,8 @@ pub use assignment::{solve_bottleneck, solve_sum, Assignment, AssignmentError, C
 pub use best_seed::{best_seed, best_seed_with, BestSeed, BestSeedOptions, DEFAULT_MAX_SEEDS};
 pub use blueprint::{Blueprint, Cell, ModuleSize, ParseError, Place, Position, SiteId};
 pub use disassembly::SearchLimits;
-pub use geometry::{ConvexPolygon, Point, PolygonError};
+/// The geometry the plans speak, shared with the boats and the pool.
+pub use flotilla_model::{distance, ConvexPolygon, Point, PolygonError};
 pub use plan::{plan, DeadEnd, HopelessReason, Method, Plan, PlanError, Planner, StuckReason};
 pub use schedule::{
     min_separation, schedule, ScheduleError, ScheduleParams, TimedPoint, Trajectory,

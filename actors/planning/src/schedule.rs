@@ -12,7 +12,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::geometry::Point;
+use flotilla_model::{distance, Point};
 
 /// A position at a time (seconds).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -120,10 +120,10 @@ pub fn schedule(
             interacting[b].push(a);
             let (sa, ga) = (paths[a][0], paths[a][paths[a].len() - 1]);
             let (sb, gb) = (paths[b][0], paths[b][paths[b].len() - 1]);
-            if sa.distance(sb) < d {
+            if distance(sa, sb) < d {
                 return Err(ScheduleError::StartsTooClose(a, b));
             }
-            if ga.distance(gb) < d {
+            if distance(ga, gb) < d {
                 return Err(ScheduleError::GoalsTooClose(a, b));
             }
             // (first, second) pairs forced by the geometry.
@@ -167,7 +167,7 @@ pub fn schedule(
         legs.extend(
             paths[boat]
                 .windows(2)
-                .map(|pair| pair[0].distance(pair[1]) / speed),
+                .map(|pair| distance(pair[0], pair[1]) / speed),
         );
         let mut delay = 0.0;
         // The boat that blocked the last delay usually blocks the next one too: test it first.
@@ -241,7 +241,7 @@ fn closer_than(a: &Trajectory, b: &Trajectory, d: f64) -> bool {
     if wa.is_empty() || wb.is_empty() {
         return min_separation(a, b) < d;
     }
-    if a.at(0.0).distance(b.at(0.0)) < d {
+    if distance(a.at(0.0), b.at(0.0)) < d {
         return true;
     }
     let mut ca = Cursor::default();
@@ -276,7 +276,7 @@ fn closer_than(a: &Trajectory, b: &Trajectory, d: f64) -> bool {
         }
         previous = Some((p, q));
     }
-    previous.is_some_and(|(p, q)| p.distance(q) < d)
+    previous.is_some_and(|(p, q)| distance(p, q) < d)
 }
 
 /// [`Trajectory::at`] for non-decreasing times: the first waypoint later than `t`, found by
@@ -353,7 +353,7 @@ pub fn min_separation(a: &Trajectory, b: &Trajectory) -> f64 {
         .collect();
     times.sort_by(f64::total_cmp);
     times.dedup();
-    let mut best = a.at(0.0).distance(b.at(0.0));
+    let mut best = distance(a.at(0.0), b.at(0.0));
     for pair in times.windows(2) {
         let (t0, t1) = (pair[0], pair[1]);
         let p0 = a.at(t0);
@@ -365,7 +365,7 @@ pub fn min_separation(a: &Trajectory, b: &Trajectory) -> f64 {
         best = best.min(segment_to_origin(start, end));
     }
     if let Some(&t) = times.last() {
-        best = best.min(a.at(t).distance(b.at(t)));
+        best = best.min(distance(a.at(t), b.at(t)));
     }
     best
 }
@@ -383,7 +383,7 @@ fn point_segment_distance(p: Point, a: Point, b: Point) -> f64 {
     } else {
         (((p.x - a.x) * dx + (p.y - a.y) * dy) / length_squared).clamp(0.0, 1.0)
     };
-    p.distance(Point::new(a.x + s * dx, a.y + s * dy))
+    distance(p, Point::new(a.x + s * dx, a.y + s * dy))
 }
 
 /// Whether every point of one path is at least `d` from every point of the other.
@@ -419,7 +419,7 @@ fn segment_distance(p: Point, q: Point, r: Point, s: Point) -> f64 {
 /// Whether `path` passes within `d` of `point`, not counting a path that is just that point.
 fn near(path: &[Point], point: Point, d: f64) -> bool {
     if path.len() == 1 {
-        return path[0].distance(point) < d;
+        return distance(path[0], point) < d;
     }
     path.windows(2)
         .any(|w| point_segment_distance(point, w[0], w[1]) < d)

@@ -5,9 +5,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::assignment::{solve_bottleneck, AssignmentError, Costs};
-use crate::geometry::{ConvexPolygon, Point};
 use crate::schedule::{schedule, ScheduleError, ScheduleParams, Trajectory};
 use crate::visibility::VisibilityGraph;
+use flotilla_model::{distance, ConvexPolygon, Point};
 
 /// Boat size, separation and speed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -124,7 +124,7 @@ impl TrajectoryPlan {
             makespan: 0.0,
         };
         for (boat, (path, trajectory)) in paths.into_iter().zip(trajectories).enumerate() {
-            let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
+            let length: f64 = path.windows(2).map(|w| distance(w[0], w[1])).sum();
             plan.max_length = plan.max_length.max(length);
             plan.sum_of_squared_lengths += length * length;
             plan.makespan = plan.makespan.max(trajectory.arrival());

@@ -12,7 +12,8 @@
 //! hundred corners), so a start needs no Dijkstra of its own: its distance to every corner is
 //! the least over the corners it sees of the straight leg plus that corner's distance.
 
-use crate::geometry::{half_planes, segment_crosses, ConvexPolygon, Point};
+use flotilla_model::polygon::{half_planes, segment_crosses};
+use flotilla_model::{distance, ConvexPolygon, Point};
 
 /// Cross products within this of zero count as tangent (keeping a segment is always safe).
 const TANGENT_TOLERANCE: f64 = 1e-9;
@@ -75,7 +76,7 @@ impl VisibilityGraph {
             for b in a + 1..n {
                 let (pa, pb) = (graph.nodes[a], graph.nodes[b]);
                 if graph.tangent(a, pb) && graph.tangent(b, pa) && graph.visible(pa, pb) {
-                    let length = pa.distance(pb);
+                    let length = distance(pa, pb);
                     graph.distance[a * n + b] = length;
                     graph.distance[b * n + a] = length;
                     graph.next[a * n + b] = b as u32;
@@ -220,7 +221,7 @@ impl VisibilityGraph {
     fn view(&self, point: Point) -> Vec<(u32, f64)> {
         (0..self.nodes.len())
             .filter(|&node| self.tangent(node, point) && self.visible(point, self.nodes[node]))
-            .map(|node| (node as u32, point.distance(self.nodes[node])))
+            .map(|node| (node as u32, distance(point, self.nodes[node])))
             .collect()
     }
 
@@ -311,7 +312,7 @@ mod tests {
 
     #[test]
     fn the_nearest_free_point_to_one_inside_an_inflated_obstacle_lies_just_past_its_nearest_edge() {
-        let block = ConvexPolygon::rectangle(Point::new(-1.0, -0.2), Point::new(1.0, 0.2)).unwrap();
+        let block = ConvexPolygon::spanning(Point::new(-1.0, -0.2), Point::new(1.0, 0.2)).unwrap();
         let graph = VisibilityGraph::new(&[block], 0.3);
         let inside = Point::new(0.2, 0.4);
         let out = graph.nearest_free(inside, 0.05, 1.0).unwrap();
@@ -327,13 +328,13 @@ mod tests {
 
     #[test]
     fn paths_go_around_an_obstacle_and_straight_where_clear() {
-        let wall = ConvexPolygon::rectangle(Point::new(-0.1, -1.0), Point::new(0.1, 1.0)).unwrap();
+        let wall = ConvexPolygon::spanning(Point::new(-0.1, -1.0), Point::new(0.1, 1.0)).unwrap();
         let graph = VisibilityGraph::new(&[wall], 0.2);
         let from = Point::new(-2.0, 0.0);
         let to = Point::new(2.0, 0.0);
         let path = graph.shortest_path(from, to).unwrap();
         assert!(path.len() > 2);
-        let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
+        let length: f64 = path.windows(2).map(|w| distance(w[0], w[1])).sum();
         // Around the inflated corner at (0.3, 1.2): at least 2 * hypot(1.7, 1.2).
         assert!(
             length >= 2.0 * 1.7f64.hypot(1.2) - 1e-6 && length < 5.0,

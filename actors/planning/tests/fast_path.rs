@@ -3,7 +3,7 @@
 //! assignment cost, the same schedule.
 
 use flotilla_planning::{
-    generate, min_separation, plan_trajectories, reference, solve_bottleneck, solve_sum,
+    distance, generate, min_separation, plan_trajectories, reference, solve_bottleneck, solve_sum,
     ConvexPolygon, Costs, Point, TrajectoryParams, VisibilityGraph,
 };
 use rand::{Rng, SeedableRng};
@@ -22,7 +22,7 @@ fn random_field(seed: u64, boats: usize) -> (Vec<Point>, Vec<Point>, Vec<ConvexP
         if random.gen_bool(0.5) {
             let (w, h) = (random.gen_range(0.2..2.0), random.gen_range(0.5..4.0));
             obstacles.push(
-                ConvexPolygon::rectangle(Point::new(cx, cy), Point::new(cx + w, cy + h)).unwrap(),
+                ConvexPolygon::spanning(Point::new(cx, cy), Point::new(cx + w, cy + h)).unwrap(),
             );
         } else {
             let r = random.gen_range(0.3..1.5);
@@ -69,7 +69,7 @@ fn pruned_visibility_graph_gives_the_reference_shortest_path_lengths() {
         for (s, &start) in starts.iter().enumerate().step_by(5) {
             let goal = ends[(s * 7) % ends.len()];
             let path = fast.shortest_path(start, goal).unwrap();
-            let length: f64 = path.windows(2).map(|w| w[0].distance(w[1])).sum();
+            let length: f64 = path.windows(2).map(|w| distance(w[0], w[1])).sum();
             let expected = b[s * ends.len() + (s * 7) % ends.len()];
             assert!(
                 close(length, expected),
@@ -95,7 +95,7 @@ fn warm_started_assignment_has_the_reference_optimal_cost_on_random_matrices() {
                     .map(|_| Point::new(random.gen::<f64>() + 2.0, random.gen()))
                     .collect();
                 a.iter()
-                    .flat_map(|p| b.iter().map(move |q| p.distance(*q)))
+                    .flat_map(|p| b.iter().map(move |q| distance(*p, *q)))
                     .collect()
             }
             1 => (0..rows * cols)

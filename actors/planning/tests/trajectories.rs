@@ -1,8 +1,8 @@
 //! Assignment against brute force, and schedules sampled finely for collisions.
 
 use flotilla_planning::{
-    min_separation, plan_trajectories, solve_bottleneck, solve_sum, ConvexPolygon, Costs, Point,
-    TrajectoryParams,
+    distance, min_separation, plan_trajectories, solve_bottleneck, solve_sum, ConvexPolygon, Costs,
+    Point, TrajectoryParams,
 };
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -145,7 +145,7 @@ fn scenario(seed: u64, boats: usize, goals: usize) -> (Vec<Point>, Vec<Point>, V
     };
     let starts = grid(&mut random, 0.0, boats);
     let ends = grid(&mut random, 10.0, goals);
-    let wall = ConvexPolygon::rectangle(Point::new(8.0, 1.5), Point::new(8.6, 4.5)).unwrap();
+    let wall = ConvexPolygon::spanning(Point::new(8.0, 1.5), Point::new(8.6, 4.5)).unwrap();
     (starts, ends, vec![wall])
 }
 
@@ -165,8 +165,8 @@ proptest! {
             let positions: Vec<Point> = plan.boats.iter().map(|b| b.trajectory.at(t)).collect();
             for a in 0..positions.len() {
                 for b in a + 1..positions.len() {
-                    prop_assert!(positions[a].distance(positions[b]) >= params.safety_distance - 1e-9,
-                        "boats {} and {} at t = {}: {}", a, b, t, positions[a].distance(positions[b]));
+                    prop_assert!(distance(positions[a], positions[b]) >= params.safety_distance - 1e-9,
+                        "boats {} and {} at t = {}: {}", a, b, t, distance(positions[a], positions[b]));
                 }
             }
         }

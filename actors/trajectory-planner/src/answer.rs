@@ -232,7 +232,7 @@ mod tests {
     use super::*;
 
     fn request(starts: &[(f64, f64)], goals: &[(f64, f64)]) -> TrajectoryRequest {
-        let wall = ConvexPolygon::rectangle(Point::new(-0.5, -0.5), Point::new(0.5, 0.5))
+        let wall = ConvexPolygon::spanning(Point::new(-0.5, -0.5), Point::new(0.5, 0.5))
             .expect("a square");
         TrajectoryRequest {
             id: 42,
@@ -250,7 +250,7 @@ mod tests {
         assert_eq!(answer.id, 42);
         assert_eq!(answer.goals_used, 2);
         assert_eq!(answer.problem, None);
-        let wall = ConvexPolygon::rectangle(Point::new(-0.5, -0.5), Point::new(0.5, 0.5))
+        let wall = ConvexPolygon::spanning(Point::new(-0.5, -0.5), Point::new(0.5, 0.5))
             .expect("a square");
         let direct = plan_trajectories(
             &[Point::new(-2.0, 0.0), Point::new(-2.0, 1.0)],

@@ -253,8 +253,9 @@ impl TruthHistory {
     }
 }
 
-pub fn distance(pose: &Pose2, (x, y): (f64, f64)) -> f64 {
-    (pose.x - x).hypot(pose.y - y)
+/// How far a pose's position lies from the point (`x`, `y`) (m).
+pub fn pose_distance(pose: &Pose2, (x, y): (f64, f64)) -> f64 {
+    flotilla_model::distance(pose.position(), flotilla_model::Point::new(x, y))
 }
 
 #[cfg(test)]

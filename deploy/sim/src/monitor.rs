@@ -33,7 +33,7 @@ use flotilla_model::{paper_rig, Detection, Frame};
 use flotilla_pool_sim::status::{camera_status_topic, pool_status_topic, CameraStatus, PoolStatus};
 use flotilla_transports::{Deployment, EncodedPublisher, EncodedSubscriber, LocalNode};
 
-use super::metrics::{distance, min_separation, Collision, Collisions, Rmse, TruthHistory};
+use super::metrics::{min_separation, pose_distance, Collision, Collisions, Rmse, TruthHistory};
 
 /// Sensed paths keep a point every this many metres.
 const PATH_STEP_M: f64 = 0.03;
@@ -387,7 +387,7 @@ impl Monitor {
         for truth in &frame.boats {
             if let Some(plan) = observed.plans.get(&truth.boat) {
                 let reference = plan.sample(frame.time_s).pose;
-                let error = distance(&truth.pose, (reference.x, reference.y));
+                let error = pose_distance(&truth.pose, (reference.x, reference.y));
                 // A far station point is somewhere to go (a recycled boat's home), not a
                 // trajectory to track.
                 let relocation = plan.waypoints().len() == 1 && error > RELOCATION_M;
@@ -415,11 +415,11 @@ impl Monitor {
             let Some(truth) = self.history.position_at(pose.boat, batch.time_s) else {
                 continue;
             };
-            self.observed.kalman.add(distance(estimate, truth));
+            self.observed.kalman.add(pose_distance(estimate, truth));
             if let Some(low_pass) = self.low_pass.pose_at(pose.boat, batch.time_s) {
                 self.observed
                     .low_pass
-                    .add(distance(&low_pass.estimate.pose, truth));
+                    .add(pose_distance(&low_pass.estimate.pose, truth));
             }
             let paths = self.observed.sensed.entry(pose.boat).or_default();
             if paths.is_empty() {
@@ -430,7 +430,7 @@ impl Monitor {
             };
             if path
                 .last()
-                .is_none_or(|&last| distance(estimate, last) >= PATH_STEP_M)
+                .is_none_or(|&last| pose_distance(estimate, last) >= PATH_STEP_M)
             {
                 path.push((estimate.x, estimate.y));
             }

@@ -4,7 +4,7 @@
 use flotilla_model::Pose2;
 use flotilla_planning::{Cell, ConvexPolygon, Point, SiteId, VisibilityGraph};
 
-use super::{push, Machine, STANDOFF_CLEARANCE_M};
+use super::{distance, push, Machine, STANDOFF_CLEARANCE_M};
 use crate::docking::{self, DockView};
 use crate::state::{long_side_cells, Approach, Change, Neighbour, SiteState, State};
 
@@ -302,7 +302,7 @@ impl Machine {
         let spaced = |p: Point| {
             others
                 .iter()
-                .all(|o| o.distance(p) >= self.config.trajectory.safety_distance)
+                .all(|o| distance(*o, p) >= self.config.trajectory.safety_distance)
         };
         let near_side = || candidates.into_iter().take(2);
         near_side()

@@ -67,7 +67,7 @@ impl Machine {
             {
                 SiteWait::OnItsWay {
                     boat,
-                    distance_m: pose.map_or(f64::NAN, |p| distance(p, target)),
+                    distance_m: pose.map_or(f64::NAN, |p| distance(p.position(), target)),
                 }
             } else if free_seen == 0 {
                 SiteWait::NoFreeBoat {
@@ -88,7 +88,7 @@ impl Machine {
                 }
             } else if let Some(&(other, _)) = earlier_targets
                 .iter()
-                .find(|(_, t)| t.distance(target) < self.config.trajectory.safety_distance)
+                .find(|(_, t)| distance(*t, target) < self.config.trajectory.safety_distance)
             {
                 SiteWait::TargetCrowded { site: other as u32 }
             } else {

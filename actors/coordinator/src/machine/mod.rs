@@ -27,8 +27,8 @@ mod transitions;
 
 use approach::reachable;
 
-use flotilla_model::Pose2;
-use flotilla_planning::{Blueprint, Plan, Point, SiteId, TrajectoryParams};
+use flotilla_model::distance;
+use flotilla_planning::{Blueprint, Plan, SiteId, TrajectoryParams};
 use serde::{Deserialize, Serialize};
 
 use crate::docking::DockingConfig;
@@ -186,10 +186,6 @@ impl Machine {
 fn push(next: &mut State, changes: &mut Vec<Change>, change: Change) {
     next.apply(&change);
     changes.push(change);
-}
-
-fn distance(pose: Pose2, point: Point) -> f64 {
-    (pose.x - point.x).hypot(pose.y - point.y)
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 
 use flotilla_planning::{Point, SiteId};
 
-use super::{push, Machine};
+use super::{distance, push, Machine};
 use crate::state::{BoatState, Change, Neighbour, SiteState, State};
 
 impl Machine {
@@ -64,7 +64,7 @@ impl Machine {
             let at = next.sites[site].location;
             anchors
                 .iter()
-                .map(|a| a.distance(at))
+                .map(|a| distance(*a, at))
                 .fold(f64::INFINITY, f64::min)
         };
         recycled.sort_by(|a, b| {

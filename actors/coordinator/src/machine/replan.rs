@@ -6,7 +6,7 @@ use flotilla_messages::planner::{TimedPlanePoint, TrajectoryAnswer};
 use flotilla_model::{Pose2, Waypoint};
 use flotilla_planning::{ConvexPolygon, Point, SiteId, VisibilityGraph};
 
-use super::{push, reachable, Machine};
+use super::{distance, push, reachable, Machine};
 use crate::docking::{self, Stage};
 use crate::state::{BoatState, Change, SiteState, State};
 use crate::trajectories::{BoatAt, TrajectoryQuery};
@@ -147,7 +147,7 @@ impl Machine {
         for (site, target) in open {
             let spaced = goals
                 .iter()
-                .all(|&(_, g)| g.distance(target) >= self.config.trajectory.safety_distance);
+                .all(|&(_, g)| distance(g, target) >= self.config.trajectory.safety_distance);
             if spaced && graph.is_free(target) {
                 goals.push((site, target));
             }
@@ -341,7 +341,7 @@ impl Machine {
     pub(super) fn spaced(&self, free: &[(u32, Point)], open: &[(SiteId, Point)]) -> Vec<u32> {
         let nearest = |p: Point| {
             open.iter()
-                .map(|&(_, t)| t.distance(p))
+                .map(|&(_, t)| distance(t, p))
                 .fold(f64::INFINITY, f64::min)
         };
         let mut order: Vec<(u32, Point)> = free.to_vec();
@@ -350,7 +350,7 @@ impl Machine {
         for (boat, p) in order {
             if chosen
                 .iter()
-                .all(|&(_, q)| q.distance(p) >= self.config.trajectory.safety_distance)
+                .all(|&(_, q)| distance(q, p) >= self.config.trajectory.safety_distance)
             {
                 chosen.push((boat, p));
             }
@@ -413,7 +413,7 @@ pub(super) fn station(point: Point, now: f64) -> Waypoint {
 }
 
 pub(super) fn straight(from: Point, to: Point, now: f64, speed: f64) -> Vec<Waypoint> {
-    let length = from.distance(to);
+    let length = distance(from, to);
     if length < 1e-6 || speed.is_nan() || speed <= 0.0 {
         return vec![station(to, now)];
     }

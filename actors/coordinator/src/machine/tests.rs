@@ -1,4 +1,4 @@
-use flotilla_model::{HookCommand, WinchCommand};
+use flotilla_model::{HookCommand, Point, Pose2, WinchCommand};
 use flotilla_planning::{plan, Cell, ConvexPolygon, VisibilityGraph};
 
 use super::*;
@@ -103,7 +103,7 @@ fn a_closing_site_is_approached_along_its_row_from_an_open_end_with_standoff_and
 #[test]
 fn water_enclosed_by_the_structure_is_not_reachable_however_wide() {
     let wall = |x0: f64, y0: f64, x1: f64, y1: f64| {
-        ConvexPolygon::rectangle(Point::new(x0, y0), Point::new(x1, y1)).unwrap()
+        ConvexPolygon::spanning(Point::new(x0, y0), Point::new(x1, y1)).unwrap()
     };
     // A 4 m square frame of 0.3 m walls around a basin a boat fits in.
     let frame = [
@@ -283,7 +283,7 @@ fn a_free_boat_waiting_in_a_held_boats_clearance_backs_off_and_is_then_sent_to_a
         .unwrap()
         .pose;
     assert!(
-        distance(backed_off, target) < 1.0,
+        distance(backed_off.position(), target) < 1.0,
         "backs off away from the held boat: {backed_off:?}"
     );
 
@@ -433,7 +433,7 @@ fn from_ramps(state: &State, site: usize) -> f64 {
     state
         .fixed
         .iter()
-        .map(|f| f.distance(at))
+        .map(|f| distance(*f, at))
         .fold(f64::INFINITY, f64::min)
 }
 
@@ -483,7 +483,7 @@ fn an_island_keeps_a_boat_per_four_filled_sites_docked_to_hold_it_outermost_and_
     assert_eq!(recycled.len(), 15, "{recycled:?}");
     assert!(!recycled.contains(&0), "the seed boat stays");
     let seed_at = state.sites[0].location;
-    let from_seed = |boat: u32| seed_at.distance(state.sites[boat as usize].location);
+    let from_seed = |boat: u32| distance(seed_at, state.sites[boat as usize].location);
     let farthest_recycled = recycled.iter().map(|&b| from_seed(b)).fold(0.0, f64::max);
     let nearest_kept = (1..20)
         .filter(|b| !recycled.contains(b))

@@ -117,7 +117,7 @@ impl Machine {
                 else {
                     return false;
                 };
-                if distance(pose, target) > self.config.docking.arrival_tolerance_m {
+                if distance(pose.position(), target) > self.config.docking.arrival_tolerance_m {
                     return false;
                 }
                 let docking = BoatState::Docking {
@@ -216,7 +216,8 @@ impl Machine {
                 // Seen home, or seen far from its site: the pool has put it back (its plan then
                 // pulls it towards the site until this REPLAN frees it).
                 let home_reached = (pose.x - home.x).hypot(pose.y - home.y) <= HOME_TOLERANCE_M;
-                if !home_reached && distance(pose, next.sites[site].location) < SWAPPED_M {
+                if !home_reached && distance(pose.position(), next.sites[site].location) < SWAPPED_M
+                {
                     return false;
                 }
                 let free = BoatState::Free { site: None };

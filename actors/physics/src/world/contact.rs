@@ -2,7 +2,8 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use flotilla_model::geometry::{centroid, penetration, Wrench2};
+use flotilla_model::geometry::Wrench2;
+use flotilla_model::polygon::{centroid, penetration};
 use nalgebra::Vector2;
 
 use super::body::BodyId;

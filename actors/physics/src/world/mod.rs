@@ -27,8 +27,9 @@ pub use recycle::RecycleError;
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use flotilla_model::geometry::{ConvexPolygon, Pose2, Rect, Wrench2};
+use flotilla_model::geometry::{Pose2, Rect, Wrench2};
 use flotilla_model::hull::HullState;
+use flotilla_model::polygon::ConvexPolygon;
 use flotilla_model::{BoatCommand, HookState, WinchCommand};
 use nalgebra::Vector2;
 

@@ -1,8 +1,9 @@
 //! Recycling: a boat whose site is filled is replaced by a passive module that keeps its
 //! connections (the paper's bridge, VIII-3), and the boat goes home.
 
-use flotilla_model::geometry::{penetration, Pose2};
+use flotilla_model::geometry::Pose2;
 use flotilla_model::hull::HullState;
+use flotilla_model::polygon::penetration;
 use thiserror::Error;
 
 use crate::docking::Mechanism;

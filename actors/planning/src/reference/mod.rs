@@ -11,8 +11,8 @@ pub use schedule::schedule;
 pub use visibility::DenseVisibilityGraph;
 
 use crate::assignment::{AssignmentError, Costs};
-use crate::geometry::{ConvexPolygon, Point};
 use crate::trajectory::{Stage, TrajectoryError, TrajectoryParams, TrajectoryPlan};
+use flotilla_model::{ConvexPolygon, Point};
 
 /// [`crate::plan_trajectories_by_stage`] as it was: the same checks and result, the old
 /// algorithms.

@@ -2,8 +2,8 @@
 //! reference): every delay re-times the whole path and re-checks every interacting boat with
 //! the allocating [`min_separation`].
 
-use crate::geometry::Point;
 use crate::schedule::{min_separation, ScheduleError, ScheduleParams, TimedPoint, Trajectory};
+use flotilla_model::{distance, Point};
 
 /// Trajectories for `paths` (one per boat; a one-point path is a boat that stays).
 pub fn schedule(
@@ -39,10 +39,10 @@ pub fn schedule(
             interacting[b].push(a);
             let (sa, ga) = (paths[a][0], paths[a][paths[a].len() - 1]);
             let (sb, gb) = (paths[b][0], paths[b][paths[b].len() - 1]);
-            if sa.distance(sb) < d {
+            if distance(sa, sb) < d {
                 return Err(ScheduleError::StartsTooClose(a, b));
             }
-            if ga.distance(gb) < d {
+            if distance(ga, gb) < d {
                 return Err(ScheduleError::GoalsTooClose(a, b));
             }
             // (first, second) pairs forced by the geometry.
@@ -146,7 +146,7 @@ fn timed(path: &[Point], delay: f64, speed: f64) -> Trajectory {
     let mut t = delay;
     waypoints.push(TimedPoint { t, point: path[0] });
     for pair in path.windows(2) {
-        t += pair[0].distance(pair[1]) / speed;
+        t += distance(pair[0], pair[1]) / speed;
         waypoints.push(TimedPoint { t, point: pair[1] });
     }
     Trajectory { waypoints }
@@ -160,7 +160,7 @@ fn point_segment_distance(p: Point, a: Point, b: Point) -> f64 {
     } else {
         (((p.x - a.x) * dx + (p.y - a.y) * dy) / length_squared).clamp(0.0, 1.0)
     };
-    p.distance(Point::new(a.x + s * dx, a.y + s * dy))
+    distance(p, Point::new(a.x + s * dx, a.y + s * dy))
 }
 
 /// Whether every point of one path is at least `d` from every point of the other.
@@ -196,7 +196,7 @@ fn segment_distance(p: Point, q: Point, r: Point, s: Point) -> f64 {
 /// Whether `path` passes within `d` of `point`, not counting a path that is just that point.
 fn near(path: &[Point], point: Point, d: f64) -> bool {
     if path.len() == 1 {
-        return path[0].distance(point) < d;
+        return distance(path[0], point) < d;
     }
     path.windows(2)
         .any(|w| point_segment_distance(point, w[0], w[1]) < d)

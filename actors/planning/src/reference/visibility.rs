@@ -6,7 +6,8 @@
 //! are the corners of the inflated obstacles that lie in free water; a path from a point to a
 //! point is either the straight segment or goes through those corners (Dijkstra).
 
-use crate::geometry::{half_planes, segment_crosses, ConvexPolygon, Point};
+use flotilla_model::polygon::{half_planes, segment_crosses};
+use flotilla_model::{distance, ConvexPolygon, Point};
 
 /// Inflated obstacles and the visibility between their free corners.
 #[derive(Clone, Debug)]
@@ -44,7 +45,7 @@ impl DenseVisibilityGraph {
         for a in 0..n {
             for b in a + 1..n {
                 if graph.visible(graph.nodes[a], graph.nodes[b]) {
-                    let length = graph.nodes[a].distance(graph.nodes[b]);
+                    let length = distance(graph.nodes[a], graph.nodes[b]);
                     graph.edges[a * n + b] = length;
                     graph.edges[b * n + a] = length;
                 }
@@ -78,15 +79,15 @@ impl DenseVisibilityGraph {
         let goal_views: Vec<Vec<(usize, f64)>> = goals.iter().map(|&g| self.view(g)).collect();
         let mut lengths = Vec::with_capacity(starts.len() * goals.len());
         for &start in starts {
-            let (distance, _) = self.dijkstra(start);
+            let (from_start, _) = self.dijkstra(start);
             for (g, &goal) in goals.iter().enumerate() {
                 // The straight segment is the shortest of all when it is clear.
                 let length = if self.visible(start, goal) {
-                    start.distance(goal)
+                    distance(start, goal)
                 } else {
                     goal_views[g]
                         .iter()
-                        .map(|&(node, d)| distance[node] + d)
+                        .map(|&(node, d)| from_start[node] + d)
                         .fold(f64::INFINITY, f64::min)
                 };
                 lengths.push(length);
@@ -122,7 +123,7 @@ impl DenseVisibilityGraph {
     fn view(&self, point: Point) -> Vec<(usize, f64)> {
         (0..self.nodes.len())
             .filter(|&node| self.visible(point, self.nodes[node]))
-            .map(|node| (node, point.distance(self.nodes[node])))
+            .map(|node| (node, distance(point, self.nodes[node])))
             .collect()
     }
 

@@ -13,7 +13,8 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use flotilla_planning::{
-    plan_trajectories, solve_bottleneck, solve_sum, ConvexPolygon, Costs, Point, TrajectoryParams,
+    distance, plan_trajectories, solve_bottleneck, solve_sum, ConvexPolygon, Costs, Point,
+    TrajectoryParams,
 };
 use serde_json::json;
 
@@ -45,7 +46,7 @@ pub fn run(args: Args, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Resu
         let goals: Vec<Point> = (0..n).map(|_| random.point(FIELD)).collect();
         let values: Vec<f64> = boats
             .iter()
-            .flat_map(|b| goals.iter().map(move |g| b.distance(*g)))
+            .flat_map(|b| goals.iter().map(move |g| distance(*b, *g)))
             .collect();
         let costs = Costs {
             values: &values,
@@ -110,15 +111,15 @@ fn trajectory_plan_ms(out: &mut dyn Write) -> anyhow::Result<f64> {
     let params = TrajectoryParams::default();
     let mut random = SplitMix(0x7a11);
     let mut obstacles = vec![
-        ConvexPolygon::rectangle(Point::new(-1.0, -1.0), Point::new(121.0, 0.0))?,
-        ConvexPolygon::rectangle(Point::new(-1.0, 60.0), Point::new(121.0, 61.0))?,
-        ConvexPolygon::rectangle(Point::new(-1.0, 0.0), Point::new(0.0, 60.0))?,
-        ConvexPolygon::rectangle(Point::new(120.0, 0.0), Point::new(121.0, 60.0))?,
+        ConvexPolygon::spanning(Point::new(-1.0, -1.0), Point::new(121.0, 0.0))?,
+        ConvexPolygon::spanning(Point::new(-1.0, 60.0), Point::new(121.0, 61.0))?,
+        ConvexPolygon::spanning(Point::new(-1.0, 0.0), Point::new(0.0, 60.0))?,
+        ConvexPolygon::spanning(Point::new(120.0, 0.0), Point::new(121.0, 60.0))?,
     ];
     // Pillars between the boats and the goals, so many paths bend around them.
     for k in 0..4 {
         let y = 5.0 + 15.0 * k as f64;
-        obstacles.push(ConvexPolygon::rectangle(
+        obstacles.push(ConvexPolygon::spanning(
             Point::new(60.0, y),
             Point::new(62.0, y + 7.0),
         )?);

@@ -50,7 +50,7 @@ fn question(boats: usize, modules: usize) -> anyhow::Result<TrajectoryRequest> {
         let (col, row) = ((k % columns) as f64, (k / columns) as f64);
         let min = Point::new(col * MODULE.0, row * MODULE.1 - 1.5);
         let max = Point::new(min.x + MODULE.0, min.y + MODULE.1);
-        obstacles.push(wire_obstacle(&ConvexPolygon::rectangle(min, max)?));
+        obstacles.push(wire_obstacle(&ConvexPolygon::spanning(min, max)?));
     }
     let east = columns as f64 * MODULE.0 + 0.8;
     Ok(TrajectoryRequest {
