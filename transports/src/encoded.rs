@@ -1,6 +1,7 @@
 //! Variable-size messages: postcard bytes in a shared-memory `[u8]` slice.
 
 use std::marker::PhantomData;
+use std::mem::MaybeUninit;
 
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher as RawPublisher;
@@ -17,6 +18,10 @@ use crate::topic::EncodedTopic;
 
 /// A received sample with the Flotilla header.
 type RawSample<P> = iceoryx2::sample::Sample<ipc::Service, P, MessageHeader>;
+/// A loaned byte message, before and after its bytes are written.
+type RawSampleMutUninit =
+    iceoryx2::sample_mut_uninit::SampleMutUninit<ipc::Service, [MaybeUninit<u8>], MessageHeader>;
+type RawSampleMut = iceoryx2::sample_mut::SampleMut<ipc::Service, [u8], MessageHeader>;
 
 /// Publishes postcard-encoded `M`.
 pub struct EncodedPublisher<M> {
@@ -91,23 +96,39 @@ impl BytesPublisher {
 
     /// Sends `bytes` as one message, waking the topic's subscribers.
     pub fn send(&self, bytes: &[u8]) -> Result<(), SendError<()>> {
+        let sample = self.loan(bytes.len())?.write_from_slice(bytes);
+        self.deliver(sample)
+    }
+
+    /// Sends a message of `len` bytes that `fill` writes in place: it is loaned zeroed in shared
+    /// memory and never copied, so a producer (a camera's image) writes it once, where the
+    /// subscribers read it.
+    pub fn send_with(&self, len: usize, fill: impl FnOnce(&mut [u8])) -> Result<(), SendError<()>> {
+        let mut sample = self.loan(len)?.write_from_fn(|_| 0);
+        fill(sample.payload_mut());
+        self.deliver(sample)
+    }
+
+    fn loan(&self, len: usize) -> Result<RawSampleMutUninit, SendError<()>> {
         let mut sample = self
             .port
-            .loan_slice_uninit(bytes.len())
+            .loan_slice_uninit(len)
             .map_err(|e| SendError::Loan {
                 message: (),
                 topic: self.topic.clone(),
                 reason: format!("{e:?}"),
             })?;
         *sample.user_header_mut() = self.stats.next_header();
-        sample
-            .write_from_slice(bytes)
-            .send()
-            .map_err(|e| SendError::Delivery {
-                topic: self.topic.clone(),
-                reason: format!("{e:?}"),
-            })?;
-        self.stats.sent(bytes.len());
+        Ok(sample)
+    }
+
+    fn deliver(&self, sample: RawSampleMut) -> Result<(), SendError<()>> {
+        let len = sample.payload().len();
+        sample.send().map_err(|e| SendError::Delivery {
+            topic: self.topic.clone(),
+            reason: format!("{e:?}"),
+        })?;
+        self.stats.sent(len);
         if let Err(e) = self.wakeup.notify() {
             tracing::debug!(topic = %self.topic, error = ?e, "wake-up notification failed");
         }

@@ -73,3 +73,26 @@ fn removing_a_deployments_files_leaves_those_of_a_prefix_it_begins() {
         "the longer prefix's own removal finds its files"
     );
 }
+
+#[test]
+fn a_message_filled_in_place_arrives_as_written_at_a_size_beyond_the_first_segment() {
+    use flotilla_transports::encoded::BytesSubscriber;
+    let deployment = Deployment::new(&format!("tfill{}", std::process::id())).unwrap();
+    let node = deployment.node("test").unwrap();
+    let subscriber = BytesSubscriber::open(&node, "test/fill", TopicLimits::STATE).unwrap();
+    let publisher = BytesPublisher::open(&node, "test/fill", TopicLimits::STATE, 64).unwrap();
+    let len = 1 << 20;
+    publisher
+        .send_with(len, |bytes| {
+            assert!(bytes.iter().all(|&b| b == 0), "loaned zeroed");
+            bytes[0] = 7;
+            bytes[len - 1] = 9;
+        })
+        .unwrap();
+    let received = subscriber
+        .try_recv_with(|bytes| (bytes.len(), bytes[0], bytes[len - 1]))
+        .unwrap();
+    assert_eq!(received, Some((len, 7, 9)));
+    drop((subscriber, publisher, node));
+    deployment.remove_files().unwrap();
+}

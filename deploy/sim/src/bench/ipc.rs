@@ -1,5 +1,6 @@
 //! `flotilla bench ipc`: one-way latency of a Flotilla local topic beside raw iceoryx2, zenoh over
-//! loopback TCP and a UDP loopback socket, measured in one run.
+//! loopback TCP and a UDP loopback socket, measured in one run. With `--payload`, the same by
+//! payload size (`ipc_payload`).
 //!
 //! Every transport runs the same ping-pong between two threads that block while waiting (no
 //! spinning): one-way latency is half the round trip. The Flotilla and raw iceoryx2 cases both
@@ -14,18 +15,25 @@ use anyhow::Context as _;
 use flotilla_messages::demo::Tick;
 use flotilla_transports::iceoryx2;
 use flotilla_transports::iceoryx2::prelude::{ipc, NodeBuilder, SignalHandlingMode};
-use flotilla_transports::remote::{LinkConfig, LinkRole, RemoteSession};
 use flotilla_transports::{Deployment, Publisher, Subscriber, Topic, TopicLimits};
 
+use super::ipc_payload::{self, PayloadFigures, Receive, ZenohPair};
 use super::latency::{now_ns, Percentiles};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Round trips per transport.
+    /// Round trips per transport (per size with `--payload`: fewer above 64 KiB).
     #[arg(long, default_value_t = 5000)]
     pub rounds: usize,
     #[arg(long)]
     pub json: bool,
+    /// Payload sizes in bytes, comma-separated (8 to 64 MiB): byte topics by size instead of the
+    /// 32-byte typed message.
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    pub payload: Vec<usize>,
+    /// With `--payload`: receivers poll without sleeping instead of blocking on their wake-up.
+    #[arg(long, requires = "payload")]
+    pub busy_wait: bool,
 }
 
 const WARMUP: usize = 200;
@@ -36,6 +44,17 @@ pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     let prefix = format!("benchipc{}", std::process::id());
     let deployment = Deployment::new(&prefix)?;
     let rounds = args.rounds.max(10);
+    if !args.payload.is_empty() {
+        let receive = if args.busy_wait {
+            Receive::BusyWait
+        } else {
+            Receive::Blocking
+        };
+        let figures = by_payload(&deployment, &args.payload, rounds, receive);
+        let _ = deployment.remove_files();
+        print_payloads(&figures?, receive, args.json, out)?;
+        return Ok(ExitCode::SUCCESS);
+    }
     // The two shared-memory cases alternate in passes, so neither alone pays for a cold start or
     // a burst of load on the shared machine.
     let (mut flotilla, mut iceoryx2) = (Vec::new(), Vec::new());
@@ -93,6 +112,113 @@ pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
         )?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn by_payload(
+    deployment: &Deployment,
+    sizes: &[usize],
+    rounds: usize,
+    receive: Receive,
+) -> anyhow::Result<Vec<PayloadFigures>> {
+    sizes
+        .iter()
+        .map(|&bytes| {
+            ipc_payload::measure(
+                deployment,
+                bytes,
+                ipc_payload::rounds_for(bytes, rounds),
+                receive,
+            )
+        })
+        .collect()
+}
+
+fn print_payloads(
+    figures: &[PayloadFigures],
+    receive: Receive,
+    json: bool,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let mode = match receive {
+        Receive::Blocking => "blocking",
+        Receive::BusyWait => "busy-wait",
+    };
+    let ratio = |a: u64, b: u64| a as f64 / b.max(1) as f64;
+    let us = |ns: u64| ns as f64 / 1e3;
+    writeln!(
+        out,
+        "one-way latency by payload (send begun to header read, one clock), receivers {mode}; cpu = process CPU per message and its acknowledgement"
+    )?;
+    writeln!(
+        out,
+        "{:>9} {:>6} | {:>19} | {:>19} | {:>19} | {:>15} | {:>12}",
+        "bytes",
+        "rounds",
+        "flotilla p50/p99 µs",
+        "iceoryx2 p50/p99 µs",
+        "zenoh p50/p99 µs",
+        "fl/ice p50 p99",
+        "zenoh/fl p50"
+    )?;
+    for f in figures {
+        let (fl, ice, zen) = (f.flotilla.latency, f.iceoryx2.latency, f.zenoh.latency);
+        writeln!(
+            out,
+            "{:>9} {:>6} | {:>9.1} {:>9.1} | {:>9.1} {:>9.1} | {:>9.1} {:>9.1} | {:>6.2}x {:>6.2}x | {:>11.1}x",
+            f.bytes,
+            f.rounds,
+            us(fl.p50_ns),
+            us(fl.p99_ns),
+            us(ice.p50_ns),
+            us(ice.p99_ns),
+            us(zen.p50_ns),
+            us(zen.p99_ns),
+            ratio(fl.p50_ns, ice.p50_ns),
+            ratio(fl.p99_ns, ice.p99_ns),
+            ratio(zen.p50_ns, fl.p50_ns),
+        )?;
+        writeln!(
+            out,
+            "{:>16} | cpu {:>12.1} µs | cpu {:>12.1} µs | cpu {:>12.1} µs |",
+            "",
+            us(f.flotilla.cpu_ns_per_message),
+            us(f.iceoryx2.cpu_ns_per_message),
+            us(f.zenoh.cpu_ns_per_message),
+        )?;
+    }
+    writeln!(
+        out,
+        "targets: flotilla within 1.2x of iceoryx2 at p50 and p99; zenoh at least 20x flotilla at 1 MiB"
+    )?;
+    if json {
+        let payloads: Vec<serde_json::Value> = figures
+            .iter()
+            .map(|f| {
+                serde_json::json!({
+                    "bytes": f.bytes,
+                    "rounds": f.rounds,
+                    "flotilla_p50_ns": f.flotilla.latency.p50_ns,
+                    "flotilla_p99_ns": f.flotilla.latency.p99_ns,
+                    "iceoryx2_p50_ns": f.iceoryx2.latency.p50_ns,
+                    "iceoryx2_p99_ns": f.iceoryx2.latency.p99_ns,
+                    "zenoh_p50_ns": f.zenoh.latency.p50_ns,
+                    "zenoh_p99_ns": f.zenoh.latency.p99_ns,
+                    "flotilla_cpu_ns_per_message": f.flotilla.cpu_ns_per_message,
+                    "iceoryx2_cpu_ns_per_message": f.iceoryx2.cpu_ns_per_message,
+                    "zenoh_cpu_ns_per_message": f.zenoh.cpu_ns_per_message,
+                    "flotilla_vs_iceoryx2_p50": ratio(f.flotilla.latency.p50_ns, f.iceoryx2.latency.p50_ns),
+                    "flotilla_vs_iceoryx2_p99": ratio(f.flotilla.latency.p99_ns, f.iceoryx2.latency.p99_ns),
+                    "zenoh_vs_flotilla_p50": ratio(f.zenoh.latency.p50_ns, f.flotilla.latency.p50_ns),
+                })
+            })
+            .collect();
+        writeln!(
+            out,
+            "{}",
+            serde_json::json!({ "receive": mode, "payloads": payloads })
+        )?;
+    }
+    Ok(())
 }
 
 fn summarize(samples: Vec<u64>) -> anyhow::Result<Percentiles> {
@@ -294,27 +420,13 @@ fn raw_iceoryx2(deployment: &Deployment, rounds: usize) -> anyhow::Result<Vec<u6
 }
 
 fn zenoh_tcp(rounds: usize) -> anyhow::Result<Vec<u64>> {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")?
-        .local_addr()?
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let server = RemoteSession::open(&LinkConfig {
-        role: LinkRole::Peer,
-        listen: vec![endpoint.clone()],
-        connect: vec![],
-        tls: None,
-    })?;
-    let client = RemoteSession::open(&LinkConfig {
-        role: LinkRole::Peer,
-        listen: vec![],
-        connect: vec![endpoint],
-        tls: None,
-    })?;
-    let key = format!("flotilla/bench/{}", std::process::id());
-    let server_in = server.subscriber(&format!("{key}/ping"))?;
-    let server_out = server.publisher(&format!("{key}/pong"))?;
-    let client_in = client.subscriber(&format!("{key}/pong"))?;
-    let client_out = client.publisher(&format!("{key}/ping"))?;
+    let ZenohPair {
+        client_out,
+        client_in,
+        server_in,
+        server_out,
+        sessions: _sessions,
+    } = ZenohPair::open(&format!("flotilla/bench/{}", std::process::id()))?;
     let echo = std::thread::spawn(move || -> anyhow::Result<()> {
         loop {
             let Some((_, bytes)) = server_in.recv_timeout(Duration::from_secs(20))? else {

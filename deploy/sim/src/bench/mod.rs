@@ -9,6 +9,7 @@ mod assembly;
 mod assign;
 mod clock;
 mod ipc;
+mod ipc_payload;
 mod latency;
 mod plan;
 mod pool;
