@@ -13,6 +13,7 @@ pub mod declaration;
 pub mod deployment;
 pub mod discovery;
 pub mod encoded;
+pub mod link_class;
 pub mod publisher;
 pub mod remote;
 pub mod stats;
@@ -24,6 +25,7 @@ pub use deployment::{Deployment, LocalNode};
 pub use encoded::{
     BytesPublisher, BytesSubscriber, EncodedPublisher, EncodedReceiveError, EncodedSubscriber,
 };
+pub use link_class::LinkClass;
 pub use publisher::{OpenTopicError, Publisher, SendError};
 pub use subscriber::{ReceiveError, Subscriber, Wakeup};
 pub use topic::{EncodedTopic, Topic, TopicLimits};

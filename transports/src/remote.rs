@@ -17,6 +17,7 @@ use zenoh::sample::Sample;
 use zenoh::{Session, Wait};
 
 use crate::access::AccessPolicy;
+use crate::link_class::{LinkClass, BLOCK_BEFORE_CLOSE_US};
 
 /// How a host takes part in the zenoh network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -164,7 +165,7 @@ impl RemoteSession {
     ) -> Result<Self, OpenSessionError> {
         let mut config = zenoh::Config::default();
         let json = |v: &[String]| serde_json_array(v);
-        let settings: [(&'static str, String); 6] = [
+        let settings: [(&'static str, String); 7] = [
             ("mode", format!("\"{}\"", link.role.zenoh_mode())),
             ("scouting/multicast/enabled", "false".into()),
             // Gossip would let clients learn of and dial each other; boats dial the centre only.
@@ -179,6 +180,10 @@ impl RemoteSession {
                     None if link.role == LinkRole::Client => "-1".into(),
                     None => "0".into(),
                 },
+            ),
+            (
+                "transport/link/tx/queue/congestion_control/block/wait_before_close",
+                BLOCK_BEFORE_CLOSE_US.to_string(),
             ),
         ];
         for (key, value) in settings {
@@ -236,11 +241,23 @@ impl RemoteSession {
         Ok(Self { session })
     }
 
-    /// Declares a publisher on `key`.
+    /// Declares a publisher on `key` for state (dropped when the link is congested).
     pub fn publisher(&self, key: &str) -> Result<RemotePublisher, RemoteError> {
+        self.publisher_for(key, LinkClass::State)
+    }
+
+    /// Declares a publisher on `key` with the congestion control and priority of `class`.
+    pub fn publisher_for(
+        &self,
+        key: &str,
+        class: LinkClass,
+    ) -> Result<RemotePublisher, RemoteError> {
         let publisher = self
             .session
             .declare_publisher(key.to_owned())
+            .congestion_control(class.congestion_control())
+            .priority(class.priority())
+            .express(class.express())
             .wait()
             .map_err(|e| RemoteError::new("publisher", key, e))?;
         Ok(RemotePublisher {
