@@ -1,7 +1,7 @@
 //! One plan request's answer, and the plan between its wire form and the planning crate's.
 
 use flotilla_messages::planner::{AssemblyPlan, PlanAnswer, PlanRequest, SeedWish};
-use flotilla_planning::{choose_plan, Blueprint, Plan, SeedChoice};
+use flotilla_planning::{choose_plan, Blueprint, Plan, SeedChoice, SiteId};
 
 /// The longest blueprint text the planner takes (a blueprint of about 30,000 sites).
 pub const MAX_BLUEPRINT_BYTES: usize = 64 * 1024;
@@ -26,7 +26,7 @@ fn plan(request: &PlanRequest) -> Result<AssemblyPlan, String> {
     let choice = match request.seed {
         SeedWish::LeastHeight => SeedChoice::Auto,
         SeedWish::FixedEnd => SeedChoice::Fixed,
-        SeedWish::Site(site) => SeedChoice::Site(site as usize),
+        SeedWish::Site(site) => SeedChoice::Site(site_off_wire(site)),
     };
     choose_plan(&blueprint, choice)
         .map(|plan| to_wire(&plan))
@@ -38,18 +38,18 @@ pub fn seed_wish(choice: SeedChoice) -> SeedWish {
     match choice {
         SeedChoice::Auto => SeedWish::LeastHeight,
         SeedChoice::Fixed => SeedWish::FixedEnd,
-        SeedChoice::Site(site) => SeedWish::Site(u32::try_from(site).unwrap_or(u32::MAX)),
+        SeedChoice::Site(site) => SeedWish::Site(site_on_wire(site)),
     }
 }
 
 /// A plan on the wire.
 pub fn to_wire(plan: &Plan) -> AssemblyPlan {
-    let id = |site: usize| u32::try_from(site).unwrap_or(u32::MAX);
+    let id = site_on_wire;
     AssemblyPlan {
         seed: id(plan.seed),
         edges: plan.edges.iter().map(|&[p, c]| [id(p), id(c)]).collect(),
         levels: plan.levels.iter().map(|level| mapped(level, id)).collect(),
-        height: id(plan.height),
+        height: u32::try_from(plan.height).unwrap_or(u32::MAX),
         closing: mapped(&plan.closing, id),
     }
 }
@@ -57,14 +57,25 @@ pub fn to_wire(plan: &Plan) -> AssemblyPlan {
 /// A plan off the wire, still to be checked against its blueprint
 /// ([`flotilla_planning::check`]).
 pub fn from_wire(plan: &AssemblyPlan) -> Plan {
-    let id = |site: u32| site as usize;
+    let id = site_off_wire;
     Plan {
         seed: id(plan.seed),
         edges: plan.edges.iter().map(|&[p, c]| [id(p), id(c)]).collect(),
         levels: plan.levels.iter().map(|level| mapped(level, id)).collect(),
-        height: id(plan.height),
+        height: plan.height as usize,
         closing: mapped(&plan.closing, id),
     }
+}
+
+/// A site id as the wire carries it: ids past `u32::MAX` (no blueprint the planner takes has
+/// that many sites) become `u32::MAX`, which names no site, so the far side rejects them.
+fn site_on_wire(site: SiteId) -> u32 {
+    u32::try_from(site.index()).unwrap_or(u32::MAX)
+}
+
+/// A site id off the wire, still to be checked against the blueprint.
+fn site_off_wire(site: u32) -> SiteId {
+    SiteId(site as usize)
 }
 
 /// Every site id of `sites` converted by `id`.

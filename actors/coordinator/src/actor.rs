@@ -275,7 +275,7 @@ impl Coordinator {
         let progress = assembly.progress();
         tracing::info!(
             target: "flotilla::coordinator",
-            seed = assembly.seed(),
+            seed = assembly.seed().index(),
             sites = progress.sites,
             filled = progress.filled,
             journal = %journal.display(),

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use flotilla_messages::fleet::{AssemblyDiagnosis, AssemblyProgress, BoatPlan, Recycle};
 use flotilla_messages::planner::{TrajectoryAnswer, TrajectoryRequest};
-use flotilla_model::{Fiducial, Pose2};
+use flotilla_model::{BoatId, Fiducial, Pose2};
 use flotilla_planning::{check, Blueprint, ModuleSize, ParseError, Point, SiteId, Violation};
 use thiserror::Error;
 
@@ -58,7 +58,7 @@ pub enum Planning {
 
 /// The boat registered docked at the seed site (unless the structure is seeded from a fixed
 /// end).
-pub const SEED_BOAT: u32 = 0;
+pub const SEED_BOAT: BoatId = BoatId(0);
 
 /// One assembly run: the state machine, its state and its journal, each step's changes journaled
 /// before they are applied.
@@ -186,18 +186,24 @@ impl Assembly {
         self.state.modules.clear();
         for (id, pose) in poses {
             match Fiducial::from_id(id) {
-                Fiducial::Boat(boat) => {
-                    if let Some(b) = self.state.boats.get_mut(boat as usize) {
-                        b.pose = Some(pose);
-                    }
-                }
+                Fiducial::Boat(boat) => match self.state.boat_mut(BoatId(boat)) {
+                    Some(b) => b.pose = Some(pose),
+                    // A camera may see a boat of another fleet, or a batch may be corrupt: the
+                    // fleet this assembly runs is what it was begun with.
+                    None => tracing::warn!(
+                        target: "flotilla::coordinator",
+                        boat,
+                        boats = self.state.boats.len(),
+                        "pose of a boat not in the fleet ignored"
+                    ),
+                },
                 Fiducial::Module(module) => self.state.modules.push((module, pose)),
             }
         }
         let within = self.machine.config().lost_beyond_m;
-        for site in 0..self.state.sites.len() {
+        for site in (0..self.state.sites.len()).map(SiteId) {
             let in_place = self.state.holder_in_place(site, within);
-            if let Some(missing) = self.state.missing_since.get_mut(site) {
+            if let Some(missing) = self.state.missing_since.get_mut(site.index()) {
                 *missing = match (*missing, in_place) {
                     (_, true) => None,
                     (None, false) => Some(time_s),
@@ -296,14 +302,13 @@ impl Assembly {
     /// there).
     pub fn recycles(&self, time_s: f64) -> impl Iterator<Item = Recycle> + '_ {
         self.state
-            .boats
-            .iter()
-            .enumerate()
+            .boat_ids()
+            .zip(&self.state.boats)
             .filter_map(move |(boat, b)| match b.state {
                 BoatState::Returning { site, home } => {
-                    let at = self.state.sites.get(site)?.location;
+                    let at = self.state.site(site)?.location;
                     Some(Recycle {
-                        boat: boat as u32,
+                        boat: boat.0,
                         issued_s: time_s,
                         at: Pose2::new(at.x, at.y, 0.0),
                         to: home,

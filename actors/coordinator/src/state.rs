@@ -5,7 +5,7 @@
 //! are never journaled.
 
 use flotilla_messages::fleet::BoatPlan;
-use flotilla_model::Pose2;
+use flotilla_model::{BoatId, Pose2};
 use flotilla_planning::{Blueprint, Cell, ConvexPolygon, ModuleSize, Point, Position, SiteId};
 use serde::{Deserialize, Serialize};
 
@@ -76,7 +76,7 @@ pub struct Boat {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Holder {
     /// The motile boat of this id.
-    Boat(u32),
+    Boat(BoatId),
     /// A passive module (no thrusters) that replaced a recycled boat.
     Module,
 }
@@ -85,7 +85,7 @@ pub enum Holder {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Neighbour {
     /// The boat of this id, docked in the structure.
-    Boat(u32),
+    Boat(BoatId),
     /// A fixed piece `##`, by index into [`Blueprint::fixed_pieces`].
     Fixed(usize),
     /// The passive module at this site.
@@ -139,7 +139,7 @@ pub enum SiteState {
         /// The pieces to join, the second (if any) at zero distance.
         neighbours: Vec<Neighbour>,
         /// The boat docking there now, if any.
-        docking: Option<u32>,
+        docking: Option<BoatId>,
     },
     /// A module is docked there.
     Filled {
@@ -176,7 +176,7 @@ pub enum Change {
     /// A boat's state changed.
     Boat {
         /// The boat.
-        boat: u32,
+        boat: BoatId,
         /// Its new state.
         state: BoatState,
     },
@@ -190,7 +190,7 @@ pub enum Change {
     /// A dock attempt was judged.
     Judged {
         /// The boat that docked.
-        boat: u32,
+        boat: BoatId,
         /// The site it docked at.
         site: SiteId,
         /// Whether it was judged docked.
@@ -202,7 +202,7 @@ pub enum Change {
     /// (a phase of the assembly is over).
     Recycled {
         /// The boat replaced.
-        boat: u32,
+        boat: BoatId,
         /// The site it held.
         site: SiteId,
     },
@@ -295,33 +295,33 @@ impl State {
     pub fn apply(&mut self, change: &Change) {
         match change {
             Change::Boat { boat, state } => {
-                if let Some(b) = self.boats.get_mut(*boat as usize) {
+                if let Some(b) = self.boat_mut(*boat) {
                     b.state = state.clone();
                 }
             }
             Change::Site { site, state } => {
-                if let Some(s) = self.sites.get_mut(*site) {
+                if let Some(s) = self.sites.get_mut(site.index()) {
                     let filling = !matches!(s.state, SiteState::Filled { .. })
                         && matches!(state, SiteState::Filled { .. });
-                    if filling && self.lost.get(*site) == Some(&true) {
+                    if filling && self.lost.get(site.index()) == Some(&true) {
                         self.counters.refills += 1;
                     }
                     s.state = state.clone();
                 }
             }
             Change::Lost { site, holder } => {
-                if let Some(s) = self.sites.get_mut(*site) {
+                if let Some(s) = self.sites.get_mut(site.index()) {
                     s.state = SiteState::Inactive;
                     self.counters.sites_lost += 1;
                 }
-                if let Some(lost) = self.lost.get_mut(*site) {
+                if let Some(lost) = self.lost.get_mut(site.index()) {
                     *lost = true;
                 }
-                if let Some(missing) = self.missing_since.get_mut(*site) {
+                if let Some(missing) = self.missing_since.get_mut(site.index()) {
                     *missing = None;
                 }
                 if let Holder::Boat(boat) = holder {
-                    if let Some(b) = self.boats.get_mut(*boat as usize) {
+                    if let Some(b) = self.boat_mut(*boat) {
                         if b.state == (BoatState::Docked { site: *site }) {
                             b.state = BoatState::Free { site: None };
                         }
@@ -336,7 +336,7 @@ impl State {
             }
             Change::Planned(plan) => {
                 self.next_seq = self.next_seq.max(plan.seq + 1);
-                if let Some(b) = self.boats.get_mut(plan.boat as usize) {
+                if let Some(b) = self.boat_mut(BoatId(plan.boat)) {
                     b.plan = Some(plan.clone());
                 }
             }
@@ -350,16 +350,48 @@ impl State {
                 }
             }
             Change::Recycled { boat, site } => {
-                if let Some(s) = self.sites.get_mut(*site) {
+                if let Some(s) = self.site_mut(*site) {
                     s.state = SiteState::Filled { by: Holder::Module };
                 }
-                if let Some(b) = self.boats.get_mut(*boat as usize) {
+                if let Some(b) = self.boat_mut(*boat) {
                     if let Some(home) = b.home {
                         b.state = BoatState::Returning { site: *site, home };
                     }
                 }
             }
         }
+    }
+
+    /// The boat `id`, if the fleet has it: ids come from messages too, so one the state does
+    /// not know is an answer, never a panic.
+    pub fn boat(&self, id: BoatId) -> Option<&Boat> {
+        self.boats.get(id.index())
+    }
+
+    /// The boat `id` to change, if the fleet has it (see [`State::boat`]).
+    pub fn boat_mut(&mut self, id: BoatId) -> Option<&mut Boat> {
+        self.boats.get_mut(id.index())
+    }
+
+    /// The site `id`, if the blueprint has it: ids come from messages too (a planner's answer),
+    /// so one out of range is an answer, never a panic.
+    pub fn site(&self, id: SiteId) -> Option<&Site> {
+        self.sites.get(id.index())
+    }
+
+    /// The site `id` to change, if the blueprint has it (see [`State::site`]).
+    pub fn site_mut(&mut self, id: SiteId) -> Option<&mut Site> {
+        self.sites.get_mut(id.index())
+    }
+
+    /// Every boat's id, in order.
+    pub fn boat_ids(&self) -> impl Iterator<Item = BoatId> + '_ {
+        (0..self.boats.len()).map(|b| BoatId(b as u32))
+    }
+
+    /// Every site's id, in order.
+    pub fn site_ids(&self) -> impl Iterator<Item = SiteId> + '_ {
+        (0..self.sites.len()).map(SiteId)
     }
 
     /// Sites filled now.
@@ -376,8 +408,8 @@ impl State {
     }
 
     /// The boat filling `site`, if any.
-    pub fn boat_at(&self, site: SiteId) -> Option<u32> {
-        match self.sites.get(site)?.state {
+    pub fn boat_at(&self, site: SiteId) -> Option<BoatId> {
+        match self.site(site)?.state {
             SiteState::Filled {
                 by: Holder::Boat(boat),
             } => Some(boat),
@@ -387,8 +419,7 @@ impl State {
 
     /// Whether `site` holds a boat or a module.
     pub fn is_filled(&self, site: SiteId) -> bool {
-        self.sites
-            .get(site)
+        self.site(site)
             .is_some_and(|s| matches!(s.state, SiteState::Filled { .. }))
     }
 
@@ -396,7 +427,7 @@ impl State {
     pub fn neighbour_at(&self, cell: Cell) -> Option<Neighbour> {
         match cell {
             Cell::Fixed(piece) => Some(Neighbour::Fixed(piece)),
-            Cell::Site(site) => match self.sites.get(site)?.state {
+            Cell::Site(site) => match self.site(site)?.state {
                 SiteState::Filled {
                     by: Holder::Boat(boat),
                 } => Some(Neighbour::Boat(boat)),
@@ -414,18 +445,18 @@ impl State {
         match neighbour {
             Neighbour::Fixed(piece) => at_rest(*self.fixed.get(piece)?),
             Neighbour::Module(site) => {
-                let location = self.sites.get(site)?.location;
+                let location = self.site(site)?.location;
                 match self.module_near(location, MODULE_MATCH_M) {
                     Some(pose) => Some((location, pose)),
                     None => at_rest(location),
                 }
             }
             Neighbour::Boat(boat) => {
-                let b = self.boats.get(boat as usize)?;
+                let b = self.boat(boat)?;
                 let BoatState::Docked { site } = b.state else {
                     return None;
                 };
-                Some((self.sites.get(site)?.location, b.pose?))
+                Some((self.site(site)?.location, b.pose?))
             }
         }
     }
@@ -445,7 +476,7 @@ impl State {
     /// Whether filled `site`'s module is sensed within `within` metres of it (see
     /// [`State::holder_offset`]); a site not filled counts as in place.
     pub fn holder_in_place(&self, site: SiteId, within: f64) -> bool {
-        match self.sites.get(site).map(|s| &s.state) {
+        match self.site(site).map(|s| &s.state) {
             Some(SiteState::Filled { .. }) => self.holder_offset(site).is_some_and(|d| d <= within),
             Some(_) => true,
             None => false,
@@ -456,12 +487,12 @@ impl State {
     /// still returning from it, until the pool swaps it), or the nearest passive module. `None`
     /// when the site is not filled or its module is not sensed.
     pub fn holder_offset(&self, site: SiteId) -> Option<f64> {
-        let s = self.sites.get(site)?;
+        let s = self.site(site)?;
         let from = |pose: &Pose2| (pose.x - s.location.x).hypot(pose.y - s.location.y);
         match s.state {
             SiteState::Filled {
                 by: Holder::Boat(boat),
-            } => self.boats.get(boat as usize)?.pose.map(|p| from(&p)),
+            } => self.boat(boat)?.pose.map(|p| from(&p)),
             SiteState::Filled { by: Holder::Module } => {
                 let module = self.modules.iter().map(|(_, pose)| from(pose));
                 let returning = self.boats.iter().filter_map(|b| match b.state {
@@ -507,8 +538,7 @@ impl State {
                 } => {
                     centres.push(site.location);
                     centres.extend(
-                        self.boats
-                            .get(boat as usize)
+                        self.boat(boat)
                             .and_then(|b| b.pose)
                             .map(|p| Point::new(p.x, p.y)),
                     );
@@ -532,7 +562,7 @@ pub fn site_locations(
 ) -> (Vec<Point>, Vec<Point>) {
     let positions = blueprint.positions(module);
     let origin = positions
-        .get(seed)
+        .get(seed.index())
         .copied()
         .unwrap_or(Position { x: 0.0, y: 0.0 });
     let shift = |p: Position| {

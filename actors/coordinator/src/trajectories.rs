@@ -3,12 +3,13 @@
 //! machine needs to turn the answer into plans.
 
 use flotilla_messages::planner::TrajectoryRequest;
+use flotilla_model::BoatId;
 use flotilla_planning::{ConvexPolygon, Point, SiteId, TrajectoryParams};
 use flotilla_trajectory_planner::answer::{limits, plane_point, wire_obstacle};
 use serde::{Deserialize, Serialize};
 
 /// A boat by id, and where it is.
-pub type BoatAt = (u32, Point);
+pub type BoatAt = (BoatId, Point);
 
 /// One REPLAN's trajectory question, as journaled.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

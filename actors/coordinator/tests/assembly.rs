@@ -14,7 +14,7 @@ use flotilla_coordinator::{
 use flotilla_messages::fleet::RECYCLE_REACH_M;
 use flotilla_model::{BoatCommand, Fiducial, Pose2};
 use flotilla_physics::{BodyId, DisturbanceParams, World, WorldConfig};
-use flotilla_planning::{Blueprint, Cell, ModuleSize, Point};
+use flotilla_planning::{Blueprint, Cell, ModuleSize, Point, SiteId};
 
 /// The closed loops here call the planner in process: the loop is the test, not the topics.
 const IN_PROCESS: Planning = Planning::InProcess;
@@ -215,8 +215,9 @@ fn assert_assembled_as_blueprint(assembly: &Assembly, world: &World, journal: &P
     let blueprint = Blueprint::parse(ISLAND).unwrap();
     // Every site filled by its own boat, each docked boat where the blueprint puts its module
     // relative to the seed boat.
-    let boat_at: Vec<u32> = (0..state.sites.len())
-        .map(|s| state.boat_at(s).unwrap())
+    let boat_at: Vec<u32> = state
+        .site_ids()
+        .map(|s| state.boat_at(s).unwrap().0)
         .collect();
     let mut distinct = boat_at.clone();
     distinct.sort();
@@ -226,10 +227,13 @@ fn assert_assembled_as_blueprint(assembly: &Assembly, world: &World, journal: &P
         boat_at.len(),
         "a boat fills two sites: {boat_at:?}"
     );
-    let locations = site_locations(&blueprint, 0, Point::new(0.0, 0.0));
+    let locations = site_locations(&blueprint, SiteId(0), Point::new(0.0, 0.0));
     let origin = world.boat(boat_at[0]).unwrap().pose;
     for (site, &boat) in boat_at.iter().enumerate() {
-        assert_eq!(state.boats[boat as usize].state, BoatState::Docked { site });
+        assert_eq!(
+            state.boats[boat as usize].state,
+            BoatState::Docked { site: SiteId(site) }
+        );
         let pose = world.boat(boat).unwrap().pose;
         // In the seed boat's frame: the whole structure may turn a little as it holds station.
         let (wx, wy) = (pose.x - origin.x, pose.y - origin.y);
@@ -245,7 +249,7 @@ fn assert_assembled_as_blueprint(assembly: &Assembly, world: &World, journal: &P
         );
     }
     // Every pair of long-side neighbours is joined hook to loop in the pool.
-    for site in 0..state.sites.len() {
+    for site in state.site_ids() {
         for cell in blueprint.north(site) {
             if let Cell::Site(other) = cell {
                 let (a, b) = (BodyId::Boat(boat_at[site]), BodyId::Boat(boat_at[other]));
@@ -273,19 +277,19 @@ fn assert_bridge_as_blueprint(assembly: &Assembly, world: &World, journal: &Path
         (pose.x - site.x).hypot(pose.y - site.y) < 0.04 && pose.heading.abs() < 0.1
     };
     let mut bodies: Vec<BodyId> = Vec::new();
-    for (site, s) in state.sites.iter().enumerate() {
+    for (site, s) in state.site_ids().zip(&state.sites) {
         let body = match s.state {
             SiteState::Filled {
                 by: Holder::Boat(boat),
             } => {
-                assert_eq!(state.boats[boat as usize].state, BoatState::Docked { site });
-                let pose = world.boat(boat).unwrap().pose;
+                assert_eq!(state.boats[boat].state, BoatState::Docked { site });
+                let pose = world.boat(boat.0).unwrap().pose;
                 assert!(
                     near(pose, s.location),
                     "site {site}: boat {boat} at {pose:?}, site at {:?}",
                     s.location
                 );
-                BodyId::Boat(boat)
+                BodyId::Boat(boat.0)
             }
             SiteState::Filled { by: Holder::Module } => {
                 let found = modules.iter().position(|&m| near(m, s.location));
@@ -310,7 +314,7 @@ fn assert_bridge_as_blueprint(assembly: &Assembly, world: &World, journal: &Path
             .count(),
         "modules outside the structure"
     );
-    for site in 0..state.sites.len() {
+    for site in state.site_ids() {
         for cell in blueprint.north(site).chain(blueprint.south(site)) {
             let other = match cell {
                 Cell::Site(other) => bodies[other],
@@ -330,7 +334,7 @@ fn drop_journal_check(journal: &Path, sites: usize) {
     let copy = journal.with_extension("check");
     std::fs::copy(journal, &copy).unwrap();
     let (_journal, replay) = Journal::open(&copy).unwrap();
-    let mut fills: BTreeMap<usize, usize> = BTreeMap::new();
+    let mut fills: BTreeMap<SiteId, usize> = BTreeMap::new();
     for change in replay.steps.iter().flatten() {
         if let Change::Site {
             site,
@@ -375,7 +379,7 @@ fn a_boat_pulled_out_of_the_finished_island_is_seen_lost_and_its_site_refilled()
             match pulled_at {
                 None if progress.done => {
                     // A hand lifts the boat at the last site out and sets it down in free water.
-                    let site = a.state().sites.len() - 1;
+                    let site = SiteId(a.state().sites.len() - 1);
                     let at = a.state().sites[site].location;
                     world
                         .pull_out(at.x, at.y, 0.1, Pose2::new(-4.0, -1.2, 0.0))
@@ -398,7 +402,7 @@ fn a_boat_pulled_out_of_the_finished_island_is_seen_lost_and_its_site_refilled()
     );
     drop(assembly);
     let (_, replay) = Journal::open(&journal).unwrap();
-    let lost: Vec<usize> = replay
+    let lost: Vec<SiteId> = replay
         .steps
         .iter()
         .flatten()

@@ -13,6 +13,7 @@ pub mod connector;
 pub mod estimate;
 pub mod geometry;
 pub mod hull;
+pub mod id;
 pub mod polygon;
 pub mod thrusters;
 pub mod trajectory;
@@ -23,6 +24,7 @@ pub use connector::{HookCommand, HookState, MechanismCommand, WinchCommand, Winc
 pub use estimate::{Estimate, WorldPose};
 pub use geometry::{distance, wrap_angle, Point, Pose2, Rect, Twist2, Wrench2};
 pub use hull::{HullParams, HullParamsError, HullState};
+pub use id::BoatId;
 /// The planar vector type of the public API.
 pub use nalgebra::Vector2;
 pub use polygon::{ConvexPolygon, PolygonError};

@@ -182,11 +182,11 @@ fn search(
     let topology = planner.topology();
     let sites = blueprint.sites().len();
     let mut bound = vec![0u32; sites];
-    let mut sweep_from = 0;
+    let mut sweep_from = SiteId(0);
     for _ in 0..SWEEPS {
         let distance = eccentricity::distances(blueprint, topology, sweep_from);
         let mut farthest = sweep_from;
-        for site in 0..sites {
+        for site in (0..sites).map(SiteId) {
             bound[site] = bound[site].max(distance[site]);
             if distance[site] > distance[farthest] {
                 farthest = site;
@@ -199,6 +199,7 @@ fn search(
     let dispatch = Mutex::new(Dispatch {
         planner,
         queue: (0..sites)
+            .map(SiteId)
             .map(|site| Reverse((bound[site], false, site)))
             .collect(),
         max_seeds: options.max_seeds,
@@ -255,12 +256,12 @@ fn search(
         }),
         None => Err(PlanError::NoSeed {
             proven: found.proven && proven_best,
-            example: Box::new(
-                found
-                    .first_error
-                    .map(|(_, error)| error)
-                    .unwrap_or(PlanError::UnknownSeed { seed: 0, sites }),
-            ),
+            example: Box::new(found.first_error.map(|(_, error)| error).unwrap_or(
+                PlanError::UnknownSeed {
+                    seed: SiteId(0),
+                    sites,
+                },
+            )),
         }),
     }
 }

@@ -6,11 +6,71 @@
 //! row, top to bottom, left to right, from 0; fixed pieces are numbered the same way in their own
 //! list and are never sites.
 
+use std::ops::{Index, IndexMut};
+
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// Index of a dock site in [`Blueprint::sites`].
-pub type SiteId = usize;
+///
+/// A newtype so that a site cannot be mistaken for a boat, a fixed piece or a count; serialized
+/// as the bare `usize` it wraps, so journals and plans written before it existed still load.
+/// Vectors and slices by site id index with it directly (`sites[site]`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct SiteId(pub usize);
+
+impl SiteId {
+    /// The position of this site in a vector by site id.
+    pub const fn index(self) -> usize {
+        self.0
+    }
+}
+
+impl std::fmt::Display for SiteId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::str::FromStr for SiteId {
+    type Err = std::num::ParseIntError;
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        text.parse().map(SiteId)
+    }
+}
+
+impl From<SiteId> for usize {
+    fn from(site: SiteId) -> usize {
+        site.0
+    }
+}
+
+impl<T> Index<SiteId> for [T] {
+    type Output = T;
+    fn index(&self, site: SiteId) -> &T {
+        &self[site.0]
+    }
+}
+
+impl<T> IndexMut<SiteId> for [T] {
+    fn index_mut(&mut self, site: SiteId) -> &mut T {
+        &mut self[site.0]
+    }
+}
+
+impl<T> Index<SiteId> for Vec<T> {
+    type Output = T;
+    fn index(&self, site: SiteId) -> &T {
+        &self[site.0]
+    }
+}
+
+impl<T> IndexMut<SiteId> for Vec<T> {
+    fn index_mut(&mut self, site: SiteId) -> &mut T {
+        &mut self[site.0]
+    }
+}
 
 /// Where a module or fixed piece sits: its row (0 = first row line) and its first column
 /// (0 = first character of the line; a piece spans `col` and `col + 1`).
@@ -280,8 +340,8 @@ impl Blueprint {
             .unwrap_or(0);
         let mut grid: Vec<Vec<Option<Cell>>> = vec![vec![None; width + 2]; self.rows()];
         for (id, place) in self.sites.iter().enumerate() {
-            grid[place.row][place.col] = Some(Cell::Site(id));
-            grid[place.row][place.col + 1] = Some(Cell::Site(id));
+            grid[place.row][place.col] = Some(Cell::Site(SiteId(id)));
+            grid[place.row][place.col + 1] = Some(Cell::Site(SiteId(id)));
         }
         for (id, place) in self.fixed.iter().enumerate() {
             grid[place.row][place.col] = Some(Cell::Fixed(id));
@@ -322,7 +382,7 @@ impl Blueprint {
     /// (fixed pieces touching each other, also end to end, are one piece of land).
     fn check_connected(&self) -> Result<(), ParseError> {
         let node = |cell: Cell| match cell {
-            Cell::Site(id) => id,
+            Cell::Site(id) => id.index(),
             Cell::Fixed(id) => self.sites.len() + id,
         };
         let mut seen = vec![false; self.sites.len() + self.fixed.len()];
@@ -330,7 +390,8 @@ impl Blueprint {
         seen[0] = true;
         while let Some(current) = stack.pop() {
             let next: Vec<Cell> = if current < self.sites.len() {
-                self.north(current).chain(self.south(current)).collect()
+                let site = SiteId(current);
+                self.north(site).chain(self.south(site)).collect()
             } else {
                 let piece = current - self.sites.len();
                 let (west, east) = self.fixed_ends(piece);
@@ -354,8 +415,8 @@ impl Blueprint {
         match (0..self.sites.len()).find(|&id| !seen[id]) {
             None => Ok(()),
             Some(stray) => {
-                let (line, column) = self.source_of(stray);
-                let (first_line, first_column) = self.source_of(0);
+                let (line, column) = self.source_of(SiteId(stray));
+                let (first_line, first_column) = self.source_of(SiteId(0));
                 Err(ParseError::Disconnected {
                     line,
                     column,
@@ -423,6 +484,29 @@ mod tests {
     const ISLAND: &str = "# island of six\n [][]\n[][][]\n []\n";
 
     #[test]
+    fn a_site_id_is_serialized_as_its_bare_integer() {
+        for id in [0usize, 1, 127, 128, 300, u32::MAX as usize] {
+            assert_eq!(
+                postcard::to_allocvec(&SiteId(id)).unwrap(),
+                postcard::to_allocvec(&id).unwrap()
+            );
+            let back: SiteId = postcard::from_bytes(&postcard::to_allocvec(&id).unwrap()).unwrap();
+            assert_eq!(back, SiteId(id));
+        }
+        assert_eq!(serde_json::to_string(&SiteId(7)).unwrap(), "7");
+    }
+
+    #[test]
+    fn vectors_by_site_index_with_a_site_id() {
+        let mut sites = vec!['a', 'b', 'c'];
+        sites[SiteId(1)] = 'x';
+        assert_eq!(sites[SiteId(1)], 'x');
+        assert_eq!(sites.as_slice()[SiteId(2)], 'c');
+        assert_eq!(SiteId(2).to_string(), "2");
+        assert_eq!("12".parse::<SiteId>(), Ok(SiteId(12)));
+    }
+
+    #[test]
     fn sites_are_numbered_row_by_row_left_to_right() {
         let blueprint = Blueprint::parse(ISLAND).unwrap();
         let places: Vec<(usize, usize)> =
@@ -435,20 +519,26 @@ mod tests {
         let blueprint = Blueprint::parse(ISLAND).unwrap();
         let sites = |cells: Vec<Cell>| cells;
         assert_eq!(
-            sites(blueprint.south(0).collect()),
-            vec![Cell::Site(2), Cell::Site(3)]
+            sites(blueprint.south(SiteId(0)).collect()),
+            vec![Cell::Site(SiteId(2)), Cell::Site(SiteId(3))]
         );
         assert_eq!(
-            sites(blueprint.north(3).collect()),
-            vec![Cell::Site(0), Cell::Site(1)]
+            sites(blueprint.north(SiteId(3)).collect()),
+            vec![Cell::Site(SiteId(0)), Cell::Site(SiteId(1))]
         );
-        assert_eq!(sites(blueprint.south(3).collect()), vec![Cell::Site(5)]);
-        assert_eq!(blueprint.north(0).count(), 0);
         assert_eq!(
-            blueprint.ends(3),
-            (Some(Cell::Site(2)), Some(Cell::Site(4)))
+            sites(blueprint.south(SiteId(3)).collect()),
+            vec![Cell::Site(SiteId(5))]
         );
-        assert_eq!(blueprint.ends(0), (None, Some(Cell::Site(1))));
+        assert_eq!(blueprint.north(SiteId(0)).count(), 0);
+        assert_eq!(
+            blueprint.ends(SiteId(3)),
+            (Some(Cell::Site(SiteId(2))), Some(Cell::Site(SiteId(4))))
+        );
+        assert_eq!(
+            blueprint.ends(SiteId(0)),
+            (None, Some(Cell::Site(SiteId(1))))
+        );
     }
 
     #[test]
@@ -456,7 +546,10 @@ mod tests {
         let blueprint = Blueprint::parse("##\n []\n").unwrap();
         assert_eq!(blueprint.sites().len(), 1);
         assert_eq!(blueprint.fixed_pieces(), &[Place { row: 0, col: 0 }]);
-        assert_eq!(blueprint.north(0).collect::<Vec<_>>(), vec![Cell::Fixed(0)]);
+        assert_eq!(
+            blueprint.north(SiteId(0)).collect::<Vec<_>>(),
+            vec![Cell::Fixed(0)]
+        );
     }
 
     #[test]

@@ -84,11 +84,11 @@ impl Links {
         let lands = topology.land_sites.len();
         let mut start = Vec::with_capacity(sites + lands + 1);
         let mut targets = Vec::with_capacity(sites * 5);
-        for site in 0..sites {
+        for site in (0..sites).map(SiteId) {
             start.push(targets.len() as u32);
             for cell in blueprint.north(site).chain(blueprint.south(site)) {
                 if let Cell::Site(other) = cell {
-                    targets.push(other as u32);
+                    targets.push(other.index() as u32);
                 }
             }
             for &land in &topology.site_lands[site] {
@@ -97,7 +97,11 @@ impl Links {
         }
         for land in 0..lands {
             start.push(targets.len() as u32);
-            targets.extend(topology.land_sites[land].iter().map(|&site| site as u32));
+            targets.extend(
+                topology.land_sites[land]
+                    .iter()
+                    .map(|&site| site.index() as u32),
+            );
         }
         start.push(targets.len() as u32);
         Links {
@@ -144,9 +148,14 @@ impl<'a> State<'a> {
     ) -> State<'a> {
         let sites = blueprint.sites().len();
         let count = |cells: &mut dyn Iterator<Item = Cell>| cells.count() as u8;
-        let north_in = (0..sites).map(|s| count(&mut blueprint.north(s))).collect();
-        let south_in = (0..sites).map(|s| count(&mut blueprint.south(s))).collect();
+        let north_in = (0..sites)
+            .map(|s| count(&mut blueprint.north(SiteId(s))))
+            .collect();
+        let south_in = (0..sites)
+            .map(|s| count(&mut blueprint.south(SiteId(s))))
+            .collect();
         let ends_in = (0..sites)
+            .map(SiteId)
             .map(|s| {
                 let (west, east) = blueprint.ends(s);
                 u8::from(west.is_some()) + u8::from(east.is_some())
@@ -172,14 +181,14 @@ impl<'a> State<'a> {
             remaining: sites,
             cut: CutTest::new(links.start.len() - 1),
         };
-        for site in 0..sites {
+        for site in (0..sites).map(SiteId) {
             state.refresh(site);
         }
         state
     }
 
     fn key(&self, site: SiteId) -> (Reverse<u32>, u32) {
-        (Reverse(self.distance[site]), site as u32)
+        (Reverse(self.distance[site]), site.index() as u32)
     }
 
     fn sides_ok(&self, site: SiteId) -> bool {
@@ -261,7 +270,7 @@ impl<'a> State<'a> {
         self.toggle_presence(site, false);
         let anchors: Vec<usize> = self
             .links
-            .neighbours(site)
+            .neighbours(site.index())
             .iter()
             .map(|&node| node as usize)
             .filter(|&node| self.node_present(node))
@@ -277,7 +286,9 @@ impl<'a> State<'a> {
                 land_count[node - sites] > 0
             }
         };
-        let result = self.cut.separated(links, &anchors, self.seed, is_present);
+        let result = self
+            .cut
+            .separated(links, &anchors, self.seed.index(), is_present);
         self.toggle_presence(site, true);
         result.map(|node| self.some_site_near(node))
     }
@@ -297,14 +308,14 @@ impl<'a> State<'a> {
     /// A present site at or next to a graph node (a land node names one of its sites).
     fn some_site_near(&self, node: usize) -> SiteId {
         if node < self.links.sites {
-            return node;
+            return SiteId(node);
         }
         self.links
             .neighbours(node)
             .iter()
-            .map(|&site| site as usize)
+            .map(|&site| SiteId(site as usize))
             .find(|&site| self.present[site])
-            .unwrap_or(node - self.links.sites)
+            .unwrap_or(SiteId(node - self.links.sites))
     }
 }
 
@@ -468,7 +479,7 @@ fn peel_in_rounds(state: &mut State<'_>) -> Option<Vec<u32>> {
         let window_is_everything = keys.len() == state.candidates.len();
         let mut taken = 0;
         for &(_, site) in &keys {
-            let site = site as usize;
+            let site = SiteId(site as usize);
             if blocked_in[site] == round || !state.rules_ok(site) || state.cuts_off(site).is_some()
             {
                 continue;
@@ -502,6 +513,7 @@ fn peel_in_rounds(state: &mut State<'_>) -> Option<Vec<u32>> {
     // Forward steps: the last round taken out is filled first, right after the seed.
     Some(
         (0..sites)
+            .map(SiteId)
             .map(|site| {
                 if site == state.seed {
                     0
@@ -542,7 +554,7 @@ fn search(mut state: State<'_>, seed: SiteId, limits: SearchLimits) -> Disassemb
             };
             let Some(key) = next else { break };
             cursor = Some(key);
-            let site = key.1 as usize;
+            let site = SiteId(key.1 as usize);
             if failed.contains(&(hash ^ links.keys[site])) {
                 continue;
             }
@@ -582,7 +594,7 @@ fn search(mut state: State<'_>, seed: SiteId, limits: SearchLimits) -> Disassemb
         state.toggle(site, true);
     }
     let mut blocked = Vec::new();
-    for site in 0..state.present.len() {
+    for site in (0..state.present.len()).map(SiteId) {
         if site == seed || !state.present[site] {
             continue;
         }
@@ -614,7 +626,7 @@ pub(crate) fn plan_distance(blueprint: &Blueprint, topology: &Topology, seed: Si
     let sites = blueprint.sites().len();
     let runs = topology.run_fixed.len();
     let mut run_sites: Vec<Vec<(usize, SiteId)>> = vec![Vec::new(); runs];
-    for site in 0..sites {
+    for site in (0..sites).map(SiteId) {
         let (run, index) = topology.run_of[site];
         run_sites[run].push((index, site));
     }

@@ -498,7 +498,7 @@ impl SplitMix {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::blueprint::Cell;
+    use crate::blueprint::{Cell, SiteId};
 
     #[test]
     fn six_basins_has_six_enclosed_basins_and_about_two_thousand_sites() {
@@ -524,7 +524,7 @@ mod tests {
         let blueprint = Blueprint::parse(&text).unwrap();
         assert_eq!(blueprint.sites().len(), 9);
         assert_eq!(blueprint.fixed_pieces().len(), 2, "{text}");
-        let touching = (0..9).any(|s| {
+        let touching = (0..9).map(SiteId).any(|s| {
             blueprint
                 .north(s)
                 .chain(blueprint.south(s))

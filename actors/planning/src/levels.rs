@@ -31,7 +31,10 @@ pub(crate) fn fill_by_rounds(
     let sites = growth.blueprint.sites().len();
     let mut level = vec![0usize; sites];
     let mut candidates = Vec::new();
-    for site in (0..sites).filter(|&site| growth.is_filled(site)) {
+    for site in (0..sites)
+        .map(SiteId)
+        .filter(|&site| growth.is_filled(site))
+    {
         growth.affected_by(site, &mut candidates);
     }
     let mut next = Vec::new();

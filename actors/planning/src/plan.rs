@@ -47,7 +47,7 @@ impl Plan {
         let mut level = vec![0; sites];
         for (k, ids) in self.levels.iter().enumerate() {
             for &id in ids {
-                if id < sites {
+                if id.index() < sites {
                     level[id] = k;
                 }
             }
@@ -272,7 +272,7 @@ impl<'a> Planner<'a> {
     /// The seed's eccentricity in the growth graph: no plan from `seed` is lower than this.
     pub fn height_lower_bound(&self, seed: SiteId) -> Result<usize, PlanError> {
         let sites = self.blueprint.sites().len();
-        if seed >= sites {
+        if seed.index() >= sites {
             return Err(PlanError::UnknownSeed { seed, sites });
         }
         Ok(eccentricity::eccentricity(self.blueprint, &self.topology, seed) as usize)
@@ -314,7 +314,7 @@ impl<'a> Planner<'a> {
         max_height: usize,
     ) -> Result<Option<Plan>, PlanError> {
         let sites = self.blueprint.sites().len();
-        if seed >= sites {
+        if seed.index() >= sites {
             return Err(PlanError::UnknownSeed { seed, sites });
         }
         self.hopeless()?;
@@ -393,7 +393,7 @@ impl<'a> Planner<'a> {
             }
             Disassembled::Steps(steps) => {
                 let mut growth = Growth::new(self.blueprint, &self.topology);
-                let mut by_step: Vec<SiteId> = (0..sites).collect();
+                let mut by_step: Vec<SiteId> = (0..sites).map(SiteId).collect();
                 by_step.sort_unstable_by_key(|&site| steps[site]);
                 for site in by_step {
                     growth.fill(site, steps[site]);
@@ -434,7 +434,7 @@ impl<'a> Planner<'a> {
         let step = &growth.step;
         let mut edges = Vec::with_capacity(sites * 3);
         let mut parents_start = Vec::with_capacity(sites + 1);
-        for child in 0..sites {
+        for child in (0..sites).map(SiteId) {
             parents_start.push(edges.len());
             let (west, east) = blueprint.ends(child);
             let mut grew_from_site = false;
@@ -466,11 +466,11 @@ impl<'a> Planner<'a> {
         }
         parents_start.push(edges.len());
         let level = level.unwrap_or_else(|| {
-            let mut by_step: Vec<SiteId> = (0..sites).collect();
+            let mut by_step: Vec<SiteId> = (0..sites).map(SiteId).collect();
             by_step.sort_unstable_by_key(|&site| step[site]);
             let mut level = vec![0usize; sites];
             for &child in &by_step {
-                level[child] = edges[parents_start[child]..parents_start[child + 1]]
+                level[child] = edges[parents_start[child]..parents_start[child.index() + 1]]
                     .iter()
                     .map(|&[parent, _]| level[parent] + 1)
                     .max()
@@ -481,9 +481,10 @@ impl<'a> Planner<'a> {
         let height = level.iter().copied().max().unwrap_or(0);
         let mut levels = vec![Vec::new(); height + 1];
         for (site, &k) in level.iter().enumerate() {
-            levels[k].push(site);
+            levels[k].push(SiteId(site));
         }
         let closing = (0..sites)
+            .map(SiteId)
             .filter(|&site| self.uses_closing(growth, site))
             .collect();
         Plan {

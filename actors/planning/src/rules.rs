@@ -43,7 +43,7 @@ impl Topology {
         let mut run_fixed = Vec::new();
         // Runs start at pieces without a west end neighbour; walk east.
         let starts = (0..sites)
-            .map(Cell::Site)
+            .map(|id| Cell::Site(SiteId(id)))
             .chain((0..blueprint.fixed_pieces().len()).map(Cell::Fixed))
             .filter(|&cell| ends_of(blueprint, cell).0.is_none());
         for start in starts {
@@ -66,6 +66,7 @@ impl Topology {
             run_fixed.push(fixed_range);
         }
         let closing_candidate = (0..sites)
+            .map(SiteId)
             .map(|id| {
                 let all_fixed = |cells: Vec<Cell>| {
                     !cells.is_empty() && cells.iter().all(|c| matches!(c, Cell::Fixed(_)))
@@ -79,7 +80,7 @@ impl Topology {
         let mut land_sites = vec![Vec::new(); lands];
         let mut fixed_north = vec![0; sites];
         let mut fixed_south = vec![0; sites];
-        for id in 0..sites {
+        for id in (0..sites).map(SiteId) {
             for (cell, north) in blueprint
                 .north(id)
                 .map(|c| (c, true))
@@ -113,7 +114,7 @@ impl Topology {
     /// Sites that no plan can ever fill, with the reason.
     pub fn hopeless_sites(&self, blueprint: &Blueprint) -> Vec<(SiteId, Hopeless)> {
         let mut hopeless = Vec::new();
-        for id in 0..blueprint.sites().len() {
+        for id in (0..blueprint.sites().len()).map(SiteId) {
             let (run, index) = self.run_of[id];
             if let Some((lo, hi)) = self.run_fixed[run] {
                 if lo < index && index < hi {

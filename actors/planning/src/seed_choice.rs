@@ -68,7 +68,10 @@ fn fixed_plan(blueprint: &Blueprint) -> Result<Plan, SeedChoiceError> {
             .any(|cell| matches!(cell, Cell::Fixed(piece) if land.contains(&piece)))
     };
     let mut best: Option<Plan> = None;
-    for site in (0..blueprint.sites().len()).filter(|&s| beside(s)) {
+    for site in (0..blueprint.sites().len())
+        .map(SiteId)
+        .filter(|&s| beside(s))
+    {
         let plan = plan(blueprint, site)?;
         if best.as_ref().is_none_or(|b| plan.height < b.height) {
             best = Some(plan);

@@ -94,7 +94,7 @@ pub enum Violation {
 pub fn check(blueprint: &Blueprint, plan: &Plan) -> Result<(), Violation> {
     let sites = blueprint.sites().len();
     let known = |site: SiteId| {
-        if site < sites {
+        if site.index() < sites {
             Ok(())
         } else {
             Err(Violation::UnknownSite { site, sites })
@@ -116,20 +116,22 @@ pub fn check(blueprint: &Blueprint, plan: &Plan) -> Result<(), Violation> {
     longest[plan.seed] = Some(0);
     for &site in &order {
         for &child in &children[site] {
+            let (from, to) = (site.index(), child.index());
             for word in 0..words {
-                let value = ancestors[site * words + word];
-                ancestors[child * words + word] |= value;
+                let value = ancestors[from * words + word];
+                ancestors[to * words + word] |= value;
             }
-            ancestors[child * words + site / 64] |= 1 << (site % 64);
+            ancestors[to * words + from / 64] |= 1 << (from % 64);
             if let Some(length) = longest[site] {
                 longest[child] = Some(longest[child].map_or(length + 1, |l| l.max(length + 1)));
             }
         }
     }
     let is_ancestor = |ancestor: SiteId, of: SiteId| {
+        let (ancestor, of) = (ancestor.index(), of.index());
         ancestors[of * words + ancestor / 64] >> (ancestor % 64) & 1 == 1
     };
-    for site in 0..sites {
+    for site in (0..sites).map(SiteId) {
         if site != plan.seed && !is_ancestor(plan.seed, site) {
             return Err(Violation::NotRooted {
                 site,
@@ -144,7 +146,7 @@ pub fn check(blueprint: &Blueprint, plan: &Plan) -> Result<(), Violation> {
             listed[site] = Some(level);
         }
     }
-    for site in 0..sites {
+    for site in (0..sites).map(SiteId) {
         let actual = longest[site].unwrap_or(0);
         if listed[site] != Some(actual) {
             return Err(Violation::WrongLevel {
@@ -176,6 +178,7 @@ pub fn check(blueprint: &Blueprint, plan: &Plan) -> Result<(), Violation> {
         closing[site] = true;
     }
     for (site, &listed_closing) in closing.iter().enumerate() {
+        let site = SiteId(site);
         let mut long_sides = blueprint.north(site).chain(blueprint.south(site));
         if site != plan.seed && !long_sides.any(|cell| before(cell, site)) {
             return Err(Violation::NoGrowth { site });
@@ -209,6 +212,7 @@ fn topological_order(
     indegree: &mut [usize],
 ) -> Result<Vec<SiteId>, Violation> {
     let mut order: Vec<SiteId> = (0..children.len())
+        .map(SiteId)
         .filter(|&site| indegree[site] == 0)
         .collect();
     let mut next = 0;
@@ -222,7 +226,10 @@ fn topological_order(
             }
         }
     }
-    match (0..children.len()).find(|&site| indegree[site] > 0) {
+    match (0..children.len())
+        .map(SiteId)
+        .find(|&site| indegree[site] > 0)
+    {
         Some(site) => Err(Violation::Cycle { site }),
         None => Ok(order),
     }

@@ -4,7 +4,7 @@
 //! `check` accepts, and call every other seed infeasible.
 
 use flotilla_planning::generate::{self, Basin};
-use flotilla_planning::{check, Blueprint, Cell, Method, PlanError, Planner};
+use flotilla_planning::{check, Blueprint, Cell, Method, PlanError, Planner, SiteId};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -44,7 +44,8 @@ impl<'a> Exhaustive<'a> {
                 let all_fixed = |cells: Vec<Cell>| {
                     !cells.is_empty() && cells.iter().all(|c| matches!(c, Cell::Fixed(_)))
                 };
-                all_fixed(blueprint.north(s).collect()) || all_fixed(blueprint.south(s).collect())
+                all_fixed(blueprint.north(SiteId(s)).collect())
+                    || all_fixed(blueprint.south(SiteId(s)).collect())
             })
             .collect();
         Exhaustive {
@@ -58,24 +59,27 @@ impl<'a> Exhaustive<'a> {
     fn fits(&self, site: usize, filled: u32, seed: bool) -> bool {
         let b = self.blueprint;
         let is_in = |cell: Cell| match cell {
-            Cell::Site(id) => filled >> id & 1 == 1,
+            Cell::Site(id) => filled >> id.index() & 1 == 1,
             Cell::Fixed(_) => true,
         };
         let joined = |piece: usize| {
             (0..b.sites().len()).any(|other| {
                 filled >> other & 1 == 1
-                    && b.north(other)
-                        .chain(b.south(other))
+                    && b.north(SiteId(other))
+                        .chain(b.south(SiteId(other)))
                         .any(|c| matches!(c, Cell::Fixed(p) if self.land[p] == self.land[piece]))
             })
         };
-        let grows = b.north(site).chain(b.south(site)).any(|cell| match cell {
-            Cell::Site(id) => filled >> id & 1 == 1,
-            Cell::Fixed(piece) => joined(piece),
-        });
-        let north = b.north(site).any(is_in);
-        let south = b.south(site).any(is_in);
-        let (west, east) = b.ends(site);
+        let grows = b
+            .north(SiteId(site))
+            .chain(b.south(SiteId(site)))
+            .any(|cell| match cell {
+                Cell::Site(id) => filled >> id.index() & 1 == 1,
+                Cell::Fixed(piece) => joined(piece),
+            });
+        let north = b.north(SiteId(site)).any(is_in);
+        let south = b.south(SiteId(site)).any(is_in);
+        let (west, east) = b.ends(SiteId(site));
         let corridor = north && south && !self.closing[site];
         let slot = west.is_some_and(is_in) && east.is_some_and(is_in);
         (seed || grows) && !corridor && !slot
@@ -120,10 +124,10 @@ fn compare(text: &str) -> (usize, usize) {
     for seed in 0..sites {
         let exists = exhaustive.feasible(seed);
         for planner in &planners {
-            match planner.plan(seed) {
+            match planner.plan(SiteId(seed)) {
                 Ok(plan) => {
                     assert!(exists, "seed {seed} planned but no order exists:\n{text}");
-                    assert_eq!(plan.seed, seed);
+                    assert_eq!(plan.seed, SiteId(seed));
                     check(&blueprint, &plan)
                         .unwrap_or_else(|v| panic!("seed {seed}: {v}\n{text}{plan:?}"));
                 }

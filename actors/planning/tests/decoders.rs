@@ -1,7 +1,7 @@
 //! The blueprint decoder on hostile input: arbitrary bytes give a blueprint or an error, never a
 //! panic, and whatever decodes can be planned without panicking.
 
-use flotilla_planning::{Blueprint, Planner};
+use flotilla_planning::{Blueprint, Planner, SiteId};
 use proptest::prelude::*;
 
 /// Bytes biased toward the blueprint alphabet, so the parser gets past its first checks.
@@ -49,7 +49,7 @@ proptest! {
     fn whatever_decodes_from_blueprint_like_bytes_plans_without_panicking(bytes in blueprint_like()) {
         if let Ok(blueprint) = Blueprint::from_bytes(&bytes) {
             if !blueprint.sites().is_empty() && blueprint.sites().len() <= 16 {
-                let _ = Planner::new(&blueprint).plan(0);
+                let _ = Planner::new(&blueprint).plan(SiteId(0));
             }
         }
     }

@@ -4,7 +4,7 @@
 
 use flotilla_planning::generate::{self, Basin};
 use flotilla_planning::{
-    best_seed_with, check, BestSeedOptions, Blueprint, DeadEnd, PlanError, Planner,
+    best_seed_with, check, BestSeedOptions, Blueprint, DeadEnd, PlanError, Planner, SiteId,
 };
 
 #[test]
@@ -14,7 +14,7 @@ fn a_random_120_module_blueprint_with_two_basins_has_a_valid_plan_from_every_see
         let blueprint = Blueprint::parse(&text).unwrap();
         assert_eq!(generate::enclosed_basins(&blueprint), 2, "{text}");
         let planner = Planner::new(&blueprint);
-        for seed in 0..blueprint.sites().len() {
+        for seed in (0..blueprint.sites().len()).map(SiteId) {
             let plan = planner
                 .plan(seed)
                 .unwrap_or_else(|error| panic!("seed {seed}: {error}\n{text}"));
@@ -44,7 +44,9 @@ fn the_60_by_36_rectangle_with_six_basins_has_valid_plans_and_a_best_seed() {
         sites - 1,
         7 * 60 + 10,
         28 * 60 + 45,
-    ] {
+    ]
+    .map(SiteId)
+    {
         let plan = planner
             .plan(seed)
             .unwrap_or_else(|error| panic!("seed {seed}: {error}"));
@@ -78,7 +80,7 @@ fn an_infeasible_seed_of_a_ring_is_proven_so_naming_the_sites_that_cannot_come_l
                         continue;
                     };
                     let planner = Planner::new(&blueprint);
-                    for seed in 0..blueprint.sites().len() {
+                    for seed in (0..blueprint.sites().len()).map(SiteId) {
                         if let Err(error @ PlanError::NoPlan { .. }) = planner.plan(seed) {
                             found = Some((text.clone(), error));
                             break 'search;

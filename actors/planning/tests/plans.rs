@@ -3,11 +3,24 @@
 
 use flotilla_planning::{
     best_seed, best_seed_with, check, plan, BestSeedOptions, Blueprint, Cell, Plan, PlanError,
-    Planner, SearchLimits, Violation,
+    Planner, SearchLimits, SiteId, Violation,
 };
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// Plan edges from bare site numbers.
+fn edges(pairs: &[[usize; 2]]) -> Vec<[SiteId; 2]> {
+    pairs.iter().map(|&[a, b]| [SiteId(a), SiteId(b)]).collect()
+}
+
+/// Plan levels from bare site numbers.
+fn levels(levels: &[&[usize]]) -> Vec<Vec<SiteId>> {
+    levels
+        .iter()
+        .map(|level| level.iter().copied().map(SiteId).collect())
+        .collect()
+}
 
 fn example(name: &str) -> Blueprint {
     // Where cargo runs the test from, not where this binary was first compiled: a target
@@ -24,11 +37,11 @@ fn example(name: &str) -> Blueprint {
 fn island_of_six_has_best_seed_three_with_height_three_as_in_the_paper() {
     let blueprint = example("island6.txt");
     let best = best_seed(&blueprint).unwrap();
-    assert_eq!(best.plan.seed, 3);
+    assert_eq!(best.plan.seed, SiteId(3));
     assert_eq!(best.plan.height, 3);
     check(&blueprint, &best.plan).unwrap();
     // The paper's right-hand plan: seed 1 gives height 4.
-    assert_eq!(plan(&blueprint, 1).unwrap().height, 4);
+    assert_eq!(plan(&blueprint, SiteId(1)).unwrap().height, 4);
 }
 
 #[test]
@@ -50,7 +63,7 @@ fn the_bridge_between_two_ramps_closes_at_the_ramps() {
 #[test]
 fn the_harbour_ring_around_its_basin_has_valid_plans_from_every_seed() {
     let blueprint = example("harbour.txt");
-    for seed in 0..blueprint.sites().len() {
+    for seed in (0..blueprint.sites().len()).map(SiteId) {
         let plan = plan(&blueprint, seed).unwrap();
         check(&blueprint, &plan).unwrap();
     }
@@ -59,12 +72,12 @@ fn the_harbour_ring_around_its_basin_has_valid_plans_from_every_seed() {
 #[test]
 fn a_site_between_two_fixed_pieces_in_its_row_makes_every_seed_fail_with_the_reason() {
     let blueprint = Blueprint::parse("[][][]\n ##[]##\n").unwrap();
-    let error = plan(&blueprint, 0).unwrap_err();
+    let error = plan(&blueprint, SiteId(0)).unwrap_err();
     assert!(
         matches!(
             error,
             PlanError::Hopeless {
-                site: 3,
+                site: SiteId(3),
                 line: 2,
                 column: 4,
                 ..
@@ -81,8 +94,11 @@ fn a_site_between_two_fixed_pieces_in_its_row_makes_every_seed_fail_with_the_rea
 fn unknown_seeds_are_errors() {
     let blueprint = example("island6.txt");
     assert_eq!(
-        plan(&blueprint, 6).unwrap_err(),
-        PlanError::UnknownSeed { seed: 6, sites: 6 }
+        plan(&blueprint, SiteId(6)).unwrap_err(),
+        PlanError::UnknownSeed {
+            seed: SiteId(6),
+            sites: 6
+        }
     );
 }
 
@@ -91,17 +107,17 @@ fn the_checker_reports_a_site_slid_in_between_two_rows() {
     let blueprint = Blueprint::parse("[][]\n [][]\n[][]\n").unwrap();
     // Site 2 (middle row) gets site 1 north of it and site 5 south of it before it.
     let corridor = Plan {
-        seed: 1,
-        edges: vec![[1, 3], [3, 5], [1, 2], [5, 2], [2, 0], [2, 4]],
-        levels: vec![vec![1], vec![3], vec![5], vec![2], vec![0, 4]],
+        seed: SiteId(1),
+        edges: edges(&[[1, 3], [3, 5], [1, 2], [5, 2], [2, 0], [2, 4]]),
+        levels: levels(&[&[1], &[3], &[5], &[2], &[0, 4]]),
         height: 4,
         closing: vec![],
     };
     assert_eq!(
         check(&blueprint, &corridor),
-        Err(Violation::Corridor { site: 2 })
+        Err(Violation::Corridor { site: SiteId(2) })
     );
-    let valid = plan(&blueprint, 1).unwrap();
+    let valid = plan(&blueprint, SiteId(1)).unwrap();
     check(&blueprint, &valid).unwrap();
 }
 
@@ -110,8 +126,8 @@ fn the_checker_reports_a_module_slotted_in_end_to_end() {
     let blueprint = Blueprint::parse("  []\n [][]\n[][][]\n").unwrap();
     // Sites 3 and 5 flank site 4 in the bottom row and both come first.
     let slot = Plan {
-        seed: 0,
-        edges: vec![
+        seed: SiteId(0),
+        edges: edges(&[
             [0, 1],
             [0, 2],
             [1, 3],
@@ -120,12 +136,15 @@ fn the_checker_reports_a_module_slotted_in_end_to_end() {
             [2, 4],
             [3, 4],
             [5, 4],
-        ],
-        levels: vec![vec![0], vec![1, 2], vec![3, 5], vec![4]],
+        ]),
+        levels: levels(&[&[0], &[1, 2], &[3, 5], &[4]]),
         height: 3,
         closing: vec![],
     };
-    assert_eq!(check(&blueprint, &slot), Err(Violation::Slot { site: 4 }));
+    assert_eq!(
+        check(&blueprint, &slot),
+        Err(Violation::Slot { site: SiteId(4) })
+    );
 }
 
 /// Blueprint text from rows of (column, is fixed) pieces.
@@ -212,6 +231,7 @@ const LIMITS: SearchLimits = SearchLimits { max_states: 500 };
 fn check_every_seed(blueprint: &Blueprint) -> Vec<Option<Plan>> {
     let planner = Planner::new(blueprint).with_limits(LIMITS);
     (0..blueprint.sites().len())
+        .map(SiteId)
         .map(|seed| match planner.plan(seed) {
             Ok(plan) => {
                 check(blueprint, &plan).unwrap_or_else(|v| panic!("seed {seed}: {v}\n{plan:?}"));
@@ -227,12 +247,12 @@ fn check_every_seed(blueprint: &Blueprint) -> Vec<Option<Plan>> {
 fn some_order_exists(blueprint: &Blueprint, seed: usize) -> bool {
     fn fits(blueprint: &Blueprint, site: usize, filled: u32) -> bool {
         let is_in = |cell: Cell| match cell {
-            Cell::Site(id) => filled >> id & 1 == 1,
+            Cell::Site(id) => filled >> id.index() & 1 == 1,
             Cell::Fixed(_) => true,
         };
-        let north = blueprint.north(site).any(is_in);
-        let south = blueprint.south(site).any(is_in);
-        let (west, east) = blueprint.ends(site);
+        let north = blueprint.north(SiteId(site)).any(is_in);
+        let south = blueprint.south(SiteId(site)).any(is_in);
+        let (west, east) = blueprint.ends(SiteId(site));
         let grows = north || south;
         let corridor = north && south;
         let slot = west.is_some_and(is_in) && east.is_some_and(is_in);
@@ -277,7 +297,7 @@ proptest! {
         let blueprint = Blueprint::parse(&text).unwrap();
         for seed in 0..blueprint.sites().len() {
             let exists = some_order_exists(&blueprint, seed);
-            let planned = plan(&blueprint, seed);
+            let planned = plan(&blueprint, SiteId(seed));
             prop_assert_eq!(planned.is_ok(), exists, "seed {} of\n{}{:?}", seed, text, planned.err());
         }
     }

@@ -4,7 +4,7 @@
 //! module centres and joints (the structure a run ended with). Land-anchored pieces (`##`) do not
 //! move: a joint to one is a spring to the ground.
 
-use flotilla_planning::{Blueprint, Cell, ModuleSize};
+use flotilla_planning::{Blueprint, Cell, ModuleSize, SiteId};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -174,7 +174,7 @@ impl Structure {
             Cell::Fixed(id) => fixed[id],
         };
         let end = |cell: Cell| match cell {
-            Cell::Site(id) => End::Module(id),
+            Cell::Site(id) => End::Module(id.index()),
             Cell::Fixed(id) => End::Fixed(id),
         };
         let joint = |south: Cell, north: Cell| {
@@ -189,7 +189,7 @@ impl Structure {
             }
         };
         let mut joints = Vec::new();
-        for site in 0..centres.len() {
+        for site in (0..centres.len()).map(SiteId) {
             for north in blueprint.north(site) {
                 joints.push(joint(Cell::Site(site), north));
             }

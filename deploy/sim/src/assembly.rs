@@ -365,16 +365,16 @@ impl Scenario for Assembly {
                                     by: Holder::Boat(_),
                                 },
                         } => {
-                            if let Some(n) = fills.get_mut(*site) {
+                            if let Some(n) = fills.get_mut(site.index()) {
                                 *n += 1;
                             }
-                            if lost.get(*site) == Some(&true) {
+                            if lost.get(site.index()) == Some(&true) {
                                 refills += 1;
                             }
                         }
                         Change::Lost { site, .. } => {
                             sites_lost += 1;
-                            if let Some(l) = lost.get_mut(*site) {
+                            if let Some(l) = lost.get_mut(site.index()) {
                                 *l = true;
                             }
                         }

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::bail;
 use flotilla_planning::{
-    best_seed_with, BestSeed, BestSeedOptions, Blueprint, ModuleSize, Plan, Planner,
+    best_seed_with, BestSeed, BestSeedOptions, Blueprint, ModuleSize, Plan, Planner, SiteId,
     DEFAULT_MAX_SEEDS,
 };
 use flotilla_runtime::bounded_read::{read_bounded, MAX_INPUT_BYTES};
@@ -50,7 +50,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
             (best.plan.clone(), Some(best))
         }
         text => {
-            let Ok(seed) = text.parse::<usize>() else {
+            let Ok(seed) = text.parse::<SiteId>() else {
                 bail!("--seed must be `auto` or a site id, not {text:?}");
             };
             let plan = planner
@@ -196,7 +196,7 @@ fn print_summary(
     let mut canvas = vec![vec![' '; width]; blueprint.rows()];
     let level = plan.level_of(sites);
     for (id, place) in blueprint.sites().iter().enumerate() {
-        let label = if id == plan.seed {
+        let label = if SiteId(id) == plan.seed {
             "()".to_string()
         } else {
             format!("{:02}", level[id] % 100)

@@ -6,6 +6,8 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context as _};
 use flotilla_coordinator::{Change, Journal};
+use flotilla_model::BoatId;
+use flotilla_planning::SiteId;
 use serde_json::json;
 
 #[derive(clap::Args)]
@@ -22,7 +24,7 @@ pub struct Args {
 }
 
 /// Whether `change` names `site` (when asked for) and `boat` (when asked for).
-fn wanted(change: &Change, site: Option<usize>, boat: Option<u32>) -> bool {
+fn wanted(change: &Change, site: Option<SiteId>, boat: Option<BoatId>) -> bool {
     if let Change::TrajectoriesAsked(query) = change {
         return site.is_none_or(|s| query.goals.iter().any(|g| g.0 == s))
             && boat.is_none_or(|b| query.free.iter().any(|f| f.0 == b));
@@ -33,7 +35,7 @@ fn wanted(change: &Change, site: Option<usize>, boat: Option<u32>) -> bool {
         Change::Judged { boat, site, .. } | Change::Recycled { boat, site } => {
             (Some(*site), Some(*boat))
         }
-        Change::Planned(plan) => (None, Some(plan.boat)),
+        Change::Planned(plan) => (None, Some(BoatId(plan.boat))),
         Change::TrajectoriesAsked(_) | Change::TrajectoriesAnswered { .. } => (None, None),
     };
     site.is_none_or(|s| its_site == Some(s)) && boat.is_none_or(|b| its_boat == Some(b))
@@ -55,7 +57,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for (step, changes) in replay.steps.iter().enumerate() {
         let changes: Vec<&Change> = changes
             .iter()
-            .filter(|c| wanted(c, args.site, args.boat))
+            .filter(|c| wanted(c, args.site.map(SiteId), args.boat.map(BoatId)))
             .collect();
         if !changes.is_empty() {
             println!("{}", json!({"step": step, "changes": changes}));

@@ -71,7 +71,7 @@ impl Machine {
         order.extend(self.open_ends(state, site));
         order.extend(waitless);
         if order.is_empty() {
-            tracing::warn!(target: "flotilla::coordinator", site, "closing site with no open end; approaching from the south");
+            tracing::warn!(target: "flotilla::coordinator", site = site.index(), "closing site with no open end; approaching from the south");
             order.push(Approach::FromSouth);
         }
         order
@@ -200,7 +200,7 @@ impl Machine {
     pub(super) fn activate_open_sites(&self, next: &mut State, changes: &mut Vec<Change>) {
         let obstacles = next.obstacles();
         let graph = VisibilityGraph::new(&obstacles, self.config.trajectory.boat_radius);
-        for site in 0..next.sites.len() {
+        for site in (0..next.sites.len()).map(SiteId) {
             let open = next.sites[site].state == SiteState::Inactive
                 && self.parents[site].iter().all(|&p| next.is_filled(p));
             if !open {
@@ -212,6 +212,7 @@ impl Machine {
                 .sites
                 .iter()
                 .enumerate()
+                .map(|(other, s)| (SiteId(other), s))
                 .any(|(other, s)| match s.state {
                     SiteState::Active { approach: a, .. } => {
                         lane.contains(&other) || self.lane(next, other, a).contains(&site)

@@ -1,7 +1,7 @@
 //! The connector policy: which hooks and winches each boat works, and when a docked pair is
 //! closed.
 
-use flotilla_model::{HookCommand, MechanismCommand, WinchCommand};
+use flotilla_model::{BoatId, HookCommand, MechanismCommand, WinchCommand};
 use flotilla_planning::{Cell, Point, SiteId};
 
 use super::{Machine, STANDOFF_CLEARANCE_M};
@@ -28,12 +28,12 @@ impl Machine {
     /// (see `only_passive_pieces_south`). In transit (free, or on its way to the standoff
     /// point) and docking from the south, a boat keeps its loops drawn in: out, a hook it passes
     /// (a ramp's, a docked boat's) would catch one and hold the boat there.
-    pub(super) fn mechanism_for(&self, state: &State, boat: u32) -> MechanismCommand {
+    pub(super) fn mechanism_for(&self, state: &State, boat: BoatId) -> MechanismCommand {
         let mut command = MechanismCommand::default();
         let close = WinchCommand::Close {
             tension: self.config.docking.winch_tension,
         };
-        let b = &state.boats[boat as usize];
+        let b = &state.boats[boat];
         let (site, stage, attempt) = match b.state {
             BoatState::Free { .. } => {
                 command.winches = [close; 2];
@@ -123,7 +123,7 @@ impl Machine {
                 continue;
             };
             let backing_out = matches!(
-                state.boats[boat as usize].state,
+                state.boats[boat].state,
                 BoatState::Docking { stage: Stage::Standoff, attempt, .. } if attempt > 0
             );
             if !backing_out {
@@ -153,7 +153,7 @@ impl Machine {
         match cell {
             Cell::Fixed(piece) => Some((Neighbour::Fixed(piece), *state.fixed.get(piece)?)),
             Cell::Site(site) => {
-                let s = state.sites.get(site)?;
+                let s = state.site(site)?;
                 let piece = match s.state {
                     SiteState::Filled {
                         by: Holder::Boat(boat),
@@ -172,9 +172,9 @@ impl Machine {
 
     /// Whether the connection between boat `a` and the piece `b` is to be closed: both in the
     /// structure, or one docking boat closing on the other.
-    pub(super) fn pair_closed(&self, state: &State, a: u32, b: Neighbour) -> bool {
-        let closing = |docking: u32, other: Neighbour| {
-            let BoatState::Docking { site, stage, .. } = state.boats[docking as usize].state else {
+    pub(super) fn pair_closed(&self, state: &State, a: BoatId, b: Neighbour) -> bool {
+        let closing = |docking: BoatId, other: Neighbour| {
+            let BoatState::Docking { site, stage, .. } = state.boats[docking].state else {
                 return false;
             };
             let SiteState::Active { neighbours, .. } = &state.sites[site].state else {
@@ -186,9 +186,9 @@ impl Machine {
                 _ => false,
             }
         };
-        let docked = |x: u32| {
+        let docked = |x: BoatId| {
             matches!(
-                state.boats[x as usize].state,
+                state.boats[x].state,
                 BoatState::Docked { .. } | BoatState::Returning { .. }
             )
         };

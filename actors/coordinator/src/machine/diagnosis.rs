@@ -10,11 +10,12 @@ impl Machine {
     /// The filled sites whose module is sensed farther than `in_place_m` from them, with how
     /// far: the structure differs from the blueprint there (drifted, or not yet sensed).
     pub fn displaced(&self, state: &State) -> Vec<(u32, f64)> {
-        (0..state.sites.len())
+        state
+            .site_ids()
             .filter(|&site| !state.holder_in_place(site, self.config.in_place_m))
             .map(|site| {
                 (
-                    site as u32,
+                    on_wire(site),
                     state.holder_offset(site).unwrap_or(f64::INFINITY),
                 )
             })
@@ -37,7 +38,7 @@ impl Machine {
             .count() as u32;
         let mut open = Vec::new();
         let mut earlier_targets: Vec<(SiteId, Point)> = Vec::new();
-        for (site, s) in state.sites.iter().enumerate() {
+        for (site, s) in state.site_ids().zip(&state.sites) {
             let SiteState::Active {
                 target, docking, ..
             } = s.state
@@ -45,14 +46,14 @@ impl Machine {
                 continue;
             };
             let wait = if let Some(boat) = docking {
-                match state.boats.get(boat as usize).map(|b| &b.state) {
+                match state.boat(boat).map(|b| &b.state) {
                     Some(&BoatState::Docking {
                         attempt,
                         stage,
                         since_s,
                         ..
                     }) => SiteWait::Docking {
-                        boat,
+                        boat: boat.0,
                         attempt,
                         stage: format!("{stage:?}"),
                         for_s: time_s - since_s,
@@ -60,9 +61,8 @@ impl Machine {
                     _ => SiteWait::NotPlanned { free: free_seen },
                 }
             } else if let Some((boat, pose)) =
-                state.boats.iter().enumerate().find_map(|(b, boat)| {
-                    (boat.state == BoatState::Free { site: Some(site) })
-                        .then_some((b as u32, boat.pose))
+                state.boat_ids().zip(&state.boats).find_map(|(b, boat)| {
+                    (boat.state == BoatState::Free { site: Some(site) }).then_some((b.0, boat.pose))
                 })
             {
                 SiteWait::OnItsWay {
@@ -90,7 +90,9 @@ impl Machine {
                 .iter()
                 .find(|(_, t)| distance(*t, target) < self.config.trajectory.safety_distance)
             {
-                SiteWait::TargetCrowded { site: other as u32 }
+                SiteWait::TargetCrowded {
+                    site: on_wire(other),
+                }
             } else {
                 SiteWait::NotPlanned { free: free_seen }
             };
@@ -98,12 +100,12 @@ impl Machine {
                 earlier_targets.push((site, target));
             }
             open.push(OpenSite {
-                site: site as u32,
+                site: on_wire(site),
                 wait,
             });
         }
         let mut lanes_crossed = Vec::new();
-        for site in 0..state.sites.len() {
+        for site in state.site_ids() {
             let could_open = state.sites[site].state == SiteState::Inactive
                 && self.parents[site].iter().all(|&p| state.is_filled(p));
             if !could_open {
@@ -115,6 +117,7 @@ impl Machine {
                 .sites
                 .iter()
                 .enumerate()
+                .map(|(other, s)| (SiteId(other), s))
                 .find(|(other, s)| match s.state {
                     SiteState::Active { approach, .. } => {
                         lane.contains(other) || self.lane(state, *other, approach).contains(&site)
@@ -122,18 +125,25 @@ impl Machine {
                     _ => false,
                 });
             if let Some((other, _)) = crossed {
-                lanes_crossed.push((site as u32, other as u32));
+                lanes_crossed.push((on_wire(site), on_wire(other)));
             }
         }
         AssemblyDiagnosis {
             time_s,
-            filled: (0..state.sites.len())
+            filled: state
+                .site_ids()
                 .filter(|&site| state.is_filled(site))
-                .map(|site| site as u32)
+                .map(on_wire)
                 .collect(),
             open,
             lanes_crossed,
             displaced: self.displaced(state),
         }
     }
+}
+
+/// A site id as the diagnosis messages carry it (a blueprint has far fewer than `u32::MAX`
+/// sites).
+fn on_wire(site: SiteId) -> u32 {
+    site.index() as u32
 }

@@ -27,7 +27,7 @@ mod transitions;
 
 use approach::reachable;
 
-use flotilla_model::distance;
+use flotilla_model::{distance, BoatId};
 use flotilla_planning::{Blueprint, Plan, SiteId, TrajectoryParams};
 use serde::{Deserialize, Serialize};
 
@@ -97,7 +97,7 @@ impl Machine {
     pub fn new(blueprint: Blueprint, plan: &Plan, config: MachineConfig) -> Machine {
         let mut parents = vec![Vec::new(); blueprint.sites().len()];
         for &[parent, child] in &plan.edges {
-            if let Some(p) = parents.get_mut(child) {
+            if let Some(p) = parents.get_mut(child.index()) {
                 p.push(parent);
             }
         }
@@ -126,7 +126,7 @@ impl Machine {
         &self,
         state: &State,
         seed: SiteId,
-        seed_boat: Option<u32>,
+        seed_boat: Option<BoatId>,
         time_s: f64,
     ) -> Vec<Change> {
         let mut changes = Vec::new();
@@ -152,7 +152,7 @@ impl Machine {
             );
         }
         self.activate_open_sites(&mut next, &mut changes);
-        let moved: Vec<u32> = seed_boat.into_iter().collect();
+        let moved: Vec<BoatId> = seed_boat.into_iter().collect();
         self.replan(&mut next, &mut changes, time_s, &moved);
         changes
     }
@@ -166,7 +166,7 @@ impl Machine {
         if !moved.is_empty() || changes.iter().any(|c| matches!(c, Change::Lost { .. })) {
             self.activate_open_sites(&mut next, &mut changes);
         }
-        for boat in 0..next.boats.len() as u32 {
+        for boat in (0..next.boats.len() as u32).map(BoatId) {
             if self.advance(&mut next, &mut changes, boat, time_s) {
                 moved.push(boat);
             }
@@ -174,7 +174,7 @@ impl Machine {
         moved.extend(self.recycle_if_phase_is_over(&mut next, &mut changes));
         let waiting = self.needs_replan(&next, time_s);
         if force_replan {
-            moved = (0..next.boats.len() as u32).collect();
+            moved = next.boat_ids().collect();
         }
         if !changes.is_empty() || force_replan || waiting {
             self.replan(&mut next, &mut changes, time_s, &moved);

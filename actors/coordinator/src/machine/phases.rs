@@ -1,6 +1,7 @@
 //! Phases (paper VIII-3): when every boat is docked and sites remain, which boats are
 //! recycled and which stay to hold the structure.
 
+use flotilla_model::BoatId;
 use flotilla_planning::{Point, SiteId};
 
 use super::{distance, push, Machine};
@@ -15,13 +16,12 @@ impl Machine {
         &self,
         next: &mut State,
         changes: &mut Vec<Change>,
-    ) -> Vec<u32> {
-        let docked: Vec<(u32, SiteId)> = next
-            .boats
-            .iter()
-            .enumerate()
+    ) -> Vec<BoatId> {
+        let docked: Vec<(BoatId, SiteId)> = next
+            .boat_ids()
+            .zip(&next.boats)
             .filter_map(|(b, boat)| match boat.state {
-                BoatState::Docked { site } => Some((b as u32, site)),
+                BoatState::Docked { site } => Some((b, site)),
                 _ => None,
             })
             .collect();
@@ -34,7 +34,7 @@ impl Machine {
         }
         // An island floats free: the boat on its seed site stays, holding it on station.
         let island = next.fixed.is_empty();
-        let mut recycled: Vec<(u32, SiteId)> = docked
+        let mut recycled: Vec<(BoatId, SiteId)> = docked
             .into_iter()
             .filter(|&(_, site)| !(island && site == self.seed))
             .collect();
@@ -87,7 +87,7 @@ impl Machine {
                 .map_or(n, |&(_, site)| Neighbour::Module(site)),
             other => other,
         };
-        for site in 0..next.sites.len() {
+        for site in (0..next.sites.len()).map(SiteId) {
             let SiteState::Active {
                 target,
                 approach,

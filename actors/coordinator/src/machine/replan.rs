@@ -3,7 +3,7 @@
 
 use flotilla_messages::fleet::BoatPlan;
 use flotilla_messages::planner::{TimedPlanePoint, TrajectoryAnswer};
-use flotilla_model::{Pose2, Waypoint};
+use flotilla_model::{BoatId, Pose2, Waypoint};
 use flotilla_planning::{ConvexPolygon, Point, SiteId, VisibilityGraph};
 
 use super::{distance, push, reachable, Machine};
@@ -54,11 +54,11 @@ impl Machine {
         next: &mut State,
         changes: &mut Vec<Change>,
         now: f64,
-        moved: &[u32],
+        moved: &[BoatId],
     ) {
         self.ask_trajectories(next, changes, now);
-        for boat in 0..next.boats.len() as u32 {
-            let b = &next.boats[boat as usize];
+        for boat in (0..next.boats.len() as u32).map(BoatId) {
+            let b = &next.boats[boat];
             if matches!(b.state, BoatState::Free { .. }) {
                 continue;
             }
@@ -75,7 +75,7 @@ impl Machine {
                 continue;
             }
             let plan = BoatPlan {
-                boat,
+                boat: boat.0,
                 seq: next.next_seq,
                 issued_s: now,
                 trajectory,
@@ -100,11 +100,10 @@ impl Machine {
         let structure = VisibilityGraph::new(&obstacles, radius);
         self.retarget_blocked_sites(next, changes, &structure, &obstacles);
         let (free, trapped): (Vec<BoatAt>, Vec<BoatAt>) = next
-            .boats
-            .iter()
-            .enumerate()
+            .boat_ids()
+            .zip(&next.boats)
             .filter(|(_, b)| matches!(b.state, BoatState::Free { .. }))
-            .filter_map(|(i, b)| b.pose.map(|p| (i as u32, Point::new(p.x, p.y))))
+            .filter_map(|(i, b)| b.pose.map(|p| (i, Point::new(p.x, p.y))))
             .partition(|&(_, p)| structure.is_free(p));
         // A boat the structure grew up to (or a docking boat passed) cannot be planned from where
         // it is: it backs off to free water, and a later REPLAN takes it from there.
@@ -124,7 +123,7 @@ impl Machine {
                     target,
                     docking: None,
                     ..
-                } => Some((k, target)),
+                } => Some((SiteId(k), target)),
                 _ => None,
             })
             .collect();
@@ -213,7 +212,7 @@ impl Machine {
         let radius = self.config.trajectory.boat_radius;
         let mut graph = None;
         for &(boat, start) in &query.free {
-            let Some(b) = next.boats.get(boat as usize) else {
+            let Some(b) = next.boat(boat) else {
                 continue;
             };
             if !matches!(b.state, BoatState::Free { .. }) {
@@ -255,7 +254,7 @@ impl Machine {
         structure: &VisibilityGraph,
         obstacles: &[ConvexPolygon],
     ) {
-        for site in 0..next.sites.len() {
+        for site in (0..next.sites.len()).map(SiteId) {
             let SiteState::Active {
                 target,
                 approach,
@@ -311,12 +310,12 @@ impl Machine {
         &self,
         next: &mut State,
         changes: &mut Vec<Change>,
-        boat: u32,
+        boat: BoatId,
         site: Option<SiteId>,
         trajectory: Vec<Waypoint>,
         now: f64,
     ) {
-        if next.boats[boat as usize].state != (BoatState::Free { site }) {
+        if next.boats[boat].state != (BoatState::Free { site }) {
             push(
                 next,
                 changes,
@@ -327,7 +326,7 @@ impl Machine {
             );
         }
         let plan = BoatPlan {
-            boat,
+            boat: boat.0,
             seq: next.next_seq,
             issued_s: now,
             trajectory,
@@ -338,15 +337,15 @@ impl Machine {
 
     /// The boats of `free` that start at least the safety distance from each other, taken
     /// greedily by their distance to the nearest target.
-    pub(super) fn spaced(&self, free: &[(u32, Point)], open: &[(SiteId, Point)]) -> Vec<u32> {
+    pub(super) fn spaced(&self, free: &[BoatAt], open: &[(SiteId, Point)]) -> Vec<BoatId> {
         let nearest = |p: Point| {
             open.iter()
                 .map(|&(_, t)| distance(t, p))
                 .fold(f64::INFINITY, f64::min)
         };
-        let mut order: Vec<(u32, Point)> = free.to_vec();
+        let mut order: Vec<BoatAt> = free.to_vec();
         order.sort_by(|a, b| nearest(a.1).total_cmp(&nearest(b.1)).then(a.0.cmp(&b.0)));
-        let mut chosen: Vec<(u32, Point)> = Vec::new();
+        let mut chosen: Vec<BoatAt> = Vec::new();
         for (boat, p) in order {
             if chosen
                 .iter()
@@ -360,8 +359,13 @@ impl Machine {
 
     /// The trajectory of a docking, docked or returning boat for its current stage, starting
     /// now.
-    pub(super) fn docking_trajectory(&self, state: &State, boat: u32, now: f64) -> Vec<Waypoint> {
-        let b = &state.boats[boat as usize];
+    pub(super) fn docking_trajectory(
+        &self,
+        state: &State,
+        boat: BoatId,
+        now: f64,
+    ) -> Vec<Waypoint> {
+        let b = &state.boats[boat];
         let Some(pose) = b.pose else {
             return Vec::new();
         };
@@ -442,7 +446,7 @@ pub(super) fn timed(points: &[TimedPlanePoint], now: f64) -> Option<Vec<Waypoint
 /// Whether `site` is still open, waiting for a boat, with its target at `target`.
 fn still_open(state: &State, site: SiteId, target: Point) -> bool {
     matches!(
-        state.sites.get(site).map(|s| &s.state),
+        state.site(site).map(|s| &s.state),
         Some(SiteState::Active { target: t, docking: None, .. }) if *t == target
     )
 }

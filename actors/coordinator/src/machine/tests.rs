@@ -1,4 +1,4 @@
-use flotilla_model::{HookCommand, Point, Pose2, WinchCommand};
+use flotilla_model::{BoatId, HookCommand, Point, Pose2, WinchCommand};
 use flotilla_planning::{plan, Cell, ConvexPolygon, VisibilityGraph};
 
 use super::*;
@@ -11,13 +11,13 @@ const BRIDGE: &str = include_str!("../../../../deploy/blueprints/bridge33.txt");
 /// to its north, the far ramp to its south.
 fn last_row_open() -> (Machine, State) {
     let blueprint = Blueprint::parse(BRIDGE).unwrap();
-    let plan = plan(&blueprint, 2).unwrap();
-    let mut state = State::new(&blueprint, 2, Point::new(2.7, 1.59), 33, &[]);
+    let plan = plan(&blueprint, SiteId(2)).unwrap();
+    let mut state = State::new(&blueprint, SiteId(2), Point::new(2.7, 1.59), 33, &[]);
     for site in 0..30 {
         state.sites[site].state = SiteState::Filled {
-            by: Holder::Boat(site as u32),
+            by: Holder::Boat(BoatId(site as u32)),
         };
-        state.boats[site].state = BoatState::Docked { site };
+        state.boats[site].state = BoatState::Docked { site: SiteId(site) };
     }
     (
         Machine::new(blueprint, &plan, MachineConfig::default()),
@@ -87,17 +87,17 @@ fn a_closing_site_is_approached_along_its_row_from_an_open_end_with_standoff_and
     activate(&machine, &mut state);
     // Site 31 has open water past one empty site either way (east on the tie); site 32
     // lies in its lane, so it waits, and site 30 is not open before 31.
-    assert_on_row_axis(&machine, &state, 31, Approach::FromEast);
+    assert_on_row_axis(&machine, &state, SiteId(31), Approach::FromEast);
     assert_eq!(state.sites[32].state, SiteState::Inactive);
     assert_eq!(state.sites[30].state, SiteState::Inactive);
 
     state.sites[31].state = SiteState::Filled {
-        by: Holder::Boat(31),
+        by: Holder::Boat(BoatId(31)),
     };
     activate(&machine, &mut state);
     // Now each end site has only one open end.
-    assert_on_row_axis(&machine, &state, 30, Approach::FromWest);
-    assert_on_row_axis(&machine, &state, 32, Approach::FromEast);
+    assert_on_row_axis(&machine, &state, SiteId(30), Approach::FromWest);
+    assert_on_row_axis(&machine, &state, SiteId(32), Approach::FromEast);
 }
 
 #[test]
@@ -130,16 +130,16 @@ fn a_site_beside_a_one_module_gap_is_docked_from_the_side_a_boat_can_reach() {
     // water to its west; every other site is filled (the two rows below link the gap's sides).
     let blueprint =
         Blueprint::parse("    [][]\n     [][]\n  []  [][]\n [][][][][]\n[][][][][][]").unwrap();
-    let plan = plan(&blueprint, 9).unwrap();
-    let mut state = State::new(&blueprint, 9, Point::new(0.0, 0.6), 18, &[]);
+    let plan = plan(&blueprint, SiteId(9)).unwrap();
+    let mut state = State::new(&blueprint, SiteId(9), Point::new(0.0, 0.6), 18, &[]);
     for site in (0..18).filter(|&s| s != 4) {
         state.sites[site].state = SiteState::Filled {
-            by: Holder::Boat(site as u32),
+            by: Holder::Boat(BoatId(site as u32)),
         };
-        state.boats[site].state = BoatState::Docked { site };
+        state.boats[site].state = BoatState::Docked { site: SiteId(site) };
     }
     let machine = Machine::new(blueprint, &plan, MachineConfig::default());
-    let preferred = machine.approaches(&state, 4);
+    let preferred = machine.approaches(&state, SiteId(4));
     assert_eq!(
         preferred.first(),
         Some(&Approach::FromEast),
@@ -174,26 +174,32 @@ fn a_site_whose_standoff_point_would_lie_on_the_ramp_slides_in_along_its_row() {
         state.boats[site].state = BoatState::Free { site: None };
     }
     // Row 9 has open water down to the ramp: docked from the south.
-    assert_eq!(machine.approaches(&state, 26)[0], Approach::FromSouth);
+    assert_eq!(
+        machine.approaches(&state, SiteId(26))[0],
+        Approach::FromSouth
+    );
     state.sites[26].state = SiteState::Filled {
-        by: Holder::Boat(26),
+        by: Holder::Boat(BoatId(26)),
     };
     // Site 29 below it is one row above the ramp: no room south of it to wait in.
-    assert_eq!(machine.approaches(&state, 29)[0], Approach::FromEast);
+    assert_eq!(
+        machine.approaches(&state, SiteId(29))[0],
+        Approach::FromEast
+    );
 }
 
 #[test]
 fn a_boat_backing_out_of_a_row_keeps_its_loops_out_only_over_passive_pieces() {
     let (machine, mut state) = last_row_open();
-    let (site, boat) = (29, 29);
+    let (site, boat) = (SiteId(29), BoatId(29));
     state.sites[site].state = SiteState::Active {
         target: Point::new(6.0, state.sites[site].location.y),
         approach: Approach::FromEast,
-        neighbours: vec![Neighbour::Boat(26)],
+        neighbours: vec![Neighbour::Boat(BoatId(26))],
         docking: Some(boat),
     };
     let loops = |state: &mut State, attempt: u32| {
-        state.boats[boat as usize].state = BoatState::Docking {
+        state.boats[boat].state = BoatState::Docking {
             site,
             attempt,
             stage: Stage::Standoff,
@@ -217,7 +223,7 @@ fn a_boat_backing_out_of_a_row_keeps_its_loops_out_only_over_passive_pieces() {
     );
     // A docked boat's hooks are driven and would keep a loop: drawn in.
     state.sites[32].state = SiteState::Filled {
-        by: Holder::Boat(32),
+        by: Holder::Boat(BoatId(32)),
     };
     assert_eq!(loops(&mut state, 1), closed);
 }
@@ -228,13 +234,17 @@ fn a_boat_in_transit_keeps_its_loops_drawn_in_until_it_waits_at_its_standoff_poi
     let closed = [WinchCommand::Close {
         tension: machine.config.docking.winch_tension,
     }; 2];
-    assert_eq!(machine.mechanism_for(&state, 31).winches, closed, "free");
-    let site = 31;
+    assert_eq!(
+        machine.mechanism_for(&state, BoatId(31)).winches,
+        closed,
+        "free"
+    );
+    let site = SiteId(31);
     state.sites[site].state = SiteState::Active {
         target: Point::new(5.0, -1.0),
         approach: Approach::FromNorth,
         neighbours: vec![Neighbour::Fixed(4)],
-        docking: Some(31),
+        docking: Some(BoatId(31)),
     };
     let mut at = |stage: Stage| {
         state.boats[31].state = BoatState::Docking {
@@ -243,7 +253,7 @@ fn a_boat_in_transit_keeps_its_loops_drawn_in_until_it_waits_at_its_standoff_poi
             stage,
             since_s: 0.0,
         };
-        machine.mechanism_for(&state, 31)
+        machine.mechanism_for(&state, BoatId(31))
     };
     assert_eq!(at(Stage::Standoff).winches, closed, "on its way");
     let waiting = at(Stage::Stabilise);
@@ -289,7 +299,12 @@ fn a_free_boat_waiting_in_a_held_boats_clearance_backs_off_and_is_then_sent_to_a
 
     state.boats[30].pose = Some(backed_off);
     machine.plan_free_boats(&mut state, &mut changes, 10.0);
-    assert_eq!(state.boats[30].state, BoatState::Free { site: Some(31) });
+    assert_eq!(
+        state.boats[30].state,
+        BoatState::Free {
+            site: Some(SiteId(31))
+        }
+    );
     assert_eq!(state.boats[31].state, BoatState::Free { site: None });
 }
 
@@ -306,19 +321,24 @@ fn a_docking_boat_that_never_reaches_its_standoff_point_is_handed_back_to_the_pl
     }
     // Boat 30 began docking at 31, then lay pressed against the far side of the structure.
     state.boats[30].state = BoatState::Docking {
-        site: 31,
+        site: SiteId(31),
         attempt: 0,
         stage: Stage::Standoff,
         since_s: 0.0,
     };
     if let SiteState::Active { docking, .. } = &mut state.sites[31].state {
-        *docking = Some(30);
+        *docking = Some(BoatId(30));
     }
     state.boats[30].pose = Some(Pose2::new(target.x, target.y - 1.5, 0.0));
     let mut changes = Vec::new();
     let timeout = machine.config.docking.stage_timeout_s;
-    assert!(machine.advance(&mut state, &mut changes, 30, timeout + 1.0));
-    assert_eq!(state.boats[30].state, BoatState::Free { site: Some(31) });
+    assert!(machine.advance(&mut state, &mut changes, BoatId(30), timeout + 1.0));
+    assert_eq!(
+        state.boats[30].state,
+        BoatState::Free {
+            site: Some(SiteId(31))
+        }
+    );
     assert!(matches!(
         state.sites[31].state,
         SiteState::Active { docking: None, .. }
@@ -328,22 +348,23 @@ fn a_docking_boat_that_never_reaches_its_standoff_point_is_handed_back_to_the_pl
 #[test]
 fn a_docked_boat_lets_go_of_a_boat_backing_out_of_the_site_north_of_it_after_a_failed_attempt() {
     let blueprint = Blueprint::parse(BRIDGE).unwrap();
-    let plan = plan(&blueprint, 2).unwrap();
-    let mut state = State::new(&blueprint, 2, Point::new(2.7, 1.59), 33, &[]);
+    let plan = plan(&blueprint, SiteId(2)).unwrap();
+    let mut state = State::new(&blueprint, SiteId(2), Point::new(2.7, 1.59), 33, &[]);
     for site in 0..33 {
         state.sites[site].state = SiteState::Filled {
-            by: Holder::Boat(site as u32),
+            by: Holder::Boat(BoatId(site as u32)),
         };
-        state.boats[site].state = BoatState::Docked { site };
+        state.boats[site].state = BoatState::Docked { site: SiteId(site) };
     }
-    let failed = 28;
+    let failed = SiteId(28);
     state.sites[failed].state = SiteState::Active {
         target: state.sites[failed].location,
         approach: Approach::FromNorth,
         neighbours: Vec::new(),
-        docking: Some(failed as u32),
+        docking: Some(BoatId(28)),
     };
     let below: Vec<SiteId> = (0..33)
+        .map(SiteId)
         .filter(|&s| {
             long_side_cells(&blueprint, s).any(|(c, north)| north && c == Cell::Site(failed))
         })
@@ -352,7 +373,7 @@ fn a_docked_boat_lets_go_of_a_boat_backing_out_of_the_site_north_of_it_after_a_f
     let machine = Machine::new(blueprint, &plan, MachineConfig::default());
     let hooks = |state: &State, attempt: u32| {
         let mut state = state.clone();
-        state.boats[failed].state = BoatState::Docking {
+        state.boats[failed.index()].state = BoatState::Docking {
             site: failed,
             attempt,
             stage: Stage::Standoff,
@@ -360,7 +381,11 @@ fn a_docked_boat_lets_go_of_a_boat_backing_out_of_the_site_north_of_it_after_a_f
         };
         below
             .iter()
-            .map(|&s| machine.mechanism_for(&state, s as u32).hooks)
+            .map(|&s| {
+                machine
+                    .mechanism_for(&state, BoatId(s.index() as u32))
+                    .hooks
+            })
             .collect::<Vec<_>>()
     };
     for hooks in hooks(&state, 0) {
@@ -377,10 +402,10 @@ fn a_docked_boat_lets_go_of_a_boat_backing_out_of_the_site_north_of_it_after_a_f
 fn a_site_whose_parent_is_lost_closes_again_and_frees_the_boat_docking_there() {
     let (machine, mut state) = last_row_open();
     activate(&machine, &mut state);
-    let docking_at = 31;
+    let docking_at = SiteId(31);
     let parent = machine.parents[docking_at][0];
     if let SiteState::Active { docking, .. } = &mut state.sites[docking_at].state {
-        *docking = Some(30);
+        *docking = Some(BoatId(30));
     }
     state.boats[30].state = BoatState::Docking {
         site: docking_at,
@@ -394,17 +419,18 @@ fn a_site_whose_parent_is_lost_closes_again_and_frees_the_boat_docking_there() {
         machine.lose_missing_sites(&mut state, &mut changes, machine.config.lost_after_s + 1.0);
     assert!(changes.contains(&Change::Lost {
         site: parent,
-        holder: Holder::Boat(parent as u32),
+        holder: Holder::Boat(BoatId(parent.index() as u32)),
     }));
     assert_eq!(state.sites[docking_at].state, SiteState::Inactive);
     assert_eq!(state.boats[30].state, BoatState::Free { site: None });
-    assert!(freed.contains(&30) && freed.contains(&(parent as u32)));
+    assert!(freed.contains(&BoatId(30)) && freed.contains(&BoatId(parent.index() as u32)));
 }
 
 /// `text` planned from `seed` at `seed_location`, its first `filled` sites filled by boats 0,
 /// 1, ... (all docked), and every boat a home.
 fn in_phases(text: &str, seed: usize, seed_location: Point, filled: usize) -> (Machine, State) {
     let blueprint = Blueprint::parse(text).unwrap();
+    let seed = SiteId(seed);
     let plan = plan(&blueprint, seed).unwrap();
     let homes: Vec<Pose2> = (0..filled)
         .map(|b| Pose2::new(-5.0, b as f64 * 0.4, 0.0))
@@ -412,9 +438,9 @@ fn in_phases(text: &str, seed: usize, seed_location: Point, filled: usize) -> (M
     let mut state = State::new(&blueprint, seed, seed_location, filled as u32, &homes);
     for site in 0..filled {
         state.sites[site].state = SiteState::Filled {
-            by: Holder::Boat(site as u32),
+            by: Holder::Boat(BoatId(site as u32)),
         };
-        state.boats[site].state = BoatState::Docked { site };
+        state.boats[site].state = BoatState::Docked { site: SiteId(site) };
     }
     (
         Machine::new(blueprint, &plan, MachineConfig::default()),
@@ -444,10 +470,10 @@ fn a_phase_ends_by_recycling_only_as_many_boats_as_sites_remain_nearest_a_ramp_f
     assert_eq!(recycled.len(), 3, "three sites remain: {recycled:?}");
     let farthest_recycled = recycled
         .iter()
-        .map(|&b| from_ramps(&state, b as usize))
+        .map(|&b| from_ramps(&state, b.index()))
         .fold(0.0, f64::max);
     let nearest_kept = (0..30)
-        .filter(|b| !recycled.contains(&(*b as u32)))
+        .filter(|b| !recycled.contains(&BoatId(*b as u32)))
         .map(|b| from_ramps(&state, b))
         .fold(f64::INFINITY, f64::min);
     assert!(farthest_recycled <= nearest_kept + 1e-9);
@@ -460,12 +486,12 @@ fn a_structure_on_ramps_keeps_a_boat_per_four_filled_sites_docked_the_farthest_f
     // 25 sites open, but 2 of the 8 boats stay to hold the 8 filled.
     assert_eq!(recycled.len(), 6, "{recycled:?}");
     let nearest_kept = (0..8)
-        .filter(|b| !recycled.contains(&(*b as u32)))
+        .filter(|b| !recycled.contains(&BoatId(*b as u32)))
         .map(|b| from_ramps(&state, b))
         .fold(f64::INFINITY, f64::min);
     assert!(recycled
         .iter()
-        .all(|&b| from_ramps(&state, b as usize) <= nearest_kept + 1e-9));
+        .all(|&b| from_ramps(&state, b.index()) <= nearest_kept + 1e-9));
 }
 
 /// An island of 40 sites with its first `filled` filled by boats 0, 1, ... (all docked),
@@ -481,11 +507,12 @@ fn an_island_keeps_a_boat_per_four_filled_sites_docked_to_hold_it_outermost_and_
     let recycled = machine.recycle_if_phase_is_over(&mut state, &mut Vec::new());
     // 20 sites remain, but 5 of the 20 boats stay to hold the 20 filled.
     assert_eq!(recycled.len(), 15, "{recycled:?}");
-    assert!(!recycled.contains(&0), "the seed boat stays");
+    assert!(!recycled.contains(&BoatId(0)), "the seed boat stays");
     let seed_at = state.sites[0].location;
-    let from_seed = |boat: u32| distance(seed_at, state.sites[boat as usize].location);
+    let from_seed = |boat: BoatId| distance(seed_at, state.sites[boat.index()].location);
     let farthest_recycled = recycled.iter().map(|&b| from_seed(b)).fold(0.0, f64::max);
     let nearest_kept = (1..20)
+        .map(BoatId)
         .filter(|b| !recycled.contains(b))
         .map(from_seed)
         .fold(f64::INFINITY, f64::min);
@@ -520,7 +547,7 @@ fn a_fleet_too_small_to_hold_its_island_still_recycles_one_boat() {
         state.sites[site].state = SiteState::Filled { by: Holder::Module };
     }
     let recycled = machine.recycle_if_phase_is_over(&mut state, &mut Vec::new());
-    assert_eq!(recycled, vec![1]);
+    assert_eq!(recycled, vec![BoatId(1)]);
 }
 
 #[test]
@@ -557,7 +584,7 @@ fn an_open_sites_target_left_inside_a_newly_docked_pieces_clearance_is_chosen_ag
     state.sites[31].state = SiteState::Active {
         target: blocked,
         approach: Approach::FromWest,
-        neighbours: vec![Neighbour::Boat(26), Neighbour::Fixed(3)],
+        neighbours: vec![Neighbour::Boat(BoatId(26)), Neighbour::Fixed(3)],
         docking: None,
     };
     let radius = machine.config.trajectory.boat_radius;
@@ -577,5 +604,10 @@ fn an_open_sites_target_left_inside_a_newly_docked_pieces_clearance_is_chosen_ag
         (target.y - row.y).abs() < 1e-9,
         "still on the row's axis: {target:?}"
     );
-    assert_eq!(state.boats[31].state, BoatState::Free { site: Some(31) });
+    assert_eq!(
+        state.boats[31].state,
+        BoatState::Free {
+            site: Some(SiteId(31))
+        }
+    );
 }

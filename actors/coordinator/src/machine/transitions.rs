@@ -1,6 +1,7 @@
 //! Boat and site transitions: losses the world shows, boats reaching targets, docking
 //! advancing, docked boats filling their sites.
 
+use flotilla_model::BoatId;
 use flotilla_planning::SiteId;
 
 use super::{distance, push, Machine, HOME_TOLERANCE_M};
@@ -18,18 +19,18 @@ impl Machine {
         next: &mut State,
         changes: &mut Vec<Change>,
         now: f64,
-    ) -> Vec<u32> {
+    ) -> Vec<BoatId> {
         let mut freed = Vec::new();
         let mut lost_any = false;
-        for site in 0..next.sites.len() {
+        for site in (0..next.sites.len()).map(SiteId) {
             let SiteState::Filled { by: holder } = next.sites[site].state else {
                 continue;
             };
-            let missing = next.missing_since.get(site).copied().flatten();
+            let missing = next.missing_since.get(site.index()).copied().flatten();
             if !missing.is_some_and(|since| now - since >= self.config.lost_after_s) {
                 continue;
             }
-            tracing::warn!(target: "flotilla::coordinator", site, ?holder, time_s = now, "site lost: its module is no longer sensed in place");
+            tracing::warn!(target: "flotilla::coordinator", site = site.index(), ?holder, time_s = now, "site lost: its module is no longer sensed in place");
             push(next, changes, Change::Lost { site, holder });
             lost_any = true;
             if let Holder::Boat(boat) = holder {
@@ -49,16 +50,16 @@ impl Machine {
         &self,
         next: &mut State,
         changes: &mut Vec<Change>,
-    ) -> Vec<u32> {
+    ) -> Vec<BoatId> {
         let mut freed = Vec::new();
-        for site in 0..next.sites.len() {
+        for site in (0..next.sites.len()).map(SiteId) {
             let SiteState::Active { docking, .. } = next.sites[site].state else {
                 continue;
             };
             if self.parents[site].iter().all(|&p| next.is_filled(p)) {
                 continue;
             }
-            tracing::info!(target: "flotilla::coordinator", site, ?docking, "site closed again: a site it depends on was lost");
+            tracing::info!(target: "flotilla::coordinator", site = site.index(), docking = ?docking.map(|b| b.0), "site closed again: a site it depends on was lost");
             let state = SiteState::Inactive;
             push(next, changes, Change::Site { site, state });
             if let Some(boat) = docking {
@@ -99,10 +100,10 @@ impl Machine {
         &self,
         next: &mut State,
         changes: &mut Vec<Change>,
-        boat: u32,
+        boat: BoatId,
         now: f64,
     ) -> bool {
-        let Some(b) = next.boats.get(boat as usize) else {
+        let Some(b) = next.boat(boat) else {
             return false;
         };
         let Some(pose) = b.pose else { return false };

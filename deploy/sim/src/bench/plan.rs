@@ -17,7 +17,7 @@ use std::time::Instant;
 use anyhow::Context;
 use flotilla_planning::{
     best_seed, best_seed_with, generate, plan_trajectories_by_stage, reference, BestSeedOptions,
-    Blueprint, Method, Planner, Stage, TrajectoryParams, TrajectoryPlan, DEFAULT_MAX_SEEDS,
+    Blueprint, Method, Planner, SiteId, Stage, TrajectoryParams, TrajectoryPlan, DEFAULT_MAX_SEEDS,
 };
 use serde_json::json;
 
@@ -61,7 +61,9 @@ pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
         let mut times = Vec::new();
         for _ in 0..PLAN_REPEATS {
             let started = Instant::now();
-            planner.plan(centre).context("plan of the centre seed")?;
+            planner
+                .plan(SiteId(centre))
+                .context("plan of the centre seed")?;
             times.push(started.elapsed().as_secs_f64() * 1e3);
         }
         times.sort_by(f64::total_cmp);
@@ -294,7 +296,7 @@ fn holes(out: &mut dyn Write) -> anyhow::Result<Vec<serde_json::Value>> {
     for method in [Method::Auto, Method::Disassembly] {
         let planner = Planner::new(&six).with_method(method);
         // One seed: the middle site.
-        let seed = six.sites().len() / 2;
+        let seed = SiteId(six.sites().len() / 2);
         let mut times = Vec::new();
         for _ in 0..PLAN_REPEATS {
             let started = Instant::now();
@@ -328,7 +330,7 @@ fn holes(out: &mut dyn Write) -> anyhow::Result<Vec<serde_json::Value>> {
             let planner = Planner::new(&blueprint).with_method(method);
             let started = Instant::now();
             planner
-                .plan(60)
+                .plan(SiteId(60))
                 .context("plan of a random blueprint with basins")?;
             plan_times.push(started.elapsed().as_secs_f64() * 1e3);
             let started = Instant::now();
