@@ -348,3 +348,56 @@ pub fn site_locations(blueprint: &Blueprint, seed: SiteId, seed_location: Point)
 pub fn fixed_locations(blueprint: &Blueprint, seed: SiteId, seed_location: Point) -> Vec<Point> {
     crate::state::site_locations(blueprint, seed, seed_location, ModuleSize::POOL).1
 }
+
+#[cfg(test)]
+mod tests {
+    use flotilla_planning::best_seed;
+
+    use super::*;
+
+    const ISLAND: &str = " [][]\n[][][]\n []\n";
+
+    /// A new assembly of the island of six with six boats, its journal in a fresh file.
+    fn island(name: &str) -> (Assembly, std::path::PathBuf) {
+        let dir = std::env::temp_dir().join(format!(
+            "flotilla-coordinator-{name}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let blueprint = Blueprint::parse(ISLAND).unwrap();
+        let genesis = Genesis {
+            blueprint: ISLAND.to_owned(),
+            plan: best_seed(&blueprint).unwrap().plan,
+            seed_location: Point::new(0.0, 0.0),
+            boats: 6,
+            seeding: Seeding::SeedBoat,
+            homes: Vec::new(),
+        };
+        let assembly = Assembly::open(
+            &dir.join("journal.redb"),
+            genesis,
+            MachineConfig::default(),
+            Planning::InProcess,
+        )
+        .unwrap();
+        (assembly, dir)
+    }
+
+    #[test]
+    fn a_pose_naming_an_unknown_boat_is_ignored_not_a_panic() {
+        let (mut assembly, dir) = island("unknown-boat");
+        let before = assembly.state().clone();
+        let pose = Pose2::new(-1.0, -1.0, 0.0);
+        // Boat 6 is one past the fleet; 999 far past it; both below the modules' fiducials.
+        assembly
+            .update(1.0, [(6, pose), (999, pose), (1, pose)])
+            .unwrap();
+        let state = assembly.state();
+        assert_eq!(state.boats.len(), before.boats.len());
+        assert_eq!(state.boats[1].pose, Some(pose));
+        assert!(state.modules.is_empty(), "a boat id is not a module");
+        drop(assembly);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

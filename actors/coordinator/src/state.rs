@@ -590,3 +590,94 @@ pub fn long_side_cells(
     let south = blueprint.south(site).map(|c| (c, false));
     north.chain(south)
 }
+
+#[cfg(test)]
+mod tests {
+    use flotilla_messages::fleet::BoatPlan;
+    use flotilla_model::MechanismCommand;
+
+    use super::*;
+
+    const ISLAND: &str = " [][]\n[][][]\n []\n";
+
+    fn island() -> State {
+        let blueprint = Blueprint::parse(ISLAND).unwrap();
+        State::new(&blueprint, SiteId(3), Point::new(0.0, 0.0), 6, &[])
+    }
+
+    #[test]
+    fn a_lookup_of_a_boat_or_site_the_state_does_not_know_is_none_not_a_panic() {
+        let state = island();
+        assert!(state.boat(BoatId(5)).is_some());
+        assert!(state.boat(BoatId(6)).is_none());
+        assert!(state.boat(BoatId(999)).is_none());
+        assert!(state.site(SiteId(5)).is_some());
+        assert!(state.site(SiteId(6)).is_none());
+        assert_eq!(state.boat_at(SiteId(999)), None);
+        assert!(!state.is_filled(SiteId(999)));
+        assert!(!state.holder_in_place(SiteId(999), 1.0));
+        assert_eq!(state.holder_offset(SiteId(999)), None);
+        assert_eq!(state.neighbour_at(Cell::Site(SiteId(999))), None);
+        assert_eq!(state.neighbour_pose(Neighbour::Boat(BoatId(999))), None);
+        assert_eq!(state.neighbour_pose(Neighbour::Module(SiteId(999))), None);
+        assert_eq!(state.boat_ids().count(), 6);
+        assert_eq!(state.site_ids().last(), Some(SiteId(5)));
+    }
+
+    #[test]
+    fn a_change_naming_a_boat_or_site_the_state_does_not_know_changes_nothing_not_a_panic() {
+        let mut state = island();
+        let before = state.clone();
+        let (boat, site) = (BoatId(999), SiteId(999));
+        for change in [
+            Change::Boat {
+                boat,
+                state: BoatState::Docked { site: SiteId(0) },
+            },
+            Change::Site {
+                site,
+                state: SiteState::Filled {
+                    by: Holder::Boat(BoatId(0)),
+                },
+            },
+            Change::Lost {
+                site,
+                holder: Holder::Boat(boat),
+            },
+            Change::Recycled { boat, site },
+            Change::Planned(BoatPlan {
+                boat: boat.0,
+                seq: 0,
+                issued_s: 0.0,
+                trajectory: Vec::new(),
+                mechanism: MechanismCommand::default(),
+            }),
+        ] {
+            state.apply(&change);
+        }
+        assert_eq!(state, before);
+    }
+
+    #[test]
+    fn journaled_changes_keep_the_bytes_of_bare_integer_ids() {
+        // Journals written while boats were `u32` and sites `usize` must still load: a change
+        // is its variant's index, then each id as the bare integer's varint.
+        let judged = Change::Judged {
+            boat: BoatId(3),
+            site: SiteId(300),
+            success: true,
+        };
+        let bytes = [2, 3, 0xac, 0x02, 1];
+        assert_eq!(postcard::to_allocvec(&judged).unwrap(), bytes);
+        assert_eq!(postcard::from_bytes::<Change>(&bytes).unwrap(), judged);
+        let filled = Change::Site {
+            site: SiteId(5),
+            state: SiteState::Filled {
+                by: Holder::Boat(BoatId(200)),
+            },
+        };
+        let bytes = [1, 5, 2, 0, 0xc8, 0x01];
+        assert_eq!(postcard::to_allocvec(&filled).unwrap(), bytes);
+        assert_eq!(postcard::from_bytes::<Change>(&bytes).unwrap(), filled);
+    }
+}

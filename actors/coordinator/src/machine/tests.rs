@@ -611,3 +611,46 @@ fn an_open_sites_target_left_inside_a_newly_docked_pieces_clearance_is_chosen_ag
         }
     );
 }
+
+#[test]
+fn a_trajectory_answer_naming_goals_or_paths_the_question_does_not_have_holds_the_boats_not_a_panic(
+) {
+    use flotilla_messages::planner::{PlanePoint, PlannedPath, TimedPlanePoint, TrajectoryAnswer};
+
+    let (machine, mut state) = last_row_open();
+    activate(&machine, &mut state);
+    let here = Pose2::new(-3.0, -2.0, 0.0);
+    state.boats[30].pose = Some(here);
+    let mut changes = Vec::new();
+    machine.ask_trajectories(&mut state, &mut changes, 0.0);
+    let query = state.asked.clone().expect("a question for the free boat");
+    assert_eq!(query.planned.len(), 1);
+    let path = |goal| PlannedPath {
+        goal,
+        waypoints: vec![TimedPlanePoint {
+            t_s: 1.0,
+            point: PlanePoint { x: 0.0, y: 0.0 },
+        }],
+    };
+    // A goal far past the question's, more goals used than it had, and paths for starts it
+    // never asked about.
+    let answer = TrajectoryAnswer {
+        id: query.id,
+        goals_used: u32::MAX,
+        paths: vec![path(Some(999)), path(Some(0)), path(None)],
+        problem: None,
+    };
+    let changes = machine.answer_trajectories(&state, &answer, 1.0);
+    assert!(changes.contains(&Change::TrajectoriesAnswered { id: query.id }));
+    for change in &changes {
+        push(&mut state, &mut Vec::new(), change.clone());
+    }
+    assert_eq!(state.boats[30].state, BoatState::Free { site: None });
+    let plan = state.boats[30]
+        .plan
+        .as_ref()
+        .expect("boat 30 holds station");
+    let end = plan.trajectory.last().expect("a waypoint").pose;
+    assert!((end.x - here.x).abs() < 1e-9 && (end.y - here.y).abs() < 1e-9);
+    assert_eq!(state.asked, None);
+}
