@@ -5,7 +5,7 @@ use std::path::Path;
 
 use flotilla_messages::fleet::{AssemblyDiagnosis, AssemblyProgress, BoatPlan, Recycle};
 use flotilla_messages::planner::{TrajectoryAnswer, TrajectoryRequest};
-use flotilla_model::{Fiducial, Pose2};
+use flotilla_model::{BoatId, Fiducial, Pose2};
 use flotilla_planning::{check, Blueprint, ModuleSize, ParseError, Point, SiteId, Violation};
 use thiserror::Error;
 
@@ -58,7 +58,7 @@ pub enum Planning {
 
 /// The boat registered docked at the seed site (unless the structure is seeded from a fixed
 /// end).
-pub const SEED_BOAT: u32 = 0;
+pub const SEED_BOAT: BoatId = BoatId(0);
 
 /// One assembly run: the state machine, its state and its journal, each step's changes journaled
 /// before they are applied.
@@ -186,18 +186,24 @@ impl Assembly {
         self.state.modules.clear();
         for (id, pose) in poses {
             match Fiducial::from_id(id) {
-                Fiducial::Boat(boat) => {
-                    if let Some(b) = self.state.boats.get_mut(boat as usize) {
-                        b.pose = Some(pose);
-                    }
-                }
+                Fiducial::Boat(boat) => match self.state.boat_mut(BoatId(boat)) {
+                    Some(b) => b.pose = Some(pose),
+                    // A camera may see a boat of another fleet, or a batch may be corrupt: the
+                    // fleet this assembly runs is what it was begun with.
+                    None => tracing::warn!(
+                        target: "flotilla::coordinator",
+                        boat,
+                        boats = self.state.boats.len(),
+                        "pose of a boat not in the fleet ignored"
+                    ),
+                },
                 Fiducial::Module(module) => self.state.modules.push((module, pose)),
             }
         }
         let within = self.machine.config().lost_beyond_m;
-        for site in 0..self.state.sites.len() {
+        for site in (0..self.state.sites.len()).map(SiteId) {
             let in_place = self.state.holder_in_place(site, within);
-            if let Some(missing) = self.state.missing_since.get_mut(site) {
+            if let Some(missing) = self.state.missing_since.get_mut(site.index()) {
                 *missing = match (*missing, in_place) {
                     (_, true) => None,
                     (None, false) => Some(time_s),
@@ -296,14 +302,13 @@ impl Assembly {
     /// there).
     pub fn recycles(&self, time_s: f64) -> impl Iterator<Item = Recycle> + '_ {
         self.state
-            .boats
-            .iter()
-            .enumerate()
+            .boat_ids()
+            .zip(&self.state.boats)
             .filter_map(move |(boat, b)| match b.state {
                 BoatState::Returning { site, home } => {
-                    let at = self.state.sites.get(site)?.location;
+                    let at = self.state.site(site)?.location;
                     Some(Recycle {
-                        boat: boat as u32,
+                        boat: boat.0,
                         issued_s: time_s,
                         at: Pose2::new(at.x, at.y, 0.0),
                         to: home,
@@ -342,4 +347,57 @@ pub fn site_locations(blueprint: &Blueprint, seed: SiteId, seed_location: Point)
 /// anchors them).
 pub fn fixed_locations(blueprint: &Blueprint, seed: SiteId, seed_location: Point) -> Vec<Point> {
     crate::state::site_locations(blueprint, seed, seed_location, ModuleSize::POOL).1
+}
+
+#[cfg(test)]
+mod tests {
+    use flotilla_planning::best_seed;
+
+    use super::*;
+
+    const ISLAND: &str = " [][]\n[][][]\n []\n";
+
+    /// A new assembly of the island of six with six boats, its journal in a fresh file.
+    fn island(name: &str) -> (Assembly, std::path::PathBuf) {
+        let dir = std::env::temp_dir().join(format!(
+            "flotilla-coordinator-{name}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let blueprint = Blueprint::parse(ISLAND).unwrap();
+        let genesis = Genesis {
+            blueprint: ISLAND.to_owned(),
+            plan: best_seed(&blueprint).unwrap().plan,
+            seed_location: Point::new(0.0, 0.0),
+            boats: 6,
+            seeding: Seeding::SeedBoat,
+            homes: Vec::new(),
+        };
+        let assembly = Assembly::open(
+            &dir.join("journal.redb"),
+            genesis,
+            MachineConfig::default(),
+            Planning::InProcess,
+        )
+        .unwrap();
+        (assembly, dir)
+    }
+
+    #[test]
+    fn a_pose_naming_an_unknown_boat_is_ignored_not_a_panic() {
+        let (mut assembly, dir) = island("unknown-boat");
+        let before = assembly.state().clone();
+        let pose = Pose2::new(-1.0, -1.0, 0.0);
+        // Boat 6 is one past the fleet; 999 far past it; both below the modules' fiducials.
+        assembly
+            .update(1.0, [(6, pose), (999, pose), (1, pose)])
+            .unwrap();
+        let state = assembly.state();
+        assert_eq!(state.boats.len(), before.boats.len());
+        assert_eq!(state.boats[1].pose, Some(pose));
+        assert!(state.modules.is_empty(), "a boat id is not a module");
+        drop(assembly);
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }
