@@ -23,6 +23,7 @@ const REPEAT: Duration = Duration::from_secs(1);
 /// How often the actor looks at its topics.
 const POLL: Duration = Duration::from_millis(10);
 
+/// `flotilla actor stiffness`'s arguments.
 #[derive(Debug, Clone, clap::Args)]
 pub struct StiffnessArgs {
     /// Boats in the fleet (ids 0 to N-1).
@@ -80,6 +81,8 @@ pub fn apply(
     Ok(next)
 }
 
+/// The stiffness actor: takes stiffness maps (from the control plane or `--initial`) and holds
+/// every docked boat's winch tension to them.
 pub struct StiffnessActor {
     boats: u32,
     initial: Option<StiffnessCommand>,
@@ -97,6 +100,8 @@ pub struct StiffnessActor {
 }
 
 impl StiffnessActor {
+    /// Opens the actor's topics: the commands and pool frames it reads, the orders and set
+    /// points it sends.
     pub fn build(setup: &mut Setup<'_>, args: &StiffnessArgs) -> Result<Self, ActorError> {
         let initial = args.initial.map(|k| StiffnessCommand {
             uniform: Some(k),

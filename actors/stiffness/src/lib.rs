@@ -3,6 +3,8 @@
 //! points for every docked boat, through the bumper's curve ([`map`]), and sends them to the
 //! boats ([`actor`]).
 
+#![warn(missing_docs)]
+
 pub mod actor;
 pub mod map;
 pub mod send;

@@ -19,20 +19,36 @@ use thiserror::Error;
 /// Why a stiffness map was refused.
 #[derive(Debug, Error, PartialEq)]
 pub enum MapError {
+    /// The file is not TOML of the map's form; the parser's message.
     #[error("stiffness map: {0}")]
     Toml(String),
+    /// A stiffness outside what the connector's bumper can give.
     #[error("{what}: {reason}")]
     Stiffness {
+        /// Which stiffness: `uniform` or the connection's ends.
         what: String,
         /// Why (not a `#[source]`: the message carries it, for replies that send only one).
         reason: BumperError,
     },
+    /// Neither a uniform stiffness nor a connection.
     #[error("the map sets no stiffness: give `uniform` or at least one `[[connection]]`")]
     Empty,
+    /// A connection between boats that are not docked to each other now.
     #[error("connection {male} -> {female} is not docked now: its winch is unknown")]
-    NotDocked { male: u32, female: u32 },
+    NotDocked {
+        /// The boat whose hooks hold the joint.
+        male: u32,
+        /// The boat whose loop is held.
+        female: u32,
+    },
+    /// A connection given twice.
     #[error("connection {male} -> {female} is listed twice")]
-    Duplicate { male: u32, female: u32 },
+    Duplicate {
+        /// The boat whose hooks hold the joint.
+        male: u32,
+        /// The boat whose loop is held.
+        female: u32,
+    },
 }
 
 #[derive(Deserialize)]
