@@ -1,12 +1,13 @@
 //! The blocking loop every actor process runs.
 
+use flotilla_transports::LocalNode;
 use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
 use iceoryx2::waitset::WaitSetRunResult;
 
 use crate::actor::{Actor, ActorError, Context, Flow, Setup, TimerId, Wake};
 use crate::environment::ActorEnvironment;
 use crate::heartbeat::Heartbeat;
-use crate::telemetry::{self, TelemetryForwarder};
+use crate::telemetry::{self, TelemetryForwarder, TelemetryQueue};
 use crate::topic_stats::{StatsReporter, STATS_PERIOD};
 
 /// How the loop ended when the actor did not fail.
@@ -67,21 +68,12 @@ pub fn run<A: Actor>(
     let Setup {
         wakeups, timers, ..
     } = setup;
-    let mut telemetry = match TelemetryForwarder::open(&node, queue) {
-        Ok(forwarder) => Some(forwarder),
-        Err(e) => {
-            tracing::warn!(target: "flotilla::runtime", error = %e, "telemetry topic unavailable; logs go to stderr only");
-            None
-        }
-    };
-
-    let mut stats = match StatsReporter::open(&node, &env.host, &env.actor_name, &env.prefix) {
-        Ok(reporter) => Some(reporter),
-        Err(e) => {
-            tracing::warn!(target: "flotilla::runtime", error = %e, "statistics topic unavailable; no topic statistics");
-            None
-        }
-    };
+    // The telemetry and statistics topics open after the actor's first turn: a restarted actor
+    // publishes its first message without waiting for them (the log queue holds what comes
+    // before).
+    let mut deferred = Some(queue);
+    let mut telemetry = None;
+    let mut stats = None;
 
     // Building the ports (a zenoh session, on a gateway) may take most of a deadline on a loaded
     // machine: the actor is alive once they are open.
@@ -162,6 +154,9 @@ pub fn run<A: Actor>(
                 break;
             }
         }
+        if let Some(queue) = deferred.take() {
+            (telemetry, stats) = open_telemetry(&node, &env, queue);
+        }
         if let Some(forwarder) = telemetry.as_mut() {
             forwarder.flush();
         }
@@ -183,10 +178,37 @@ pub fn run<A: Actor>(
         }
     };
     let _ = &heartbeat_guard;
+    if let Some(queue) = deferred.take() {
+        (telemetry, _) = open_telemetry(&node, &env, queue);
+    }
     actor.on_stop(&mut ctx);
     tracing::info!(target: "flotilla::runtime", actor = %env.actor_name, ?stopped, "stopped");
     if let Some(forwarder) = telemetry.as_mut() {
         forwarder.flush();
     }
     Ok(stopped)
+}
+
+/// The actor's log forwarder and topic statistics; either is `None`, with a warning, when its
+/// topic cannot be opened (the actor runs on without it).
+fn open_telemetry(
+    node: &LocalNode,
+    env: &ActorEnvironment,
+    queue: TelemetryQueue,
+) -> (Option<TelemetryForwarder>, Option<StatsReporter>) {
+    let telemetry = match TelemetryForwarder::open(node, queue) {
+        Ok(forwarder) => Some(forwarder),
+        Err(e) => {
+            tracing::warn!(target: "flotilla::runtime", error = %e, "telemetry topic unavailable; logs go to stderr only");
+            None
+        }
+    };
+    let stats = match StatsReporter::open(node, &env.host, &env.actor_name, &env.prefix) {
+        Ok(reporter) => Some(reporter),
+        Err(e) => {
+            tracing::warn!(target: "flotilla::runtime", error = %e, "statistics topic unavailable; no topic statistics");
+            None
+        }
+    };
+    (telemetry, stats)
 }

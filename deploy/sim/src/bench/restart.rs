@@ -15,7 +15,8 @@ use flotilla_messages::demo::tick_topic;
 use flotilla_runtime::environment::vars;
 use flotilla_runtime::launch::DeadNodeCleanup;
 use flotilla_supervisor::{
-    Backoff, RestartType, Strategy, Supervisor, SupervisorOptions, SupervisorSpec, WorkerSpec,
+    Backoff, RestartType, Strategy, Supervisor, SupervisorEvent, SupervisorOptions, SupervisorSpec,
+    WorkerSpec,
 };
 use flotilla_transports::{Deployment, Subscriber};
 
@@ -60,48 +61,109 @@ pub fn run(args: Args, out: &mut dyn Write) -> anyhow::Result<ExitCode> {
     tree.shutdown();
     let _ = deployment.remove_files();
     let _ = std::fs::remove_dir_all(&log_dir);
-    let samples = measured?;
-    let ms: Vec<u64> = samples.iter().map(|d| d.as_micros() as u64).collect();
-    let p = Percentiles::of(ms).context("no restarts measured")?;
-    let (p50_ms, p99_ms) = (p.p50_ns as f64 / 1e3, p.p99_ns as f64 / 1e3);
+    let rounds = measured?;
+    let percentiles = |part: fn(&Round) -> Duration| -> anyhow::Result<(f64, f64)> {
+        let us: Vec<u64> = rounds.iter().map(|r| part(r).as_micros() as u64).collect();
+        let p = Percentiles::of(us).context("no restarts measured")?;
+        Ok((p.p50_ns as f64 / 1e3, p.p99_ns as f64 / 1e3))
+    };
+    let total = percentiles(|r| r.total)?;
+    let reaped = percentiles(|r| r.reaped)?;
+    let spawned = percentiles(|r| r.spawned)?;
+    let first = percentiles(|r| r.first_message)?;
     writeln!(
         out,
         "restart: SIGKILL to the replacement's first message, {} kills",
-        samples.len()
+        rounds.len()
     )?;
     writeln!(
         out,
-        "p50 {p50_ms:.2} ms, p99 {p99_ms:.2} ms (target p99 < 20 ms)"
+        "p50 {:.2} ms, p99 {:.2} ms (target p99 < 10 ms)",
+        total.0, total.1
     )?;
+    writeln!(out, "parts (p50 / p99 ms):")?;
+    for (part, (p50, p99)) in [
+        ("SIGKILL to the exit reaped", reaped),
+        (
+            "reaped to the replacement spawned (dead-node cleanup, fork, exec)",
+            spawned,
+        ),
+        (
+            "spawned to its first message (the actor's start path)",
+            first,
+        ),
+    ] {
+        writeln!(out, "  {part:<68} {p50:>7.2} / {p99:>7.2}")?;
+    }
     if args.json {
+        let part = |(p50, p99): (f64, f64)| serde_json::json!({ "p50_ms": p50, "p99_ms": p99 });
         writeln!(
             out,
             "{}",
-            serde_json::json!({ "kills": samples.len(), "p50_ms": p50_ms, "p99_ms": p99_ms })
+            serde_json::json!({
+                "kills": rounds.len(), "p50_ms": total.0, "p99_ms": total.1,
+                "reaped": part(reaped), "spawned": part(spawned), "first_message": part(first),
+            })
         )?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One kill, timed from the SIGKILL, and its parts as the supervisor's events show them.
+struct Round {
+    total: Duration,
+    reaped: Duration,
+    spawned: Duration,
+    first_message: Duration,
 }
 
 fn measure(
     tree: &flotilla_supervisor::SupervisorHandle,
     deployment: &Deployment,
     kills: usize,
-) -> anyhow::Result<Vec<Duration>> {
+) -> anyhow::Result<Vec<Round>> {
     let node = deployment.node("bench-restart")?;
     let ticks = Subscriber::open(&node, &tick_topic())?;
-    let mut samples = Vec::with_capacity(kills);
+    // The supervisor's events, stamped as they arrive on a thread of their own.
+    let events = tree.events();
+    let (stamped_tx, stamped) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for event in events {
+            if stamped_tx.send((Instant::now(), event)).is_err() {
+                return;
+            }
+        }
+    });
+    let mut rounds = Vec::with_capacity(kills);
     let mut current = wait_for_publisher(&ticks, |_| true, Duration::from_secs(20))?;
     for _ in 0..kills {
         std::thread::sleep(RESET_AFTER * 2);
         while ticks.try_recv()?.is_some() {}
+        while stamped.try_recv().is_ok() {}
         let killed_at = Instant::now();
         tree.kill("ticker")?;
         let old = current;
         current = wait_for_publisher(&ticks, |pid| pid != old, Duration::from_secs(10))?;
-        samples.push(killed_at.elapsed());
+        let published = Instant::now();
+        let (mut reaped, mut spawned) = (None, None);
+        while let Ok((at, event)) = stamped.try_recv() {
+            match event {
+                SupervisorEvent::Exited { pid: Some(pid), .. } if pid == old => reaped = Some(at),
+                SupervisorEvent::Restarted { pid, .. } if pid == current => spawned = Some(at),
+                _ => {}
+            }
+        }
+        let (Some(reaped), Some(spawned)) = (reaped, spawned) else {
+            anyhow::bail!("the supervisor did not report the exit and the restart of a kill");
+        };
+        rounds.push(Round {
+            total: published - killed_at,
+            reaped: reaped.saturating_duration_since(killed_at),
+            spawned: spawned.saturating_duration_since(reaped),
+            first_message: published.saturating_duration_since(spawned),
+        });
     }
-    Ok(samples)
+    Ok(rounds)
 }
 
 /// Blocks until a tick from a publisher that `accept`s arrives; returns that pid.
