@@ -4,6 +4,7 @@
 
 use std::fmt::Display;
 
+use crate::link_class::LinkClass;
 use crate::topic::{EncodedTopic, TopicLimits};
 
 /// The stand-in for one path segment in a pattern (a boat's or a camera's id).
@@ -18,15 +19,28 @@ pub struct TopicDeclaration {
     pub limits: TopicLimits,
     /// Largest encoded message its publishers size their first segment for (bytes).
     pub initial_max_len: usize,
+    /// How it crosses a link between hosts.
+    pub link: LinkClass,
 }
 
 impl TopicDeclaration {
-    /// A topic named `pattern` opened with `limits`, publishers sized for `initial_max_len`.
+    /// A topic named `pattern` opened with `limits`, publishers sized for `initial_max_len`,
+    /// crossing links in the class its limits give ([`LinkClass::of`]).
     pub const fn new(pattern: &'static str, limits: TopicLimits, initial_max_len: usize) -> Self {
         Self {
             pattern,
             limits,
             initial_max_len,
+            link: LinkClass::of(limits),
+        }
+    }
+
+    /// The same topic crossing links in `class`: a boat's own commands keep only their newest
+    /// locally (state limits) but must not wait behind state on the WiFi.
+    pub const fn crossing_as(self, class: LinkClass) -> Self {
+        Self {
+            link: class,
+            ..self
         }
     }
 

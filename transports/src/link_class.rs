@@ -25,10 +25,10 @@ pub enum LinkClass {
 impl LinkClass {
     /// The class of a topic, from the limits it is declared with: a commands topic keeps every
     /// message locally too, a fan-in topic collects telemetry and logs.
-    pub fn of(limits: TopicLimits) -> LinkClass {
-        if limits == TopicLimits::COMMANDS {
+    pub const fn of(limits: TopicLimits) -> LinkClass {
+        if limits.same_as(&TopicLimits::COMMANDS) {
             LinkClass::Commands
-        } else if limits == TopicLimits::FAN_IN {
+        } else if limits.same_as(&TopicLimits::FAN_IN) {
             LinkClass::Background
         } else {
             LinkClass::State

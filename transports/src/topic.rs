@@ -50,6 +50,15 @@ impl TopicLimits {
 }
 
 impl TopicLimits {
+    /// Whether the two are the same limits (`==`, usable in constants).
+    pub const fn same_as(&self, other: &TopicLimits) -> bool {
+        self.max_publishers == other.max_publishers
+            && self.max_subscribers == other.max_subscribers
+            && self.subscriber_buffer == other.subscriber_buffer
+            && self.history == other.history
+            && self.max_nodes == other.max_nodes
+    }
+
     /// The named limit sets, as manifests name them.
     pub const NAMED: [(&'static str, TopicLimits); 3] = [
         ("state", TopicLimits::STATE),

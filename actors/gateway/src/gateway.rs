@@ -10,7 +10,7 @@ use flotilla_runtime::manifest::{Direction, Manifest};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
 use flotilla_transports::encoded::{BytesPublisher, BytesSubscriber};
 use flotilla_transports::remote::{LinkRole, RemotePublisher, RemoteSession};
-use flotilla_transports::{Deployment, LinkClass, TopicLimits};
+use flotilla_transports::{Deployment, TopicLimits};
 
 use crate::access::FleetAccess;
 use crate::frame::{origin_of, wire_key, wire_pattern, Frame, FRAME_VERSION};
@@ -126,10 +126,7 @@ impl Gateway {
             let subscriber = BytesSubscriber::open(setup.node(), &bridge.topic, bridge.limits)?;
             setup.wake_on(subscriber.wakeup());
             let publisher = session
-                .publisher_for(
-                    &wire_key(&host, &bridge.topic),
-                    LinkClass::of(bridge.limits),
-                )
+                .publisher_for(&wire_key(&host, &bridge.topic), bridge.link)
                 .map_err(|e| {
                     ActorError::caused(format!("cannot bridge {} out", bridge.topic), e)
                 })?;

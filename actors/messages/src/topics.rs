@@ -1,7 +1,7 @@
 //! Every fleet topic's declaration, once: the topic functions of this crate are built from these,
 //! and the manifest loader and the gateway check a bridged topic's limits against them.
 
-use flotilla_transports::{TopicDeclaration, TopicLimits};
+use flotilla_transports::{LinkClass, TopicDeclaration, TopicLimits};
 
 /// Room for a 40-boat message before the publisher reallocates.
 const FLEET_MESSAGE_LEN: usize = 16 * 1024;
@@ -42,7 +42,8 @@ pub const BOAT_PLAN: TopicDeclaration = TopicDeclaration::new(
     "flotilla/boat/{}/plan",
     TopicLimits::STATE,
     BOAT_MESSAGE_LEN,
-);
+)
+.crossing_as(LinkClass::Commands);
 /// One boat's actuation, by boat id (boat → pool, across the link).
 pub const BOAT_ACTUATION: TopicDeclaration = TopicDeclaration::new(
     "flotilla/boat/{}/actuation",
@@ -54,7 +55,8 @@ pub const BOAT_TENSION: TopicDeclaration = TopicDeclaration::new(
     "flotilla/boat/{}/tension",
     TopicLimits::STATE,
     SET_POINT_LEN,
-);
+)
+.crossing_as(LinkClass::Commands);
 /// Requests to recycle a boat into a passive module (coordinator → pool).
 pub const RECYCLE: TopicDeclaration = TopicDeclaration::new(
     "flotilla/pool/recycle",
@@ -155,6 +157,15 @@ pub const DECLARATIONS: &[TopicDeclaration] = &[
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn what_a_boat_is_told_crosses_its_link_as_commands_and_what_it_senses_as_state() {
+        assert_eq!(BOAT_PLAN.link, LinkClass::Commands);
+        assert_eq!(BOAT_TENSION.link, LinkClass::Commands);
+        assert_eq!(BOAT_POSE.link, LinkClass::State);
+        assert_eq!(BOAT_ACTUATION.link, LinkClass::State);
+        assert_eq!(CAMERA_FRAME.link, LinkClass::State);
+    }
 
     #[test]
     fn no_topic_name_is_an_instance_of_two_declarations() {

@@ -47,7 +47,7 @@ use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use flotilla_transports::remote::{LinkConfig, LinkRole, LinkTls, TLS_SCHEME};
-use flotilla_transports::{declaration_of, TopicDeclaration, TopicLimits};
+use flotilla_transports::{declaration_of, LinkClass, TopicDeclaration, TopicLimits};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -266,6 +266,8 @@ pub struct Bridge {
     pub limits: TopicLimits,
     /// Whether the bridge names its limits (`limits = ...`).
     pub limits_named: bool,
+    /// How it crosses the link: its declaration's class, else the one its limits give.
+    pub link: LinkClass,
     /// The line of its `[[bridge]]` entry, for errors found after parsing.
     pub line: usize,
 }
@@ -489,11 +491,13 @@ impl Manifest {
                     )
                 })?),
             };
+            let limits = named.unwrap_or(TopicLimits::STATE);
             bridges.push(Bridge {
                 topic: topic.clone(),
                 direction: bridge.direction,
-                limits: named.unwrap_or(TopicLimits::STATE),
+                limits,
                 limits_named: named.is_some(),
+                link: LinkClass::of(limits),
                 line: line_of(text, bridge.topic.span().start),
             });
         }
@@ -546,6 +550,7 @@ impl Manifest {
                 });
             }
             bridge.limits = declared.limits;
+            bridge.link = declared.link;
         }
         Ok(())
     }
@@ -965,9 +970,11 @@ mod tests {
         assert_eq!((e.line, e.field.as_str()), (5, "link.fleet"));
     }
 
-    const DECLARED: [TopicDeclaration; 2] = [
+    const DECLARED: [TopicDeclaration; 3] = [
         TopicDeclaration::new("fleet/plans", TopicLimits::COMMANDS, 64),
         TopicDeclaration::new("boat/{}/pose", TopicLimits::STATE, 64),
+        TopicDeclaration::new("boat/{}/plan", TopicLimits::STATE, 64)
+            .crossing_as(LinkClass::Commands),
     ];
 
     #[test]
@@ -990,6 +997,22 @@ mod tests {
             TopicLimits::FAN_IN,
         ];
         assert_eq!(limits, expected);
+    }
+
+    #[test]
+    fn bridges_cross_the_link_in_their_declarations_class_else_their_limits_class() {
+        let mut m = parse("host = \"h\"\n[[bridge]]\ntopic = \"boat/3/plan\"\ndirection = \"in\"\n[[bridge]]\ntopic = \"boat/3/pose\"\ndirection = \"in\"\n[[bridge]]\ntopic = \"user/log\"\ndirection = \"out\"\nlimits = \"fan_in\"\n[[bridge]]\ntopic = \"user/orders\"\ndirection = \"out\"\nlimits = \"commands\"\n").unwrap();
+        m.resolve_bridges(&DECLARED).unwrap();
+        let classes: Vec<LinkClass> = m.bridges.iter().map(|b| b.link).collect();
+        assert_eq!(
+            classes,
+            [
+                LinkClass::Commands,
+                LinkClass::State,
+                LinkClass::Background,
+                LinkClass::Commands,
+            ]
+        );
     }
 
     #[test]
