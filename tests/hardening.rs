@@ -166,6 +166,34 @@ fn sim_numbers_that_used_to_panic_or_livelock_are_refused_with_their_range() {
 }
 
 #[test]
+fn bench_ipc_payload_sizes_outside_their_range_are_refused_before_anything_is_measured() {
+    let dir = scratch("ipcpayload");
+    for (args, needle) in [
+        (
+            vec!["--payload", "64,4"],
+            "a payload must be 16 to 67108864 bytes",
+        ),
+        (
+            vec!["--payload", "99999999999"],
+            "a payload must be 16 to 67108864 bytes",
+        ),
+        (vec!["--payload", "many"], "invalid value"),
+        (vec!["--busy-wait"], "--payload"),
+    ] {
+        let mut all = vec!["bench", "ipc"];
+        all.extend(&args);
+        let out = flotilla(&all, &dir);
+        let stderr = refused(&out, needle);
+        assert!(
+            out.stdout.is_empty(),
+            "{args:?}: nothing measured, yet it printed {:?} ({stderr})",
+            String::from_utf8_lossy(&out.stdout)
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn plan_and_assign_of_an_endless_file_stop_at_the_size_limit() {
     let dir = scratch("endless");
     refused(&flotilla(&["plan", "/dev/zero"], &dir), "larger than");

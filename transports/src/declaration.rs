@@ -21,6 +21,9 @@ pub struct TopicDeclaration {
     pub initial_max_len: usize,
     /// How it crosses a link between hosts.
     pub link: LinkClass,
+    /// The least rate its publishers keep in real time (Hz), when it is a stream; 0 for topics
+    /// that carry events. A dashboard warns of a stream below it.
+    pub min_rate_hz: u32,
 }
 
 impl TopicDeclaration {
@@ -32,6 +35,15 @@ impl TopicDeclaration {
             limits,
             initial_max_len,
             link: LinkClass::of(limits),
+            min_rate_hz: 0,
+        }
+    }
+
+    /// The same topic, a stream whose publishers keep at least `hz` in real time.
+    pub const fn at_least_hz(self, hz: u32) -> Self {
+        Self {
+            min_rate_hz: hz,
+            ..self
         }
     }
 

@@ -110,19 +110,19 @@ impl BytesPublisher {
     }
 
     fn loan(&self, len: usize) -> Result<RawSampleMutUninit, SendError<()>> {
-        let mut sample = self
-            .port
+        self.port
             .loan_slice_uninit(len)
             .map_err(|e| SendError::Loan {
                 message: (),
                 topic: self.topic.clone(),
                 reason: format!("{e:?}"),
-            })?;
-        *sample.user_header_mut() = self.stats.next_header();
-        Ok(sample)
+            })
     }
 
-    fn deliver(&self, sample: RawSampleMut) -> Result<(), SendError<()>> {
+    /// Stamps the written message (so its latency counts from here, not from before the
+    /// producer's write) and sends it.
+    fn deliver(&self, mut sample: RawSampleMut) -> Result<(), SendError<()>> {
+        *sample.user_header_mut() = self.stats.next_header();
         let len = sample.payload().len();
         sample.send().map_err(|e| SendError::Delivery {
             topic: self.topic.clone(),

@@ -9,6 +9,9 @@ const FLEET_MESSAGE_LEN: usize = 16 * 1024;
 const BOAT_MESSAGE_LEN: usize = 1024;
 /// Room for one boat's tension set point.
 const SET_POINT_LEN: usize = 256;
+/// The least real-time rate of the pose and actuation streams: half the localizer's 25 Hz and
+/// the boat's 20 Hz control loop, so that a stream warned of has lost half its messages.
+const STREAM_MIN_HZ: u32 = 10;
 
 /// The pool's ground truth (pool → cameras).
 pub const TRUTH: TopicDeclaration =
@@ -24,7 +27,8 @@ pub const POSES: TopicDeclaration = TopicDeclaration::new(
     "flotilla/fleet/poses",
     TopicLimits::STATE,
     FLEET_MESSAGE_LEN,
-);
+)
+.at_least_hz(STREAM_MIN_HZ);
 /// Every plan the coordinator issues: a state buffer would drop all but the last 16 of a round.
 pub const PLANS: TopicDeclaration = TopicDeclaration::new(
     "flotilla/fleet/plans",
@@ -36,7 +40,8 @@ pub const BOAT_POSE: TopicDeclaration = TopicDeclaration::new(
     "flotilla/boat/{}/pose",
     TopicLimits::STATE,
     BOAT_MESSAGE_LEN,
-);
+)
+.at_least_hz(STREAM_MIN_HZ);
 /// One boat's plan, by boat id (distributor → boat, across the link).
 pub const BOAT_PLAN: TopicDeclaration = TopicDeclaration::new(
     "flotilla/boat/{}/plan",
@@ -49,7 +54,8 @@ pub const BOAT_ACTUATION: TopicDeclaration = TopicDeclaration::new(
     "flotilla/boat/{}/actuation",
     TopicLimits::STATE,
     BOAT_MESSAGE_LEN,
-);
+)
+.at_least_hz(STREAM_MIN_HZ);
 /// One boat's winch tension set point, by boat id (stiffness → boat, across the link).
 pub const BOAT_TENSION: TopicDeclaration = TopicDeclaration::new(
     "flotilla/boat/{}/tension",

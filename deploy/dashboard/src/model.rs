@@ -6,9 +6,11 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 
+use flotilla_messages::topics::DECLARATIONS;
 use flotilla_runtime::telemetry::LogRecord;
 use flotilla_runtime::topic_stats::{Direction, StatsReport};
 use flotilla_runtime::tree_telemetry::TreeReport;
+use flotilla_transports::declaration_of;
 use serde_json::{json, Value};
 
 /// Log records the tail keeps.
@@ -25,6 +27,11 @@ pub const STORM_WINDOW: Duration = Duration::from_secs(30);
 pub const CLOCK_BOUND_WARN_NS: u64 = 5_000_000;
 /// A site is filled when a hull is this close to it (m), as the sim judges.
 const SITE_TOLERANCE_M: f64 = 0.05;
+/// A stream is judged against its declared rate only once its publishers have reported this
+/// long (their rates are averaged over 5 s).
+pub const RATE_GRACE: Duration = Duration::from_secs(10);
+/// The pool's speed (simulated seconds per wall second) is taken over this much wall time.
+const SPEED_WINDOW: Duration = Duration::from_secs(10);
 
 /// A pose on the map.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,12 +71,15 @@ struct HostEntry {
 pub struct Fleet {
     started: Instant,
     hosts: BTreeMap<String, HostEntry>,
-    stats: BTreeMap<(String, String), (StatsReport, Instant)>,
+    /// Each actor's latest statistics, when they came and since when it has been reporting.
+    stats: BTreeMap<(String, String), (StatsReport, Instant, Instant)>,
     logs: VecDeque<LogRecord>,
     truth: BTreeMap<u32, MapPose>,
     sensed: BTreeMap<u32, MapPose>,
     modules: Vec<MapPose>,
     sim_time_s: Option<f64>,
+    /// Recent (wall time, pool time) pairs, for the pool's speed.
+    sim_clock: VecDeque<(Instant, f64)>,
     sites: Vec<(f64, f64)>,
     pool: Option<[f64; 4]>,
     /// Malformed telemetry messages seen (dropped).
@@ -94,6 +104,7 @@ impl Fleet {
             sensed: BTreeMap::new(),
             modules: Vec::new(),
             sim_time_s: None,
+            sim_clock: VecDeque::new(),
             sites: Vec::new(),
             pool: None,
             malformed: 0,
@@ -143,8 +154,15 @@ impl Fleet {
 
     /// An actor's statistics report.
     pub fn stats(&mut self, report: StatsReport) {
+        let now = Instant::now();
         let key = (report.host.clone(), report.actor.clone());
-        self.stats.insert(key, (report, Instant::now()));
+        // An actor silent past the forgetting age (restarted, or back after a partition) reports
+        // anew.
+        let since = match self.stats.get(&key) {
+            Some((_, received, since)) if now.duration_since(*received) <= FORGET_AFTER => *since,
+            _ => now,
+        };
+        self.stats.insert(key, (report, now, since));
     }
 
     /// A log record for the tail.
@@ -162,7 +180,16 @@ impl Fleet {
 
     /// The pool's truth (simulation only).
     pub fn truth(&mut self, time_s: f64, boats: impl IntoIterator<Item = (u32, MapPose)>) {
+        let now = Instant::now();
         self.sim_time_s = Some(time_s);
+        self.sim_clock.push_back((now, time_s));
+        while self
+            .sim_clock
+            .front()
+            .is_some_and(|&(at, _)| now.duration_since(at) > SPEED_WINDOW)
+        {
+            self.sim_clock.pop_front();
+        }
         self.truth = boats.into_iter().collect();
     }
 
@@ -231,10 +258,12 @@ impl Fleet {
             publishers: Vec<String>,
             subscribers: Vec<String>,
             age: Duration,
+            /// How long its newest publisher has been reporting.
+            reporting: Option<Duration>,
         }
         let now = Instant::now();
         let mut topics: BTreeMap<(String, String), Sum> = BTreeMap::new();
-        for ((host, actor), (report, received)) in &self.stats {
+        for ((host, actor), (report, received, since)) in &self.stats {
             let age = now.duration_since(*received);
             if age > FORGET_AFTER {
                 continue;
@@ -254,6 +283,8 @@ impl Fleet {
                         sum.bytes_per_s += stat.bytes_per_s;
                         sum.messages += stat.messages;
                         sum.publishers.push(actor.clone());
+                        let reporting = now.duration_since(*since);
+                        sum.reporting = Some(sum.reporting.map_or(reporting, |r| r.min(reporting)));
                     }
                     Direction::Subscribe => {
                         sum.sub_rate = sum.sub_rate.max(stat.rate_hz);
@@ -271,7 +302,11 @@ impl Fleet {
                 .into_iter()
                 .map(|((host, name), sum)| {
                     let published = !sum.publishers.is_empty();
+                    let min_rate_hz =
+                        declaration_of(DECLARATIONS, &name).map_or(0, |d| d.min_rate_hz);
                     json!({
+                        "min_rate_hz": min_rate_hz,
+                        "reporting_s": sum.reporting.map(|r| r.as_secs_f64()),
                         "name": name,
                         "host": host,
                         "rate_hz": if published { sum.pub_rate } else { sum.sub_rate },
@@ -370,19 +405,53 @@ impl Fleet {
                 }
             }
         }
+        let speed = self.pool_speed();
         if let Value::Array(topics) = self.topics_json() {
             for topic in topics {
+                let (name, host) = (
+                    topic["name"].as_str().unwrap_or(""),
+                    topic["host"].as_str().unwrap_or(""),
+                );
                 if topic["age_s"].as_f64().unwrap_or(0.0) > STALE_AFTER.as_secs_f64() {
                     banners.push(json!({
-                        "rule": "stale_topic", "level": "warn", "host": topic["host"],
-                        "message": format!("topic {} on {}: no statistics for {:.0} s",
-                            topic["name"].as_str().unwrap_or(""), topic["host"].as_str().unwrap_or(""),
+                        "rule": "stale_topic", "level": "warn", "host": host,
+                        "message": format!("topic {name} on {host}: no statistics for {:.0} s",
                             topic["age_s"].as_f64().unwrap_or(0.0)),
+                    }));
+                    continue;
+                }
+                let declared = topic["min_rate_hz"].as_f64().unwrap_or(0.0);
+                let judged = topic["reporting_s"]
+                    .as_f64()
+                    .is_some_and(|s| s >= RATE_GRACE.as_secs_f64());
+                let (Some(speed), true) = (speed, judged && declared > 0.0) else {
+                    continue;
+                };
+                let rate = topic["rate_hz"].as_f64().unwrap_or(0.0);
+                if rate < declared * speed {
+                    banners.push(json!({
+                        "rule": "rate_below_declaration", "level": "warn", "host": host,
+                        "message": format!(
+                            "topic {name} on {host}: {rate:.1} Hz, below its declared {declared:.0} Hz{}",
+                            if speed == 1.0 { String::new() } else { format!(" at the pool's x{speed:.2}") }),
                     }));
                 }
             }
         }
         banners
+    }
+
+    /// How fast the pool runs (simulated seconds per wall second) over the last
+    /// [`SPEED_WINDOW`]: 1 for a real fleet (no pool), `None` while a simulation's rate is not
+    /// known yet (under 2 s of its truth seen).
+    fn pool_speed(&self) -> Option<f64> {
+        if self.sim_time_s.is_none() {
+            return Some(1.0);
+        }
+        let (&(first_at, first_s), &(last_at, last_s)) =
+            (self.sim_clock.front()?, self.sim_clock.back()?);
+        let wall = last_at.duration_since(first_at).as_secs_f64();
+        (wall >= 2.0).then(|| ((last_s - first_s) / wall).max(0.0))
     }
 
     /// Everything at once: what `/api/snapshot` serves and the page's live stream carries.
@@ -475,6 +544,86 @@ mod tests {
         let health = fleet.health();
         assert_eq!(health.len(), 1);
         assert_eq!(health[0]["rule"], "restart_storm");
+    }
+
+    fn publishing(topic: &str, rate_hz: f64) -> StatsReport {
+        StatsReport {
+            host: "central".into(),
+            actor: "localizer".into(),
+            pid: 9,
+            unix_ns: 0,
+            fleet: None,
+            topics: vec![TopicStat {
+                topic: topic.into(),
+                direction: Direction::Publish,
+                messages: 1000,
+                bytes: 64_000,
+                drops: 0,
+                rate_hz,
+                bytes_per_s: rate_hz * 64.0,
+                p50_latency_us: None,
+                p99_latency_us: None,
+            }],
+        }
+    }
+
+    /// As if every actor had been reporting for longer than the grace.
+    fn reporting_for_long(fleet: &mut Fleet) {
+        for (_, _, since) in fleet.stats.values_mut() {
+            *since -= RATE_GRACE + Duration::from_secs(1);
+        }
+    }
+
+    fn rules(fleet: &Fleet) -> Vec<String> {
+        fleet
+            .health()
+            .iter()
+            .map(|b| b["rule"].as_str().unwrap_or("").to_owned())
+            .collect()
+    }
+
+    #[test]
+    fn a_stream_below_its_declared_rate_is_warned_of_once_it_has_reported_past_the_grace() {
+        let mut fleet = Fleet::new();
+        fleet.stats(publishing("flotilla/fleet/poses", 3.0));
+        assert!(rules(&fleet).is_empty(), "judged before its rate settles");
+        reporting_for_long(&mut fleet);
+        assert_eq!(rules(&fleet), ["rate_below_declaration"]);
+        let message = fleet.health()[0]["message"].to_string();
+        assert!(
+            message.contains("3.0 Hz, below its declared 10 Hz"),
+            "{message}"
+        );
+        fleet.stats(publishing("flotilla/fleet/poses", 12.0));
+        assert!(rules(&fleet).is_empty());
+    }
+
+    #[test]
+    fn a_topic_without_a_declared_rate_is_never_judged_by_it() {
+        let mut fleet = Fleet::new();
+        fleet.stats(publishing("flotilla/fleet/plans", 0.2));
+        fleet.stats(publishing("user/undeclared", 0.1));
+        reporting_for_long(&mut fleet);
+        assert!(rules(&fleet).is_empty());
+    }
+
+    #[test]
+    fn a_slow_simulation_scales_the_declared_rate_by_the_pools_speed() {
+        let mut fleet = Fleet::new();
+        fleet.truth(0.0, []);
+        fleet.stats(publishing("flotilla/boat/3/pose", 3.0));
+        reporting_for_long(&mut fleet);
+        assert!(
+            rules(&fleet).is_empty(),
+            "the pool's speed is not known yet"
+        );
+        // The pool ran 1 s in the last 4 s of wall time: x0.25, so 2.5 Hz is the least.
+        let now = Instant::now();
+        fleet.sim_clock = VecDeque::from([(now - Duration::from_secs(4), 0.0), (now, 1.0)]);
+        assert!(rules(&fleet).is_empty(), "3 Hz at x0.25");
+        fleet.stats(publishing("flotilla/boat/3/pose", 2.0));
+        assert_eq!(rules(&fleet), ["rate_below_declaration"]);
+        assert!(fleet.health()[0]["message"].to_string().contains("x0.25"));
     }
 
     #[test]

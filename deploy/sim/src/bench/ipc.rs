@@ -27,8 +27,8 @@ pub struct Args {
     pub rounds: usize,
     #[arg(long)]
     pub json: bool,
-    /// Payload sizes in bytes, comma-separated (8 to 64 MiB): byte topics by size instead of the
-    /// 32-byte typed message.
+    /// Payload sizes in bytes, comma-separated (16 bytes to 64 MiB): byte topics by size instead
+    /// of the 32-byte typed message.
     #[arg(long, value_delimiter = ',', num_args = 1..)]
     pub payload: Vec<usize>,
     /// With `--payload`: receivers poll without sleeping instead of blocking on their wake-up.
@@ -120,6 +120,14 @@ fn by_payload(
     rounds: usize,
     receive: Receive,
 ) -> anyhow::Result<Vec<PayloadFigures>> {
+    let range = ipc_payload::MIN_PAYLOAD..=ipc_payload::MAX_PAYLOAD;
+    if let Some(bad) = sizes.iter().find(|bytes| !range.contains(bytes)) {
+        anyhow::bail!(
+            "--payload {bad}: a payload must be {} to {} bytes",
+            range.start(),
+            range.end()
+        );
+    }
     sizes
         .iter()
         .map(|&bytes| {
