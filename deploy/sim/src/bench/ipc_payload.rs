@@ -95,21 +95,61 @@ pub fn measure(
         (MIN_PAYLOAD..=MAX_PAYLOAD).contains(&bytes),
         "a payload of {bytes} bytes is outside [{MIN_PAYLOAD}, {MAX_PAYLOAD}]"
     );
+    let per_pass = (rounds / PASSES).max(10);
     let run = Run {
         bytes,
-        warmup: (rounds / 5).clamp(10, 200),
-        rounds,
+        warmup: (per_pass / 5).clamp(10, 200),
+        rounds: per_pass,
         receive,
     };
+    // The transports take turns in passes, so none alone pays for a burst of load on the shared
+    // machine or for coming first.
+    let (mut flotilla, mut iceoryx2, mut zenoh) =
+        (Pass::default(), Pass::default(), Pass::default());
+    for _ in 0..PASSES {
+        flotilla.add(
+            flotilla_bytes(deployment, run)
+                .with_context(|| format!("flotilla topic, {bytes} bytes"))?,
+        );
+        iceoryx2.add(
+            raw_iceoryx2(deployment, run)
+                .with_context(|| format!("raw iceoryx2, {bytes} bytes"))?,
+        );
+        zenoh.add(zenoh_tcp(run).with_context(|| format!("zenoh, {bytes} bytes"))?);
+    }
     Ok(PayloadFigures {
         bytes,
-        rounds,
-        flotilla: flotilla_bytes(deployment, run)
-            .with_context(|| format!("flotilla topic, {bytes} bytes"))?,
-        iceoryx2: raw_iceoryx2(deployment, run)
-            .with_context(|| format!("raw iceoryx2, {bytes} bytes"))?,
-        zenoh: zenoh_tcp(run).with_context(|| format!("zenoh, {bytes} bytes"))?,
+        rounds: per_pass * PASSES,
+        flotilla: flotilla.measured()?,
+        iceoryx2: iceoryx2.measured()?,
+        zenoh: zenoh.measured()?,
     })
+}
+
+/// Passes per transport and size.
+const PASSES: usize = 4;
+
+/// What a transport's passes measured: one-way latencies, and the process CPU time of the
+/// measured messages (the warm-ups and set-ups not counted).
+#[derive(Default)]
+struct Pass {
+    latencies: Vec<u64>,
+    cpu_ns: u64,
+}
+
+impl Pass {
+    fn add(&mut self, other: Pass) {
+        self.latencies.extend(other.latencies);
+        self.cpu_ns += other.cpu_ns;
+    }
+
+    fn measured(self) -> anyhow::Result<Measured> {
+        let messages = self.latencies.len().max(1) as u64;
+        Ok(Measured {
+            latency: Percentiles::of(self.latencies).context("no messages measured")?,
+            cpu_ns_per_message: self.cpu_ns / messages,
+        })
+    }
 }
 
 /// What one transport's run sends.
@@ -191,13 +231,6 @@ impl Run {
             }
         }
     }
-
-    fn measured(&self, latencies: Vec<u64>, cpu_ns: u64) -> anyhow::Result<Measured> {
-        Ok(Measured {
-            latency: Percentiles::of(latencies).context("no messages measured")?,
-            cpu_ns_per_message: cpu_ns / self.rounds.max(1) as u64,
-        })
-    }
 }
 
 fn process_cpu_ns() -> u64 {
@@ -234,7 +267,7 @@ fn wake<T>(wakeup: &Wakeup, left: Duration) -> anyhow::Result<Option<T>> {
     Ok(None)
 }
 
-fn flotilla_bytes(deployment: &Deployment, run: Run) -> anyhow::Result<Measured> {
+fn flotilla_bytes(deployment: &Deployment, run: Run) -> anyhow::Result<Pass> {
     let data = format!("flotilla/bench/{}/bytes{}", deployment.prefix(), run.bytes);
     let acks = format!("{data}/ack");
     let (receiver_deployment, receiver_data, receiver_acks) =
@@ -271,7 +304,10 @@ fn flotilla_bytes(deployment: &Deployment, run: Run) -> anyhow::Result<Measured>
         },
     );
     let latencies = joined(receiver)?;
-    run.measured(latencies, cpu_ns?)
+    Ok(Pass {
+        latencies,
+        cpu_ns: cpu_ns?,
+    })
 }
 
 fn raw_error(e: impl std::fmt::Debug) -> anyhow::Error {
@@ -366,7 +402,7 @@ impl RawSlicePorts {
     }
 }
 
-fn raw_iceoryx2(deployment: &Deployment, run: Run) -> anyhow::Result<Measured> {
+fn raw_iceoryx2(deployment: &Deployment, run: Run) -> anyhow::Result<Pass> {
     let data = format!("raw/bench/{}/bytes{}", deployment.prefix(), run.bytes);
     let acks = format!("{data}/ack");
     let config = deployment.iceoryx2_config().clone();
@@ -391,7 +427,10 @@ fn raw_iceoryx2(deployment: &Deployment, run: Run) -> anyhow::Result<Measured> {
         || run.wait_for(|| ports.take(ack_of), |left| ports.wake(left)),
     );
     let latencies = joined(receiver)?;
-    run.measured(latencies, cpu_ns?)
+    Ok(Pass {
+        latencies,
+        cpu_ns: cpu_ns?,
+    })
 }
 
 /// Two zenoh peers linked over loopback TCP: the client puts on `<key>/ping` and hears
@@ -438,7 +477,7 @@ impl ZenohPair {
     }
 }
 
-fn zenoh_tcp(run: Run) -> anyhow::Result<Measured> {
+fn zenoh_tcp(run: Run) -> anyhow::Result<Pass> {
     let ZenohPair {
         client_out,
         client_in,
@@ -497,7 +536,10 @@ fn zenoh_tcp(run: Run) -> anyhow::Result<Measured> {
         || ack_of(&next(&client_in)?).context("an acknowledgement shorter than 8 bytes"),
     );
     let latencies = joined(receiver)?;
-    run.measured(latencies, cpu_ns?)
+    Ok(Pass {
+        latencies,
+        cpu_ns: cpu_ns?,
+    })
 }
 
 #[cfg(test)]
@@ -525,9 +567,11 @@ mod tests {
     fn every_transport_delivers_a_measured_stream_at_each_size() {
         let deployment = Deployment::new(&format!("tbenchpayload{}", std::process::id())).unwrap();
         for bytes in [MIN_PAYLOAD, 1 << 20] {
+            // Four passes of at least ten messages each.
             let figures = measure(&deployment, bytes, 20, Receive::Blocking).unwrap();
+            assert_eq!(figures.rounds, 40);
             for measured in [figures.flotilla, figures.iceoryx2, figures.zenoh] {
-                assert_eq!(measured.latency.samples, 20, "{bytes} bytes: {figures:?}");
+                assert_eq!(measured.latency.samples, 40, "{bytes} bytes: {figures:?}");
                 assert!(measured.latency.p50_ns > 0);
             }
         }
