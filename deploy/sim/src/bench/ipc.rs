@@ -14,11 +14,12 @@ use std::time::Duration;
 use anyhow::Context as _;
 use flotilla_messages::demo::Tick;
 use flotilla_transports::iceoryx2;
-use flotilla_transports::iceoryx2::prelude::{ipc, NodeBuilder, SignalHandlingMode};
+use flotilla_transports::iceoryx2::prelude::ipc;
 use flotilla_transports::{Deployment, Publisher, Subscriber, Topic, TopicLimits};
 
 use super::ipc_payload::{self, PayloadFigures, Receive, ZenohPair};
 use super::latency::{now_ns, Percentiles};
+use super::raw_iceoryx2::{self, raw_error};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -314,10 +315,6 @@ struct RawPorts {
     listener: iceoryx2::port::listener::Listener<ipc::Service>,
 }
 
-fn raw_error(e: impl std::fmt::Debug) -> anyhow::Error {
-    anyhow::anyhow!("{e:?}")
-}
-
 impl RawPorts {
     /// Written directly against iceoryx2's API: a pub-sub and an event service per direction.
     fn open(
@@ -325,43 +322,25 @@ impl RawPorts {
         send: &str,
         receive: &str,
     ) -> anyhow::Result<(iceoryx2::node::Node<ipc::Service>, Self)> {
-        let node = NodeBuilder::new()
-            .config(config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(raw_error)?;
-        let name = |n: &str| -> anyhow::Result<iceoryx2::prelude::ServiceName> {
-            n.try_into().map_err(raw_error)
-        };
+        let node = raw_iceoryx2::node(config)?;
         let pubsub = |n: &str| {
-            node.service_builder(&name(n)?)
+            node.service_builder(&raw_iceoryx2::service_name(n)?)
                 .publish_subscribe::<Tick>()
                 .open_or_create()
                 .map_err(raw_error)
         };
-        let event = |n: &str| {
-            node.service_builder(&name(n)?)
-                .event()
-                .open_or_create()
-                .map_err(raw_error)
-        };
+        let (notifier, listener) = raw_iceoryx2::wake_ports(&node, send, receive)?;
         let ports = RawPorts {
             publisher: pubsub(send)?
                 .publisher_builder()
                 .create()
                 .map_err(raw_error)?,
-            notifier: event(send)?
-                .notifier_builder()
-                .create()
-                .map_err(raw_error)?,
+            notifier,
             subscriber: pubsub(receive)?
                 .subscriber_builder()
                 .create()
                 .map_err(raw_error)?,
-            listener: event(receive)?
-                .listener_builder()
-                .create()
-                .map_err(raw_error)?,
+            listener,
         };
         Ok((node, ports))
     }

@@ -14,13 +14,14 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use flotilla_transports::iceoryx2;
-use flotilla_transports::iceoryx2::prelude::{ipc, NodeBuilder, SignalHandlingMode};
+use flotilla_transports::iceoryx2::prelude::ipc;
 use flotilla_transports::remote::{
     LinkConfig, LinkRole, RemotePublisher, RemoteSession, RemoteSubscriber,
 };
 use flotilla_transports::{BytesPublisher, BytesSubscriber, Deployment, TopicLimits, Wakeup};
 
 use super::latency::{now_ns, Percentiles};
+use super::raw_iceoryx2::{self, raw_error};
 
 /// A message's header: its sequence number and the time its sending began (ns).
 const HEADER: usize = 16;
@@ -310,10 +311,6 @@ fn flotilla_bytes(deployment: &Deployment, run: Run) -> anyhow::Result<Pass> {
     })
 }
 
-fn raw_error(e: impl std::fmt::Debug) -> anyhow::Error {
-    anyhow::anyhow!("{e:?}")
-}
-
 /// One side of the raw iceoryx2 run over slices: what it sends on and what it waits on.
 struct RawSlicePorts {
     publisher: iceoryx2::port::publisher::Publisher<ipc::Service, [u8], ()>,
@@ -330,16 +327,9 @@ impl RawSlicePorts {
         receive: &str,
         bytes: usize,
     ) -> anyhow::Result<(iceoryx2::node::Node<ipc::Service>, Self)> {
-        let node = NodeBuilder::new()
-            .config(config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(raw_error)?;
-        let name = |n: &str| -> anyhow::Result<iceoryx2::prelude::ServiceName> {
-            n.try_into().map_err(raw_error)
-        };
+        let node = raw_iceoryx2::node(config)?;
         let pubsub = |n: &str| {
-            node.service_builder(&name(n)?)
+            node.service_builder(&raw_iceoryx2::service_name(n)?)
                 .publish_subscribe::<[u8]>()
                 .max_publishers(PING_PONG.max_publishers)
                 .max_subscribers(PING_PONG.max_subscribers)
@@ -349,30 +339,19 @@ impl RawSlicePorts {
                 .open_or_create()
                 .map_err(raw_error)
         };
-        let event = |n: &str| {
-            node.service_builder(&name(n)?)
-                .event()
-                .open_or_create()
-                .map_err(raw_error)
-        };
+        let (notifier, listener) = raw_iceoryx2::wake_ports(&node, send, receive)?;
         let ports = RawSlicePorts {
             publisher: pubsub(send)?
                 .publisher_builder()
                 .initial_max_slice_len(bytes)
                 .create()
                 .map_err(raw_error)?,
-            notifier: event(send)?
-                .notifier_builder()
-                .create()
-                .map_err(raw_error)?,
+            notifier,
             subscriber: pubsub(receive)?
                 .subscriber_builder()
                 .create()
                 .map_err(raw_error)?,
-            listener: event(receive)?
-                .listener_builder()
-                .create()
-                .map_err(raw_error)?,
+            listener,
         };
         Ok((node, ports))
     }

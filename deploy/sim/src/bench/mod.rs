@@ -13,6 +13,7 @@ mod ipc_payload;
 mod latency;
 mod plan;
 mod pool;
+mod raw_iceoryx2;
 mod replan;
 mod restart;
 mod waves;
