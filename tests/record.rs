@@ -109,33 +109,13 @@ fn a_simulation_recording_is_read_back_by_the_python_reader_every_message_matchi
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// A tree whose actors log often: the ticker logs every tick on the telemetry topic.
-const CHATTY: &str = r#"
-[root]
-strategy = "one_for_one"
-max_restarts = 5
-within_s = 30
-
-[[child]]
-name = "ticker"
-actor = "ticker"
-args = ["--period-ms", "10"]
-heartbeat_ms = 2000
-
-[[child]]
-name = "listener"
-actor = "listener"
-args = ["--log-every", "1"]
-heartbeat_ms = 2000
-"#;
-
 fn file_len(path: &Path) -> u64 {
     std::fs::metadata(path).map_or(0, |m| m.len())
 }
 
 #[test]
 fn recorder_killed_with_sigkill_leaves_a_recoverable_file() {
-    let tree = support::Tree::up("rec", CHATTY);
+    let tree = support::Tree::up("rec", support::CHATTY);
     let file = tree.dir.join("killed.mcap");
     let mut recorder = Command::new(support::FLOTILLA)
         .args([
@@ -179,7 +159,7 @@ fn recorder_killed_with_sigkill_leaves_a_recoverable_file() {
 
 #[test]
 fn a_recording_splits_into_numbered_files_by_duration() {
-    let tree = support::Tree::up("recsplit", CHATTY);
+    let tree = support::Tree::up("recsplit", support::CHATTY);
     let file = tree.dir.join("split.mcap");
     let status = Command::new(support::FLOTILLA)
         .args([

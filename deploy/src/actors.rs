@@ -63,6 +63,8 @@ pub enum Kind {
     Stiffness(flotilla_stiffness::StiffnessArgs),
     /// Records this host's topics into an MCAP file (`flotilla record` as an actor).
     Recorder(flotilla_recorder::cli::Args),
+    /// Serves this host's topics to Foxglove over its WebSocket protocol (`flotilla foxglove`).
+    Foxglove(flotilla_recorder::cli::FoxgloveArgs),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -159,6 +161,9 @@ pub fn run_kind(kind: Kind) -> ExitCode {
             flotilla_trajectory_planner::TrajectoryPlanner::build(setup, &args)
         }),
         Kind::Recorder(args) => return blocking_exit_code(flotilla_recorder::cli::run_actor(args)),
+        Kind::Foxglove(args) => {
+            return blocking_exit_code(flotilla_recorder::cli::run_live_actor(args))
+        }
         Kind::Stiffness(args) => run("stiffness", |setup| {
             flotilla_stiffness::StiffnessActor::build(setup, &args)
         }),
@@ -237,6 +242,7 @@ mod tests {
             "assembly-planner",
             "trajectory-planner",
             "recorder",
+            "foxglove",
         ] {
             assert!(kinds.contains(&kind), "{kind} missing from {kinds:?}");
         }

@@ -68,6 +68,8 @@ enum Command {
     Stiffness(commands::stiffness::Command),
     /// Record a host's topics into an MCAP file (JSON with JSON schemas, Foxglove channels).
     Record(flotilla_recorder::cli::Args),
+    /// Serve a host's topics live to Foxglove over its WebSocket protocol (the recording's channels).
+    Foxglove(flotilla_recorder::cli::FoxgloveArgs),
     /// Republish a recording into a running host's topics on its recorded timing.
     Replay(commands::replay::Args),
 }
@@ -117,5 +119,6 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Top(args) => flotilla_dashboard::top::run(args, out)?,
         Command::Record(args) => commands::record::run(args)?,
         Command::Replay(args) => commands::replay::run(args)?,
+        Command::Foxglove(args) => commands::record::foxglove(args)?,
     })
 }

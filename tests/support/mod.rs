@@ -11,6 +11,26 @@ use serde_json::Value;
 
 pub const FLOTILLA: &str = env!("CARGO_BIN_EXE_flotilla");
 
+/// A tree whose actors log often: the listener logs every tick it hears on the telemetry topic.
+pub const CHATTY: &str = r#"
+[root]
+strategy = "one_for_one"
+max_restarts = 5
+within_s = 30
+
+[[child]]
+name = "ticker"
+actor = "ticker"
+args = ["--period-ms", "10"]
+heartbeat_ms = 2000
+
+[[child]]
+name = "listener"
+actor = "listener"
+args = ["--log-every", "1"]
+heartbeat_ms = 2000
+"#;
+
 /// The `deploy` folder of the checkout under test. Read when the test runs (cargo sets it then):
 /// a build shared by several checkouts keeps the path of the one it was compiled in.
 pub fn deploy_dir() -> PathBuf {

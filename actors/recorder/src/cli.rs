@@ -1,11 +1,14 @@
 //! The recorder's command line: `flotilla record` (in the foreground, until Ctrl-C, SIGTERM or
 //! `--duration`) and `flotilla actor recorder` (the same as a supervised actor, [`run_actor`])
-//! take the same [`Args`].
+//! take the same [`Args`]; `flotilla foxglove` and `flotilla actor foxglove` ([`run_live_actor`])
+//! take [`FoxgloveArgs`].
 
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use crate::{RecorderConfig, SplitPolicy, TopicGlob};
+use crate::recorder::Source;
+use crate::{LiveConfig, RecorderConfig, SplitPolicy, TopicGlob};
 
 /// Largest split size and duration accepted.
 const MAX_SPLIT_MB: f64 = 1_048_576.0;
@@ -14,11 +17,11 @@ const MAX_SPLIT_S: f64 = 604_800.0;
 /// Why the arguments give no recorder configuration.
 #[derive(Debug, thiserror::Error)]
 pub enum ArgsError {
-    /// `--connect` was given; recording over zenoh is not there yet.
-    #[error("--connect: recording over zenoh is not supported yet; run `flotilla record --host H` on the host")]
+    /// `--connect` was given; reading a host over zenoh is not there yet.
+    #[error("--connect: reading a host over zenoh is not supported yet; run the command on the host with --host H")]
     Remote,
     /// Neither `--host` nor `--prefix` was given (nor their environment variables).
-    #[error("name the host to record with --host H")]
+    #[error("name the host to read with --host H")]
     NoHost,
     /// `--manifests-dir` could not be read.
     #[error("cannot read {}", path.display())]
@@ -31,23 +34,34 @@ pub enum ArgsError {
     },
 }
 
-/// `flotilla record`'s and `flotilla actor recorder`'s options.
+/// Which host's topics to read: the options `flotilla record` and `flotilla foxglove` share.
 #[derive(Debug, Clone, clap::Args)]
-pub struct Args {
-    /// Topics to record, as globs (`*` within a segment, `**` across); default every topic
+pub struct SourceArgs {
+    /// Topics to read, as globs (`*` within a segment, `**` across); default every topic
     /// whose type is known.
     #[arg(long = "topics", num_args = 1..)]
     pub topics: Vec<TopicGlob>,
-    /// The host whose topics to record (its iceoryx2 prefix unless `--prefix` says otherwise);
+    /// The host whose topics to read (its iceoryx2 prefix unless `--prefix` says otherwise);
     /// default the actor's own host under a supervisor.
     #[arg(long, env = "FLOTILLA_HOST")]
     pub host: Option<String>,
     /// The host's iceoryx2 prefix, when it is not the host's name.
     #[arg(long, env = "FLOTILLA_PREFIX")]
     pub prefix: Option<String>,
-    /// Record a host over zenoh instead of its shared memory (not yet supported).
+    /// Read a host over zenoh instead of its shared memory (not yet supported).
     #[arg(long)]
     pub connect: Option<String>,
+    /// Leave out the Foxglove channels (scene, transforms, plans, logs).
+    #[arg(long)]
+    pub no_foxglove: bool,
+}
+
+/// `flotilla record`'s and `flotilla actor recorder`'s options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// The host and topics to record.
+    #[command(flatten)]
+    pub source: SourceArgs,
     /// The recording's first file; later ones (splits, a restarted recorder) are numbered
     /// beside it, and no file is overwritten.
     #[arg(short = 'o', long = "out")]
@@ -61,15 +75,33 @@ pub struct Args {
     /// Stop after this many seconds (default: until Ctrl-C or SIGTERM).
     #[arg(long, value_parser = split_seconds)]
     pub duration: Option<f64>,
-    /// Leave out the Foxglove channels (scene, transforms, plans, logs).
-    #[arg(long)]
-    pub no_foxglove: bool,
     /// A launch manifest to keep in the recording's metadata; repeat per manifest.
     #[arg(long = "manifest")]
     pub manifests: Vec<PathBuf>,
     /// Every `*.toml` in this folder is kept in the metadata too.
     #[arg(long)]
     pub manifests_dir: Option<PathBuf>,
+}
+
+/// `flotilla foxglove`'s and `flotilla actor foxglove`'s options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct FoxgloveArgs {
+    /// The host and topics to serve.
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// The address Foxglove connects to (`ws://ADDR`); port 0 takes any free port.
+    #[arg(long, default_value_t = SocketAddr::from(([127, 0, 0, 1], crate::live::DEFAULT_PORT)))]
+    pub listen: SocketAddr,
+}
+
+impl FoxgloveArgs {
+    /// The server's configuration these arguments give.
+    pub fn config(&self) -> Result<LiveConfig, ArgsError> {
+        Ok(LiveConfig {
+            source: self.source.source()?,
+            listen: self.listen,
+        })
+    }
 }
 
 fn in_range(text: &str, what: &str, max: f64) -> Result<f64, String> {
@@ -91,9 +123,9 @@ fn split_seconds(text: &str) -> Result<f64, String> {
     in_range(text, "seconds", MAX_SPLIT_S)
 }
 
-impl Args {
-    /// The recorder's configuration these arguments give.
-    pub fn config(&self) -> Result<RecorderConfig, ArgsError> {
+impl SourceArgs {
+    /// The host and topics these arguments name.
+    pub fn source(&self) -> Result<Source, ArgsError> {
         if self.connect.is_some() {
             return Err(ArgsError::Remote);
         }
@@ -103,6 +135,25 @@ impl Args {
             .or_else(|| self.prefix.clone())
             .ok_or(ArgsError::NoHost)?;
         let prefix = self.prefix.clone().unwrap_or_else(|| host.clone());
+        let globs = if self.topics.is_empty() {
+            vec![TopicGlob::all()]
+        } else {
+            self.topics.clone()
+        };
+        Ok(Source {
+            host,
+            prefix,
+            globs,
+            foxglove: !self.no_foxglove,
+            poll: Duration::from_millis(5),
+        })
+    }
+}
+
+impl Args {
+    /// The recorder's configuration these arguments give.
+    pub fn config(&self) -> Result<RecorderConfig, ArgsError> {
+        let source = self.source.source()?;
         let mut manifests = self.manifests.clone();
         if let Some(dir) = &self.manifests_dir {
             let entries = std::fs::read_dir(dir).map_err(|source| ArgsError::ManifestsDir {
@@ -121,24 +172,15 @@ impl Args {
             manifests.push(PathBuf::from(own));
         }
         manifests.dedup();
-        let globs = if self.topics.is_empty() {
-            vec![TopicGlob::all()]
-        } else {
-            self.topics.clone()
-        };
         Ok(RecorderConfig {
-            host,
-            prefix,
-            globs,
+            source,
             out: self.out.clone(),
             split: SplitPolicy {
                 max_bytes: self.split_size.map(|mb| (mb * 1_048_576.0) as u64),
                 max_duration: self.split_duration.map(Duration::from_secs_f64),
             },
-            foxglove: !self.no_foxglove,
             manifests,
             version: env!("CARGO_PKG_VERSION").to_owned(),
-            poll: Duration::from_millis(5),
         })
     }
 }
@@ -158,6 +200,30 @@ pub fn run_actor(args: Args) -> Result<(), flotilla_runtime::blocking::BlockingR
             files = ?stats.files,
             cpu_s = own_cpu_seconds(),
             "recording closed"
+        );
+        Ok(())
+    })
+}
+
+/// `flotilla actor foxglove`: the live server under a supervisor (SIGTERM closes it).
+pub fn run_live_actor(
+    args: FoxgloveArgs,
+) -> Result<(), flotilla_runtime::blocking::BlockingRunError> {
+    flotilla_runtime::blocking::run_blocking("foxglove", move |_, stop| {
+        let config = args
+            .config()
+            .map_err(|e| flotilla_runtime::error_chain(&e))?;
+        let stats = crate::serve(&config, stop, |addr| {
+            tracing::info!(target: "flotilla::foxglove", url = %format!("ws://{addr}"), "serving Foxglove");
+        })
+        .map_err(|e| flotilla_runtime::error_chain(&e))?;
+        tracing::info!(
+            target: "flotilla::foxglove",
+            messages = stats.messages,
+            topics = stats.topics.len(),
+            malformed = stats.malformed,
+            cpu_s = own_cpu_seconds(),
+            "server closed"
         );
         Ok(())
     })

@@ -6,13 +6,16 @@
 //! schema derived from the type's serde shape ([`schema`]), plus channels in Foxglove's
 //! well-known schemas derived from the poses, plans and logs ([`foxglove`]). Chunks are closed
 //! and flushed every second or megabyte, so a recorder killed at any instant leaves a file
-//! readable up to its last chunk. [`replay`] reads such a file back onto a host's topics.
+//! readable up to its last chunk. [`live`] serves the same channels to Foxglove over its
+//! WebSocket protocol, and [`replay`] reads a recording back onto a host's topics.
 
 #![warn(missing_docs)]
 
 pub mod cli;
 pub mod foxglove;
 pub mod glob;
+pub mod live;
+pub mod output;
 pub mod recorder;
 pub mod registry;
 pub mod replay;
@@ -21,6 +24,8 @@ pub mod sink;
 pub mod time;
 
 pub use glob::TopicGlob;
-pub use recorder::{record, RecordError, RecordStats, RecorderConfig};
+pub use live::{serve, LiveConfig, LiveError, LiveServer};
+pub use output::Output;
+pub use recorder::{pump, record, PumpStats, RecordError, RecordStats, RecorderConfig, Source};
 pub use replay::{replay, ReplayConfig, ReplayError, ReplayStats};
 pub use sink::{SinkError, SplitPolicy};

@@ -13,6 +13,7 @@ use serde_json::Value;
 
 use crate::foxglove;
 use crate::glob::TopicGlob;
+use crate::output::Output;
 use crate::registry::{self, TopicType};
 use crate::sink::{ChannelSpec, RecordingSink, SinkError, SplitPolicy};
 use crate::time::{unix_ns, LogClock};
@@ -25,28 +26,35 @@ const EARLY: Duration = Duration::from_secs(10);
 /// Messages taken from one topic per pass, so one busy topic cannot starve the others.
 const BURST: usize = 256;
 
-/// What to record and where.
+/// Which of a host's topics a recorder reads, and how.
 #[derive(Debug, Clone)]
-pub struct RecorderConfig {
+pub struct Source {
     /// The host's name (metadata only).
     pub host: String,
     /// The host's iceoryx2 prefix.
     pub prefix: String,
-    /// Topics to record; a topic is recorded when any glob matches it and the registry knows
-    /// its type.
+    /// Topics to read; a topic is read when any glob matches it and the registry knows its
+    /// type.
     pub globs: Vec<TopicGlob>,
+    /// Also write the Foxglove channels derived from the poses, plans and logs.
+    pub foxglove: bool,
+    /// How long to sleep when no topic had a message.
+    pub poll: Duration,
+}
+
+/// What to record and where.
+#[derive(Debug, Clone)]
+pub struct RecorderConfig {
+    /// The host and topics recorded.
+    pub source: Source,
     /// The recording's first file.
     pub out: PathBuf,
     /// When to move on to the next file.
     pub split: SplitPolicy,
-    /// Also write the Foxglove channels derived from the poses, plans and logs.
-    pub foxglove: bool,
     /// Launch manifests to keep in the recording's metadata.
     pub manifests: Vec<PathBuf>,
     /// The binary's version, for the metadata.
     pub version: String,
-    /// How long to sleep when no topic had a message.
-    pub poll: Duration,
 }
 
 /// What a recording took.
@@ -60,6 +68,17 @@ pub struct RecordStats {
     pub topics: Vec<String>,
     /// The recording's files, in order.
     pub files: Vec<PathBuf>,
+}
+
+/// What [`pump`] read off a host.
+#[derive(Debug, Clone, Default)]
+pub struct PumpStats {
+    /// Messages written (read and derived).
+    pub messages: u64,
+    /// Messages that did not decode as their topic's type (skipped).
+    pub malformed: u64,
+    /// Topics read.
+    pub topics: Vec<String>,
 }
 
 /// Why a recording stopped other than by its stop flag.
@@ -85,11 +104,11 @@ struct Recorded {
     channel: usize,
 }
 
-struct Recorder<'a> {
-    config: &'a RecorderConfig,
+struct Recorder<'a, O> {
+    source: &'a Source,
     node: LocalNode,
     clock: LogClock,
-    sink: RecordingSink,
+    output: &'a mut O,
     topics: BTreeMap<String, Recorded>,
     refused: BTreeSet<String>,
     derived: BTreeMap<String, usize>,
@@ -98,15 +117,32 @@ struct Recorder<'a> {
 
 /// Records until `stop` is set, then closes the recording with its summary.
 pub fn record(config: &RecorderConfig, stop: &AtomicBool) -> Result<RecordStats, RecordError> {
-    let deployment = Deployment::new(&config.prefix)?;
+    let clock = LogClock::open(&config.source.prefix);
+    let mut sink = RecordingSink::create(&config.out, config.split, metadata(config, &clock))?;
+    let pumped = pump(&config.source, &mut sink, stop)?;
+    let files = sink.finish()?;
+    Ok(RecordStats {
+        messages: pumped.messages,
+        malformed: pumped.malformed,
+        topics: pumped.topics,
+        files,
+    })
+}
+
+/// Reads `source`'s topics into `output` until `stop` is set: new topics are found as the
+/// host's actors open them, every message is decoded with its topic's type and written as JSON.
+pub fn pump<O: Output>(
+    source: &Source,
+    output: &mut O,
+    stop: &AtomicBool,
+) -> Result<PumpStats, RecordError> {
+    let deployment = Deployment::new(&source.prefix)?;
     let node = deployment.node(&format!("recorder{}", std::process::id()))?;
-    let clock = LogClock::open(&config.prefix);
-    let sink = RecordingSink::create(&config.out, config.split, metadata(config, &clock))?;
     let mut recorder = Recorder {
-        config,
+        source,
         node,
-        clock,
-        sink,
+        clock: LogClock::open(&source.prefix),
+        output,
         topics: BTreeMap::new(),
         refused: BTreeSet::new(),
         derived: BTreeMap::new(),
@@ -125,24 +161,21 @@ pub fn record(config: &RecorderConfig, stop: &AtomicBool) -> Result<RecordStats,
             recorder.discover(&deployment)?;
         }
         let taken = recorder.drain()?;
-        recorder.sink.tick()?;
+        recorder.output.tick()?;
         if taken == 0 {
-            std::thread::sleep(config.poll);
+            std::thread::sleep(source.poll);
         }
     }
-    // What arrived before the stop is still recorded.
+    // What arrived before the stop is still written.
     recorder.drain()?;
-    let stats = RecordStats {
-        messages: recorder.sink.messages(),
+    Ok(PumpStats {
+        messages: recorder.output.messages(),
         malformed: recorder.malformed,
         topics: recorder.topics.keys().cloned().collect(),
-        files: Vec::new(),
-    };
-    let files = recorder.sink.finish()?;
-    Ok(RecordStats { files, ..stats })
+    })
 }
 
-impl Recorder<'_> {
+impl<O: Output> Recorder<'_, O> {
     fn discover(&mut self, deployment: &Deployment) -> Result<(), RecordError> {
         let names = match topic_names(deployment) {
             Ok(names) => names,
@@ -155,7 +188,7 @@ impl Recorder<'_> {
             if self.topics.contains_key(&name) || self.refused.contains(&name) {
                 continue;
             }
-            if !self.config.globs.iter().any(|g| g.matches(&name)) {
+            if !self.source.globs.iter().any(|g| g.matches(&name)) {
                 continue;
             }
             let Some(kind) = registry::lookup(&name) else {
@@ -177,7 +210,7 @@ impl Recorder<'_> {
                 tracing::warn!(target: "flotilla::recorder", topic = %name, error = %e, "no JSON schema");
                 serde_json::json!({ "title": kind.schema_name })
             });
-            let channel = self.sink.add_channel(ChannelSpec {
+            let channel = self.output.add_channel(ChannelSpec {
                 topic: name.clone(),
                 schema_name: kind.schema_name.to_owned(),
                 schema: schema.to_string().into_bytes(),
@@ -235,13 +268,13 @@ impl Recorder<'_> {
             }
         };
         let publish_time = publish_time(&json).unwrap_or(log_time);
-        self.sink
+        self.output
             .write(channel, log_time, publish_time, json.to_string().as_bytes())?;
-        if self.config.foxglove {
+        if self.source.foxglove {
             for derived in foxglove::derive::derive(topic, bytes, log_time) {
                 let channel = self.derived_channel(&derived.topic, derived.schema);
                 if let Some(channel) = channel {
-                    self.sink.write(
+                    self.output.write(
                         channel,
                         log_time,
                         publish_time,
@@ -258,7 +291,7 @@ impl Recorder<'_> {
             return Some(channel);
         }
         let schema = foxglove::schemas::schema(schema_name)?;
-        let channel = self.sink.add_channel(ChannelSpec {
+        let channel = self.output.add_channel(ChannelSpec {
             topic: topic.to_owned(),
             schema_name: schema_name.to_owned(),
             schema: schema.to_string().into_bytes(),
@@ -279,14 +312,15 @@ fn publish_time(json: &Value) -> Option<u64> {
 
 fn metadata(config: &RecorderConfig, clock: &LogClock) -> Vec<Metadata> {
     let (_, base) = clock.now();
-    let globs: Vec<&str> = config.globs.iter().map(TopicGlob::as_str).collect();
+    let source = &config.source;
+    let globs: Vec<&str> = source.globs.iter().map(TopicGlob::as_str).collect();
     let mut records = vec![
         Metadata {
             name: "flotilla".into(),
             metadata: BTreeMap::from([
                 ("version".into(), config.version.clone()),
-                ("host".into(), config.host.clone()),
-                ("prefix".into(), config.prefix.clone()),
+                ("host".into(), source.host.clone()),
+                ("prefix".into(), source.prefix.clone()),
                 ("topics".into(), globs.join(" ")),
                 ("log_time_base".into(), base.name().into()),
                 ("started_unix_ns".into(), unix_ns().to_string()),
@@ -295,7 +329,7 @@ fn metadata(config: &RecorderConfig, clock: &LogClock) -> Vec<Metadata> {
         Metadata {
             name: "clock".into(),
             metadata: BTreeMap::from([
-                ("host".into(), config.host.clone()),
+                ("host".into(), source.host.clone()),
                 ("model".into(), clock.describe()),
             ]),
         },

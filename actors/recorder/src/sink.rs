@@ -11,6 +11,8 @@ use std::time::{Duration, Instant};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
 
+use crate::output::Output;
+
 /// Largest uncompressed chunk before it is closed.
 pub const CHUNK_BYTES: u64 = 1024 * 1024;
 /// Longest a chunk stays open.
@@ -113,73 +115,6 @@ impl RecordingSink {
         Ok(sink)
     }
 
-    /// Declares a channel; its index is what [`RecordingSink::write`] takes.
-    pub fn add_channel(&mut self, spec: ChannelSpec) -> usize {
-        self.specs.push(spec);
-        self.sequences.push(0);
-        self.specs.len() - 1
-    }
-
-    /// Writes one message on channel `channel` (from [`RecordingSink::add_channel`]).
-    pub fn write(
-        &mut self,
-        channel: usize,
-        log_time: u64,
-        publish_time: u64,
-        data: &[u8],
-    ) -> Result<(), SinkError> {
-        self.maybe_split()?;
-        let Some(spec) = self.specs.get(channel) else {
-            return Ok(());
-        };
-        let Some(file) = self.file.as_mut() else {
-            return Ok(());
-        };
-        let mcap_error = |path: &Path| {
-            let path = path.to_owned();
-            move |source| SinkError::Mcap { path, source }
-        };
-        let id = match file.channels.get(&channel) {
-            Some(&id) => id,
-            None => {
-                let schema = file
-                    .writer
-                    .add_schema(&spec.schema_name, "jsonschema", &spec.schema)
-                    .map_err(mcap_error(&file.path))?;
-                let id = file
-                    .writer
-                    .add_channel(schema, &spec.topic, "json", &spec.metadata)
-                    .map_err(mcap_error(&file.path))?;
-                file.channels.insert(channel, id);
-                id
-            }
-        };
-        let sequence = &mut self.sequences[channel];
-        *sequence = sequence.wrapping_add(1);
-        file.writer
-            .write_to_known_channel(
-                &MessageHeader {
-                    channel_id: id,
-                    sequence: *sequence,
-                    log_time,
-                    publish_time,
-                },
-                data,
-            )
-            .map_err(mcap_error(&file.path))?;
-        self.messages += 1;
-        Ok(())
-    }
-
-    /// Closes the open chunk and hands it to the OS if it has been open for
-    /// [`CHUNK_PERIOD`]; call it often.
-    pub fn tick(&mut self) -> Result<(), SinkError> {
-        if self.last_flush.elapsed() >= CHUNK_PERIOD {
-            self.flush()?;
-        }
-        self.maybe_split()
-    }
-
     /// Closes the open chunk and hands everything to the OS.
     pub fn flush(&mut self) -> Result<(), SinkError> {
         self.last_flush = Instant::now();
@@ -196,11 +131,6 @@ impl RecordingSink {
     pub fn finish(mut self) -> Result<Vec<PathBuf>, SinkError> {
         self.close()?;
         Ok(std::mem::take(&mut self.files))
-    }
-
-    /// Messages written so far.
-    pub fn messages(&self) -> u64 {
-        self.messages
     }
 
     /// The files written so far, the open one last.
@@ -283,6 +213,76 @@ impl RecordingSink {
         });
         self.last_flush = Instant::now();
         Ok(())
+    }
+}
+
+impl Output for RecordingSink {
+    fn add_channel(&mut self, spec: ChannelSpec) -> usize {
+        self.specs.push(spec);
+        self.sequences.push(0);
+        self.specs.len() - 1
+    }
+
+    fn write(
+        &mut self,
+        channel: usize,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> Result<(), SinkError> {
+        self.maybe_split()?;
+        let Some(spec) = self.specs.get(channel) else {
+            return Ok(());
+        };
+        let Some(file) = self.file.as_mut() else {
+            return Ok(());
+        };
+        let mcap_error = |path: &Path| {
+            let path = path.to_owned();
+            move |source| SinkError::Mcap { path, source }
+        };
+        let id = match file.channels.get(&channel) {
+            Some(&id) => id,
+            None => {
+                let schema = file
+                    .writer
+                    .add_schema(&spec.schema_name, "jsonschema", &spec.schema)
+                    .map_err(mcap_error(&file.path))?;
+                let id = file
+                    .writer
+                    .add_channel(schema, &spec.topic, "json", &spec.metadata)
+                    .map_err(mcap_error(&file.path))?;
+                file.channels.insert(channel, id);
+                id
+            }
+        };
+        let sequence = &mut self.sequences[channel];
+        *sequence = sequence.wrapping_add(1);
+        file.writer
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id: id,
+                    sequence: *sequence,
+                    log_time,
+                    publish_time,
+                },
+                data,
+            )
+            .map_err(mcap_error(&file.path))?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// Closes the open chunk and hands it to the OS if it has been open for [`CHUNK_PERIOD`].
+    fn tick(&mut self) -> Result<(), SinkError> {
+        if self.last_flush.elapsed() >= CHUNK_PERIOD {
+            self.flush()?;
+        }
+        self.maybe_split()
+    }
+
+    fn messages(&self) -> u64 {
+        self.messages
     }
 }
 

@@ -153,6 +153,10 @@ pub struct Args {
     /// Record the central host's topics into this MCAP file (a supervised `recorder` actor).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Serve the central host's topics live to Foxglove on ADDR (e.g. 127.0.0.1:8765; a
+    /// supervised `foxglove` actor, see `flotilla foxglove`).
+    #[arg(long, value_name = "ADDR", value_parser = flotilla_dashboard::parse_addr)]
+    foxglove: Option<std::net::SocketAddr>,
     /// Where the hosts' traffic goes: `loopback` (the default), or `netns`: every host in its own
     /// network namespace behind the userspace WiFi emulator (needs root).
     #[arg(long, value_enum, default_value = "loopback")]
@@ -247,6 +251,9 @@ pub fn run(args: Args, kinds: &[&str], progress: &mut dyn Write) -> anyhow::Resu
     if let Some(file) = &args.record {
         fleet.extra.push(record::recorder_line(file, &out)?);
     }
+    if let Some(addr) = args.foxglove {
+        fleet.extra.push(record::foxglove_line(addr)?);
+    }
     if args.secure {
         secure::issue_certificates(&out, &fleet)?;
     }
@@ -325,6 +332,9 @@ pub fn run(args: Args, kinds: &[&str], progress: &mut dyn Write) -> anyhow::Resu
             Ok(served) => dashboard = Some(served),
             Err(e) => outcome = Err(e),
         }
+    }
+    if let (Some(addr), Ok(())) = (args.foxglove, &outcome) {
+        let _ = writeln!(progress, "Foxglove on ws://{addr}");
     }
     let mut chaos = args
         .chaos

@@ -1,6 +1,7 @@
-//! `flotilla sim --record FILE`: the recorder as a supervised actor on the central host, where
-//! the pool, cameras, localizer, coordinator and distributor publish and every boat's actuation
-//! arrives, so it reads their topics from shared memory like any other actor.
+//! `flotilla sim --record FILE` and `--foxglove ADDR`: the recorder and the live Foxglove server
+//! as supervised actors on the central host, where the pool, cameras, localizer, coordinator and
+//! distributor publish and every boat's actuation arrives, so they read those topics from shared
+//! memory like any other actor.
 
 use std::path::Path;
 
@@ -32,5 +33,19 @@ pub fn recorder_line(file: &Path, out: &Path) -> anyhow::Result<ActorLine> {
             "--manifests-dir".into(),
             absolute(&out.join("manifests"))?,
         ],
+    })
+}
+
+/// The central child that serves the run to Foxglove on `addr`.
+pub fn foxglove_line(addr: std::net::SocketAddr) -> anyhow::Result<ActorLine> {
+    // The sim says where to connect before the actor binds, so the port must be known.
+    anyhow::ensure!(
+        addr.port() != 0,
+        "--foxglove {addr}: name a port (Foxglove's default is 8765)"
+    );
+    Ok(ActorLine {
+        name: "foxglove".into(),
+        kind: "foxglove".into(),
+        args: vec!["--listen".into(), addr.to_string()],
     })
 }
