@@ -375,3 +375,47 @@ fn a_corrupt_recording_is_refused_by_replay_with_a_clear_error() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_restart_storm_makes_the_black_box_write_the_seconds_before_it() {
+    let dir = std::env::temp_dir().join(support::unique("blackbox-"));
+    std::fs::create_dir_all(&dir).expect("a folder for the black box");
+    let file = dir.join("bb.mcap");
+    let manifest = format!(
+        "{}\n[[child]]\nname = \"blackbox\"\nactor = \"recorder\"\n\
+         args = [\"--blackbox\", \"4\", \"--out\", \"{}\"]\nheartbeat_ms = 2000\n",
+        support::CHATTY,
+        file.display()
+    );
+    let tree = support::Tree::up("bbox", &manifest);
+    // Long enough for the black box to hold more than its window.
+    std::thread::sleep(Duration::from_secs(6));
+    assert!(!file.exists(), "written before any failure");
+    for restarts in 1..=3 {
+        tree.kill("ticker");
+        tree.wait_for(Duration::from_secs(20), "the ticker restarted", |t| {
+            t.restarts("ticker") >= restarts && t.actor("ticker")["state"] == "running"
+        });
+    }
+    tree.wait_for(Duration::from_secs(20), "the black box's file", |_| {
+        file_len(&file) > 0
+    });
+    // Written in one go: let the write finish before reading.
+    std::thread::sleep(Duration::from_millis(500));
+    let report = read_back("complete", &file);
+    assert_eq!(report["errors"], serde_json::json!([]), "{report}");
+    assert_eq!(report["summary"], true, "{report}");
+    for topic in ["flotilla/telemetry/tree", "flotilla/telemetry/logs"] {
+        assert!(count(&report, topic) > 0, "{topic} not kept: {report}");
+    }
+    let reason = report["metadata"]["blackbox"]["reason"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(reason.starts_with("restart storm on"), "{report}");
+    // The last four seconds, not the whole run (log times are the recorder's, so exact).
+    let span = report["log_time_span_s"].as_f64().unwrap_or(f64::NAN);
+    assert!(span <= 4.5, "kept {span} s: {report}");
+    assert_eq!(tree.restarts("blackbox"), 0, "the black box itself failed");
+    drop(tree);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -87,14 +87,17 @@ def complete(path, checker):
         reader = make_reader(f)
         summary = reader.get_summary()
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        times = []
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             checker.message(schema, channel, message.data)
+            times.append(message.log_time)
         compressions = sorted({c.compression for c in summary.chunk_indexes}) if summary else []
         checker.report(
             summary=summary is not None,
             chunks=len(summary.chunk_indexes) if summary else 0,
             compressions=compressions,
             metadata=metadata,
+            log_time_span_s=(max(times) - min(times)) / 1e9 if times else None,
         )
 
 

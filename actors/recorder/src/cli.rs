@@ -8,11 +8,13 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use crate::recorder::Source;
-use crate::{LiveConfig, RecorderConfig, SplitPolicy, TopicGlob};
+use crate::{BlackBoxPolicy, LiveConfig, RecorderConfig, SplitPolicy, TopicGlob};
 
 /// Largest split size and duration accepted.
 const MAX_SPLIT_MB: f64 = 1_048_576.0;
 const MAX_SPLIT_S: f64 = 604_800.0;
+/// The longest black box accepted: an hour of a host's topics already takes gigabytes.
+const MAX_BLACKBOX_S: f64 = 3_600.0;
 
 /// Why the arguments give no recorder configuration.
 #[derive(Debug, thiserror::Error)]
@@ -81,6 +83,13 @@ pub struct Args {
     /// Every `*.toml` in this folder is kept in the metadata too.
     #[arg(long)]
     pub manifests_dir: Option<PathBuf>,
+    /// The black box: keep only the last this-many seconds in memory and write them to `--out`
+    /// (then numbered files beside it) when a supervisor gives up or a restart storm begins.
+    #[arg(long, value_parser = blackbox_seconds)]
+    pub blackbox: Option<f64>,
+    /// The black box's memory budget, in megabytes; the oldest messages go first.
+    #[arg(long, default_value_t = 256.0, value_parser = split_mb, requires = "blackbox")]
+    pub blackbox_mb: f64,
 }
 
 /// `flotilla foxglove`'s and `flotilla actor foxglove`'s options.
@@ -121,6 +130,11 @@ fn split_mb(text: &str) -> Result<f64, String> {
 
 fn split_seconds(text: &str) -> Result<f64, String> {
     in_range(text, "seconds", MAX_SPLIT_S)
+}
+
+/// A black box's window: seconds in (0, 3600].
+pub fn blackbox_seconds(text: &str) -> Result<f64, String> {
+    in_range(text, "seconds", MAX_BLACKBOX_S)
 }
 
 impl SourceArgs {
@@ -181,6 +195,10 @@ impl Args {
             },
             manifests,
             version: env!("CARGO_PKG_VERSION").to_owned(),
+            blackbox: self.blackbox.map(|seconds| BlackBoxPolicy {
+                window: Duration::from_secs_f64(seconds),
+                max_bytes: (self.blackbox_mb * 1_048_576.0) as usize,
+            }),
         })
     }
 }

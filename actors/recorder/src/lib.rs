@@ -11,6 +11,7 @@
 
 #![warn(missing_docs)]
 
+pub mod blackbox;
 pub mod cli;
 pub mod foxglove;
 pub mod glob;
@@ -23,6 +24,7 @@ pub mod schema;
 pub mod sink;
 pub mod time;
 
+pub use blackbox::{BlackBox, BlackBoxPolicy};
 pub use glob::TopicGlob;
 pub use live::{serve, LiveConfig, LiveError, LiveServer};
 pub use output::Output;

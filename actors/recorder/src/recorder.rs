@@ -11,6 +11,7 @@ use flotilla_transports::{BytesSubscriber, Deployment, LocalNode};
 use mcap::records::Metadata;
 use serde_json::Value;
 
+use crate::blackbox::{BlackBox, BlackBoxPolicy};
 use crate::foxglove;
 use crate::glob::TopicGlob;
 use crate::output::Output;
@@ -55,6 +56,9 @@ pub struct RecorderConfig {
     pub manifests: Vec<PathBuf>,
     /// The binary's version, for the metadata.
     pub version: String,
+    /// Keep only the last seconds in memory, and write them out when a failure begins (the
+    /// black box), instead of recording everything.
+    pub blackbox: Option<BlackBoxPolicy>,
 }
 
 /// What a recording took.
@@ -118,9 +122,19 @@ struct Recorder<'a, O> {
 /// Records until `stop` is set, then closes the recording with its summary.
 pub fn record(config: &RecorderConfig, stop: &AtomicBool) -> Result<RecordStats, RecordError> {
     let clock = LogClock::open(&config.source.prefix);
-    let mut sink = RecordingSink::create(&config.out, config.split, metadata(config, &clock))?;
-    let pumped = pump(&config.source, &mut sink, stop)?;
-    let files = sink.finish()?;
+    let metadata = metadata(config, &clock);
+    let (pumped, files) = match config.blackbox {
+        Some(policy) => {
+            let mut blackbox = BlackBox::new(policy, &config.out, metadata);
+            let pumped = pump(&config.source, &mut blackbox, stop)?;
+            (pumped, blackbox.files().to_vec())
+        }
+        None => {
+            let mut sink = RecordingSink::create(&config.out, config.split, metadata)?;
+            let pumped = pump(&config.source, &mut sink, stop)?;
+            (pumped, sink.finish()?)
+        }
+    };
     Ok(RecordStats {
         messages: pumped.messages,
         malformed: pumped.malformed,

@@ -10,6 +10,7 @@ use flotilla_messages::fleet::{self, *};
 use flotilla_messages::stiffness::{self, *};
 use flotilla_model::Frame;
 use flotilla_runtime::telemetry::{log_topic, LogRecord};
+use flotilla_runtime::tree_telemetry::{tree_topic, TreeReport};
 use flotilla_transports::TopicLimits;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -185,6 +186,12 @@ fn table() -> &'static [Entry] {
                 "flotilla.OutOfPlaneFrame",
                 OutOfPlaneFrame,
                 stiffness::out_of_plane_topic()
+            ),
+            entry!(
+                "flotilla/telemetry/tree",
+                "flotilla.TreeReport",
+                TreeReport,
+                tree_topic()
             ),
             entry!(
                 "flotilla/telemetry/logs",

@@ -7,6 +7,7 @@ use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 
 use flotilla_messages::topics::DECLARATIONS;
+use flotilla_runtime::restart_storm::{RestartWindow, STORM_WINDOW};
 use flotilla_runtime::telemetry::LogRecord;
 use flotilla_runtime::topic_stats::{Direction, StatsReport};
 use flotilla_runtime::tree_telemetry::TreeReport;
@@ -19,10 +20,6 @@ const LOG_TAIL: usize = 200;
 pub const STALE_AFTER: Duration = Duration::from_secs(3);
 /// An actor's statistics older than this no longer count (it died or was restarted).
 const FORGET_AFTER: Duration = Duration::from_secs(10);
-/// This many restarts within [`STORM_WINDOW`] on one host is a restart storm.
-pub const STORM_RESTARTS: u32 = 3;
-/// The window of the restart-storm rule.
-pub const STORM_WINDOW: Duration = Duration::from_secs(30);
 /// A clock bound past this is a warning.
 pub const CLOCK_BOUND_WARN_NS: u64 = 5_000_000;
 /// A site is filled when a hull is this close to it (m), as the sim judges.
@@ -61,8 +58,8 @@ pub struct ClockView {
 struct HostEntry {
     tree: TreeReport,
     received: Instant,
-    /// When the tree's restarts went up, for the storm rule.
-    restart_times: VecDeque<Instant>,
+    /// The tree's restarts in the storm rule's window.
+    restarts: RestartWindow,
     clock: Option<ClockView>,
 }
 
@@ -120,27 +117,16 @@ impl Fleet {
     /// A host's supervision tree report.
     pub fn tree(&mut self, report: TreeReport) {
         let now = Instant::now();
-        let restarts = |r: &TreeReport| r.nodes.iter().map(|n| u64::from(n.restarts)).sum::<u64>();
         let entry = self
             .hosts
             .entry(report.host.clone())
             .or_insert_with(|| HostEntry {
                 tree: report.clone(),
                 received: now,
-                restart_times: VecDeque::new(),
+                restarts: RestartWindow::default(),
                 clock: None,
             });
-        let more = restarts(&report).saturating_sub(restarts(&entry.tree));
-        for _ in 0..more.min(u64::from(STORM_RESTARTS) * 4) {
-            entry.restart_times.push_back(now);
-        }
-        while entry
-            .restart_times
-            .front()
-            .is_some_and(|t| now.duration_since(*t) > STORM_WINDOW)
-        {
-            entry.restart_times.pop_front();
-        }
+        entry.restarts.observe(&report, now);
         entry.tree = report;
         entry.received = now;
     }
@@ -231,7 +217,7 @@ impl Fleet {
                         "name": name,
                         "prefix": entry.tree.prefix,
                         "report_age_s": now.duration_since(entry.received).as_secs_f64(),
-                        "restarts_in_window": entry.restart_times.len(),
+                        "restarts_in_window": entry.restarts.len(),
                         "last_event": entry.tree.event.as_ref().map(|e| json!({
                             "kind": e.kind, "name": e.name, "pid": e.pid, "reason": e.reason,
                         })),
@@ -382,11 +368,11 @@ impl Fleet {
     pub fn health(&self) -> Vec<Value> {
         let mut banners = Vec::new();
         for (host, entry) in &self.hosts {
-            if entry.restart_times.len() >= STORM_RESTARTS as usize {
+            if entry.restarts.is_storm() {
                 banners.push(json!({
                     "rule": "restart_storm", "level": "error", "host": host,
                     "message": format!("restart storm on {host}: {} restarts in {} s",
-                        entry.restart_times.len(), STORM_WINDOW.as_secs()),
+                        entry.restarts.len(), STORM_WINDOW.as_secs()),
                 }));
             }
             if entry.received.elapsed() > STALE_AFTER {

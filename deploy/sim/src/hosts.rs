@@ -49,6 +49,9 @@ pub struct Fleet {
     /// The period of `--chaos` kills, if any.
     pub chaos_every: Option<std::time::Duration>,
     pub extra: Vec<ActorLine>,
+    /// `--blackbox S`: every host keeps its last S seconds in a `blackbox` recorder writing
+    /// into this folder.
+    pub blackbox: Option<(f64, PathBuf)>,
     /// Lock-step pool, cameras, localizer and boats.
     pub lockstep: bool,
     /// The pool stops here (simulated seconds).
@@ -228,6 +231,10 @@ impl Fleet {
             bridges: Vec::new(),
         };
         child(&mut file, "gateway", "gateway", &[]);
+        if let Some((seconds, dir)) = &self.blackbox {
+            let args = super::record::blackbox_args(*seconds, dir, &file.host);
+            child(&mut file, "blackbox", "recorder", &args);
+        }
         file
     }
 
@@ -335,6 +342,7 @@ mod tests {
                 kind: "free10-planner".into(),
                 args: vec!["--boats".into(), "2".into()],
             }],
+            blackbox: None,
             lockstep: true,
             sim_seconds: Some(12.5),
             occlusions: vec![Occlusion {
@@ -356,6 +364,30 @@ mod tests {
             panic!("{name} is an actor")
         };
         &actor.args
+    }
+
+    #[test]
+    fn a_black_box_runs_on_every_host_writing_a_file_named_after_it() {
+        let boxed = Fleet {
+            blackbox: Some((7.5, PathBuf::from("/out/blackbox"))),
+            ..fleet()
+        };
+        let manifests = [
+            boxed.central_manifest(),
+            boxed.boat_manifest(0),
+            boxed.boat_manifest(1),
+        ];
+        for file in manifests {
+            let manifest = Manifest::parse(Path::new("m.toml"), &file.to_toml().unwrap()).unwrap();
+            let args = args_of(&manifest, "blackbox");
+            let out = format!("/out/blackbox/{}.mcap", file.host);
+            assert_eq!(args, ["--blackbox", "7.5", "--out", out.as_str()]);
+        }
+        assert!(fleet()
+            .central_manifest()
+            .children
+            .iter()
+            .all(|c| c.name != "blackbox"));
     }
 
     #[test]

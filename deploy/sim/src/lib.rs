@@ -157,6 +157,10 @@ pub struct Args {
     /// supervised `foxglove` actor, see `flotilla foxglove`).
     #[arg(long, value_name = "ADDR", value_parser = flotilla_dashboard::parse_addr)]
     foxglove: Option<std::net::SocketAddr>,
+    /// Every host keeps its last S seconds of topics in memory and writes them to
+    /// `OUT/blackbox/HOST.mcap` when a supervisor gives up or a restart storm begins.
+    #[arg(long, value_name = "S", value_parser = flotilla_recorder::cli::blackbox_seconds)]
+    blackbox: Option<f64>,
     /// Where the hosts' traffic goes: `loopback` (the default), or `netns`: every host in its own
     /// network namespace behind the userspace WiFi emulator (needs root).
     #[arg(long, value_enum, default_value = "loopback")]
@@ -239,6 +243,10 @@ pub fn run(args: Args, kinds: &[&str], progress: &mut dyn Write) -> anyhow::Resu
         calm: args.calm,
         chaos_every: args.chaos.as_ref().map(|c| c.every),
         extra: scenario.central_actors(),
+        blackbox: match args.blackbox {
+            Some(seconds) => Some((seconds, record::blackbox_dir(&out)?)),
+            None => None,
+        },
         lockstep: args.lockstep,
         sim_seconds: args.sim_seconds,
         occlusions: args.occlusions.clone(),

@@ -18,6 +18,7 @@ pub mod launch;
 pub mod manifest;
 pub mod manifest_file;
 pub mod numbers;
+pub mod restart_storm;
 pub mod telemetry;
 pub mod topic_stats;
 pub mod tree_telemetry;
