@@ -257,7 +257,8 @@ fn positions(batches: &[Value]) -> BTreeMap<i64, BTreeMap<u64, (f64, f64)>> {
 }
 
 #[test]
-fn replayed_camera_frames_give_a_localizer_the_recorded_poses_within_noise() {
+fn replayed_camera_frames_give_a_localizer_the_recorded_poses_within_noise_and_diff_finds_where_they_part(
+) {
     let out = std::env::temp_dir().join(support::unique("record-replay-"));
     let original = out.join("original.mcap");
     let run = support::sim(
@@ -304,6 +305,23 @@ fn replayed_camera_frames_give_a_localizer_the_recorded_poses_within_noise() {
             "flotilla/camera/*/frame",
             "--speed",
             "2",
+            "--diff",
+            "flotilla/fleet/poses",
+            "--diff-after",
+            "1",
+            // Noise: a frame the loaded machine makes it miss moves a pose by centimetres.
+            "--tolerance",
+            "0.1",
+            // The positions only: on a loaded machine the live localizer misses a frame here
+            // and there, so its heading (up to 2 degrees), velocity, last update, coasting
+            // and sigmas part from the original's while its positions stay within centimetres.
+            "--diff-ignore",
+            "heading",
+            "velocity",
+            "last_update_s",
+            "coasting",
+            "position_sigma_m",
+            "heading_sigma_rad",
         ])
         .output()
         .expect("flotilla replay runs");
@@ -312,6 +330,13 @@ fn replayed_camera_frames_give_a_localizer_the_recorded_poses_within_noise() {
         "{}",
         String::from_utf8_lossy(&replay.stderr)
     );
+    // `--diff` itself: the live localizer's poses against the recorded ones, by their time.
+    let diff: Value = serde_json::from_slice(&replay.stdout).expect("a JSON diff report");
+    assert!(diff["first_divergence"].is_null(), "{diff}");
+    let diffed = diff["compared"]["flotilla/fleet/poses"]
+        .as_u64()
+        .unwrap_or(0);
+    assert!(diffed >= 20, "--diff compared {diffed}: {diff}");
     std::thread::sleep(Duration::from_millis(1500));
     // The child is ours and not reaped yet, so its pid names no stranger.
     support::terminate(&recorder);
@@ -341,7 +366,47 @@ fn replayed_camera_frames_give_a_localizer_the_recorded_poses_within_noise() {
     }
     assert!(compared >= 20, "only {compared} poses compared");
     assert!(worst < 0.03, "replayed poses differ by up to {worst} m");
-    eprintln!("{compared} poses compared, worst difference {worst:.6} m");
+    eprintln!("{compared} poses compared, worst difference {worst:.6} m; --diff: {diff}");
+
+    // A fresh localizer, compared from its first frame and to the bit: it diverges, and says
+    // where.
+    let fresh = support::Tree::up("replaydiff", LOCALIZER);
+    let strict = Command::new(support::FLOTILLA)
+        .arg("replay")
+        .arg(&original)
+        .args(["--host", &fresh.host, "--topics", "flotilla/camera/*/frame"])
+        .args([
+            "--speed",
+            "2",
+            "--diff",
+            "flotilla/fleet/poses",
+            "--tolerance",
+            "0",
+        ])
+        .output()
+        .expect("flotilla replay runs");
+    let stderr = String::from_utf8_lossy(&strict.stderr);
+    assert_eq!(strict.status.code(), Some(1), "{stderr}");
+    let diff: Value = serde_json::from_slice(&strict.stdout).expect("a JSON diff report");
+    assert_eq!(
+        diff["first_divergence"]["topic"], "flotilla/fleet/poses",
+        "{diff}"
+    );
+    assert!(
+        stderr.contains("first divergence: flotilla/fleet/poses at time_s="),
+        "{stderr}"
+    );
+
+    // A topic both replayed and compared is refused before anything is published.
+    let overlap = Command::new(support::FLOTILLA)
+        .arg("replay")
+        .arg(&original)
+        .args(["--host", &fresh.host, "--diff", "flotilla/fleet/poses"])
+        .output()
+        .expect("flotilla replay runs");
+    let stderr = String::from_utf8_lossy(&overlap.stderr);
+    assert_eq!(overlap.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("both replayed and compared"), "{stderr}");
     let _ = std::fs::remove_dir_all(&out);
 }
 

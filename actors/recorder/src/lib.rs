@@ -13,6 +13,7 @@
 
 pub mod blackbox;
 pub mod cli;
+pub mod diff;
 pub mod foxglove;
 pub mod glob;
 pub mod live;
@@ -25,6 +26,7 @@ pub mod sink;
 pub mod time;
 
 pub use blackbox::{BlackBox, BlackBoxPolicy};
+pub use diff::{DiffConfig, DiffReport, Divergence};
 pub use glob::TopicGlob;
 pub use live::{serve, LiveConfig, LiveError, LiveServer};
 pub use output::Output;

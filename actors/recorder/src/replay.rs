@@ -13,12 +13,18 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use flotilla_transports::deployment::{DeploymentError, NodeCreateError};
-use flotilla_transports::{BytesPublisher, Deployment, EncodedPublisher, LocalNode};
+use flotilla_transports::{
+    BytesPublisher, BytesSubscriber, Deployment, EncodedPublisher, LocalNode,
+};
 use mcap::read::Options;
 use serde_json::Value;
 
+use crate::diff::{DiffConfig, DiffReport, Differ};
 use crate::glob::TopicGlob;
 use crate::registry::{self, TopicType};
+
+/// How often compared topics are read while the replay waits for its next message.
+const LISTEN_PERIOD: Duration = Duration::from_millis(10);
 
 /// Largest recording replayed (it is read into memory whole).
 pub const MAX_FILE_BYTES: u64 = 4 * 1024 * 1024 * 1024;
@@ -38,6 +44,8 @@ pub struct ReplayConfig {
     pub globs: Vec<TopicGlob>,
     /// Start again from the beginning at the end, until stopped.
     pub looped: bool,
+    /// Compare what the host's actors publish with the recording (not with `looped`).
+    pub diff: Option<DiffConfig>,
 }
 
 /// What a replay sent.
@@ -51,6 +59,8 @@ pub struct ReplayStats {
     pub passes: u64,
     /// The file ended early (a killed recorder's): replayed up to there.
     pub truncated: Option<String>,
+    /// What `--diff` found.
+    pub diff: Option<DiffReport>,
 }
 
 /// Why a replay failed.
@@ -101,6 +111,18 @@ pub enum ReplayError {
     /// A topic could not be opened.
     #[error(transparent)]
     Topic(#[from] flotilla_transports::OpenTopicError),
+    /// `--diff` names a topic that is also replayed: the replay would compare with itself.
+    #[error("{topic} is both replayed and compared: narrow --topics or --diff")]
+    DiffOverlap {
+        /// The topic.
+        topic: String,
+    },
+    /// `--diff` and `--loop` were both asked for.
+    #[error("--diff compares one pass: it does not go with --loop")]
+    DiffLooped,
+    /// Receiving a compared topic failed.
+    #[error(transparent)]
+    Receive(#[from] flotilla_transports::ReceiveError),
 }
 
 /// Replays `config.file` into its host until the end (or, looping, until `stop`).
@@ -118,8 +140,18 @@ pub fn replay(config: &ReplayConfig, stop: &AtomicBool) -> Result<ReplayStats, R
         }
         Some(Ok(_)) => {}
     }
+    let mut differ = match &config.diff {
+        Some(_) if config.looped => return Err(ReplayError::DiffLooped),
+        Some(diff) => Some(recorded_side(&bytes, config, diff.clone())?),
+        None => None,
+    };
     let deployment = Deployment::new(&config.prefix)?;
     let node = deployment.node(&format!("replay{}", std::process::id()))?;
+    // Subscribed before the first replayed message, so the first answers are heard.
+    let mut listeners = match &differ {
+        Some(differ) => listen(&node, differ)?,
+        None => Vec::new(),
+    };
     announce(&node, config);
     let mut publishers: BTreeMap<String, Option<(BytesPublisher, TopicType)>> = BTreeMap::new();
     let mut stats = ReplayStats::default();
@@ -128,7 +160,7 @@ pub fn replay(config: &ReplayConfig, stop: &AtomicBool) -> Result<ReplayStats, R
         let mut start: Option<(u64, Instant)> = None;
         for message in MessageStream(&bytes, file)? {
             if stop.load(Ordering::Relaxed) {
-                return Ok(stats);
+                return Ok(finish(stats, differ));
             }
             let message = match message {
                 Ok(message) => message,
@@ -173,9 +205,10 @@ pub fn replay(config: &ReplayConfig, stop: &AtomicBool) -> Result<ReplayStats, R
                 .div_f64(config.speed.max(1e-6));
             while w0.elapsed() < due {
                 if stop.load(Ordering::Relaxed) {
-                    return Ok(stats);
+                    return Ok(finish(stats, differ));
                 }
-                std::thread::sleep((due - w0.elapsed()).min(Duration::from_millis(50)));
+                hear(&mut listeners, differ.as_mut(), w0, config.speed)?;
+                std::thread::sleep(due.saturating_sub(w0.elapsed()).min(LISTEN_PERIOD));
             }
             if let Err(e) = publisher.send(&encoded) {
                 tracing::warn!(target: "flotilla::replay", topic = %topic, error = %e, "not delivered");
@@ -184,10 +217,102 @@ pub fn replay(config: &ReplayConfig, stop: &AtomicBool) -> Result<ReplayStats, R
             stats.messages += 1;
             *stats.per_topic.entry(topic.clone()).or_insert(0) += 1;
         }
+        if let (Some(d), Some((_, w0))) = (differ.as_mut(), start) {
+            // The actors' answers to the last messages are still on their way.
+            let end = Instant::now() + Duration::from_secs_f64(d.grace_s().clamp(0.0, 600.0));
+            while Instant::now() < end && !stop.load(Ordering::Relaxed) {
+                hear(&mut listeners, Some(&mut *d), w0, config.speed)?;
+                std::thread::sleep(LISTEN_PERIOD);
+            }
+        }
         if !config.looped || stop.load(Ordering::Relaxed) || stats.messages == 0 {
-            return Ok(stats);
+            return Ok(finish(stats, differ));
         }
     }
+}
+
+/// The stats with the diff's report.
+fn finish(stats: ReplayStats, differ: Option<Differ>) -> ReplayStats {
+    ReplayStats {
+        diff: differ.map(|d| d.report().clone()),
+        ..stats
+    }
+}
+
+/// The recorded messages of the compared topics; refuses a compared topic that is replayed.
+fn recorded_side(
+    bytes: &[u8],
+    config: &ReplayConfig,
+    diff: DiffConfig,
+) -> Result<Differ, ReplayError> {
+    let mut differ = Differ::new(diff);
+    let mut replay_started = false;
+    for message in MessageStream(bytes, &config.file)? {
+        // A truncated file was reported by the first check; compare up to where it ends.
+        let Ok(message) = message else { break };
+        let topic = &message.channel.topic;
+        let replayed = registry::lookup(topic).is_some() && replays(config, topic);
+        if replayed && differ.compares(topic) {
+            return Err(ReplayError::DiffOverlap {
+                topic: topic.clone(),
+            });
+        }
+        replay_started |= replayed;
+        if differ.compares(topic) && registry::lookup(topic).is_some() {
+            if let Ok(json) = serde_json::from_slice::<Value>(&message.data) {
+                differ.recorded(topic, json, replay_started);
+            }
+        }
+    }
+    differ.seal();
+    Ok(differ)
+}
+
+/// A subscriber on each compared topic.
+fn listen(node: &LocalNode, differ: &Differ) -> Result<Vec<Listener>, ReplayError> {
+    let mut listeners = Vec::new();
+    for topic in differ.topics() {
+        let Some(kind) = registry::lookup(topic) else {
+            continue;
+        };
+        let (limits, _) = (kind.declared)();
+        let subscriber = BytesSubscriber::open(node, topic, limits)?;
+        listeners.push(Listener {
+            topic: topic.to_owned(),
+            subscriber,
+            kind,
+        });
+    }
+    Ok(listeners)
+}
+
+/// Takes what the compared topics have and hands it to the diff.
+fn hear(
+    listeners: &mut [Listener],
+    differ: Option<&mut Differ>,
+    w0: Instant,
+    speed: f64,
+) -> Result<(), ReplayError> {
+    let Some(differ) = differ else {
+        return Ok(());
+    };
+    for listener in listeners {
+        while let Some(bytes) = listener.subscriber.try_recv_with(|b| b.to_vec())? {
+            match (listener.kind.to_json)(&bytes) {
+                Ok(json) => differ.live(&listener.topic, &json, w0.elapsed().as_secs_f64() * speed),
+                Err(reason) => {
+                    tracing::warn!(target: "flotilla::replay", topic = %listener.topic, reason, "a live message does not decode")
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+struct Listener {
+    topic: String,
+    subscriber: BytesSubscriber,
+    kind: TopicType,
 }
 
 #[allow(non_snake_case)]
@@ -227,18 +352,23 @@ fn open(
     config: &ReplayConfig,
     topic: &str,
 ) -> Result<Option<(BytesPublisher, TopicType)>, ReplayError> {
-    let chosen = if config.globs.is_empty() {
-        !topic.starts_with("flotilla/telemetry/")
-    } else {
-        config.globs.iter().any(|g| g.matches(topic))
-    };
-    let Some(kind) = registry::lookup(topic).filter(|_| chosen) else {
+    let Some(kind) = registry::lookup(topic).filter(|_| replays(config, topic)) else {
         return Ok(None);
     };
     let (limits, len) = (kind.declared)();
     let publisher = BytesPublisher::open(node, topic, limits, len)?;
     tracing::info!(target: "flotilla::replay", topic, "replaying topic");
     Ok(Some((publisher, kind)))
+}
+
+/// Whether `topic` is one the replay publishes: the ones `--topics` names, or every one but the
+/// telemetry.
+fn replays(config: &ReplayConfig, topic: &str) -> bool {
+    if config.globs.is_empty() {
+        !topic.starts_with("flotilla/telemetry/")
+    } else {
+        config.globs.iter().any(|g| g.matches(topic))
+    }
 }
 
 /// Says on the host's log topic that what follows is a replay.
