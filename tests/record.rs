@@ -484,3 +484,48 @@ fn a_restart_storm_makes_the_black_box_write_the_seconds_before_it() {
     drop(tree);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn record_connect_reads_a_fleets_bridged_topics_one_channel_per_host() {
+    let port = support::free_port();
+    let router = support::Tree::up(
+        "reccentral",
+        &format!(
+            "[link]\nrole = \"router\"\nlisten = [\"tcp/127.0.0.1:{port}\"]\n\
+             [[child]]\nname = \"gateway\"\nactor = \"gateway\"\n"
+        ),
+    );
+    let boat = support::Tree::up(
+        "recboat",
+        &format!(
+            "[link]\nrole = \"client\"\nconnect = [\"tcp/127.0.0.1:{port}\"]\n{}\n\
+             [[child]]\nname = \"gateway\"\nactor = \"gateway\"\n\
+             [[bridge]]\ntopic = \"flotilla/telemetry/logs\"\ndirection = \"out\"\n",
+            support::CHATTY
+        ),
+    );
+    let file = boat.dir.join("fleet.mcap");
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let out = Command::new(support::FLOTILLA)
+        .args(["record", "--connect", &endpoint, "--duration", "4", "-o"])
+        .arg(&file)
+        .stdin(Stdio::null())
+        .output()
+        .expect("flotilla record runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let report = read_back("complete", &file);
+    assert_eq!(report["errors"], serde_json::json!([]), "{report}");
+    let channel = format!("flotilla/from/{}/flotilla/telemetry/logs", boat.host);
+    assert!(
+        count(&report, &channel) > 0,
+        "{channel} not recorded: {report}"
+    );
+    assert_eq!(
+        report["schemas"][&channel], "flotilla.LogRecord",
+        "{report}"
+    );
+    assert!(count(&report, "/foxglove/log") > 0, "{report}");
+    drop(boat);
+    drop(router);
+}

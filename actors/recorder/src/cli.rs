@@ -7,7 +7,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use crate::recorder::Source;
+use crate::recorder::{Remote, Source};
 use crate::{BlackBoxPolicy, LiveConfig, RecorderConfig, SplitPolicy, TopicGlob};
 
 /// Largest split size and duration accepted.
@@ -19,11 +19,9 @@ const MAX_BLACKBOX_S: f64 = 3_600.0;
 /// Why the arguments give no recorder configuration.
 #[derive(Debug, thiserror::Error)]
 pub enum ArgsError {
-    /// `--connect` was given; reading a host over zenoh is not there yet.
-    #[error("--connect: reading a host over zenoh is not supported yet; run the command on the host with --host H")]
-    Remote,
-    /// Neither `--host` nor `--prefix` was given (nor their environment variables).
-    #[error("name the host to read with --host H")]
+    /// None of `--host`, `--prefix` and `--connect` was given (nor their environment
+    /// variables).
+    #[error("name the host to read with --host H, or the fleet's router with --connect ENDPOINT")]
     NoHost,
     /// `--manifests-dir` could not be read.
     #[error("cannot read {}", path.display())]
@@ -50,9 +48,14 @@ pub struct SourceArgs {
     /// The host's iceoryx2 prefix, when it is not the host's name.
     #[arg(long, env = "FLOTILLA_PREFIX")]
     pub prefix: Option<String>,
-    /// Read a host over zenoh instead of its shared memory (not yet supported).
+    /// Read the fleet over zenoh through this router endpoint (`tcp/10.0.0.1:7447`) instead of
+    /// a host's shared memory: every topic the gateways bridge out, one channel per host and
+    /// topic (`flotilla/from/HOST/TOPIC`). `--host` then only names the recording.
     #[arg(long)]
     pub connect: Option<String>,
+    /// The fleet's certificates, for `--connect` to a secured fleet.
+    #[command(flatten)]
+    pub tls: flotilla_control_plane::certs::Identity,
     /// Leave out the Foxglove channels (scene, transforms, plans, logs).
     #[arg(long)]
     pub no_foxglove: bool,
@@ -140,13 +143,19 @@ pub fn blackbox_seconds(text: &str) -> Result<f64, String> {
 impl SourceArgs {
     /// The host and topics these arguments name.
     pub fn source(&self) -> Result<Source, ArgsError> {
-        if self.connect.is_some() {
-            return Err(ArgsError::Remote);
-        }
+        let connect = self.connect.clone().map(|endpoint| Remote {
+            endpoint,
+            tls: self.tls.link_tls(),
+        });
         let host = self
             .host
             .clone()
             .or_else(|| self.prefix.clone())
+            .or_else(|| {
+                connect
+                    .as_ref()
+                    .map(|c| format!("fleet via {}", c.endpoint))
+            })
             .ok_or(ArgsError::NoHost)?;
         let prefix = self.prefix.clone().unwrap_or_else(|| host.clone());
         let globs = if self.topics.is_empty() {
@@ -160,6 +169,7 @@ impl SourceArgs {
             globs,
             foxglove: !self.no_foxglove,
             poll: Duration::from_millis(5),
+            connect,
         })
     }
 }

@@ -20,16 +20,20 @@ pub mod live;
 pub mod output;
 pub mod recorder;
 pub mod registry;
+mod remote;
 pub mod replay;
 pub mod schema;
 pub mod sink;
 pub mod time;
+mod writer;
 
 pub use blackbox::{BlackBox, BlackBoxPolicy};
 pub use diff::{DiffConfig, DiffReport, Divergence};
 pub use glob::TopicGlob;
 pub use live::{serve, LiveConfig, LiveError, LiveServer};
 pub use output::Output;
-pub use recorder::{pump, record, PumpStats, RecordError, RecordStats, RecorderConfig, Source};
+pub use recorder::{
+    pump, record, PumpStats, RecordError, RecordStats, RecorderConfig, Remote, Source,
+};
 pub use replay::{replay, ReplayConfig, ReplayError, ReplayStats};
 pub use sink::{SinkError, SplitPolicy};

@@ -9,15 +9,14 @@ use flotilla_transports::deployment::{DeploymentError, NodeCreateError};
 use flotilla_transports::discovery::topic_names;
 use flotilla_transports::{BytesSubscriber, Deployment, LocalNode};
 use mcap::records::Metadata;
-use serde_json::Value;
 
 use crate::blackbox::{BlackBox, BlackBoxPolicy};
-use crate::foxglove;
 use crate::glob::TopicGlob;
 use crate::output::Output;
 use crate::registry::{self, TopicType};
-use crate::sink::{ChannelSpec, RecordingSink, SinkError, SplitPolicy};
+use crate::sink::{RecordingSink, SinkError, SplitPolicy};
 use crate::time::{unix_ns, LogClock};
+use crate::writer::TopicWriter;
 
 /// How often the host's topics are listed again for new ones ...
 const DISCOVERY_PERIOD: Duration = Duration::from_secs(1);
@@ -41,6 +40,17 @@ pub struct Source {
     pub foxglove: bool,
     /// How long to sleep when no topic had a message.
     pub poll: Duration,
+    /// Read the fleet's bridged topics over zenoh instead of the host's shared memory.
+    pub connect: Option<Remote>,
+}
+
+/// A fleet reached over zenoh: every topic the hosts' gateways bridge out.
+#[derive(Debug, Clone)]
+pub struct Remote {
+    /// The router's endpoint (`tcp/10.0.0.1:7447`).
+    pub endpoint: String,
+    /// The fleet's TLS files, when its links are secured.
+    pub tls: Option<flotilla_transports::remote::LinkTls>,
 }
 
 /// What to record and where.
@@ -100,6 +110,18 @@ pub enum RecordError {
     /// A topic failed while receiving.
     #[error(transparent)]
     Receive(#[from] flotilla_transports::ReceiveError),
+    /// The fleet's router could not be reached.
+    #[error("cannot reach {endpoint}")]
+    Unreachable {
+        /// The endpoint dialled.
+        endpoint: String,
+        /// Why the session did not open.
+        #[source]
+        source: flotilla_transports::remote::OpenSessionError,
+    },
+    /// The fleet's bridged topics could not be subscribed to.
+    #[error(transparent)]
+    Remote(#[from] flotilla_transports::remote::RemoteError),
 }
 
 struct Recorded {
@@ -111,12 +133,9 @@ struct Recorded {
 struct Recorder<'a, O> {
     source: &'a Source,
     node: LocalNode,
-    clock: LogClock,
-    output: &'a mut O,
+    writer: TopicWriter<'a, O>,
     topics: BTreeMap<String, Recorded>,
     refused: BTreeSet<String>,
-    derived: BTreeMap<String, usize>,
-    malformed: u64,
 }
 
 /// Records until `stop` is set, then closes the recording with its summary.
@@ -150,17 +169,18 @@ pub fn pump<O: Output>(
     output: &mut O,
     stop: &AtomicBool,
 ) -> Result<PumpStats, RecordError> {
+    let writer = TopicWriter::new(output, LogClock::open(&source.prefix), source.foxglove);
+    if let Some(remote) = &source.connect {
+        return crate::remote::pump_remote(source, remote, writer, stop);
+    }
     let deployment = Deployment::new(&source.prefix)?;
     let node = deployment.node(&format!("recorder{}", std::process::id()))?;
     let mut recorder = Recorder {
         source,
         node,
-        clock: LogClock::open(&source.prefix),
-        output,
+        writer,
         topics: BTreeMap::new(),
         refused: BTreeSet::new(),
-        derived: BTreeMap::new(),
-        malformed: 0,
     };
     let mut discovered: Option<Instant> = None;
     let started = Instant::now();
@@ -175,7 +195,7 @@ pub fn pump<O: Output>(
             recorder.discover(&deployment)?;
         }
         let taken = recorder.drain()?;
-        recorder.output.tick()?;
+        recorder.writer.output.tick()?;
         if taken == 0 {
             std::thread::sleep(source.poll);
         }
@@ -183,8 +203,8 @@ pub fn pump<O: Output>(
     // What arrived before the stop is still written.
     recorder.drain()?;
     Ok(PumpStats {
-        messages: recorder.output.messages(),
-        malformed: recorder.malformed,
+        messages: recorder.writer.output.messages(),
+        malformed: recorder.writer.malformed,
         topics: recorder.topics.keys().cloned().collect(),
     })
 }
@@ -219,20 +239,7 @@ impl<O: Output> Recorder<'_, O> {
                     continue;
                 }
             };
-            let schema = (kind.schema)(kind.schema_name).unwrap_or_else(|e| {
-                // Recorded all the same, under a schema that admits any message.
-                tracing::warn!(target: "flotilla::recorder", topic = %name, error = %e, "no JSON schema");
-                serde_json::json!({ "title": kind.schema_name })
-            });
-            let channel = self.output.add_channel(ChannelSpec {
-                topic: name.clone(),
-                schema_name: kind.schema_name.to_owned(),
-                schema: schema.to_string().into_bytes(),
-                metadata: BTreeMap::from([(
-                    "flotilla.wire".to_owned(),
-                    "postcard, recorded as JSON".to_owned(),
-                )]),
-            });
+            let channel = self.writer.add_topic(&name, kind, BTreeMap::new());
             tracing::info!(target: "flotilla::recorder", topic = %name, schema = kind.schema_name, "recording topic");
             self.topics.insert(
                 name,
@@ -259,69 +266,11 @@ impl<O: Output> Recorder<'_, O> {
                 };
                 let (kind, channel) = (topic.kind, topic.channel);
                 taken += 1;
-                self.write(&name, kind, channel, &bytes)?;
+                self.writer.write(&name, kind, channel, &bytes)?;
             }
         }
         Ok(taken)
     }
-
-    fn write(
-        &mut self,
-        topic: &str,
-        kind: TopicType,
-        channel: usize,
-        bytes: &[u8],
-    ) -> Result<(), RecordError> {
-        let (log_time, _) = self.clock.now();
-        let json = match (kind.to_json)(bytes) {
-            Ok(json) => json,
-            Err(reason) => {
-                self.malformed += 1;
-                tracing::warn!(target: "flotilla::recorder", topic, reason, "malformed message skipped");
-                return Ok(());
-            }
-        };
-        let publish_time = publish_time(&json).unwrap_or(log_time);
-        self.output
-            .write(channel, log_time, publish_time, json.to_string().as_bytes())?;
-        if self.source.foxglove {
-            for derived in foxglove::derive::derive(topic, bytes, log_time) {
-                let channel = self.derived_channel(&derived.topic, derived.schema);
-                if let Some(channel) = channel {
-                    self.output.write(
-                        channel,
-                        log_time,
-                        publish_time,
-                        derived.message.to_string().as_bytes(),
-                    )?;
-                }
-            }
-        }
-        Ok(())
-    }
-
-    fn derived_channel(&mut self, topic: &str, schema_name: &'static str) -> Option<usize> {
-        if let Some(&channel) = self.derived.get(topic) {
-            return Some(channel);
-        }
-        let schema = foxglove::schemas::schema(schema_name)?;
-        let channel = self.output.add_channel(ChannelSpec {
-            topic: topic.to_owned(),
-            schema_name: schema_name.to_owned(),
-            schema: schema.to_string().into_bytes(),
-            metadata: BTreeMap::from([("flotilla.derived".to_owned(), "true".to_owned())]),
-        });
-        self.derived.insert(topic.to_owned(), channel);
-        Some(channel)
-    }
-}
-
-/// A log record's own time: its fleet time, else its wall time.
-fn publish_time(json: &Value) -> Option<u64> {
-    json.get("fleet")
-        .and_then(|f| f.get("ns"))
-        .and_then(Value::as_u64)
-        .or_else(|| json.get("unix_ns").and_then(Value::as_u64))
 }
 
 fn metadata(config: &RecorderConfig, clock: &LogClock) -> Vec<Metadata> {
