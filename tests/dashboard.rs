@@ -165,7 +165,8 @@ fn playwright(browser_dir: &Path) -> bool {
 }
 
 #[test]
-fn the_page_in_chromium_shows_the_true_boats_and_a_killed_actors_restart_within_two_seconds() {
+fn the_page_in_chromium_shows_the_true_boats_a_killed_actors_restart_within_two_seconds_and_filters_its_logs(
+) {
     let _alone = one_at_a_time();
     let in_ci_as_root = std::env::var_os("CI").is_some() && rustix::process::geteuid().is_root();
     let Some(chromium) = chromium() else {
@@ -314,6 +315,15 @@ fn the_page_in_chromium_shows_the_true_boats_and_a_killed_actors_restart_within_
     assert!(
         shown <= 2000.0,
         "the restart took {shown} ms to show on the page"
+    );
+    // The log tail filtered to the host: only its records, on the page as from the API (the
+    // host's actors log as they start and as the killed one comes back).
+    let filter = &result["log_filter"];
+    assert_eq!(filter["page_all_match"], true, "{result}");
+    assert_eq!(filter["api_all_match"], true, "{result}");
+    assert!(
+        filter["api_count"].as_u64().unwrap_or(0) > 0,
+        "no log record of the host: {result}"
     );
     let screenshot = PathBuf::from(result["screenshot"].as_str().unwrap_or_default());
     assert!(

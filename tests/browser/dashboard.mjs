@@ -5,7 +5,7 @@
 //
 // It loads the page, collects console errors, compares every boat the map draws with the truth in
 // /api/snapshot, runs `flotilla kill --host HOST ACTOR` and times how long the page takes to show
-// the higher restart count, and saves a screenshot in OUT_DIR.
+// the higher restart count, filters the log tail to HOST, and saves a screenshot in OUT_DIR.
 import { execFileSync } from "node:child_process";
 import { mkdtempSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
@@ -75,6 +75,18 @@ try {
   result.restarts_after = after;
   result.restart_shown_ms = Date.now() - killed;
   result.updates = Number(await page.evaluate(() => document.body.dataset.updates));
+
+  // The log tail's filters: one host's records only, on the page and from /api/logs.
+  await page.selectOption("#log-host", host);
+  await page.waitForTimeout(300);
+  const lines = await page.evaluate(() => [...document.querySelectorAll("#logs div")].map((d) => d.dataset.host));
+  const api = await (await fetch(new URL(`/api/logs?host=${encodeURIComponent(host)}&level=INFO`, url))).json();
+  result.log_filter = {
+    page_shown: lines.length,
+    page_all_match: lines.every((h) => h === host),
+    api_count: api.length,
+    api_all_match: api.every((r) => r.host === host && ["INFO", "WARN", "ERROR"].includes(r.level)),
+  };
 
   result.screenshot = join(outDir, "dashboard.png");
   await page.screenshot({ path: result.screenshot, fullPage: true });

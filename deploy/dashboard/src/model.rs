@@ -440,6 +440,22 @@ impl Fleet {
         (wall >= 2.0).then(|| ((last_s - first_s) / wall).max(0.0))
     }
 
+    /// The log tail, oldest first, of the records `filter` lets through.
+    pub fn logs_json(&self, filter: &LogFilter) -> Value {
+        Value::Array(
+            self.logs
+                .iter()
+                .filter(|r| filter.admits(r))
+                .map(|r| {
+                    json!({
+                        "host": r.host, "actor": r.actor, "level": r.level, "text": r.text,
+                        "unix_ns": r.unix_ns,
+                    })
+                })
+                .collect(),
+        )
+    }
+
     /// Everything at once: what `/api/snapshot` serves and the page's live stream carries.
     pub fn snapshot(&self) -> Value {
         json!({
@@ -452,18 +468,51 @@ impl Fleet {
             "modules": self.modules.iter().map(|m| json!({"x": m.x, "y": m.y, "heading": m.heading})).collect::<Vec<_>>(),
             "sites": self.sites_json(),
             "pool": self.pool.map(|[a, b, c, d]| json!({"min_x": a, "min_y": b, "max_x": c, "max_y": d})),
-            "logs": self.logs.iter().map(|r| json!({
-                "host": r.host, "actor": r.actor, "level": r.level, "text": r.text, "unix_ns": r.unix_ns,
-            })).collect::<Vec<_>>(),
+            "logs": self.logs_json(&LogFilter::default()),
             "health": self.health(),
             "malformed_messages": self.malformed,
         })
     }
 }
 
+/// Which log records to show: `/api/logs?host=H&actor=A&level=WARN`, and the page's filters.
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Deserialize)]
+pub struct LogFilter {
+    /// Only this host's records.
+    pub host: Option<String>,
+    /// Only records of actors whose name contains this.
+    pub actor: Option<String>,
+    /// Only records at this level or more severe (`ERROR`, `WARN`, `INFO`, `DEBUG`, `TRACE`).
+    pub level: Option<String>,
+}
+
+impl LogFilter {
+    /// Whether `record` passes every filter given; an empty filter is no filter.
+    pub fn admits(&self, record: &LogRecord) -> bool {
+        fn given(f: &Option<String>) -> Option<&str> {
+            f.as_deref().filter(|v| !v.is_empty())
+        }
+        given(&self.host).is_none_or(|host| record.host == host)
+            && given(&self.actor).is_none_or(|actor| record.actor.contains(actor))
+            && given(&self.level).is_none_or(|level| severity(&record.level) >= severity(level))
+    }
+}
+
+/// A level's severity, most severe highest; an unknown level is the least severe.
+fn severity(level: &str) -> u8 {
+    match level.to_ascii_uppercase().as_str() {
+        "ERROR" => 4,
+        "WARN" => 3,
+        "INFO" => 2,
+        "DEBUG" => 1,
+        _ => 0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use flotilla_runtime::topic_stats::TopicStat;
+
     use flotilla_runtime::tree_telemetry::TreeNode;
 
     use super::*;
@@ -631,5 +680,49 @@ mod tests {
         assert_eq!(snapshot["sites"][0]["state"], "filled");
         assert_eq!(snapshot["sites"][1]["state"], "open");
         assert_eq!(snapshot["boats"][0]["truth"]["x"], 0.01);
+    }
+
+    fn record(host: &str, actor: &str, level: &str) -> LogRecord {
+        LogRecord {
+            host: host.into(),
+            actor: actor.into(),
+            level: level.into(),
+            target: "flotilla::test".into(),
+            text: format!("{actor} says {level}"),
+            unix_ns: 0,
+            fleet: None,
+        }
+    }
+
+    #[test]
+    fn the_log_tail_is_filtered_by_host_actor_and_least_level() {
+        let mut fleet = Fleet::new();
+        for (host, actor, level) in [
+            ("central", "coordinator", "INFO"),
+            ("central", "camera-1", "WARN"),
+            ("boat-0", "boat-0", "ERROR"),
+            ("boat-0", "gateway", "DEBUG"),
+        ] {
+            fleet.log(record(host, actor, level));
+        }
+        let shown = |filter: LogFilter| -> Vec<String> {
+            fleet
+                .logs_json(&filter)
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|r| r["actor"].as_str().unwrap().to_owned())
+                .collect()
+        };
+        assert_eq!(shown(LogFilter::default()).len(), 4);
+        let only = |host: &str, actor: &str, level: &str| LogFilter {
+            host: Some(host.into()),
+            actor: Some(actor.into()),
+            level: Some(level.into()),
+        };
+        assert_eq!(shown(only("central", "", "")), ["coordinator", "camera-1"]);
+        assert_eq!(shown(only("", "camera", "")), ["camera-1"]);
+        assert_eq!(shown(only("", "", "warn")), ["camera-1", "boat-0"]);
+        assert_eq!(shown(only("boat-0", "", "INFO")), ["boat-0"]);
     }
 }

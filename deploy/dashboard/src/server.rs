@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use axum::extract::State;
+use axum::extract::{Query, State};
 use axum::http::header;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{Html, IntoResponse, Response};
@@ -17,7 +17,7 @@ use axum::routing::get;
 use axum::Router;
 use tokio::sync::{oneshot, watch};
 
-use super::model::Fleet;
+use super::model::{Fleet, LogFilter};
 
 /// The page, with its script and styles inline (the pool's network is offline: no CDN).
 const PAGE: &str = include_str!("page.html");
@@ -80,6 +80,7 @@ impl Server {
             .route("/api/snapshot", get(api_snapshot))
             .route("/api/hosts", get(api_hosts))
             .route("/api/topics", get(api_topics))
+            .route("/api/logs", get(api_logs))
             .route("/api/events", get(events))
             .with_state(state);
         let thread = std::thread::Builder::new()
@@ -157,6 +158,14 @@ async fn api_hosts(State(state): State<AppState>) -> Response {
         Err(_) => serde_json::Value::Null,
     };
     json_response(hosts.to_string())
+}
+
+async fn api_logs(State(state): State<AppState>, Query(filter): Query<LogFilter>) -> Response {
+    let logs = match state.fleet.lock() {
+        Ok(fleet) => fleet.logs_json(&filter),
+        Err(_) => serde_json::Value::Null,
+    };
+    json_response(logs.to_string())
 }
 
 async fn api_topics(State(state): State<AppState>) -> Response {
