@@ -18,10 +18,11 @@ use crate::sink::{RecordingSink, SinkError, SplitPolicy};
 use crate::time::{unix_ns, LogClock};
 use crate::writer::TopicWriter;
 
-/// How often the host's topics are listed again for new ones ...
-const DISCOVERY_PERIOD: Duration = Duration::from_secs(1);
+/// How often the host's topics are listed again for new ones (a listing reads every service's
+/// static configuration: about a third of a busy recorder's CPU at once a second) ...
+const DISCOVERY_PERIOD: Duration = Duration::from_secs(5);
 /// ... and, while the host's actors start, more often, so their first messages are recorded.
-const EARLY_DISCOVERY_PERIOD: Duration = Duration::from_millis(100);
+const EARLY_DISCOVERY_PERIOD: Duration = Duration::from_millis(250);
 const EARLY: Duration = Duration::from_secs(10);
 /// Messages taken from one topic per pass, so one busy topic cannot starve the others.
 const BURST: usize = 256;
@@ -194,9 +195,11 @@ pub fn pump<O: Output>(
             discovered = Some(Instant::now());
             recorder.discover(&deployment)?;
         }
-        let taken = recorder.drain()?;
+        let more = recorder.drain()?;
         recorder.writer.output.tick()?;
-        if taken == 0 {
+        // Sleeping after every pass that emptied the topics, not only after an idle one, takes
+        // messages in batches: a steady trickle would otherwise keep the loop spinning.
+        if !more {
             std::thread::sleep(source.poll);
         }
     }
@@ -253,23 +256,22 @@ impl<O: Output> Recorder<'_, O> {
         Ok(())
     }
 
-    fn drain(&mut self) -> Result<usize, RecordError> {
-        let mut taken = 0;
-        let names: Vec<String> = self.topics.keys().cloned().collect();
-        for name in names {
-            for _ in 0..BURST {
-                let Some(topic) = self.topics.get(&name) else {
-                    break;
-                };
+    /// Writes what every topic has, at most [`BURST`] each; true when a topic had more.
+    fn drain(&mut self) -> Result<bool, RecordError> {
+        let Self { topics, writer, .. } = self;
+        let mut more = false;
+        for (name, topic) in topics.iter() {
+            let mut taken = 0;
+            while taken < BURST {
                 let Some(bytes) = topic.subscriber.try_recv_with(|b| b.to_vec())? else {
                     break;
                 };
-                let (kind, channel) = (topic.kind, topic.channel);
                 taken += 1;
-                self.writer.write(&name, kind, channel, &bytes)?;
+                writer.write(name, topic.kind, topic.channel, &bytes)?;
             }
+            more |= taken == BURST;
         }
-        Ok(taken)
+        Ok(more)
     }
 }
 

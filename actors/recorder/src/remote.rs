@@ -54,7 +54,8 @@ pub(crate) fn pump_remote<O: Output>(
             )?;
         }
         writer.output.tick()?;
-        if taken == 0 {
+        // As the local loop: sleep after every pass that emptied the queue.
+        if taken < BURST {
             std::thread::sleep(source.poll);
         }
     }

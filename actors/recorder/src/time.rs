@@ -1,6 +1,7 @@
 //! The time base of a recording: the host's fleet clock once it is synced, else the wall clock.
 
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::cell::Cell;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use flotilla_clock::FleetClock;
 
@@ -23,9 +24,15 @@ impl TimeBase {
     }
 }
 
+/// How long the recorder goes on the wall clock after the host's fleet clock had no model: it
+/// asks for the time once per message, and looking for the model each time costs a system call.
+const RETRY: Duration = Duration::from_millis(250);
+
 /// Reads log times for a recorder on one host.
 pub struct LogClock {
     fleet: Option<FleetClock>,
+    /// No fleet time until then.
+    retry_at: Cell<Option<Instant>>,
 }
 
 impl LogClock {
@@ -33,14 +40,17 @@ impl LogClock {
     pub fn open(prefix: &str) -> Self {
         Self {
             fleet: FleetClock::open(prefix).ok(),
+            retry_at: Cell::new(None),
         }
     }
 
     /// Now, in ns since the Unix epoch on the base it was read from.
     pub fn now(&self) -> (u64, TimeBase) {
-        if let Some(time) = self.fleet.as_ref().and_then(|clock| clock.now().ok()) {
-            if let Ok(ns) = u64::try_from(time.ns) {
-                return (ns, TimeBase::Fleet);
+        let waiting = self.retry_at.get().is_some_and(|at| Instant::now() < at);
+        if let (Some(clock), false) = (&self.fleet, waiting) {
+            match clock.now().map(|time| u64::try_from(time.ns)) {
+                Ok(Ok(ns)) => return (ns, TimeBase::Fleet),
+                _ => self.retry_at.set(Some(Instant::now() + RETRY)),
             }
         }
         (unix_ns(), TimeBase::Unix)
