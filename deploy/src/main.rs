@@ -72,6 +72,9 @@ enum Command {
     Foxglove(flotilla_recorder::cli::FoxgloveArgs),
     /// Republish a recording into a running host's topics on its recorded timing.
     Replay(commands::replay::Args),
+    /// Traces of messages across actors and hosts (a REPLAN's timeline), from a recording.
+    #[command(subcommand)]
+    Trace(commands::trace::Command),
 }
 
 fn main() -> ExitCode {
@@ -120,5 +123,6 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Record(args) => commands::record::run(args)?,
         Command::Replay(args) => commands::replay::run(args)?,
         Command::Foxglove(args) => commands::record::foxglove(args)?,
+        Command::Trace(command) => commands::trace::run(command)?,
     })
 }

@@ -122,13 +122,14 @@ impl BytesPublisher {
     /// Stamps the written message (so its latency counts from here, not from before the
     /// producer's write) and sends it.
     fn deliver(&self, mut sample: RawSampleMut) -> Result<(), SendError<()>> {
-        *sample.user_header_mut() = self.stats.next_header();
+        let header = self.stats.next_header();
+        *sample.user_header_mut() = header;
         let len = sample.payload().len();
         sample.send().map_err(|e| SendError::Delivery {
             topic: self.topic.clone(),
             reason: format!("{e:?}"),
         })?;
-        self.stats.sent(len);
+        self.stats.sent(&header, len);
         if let Err(e) = self.wakeup.notify() {
             tracing::debug!(topic = %self.topic, error = ?e, "wake-up notification failed");
         }

@@ -19,6 +19,7 @@ pub mod remote;
 pub mod stats;
 pub mod subscriber;
 pub mod topic;
+pub mod trace;
 
 pub use declaration::{declaration_of, TopicDeclaration};
 pub use deployment::{Deployment, LocalNode};

@@ -158,12 +158,13 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
                 })
             }
         };
-        *sample.user_header_mut() = self.stats.next_header();
+        let header = self.stats.next_header();
+        *sample.user_header_mut() = header;
         sample
             .write_payload(message)
             .send()
             .map_err(|e| self.delivery_error(e))?;
-        self.stats.sent(std::mem::size_of::<T>());
+        self.stats.sent(&header, std::mem::size_of::<T>());
         self.wake();
         Ok(())
     }
@@ -178,11 +179,12 @@ impl<T: Debug + ZeroCopySend + 'static> Publisher<T> {
             topic: self.topic.clone(),
             reason: format!("{e:?}"),
         })?;
-        *sample.user_header_mut() = self.stats.next_header();
+        let header = self.stats.next_header();
+        *sample.user_header_mut() = header;
         let mut sample = sample.write_payload(T::default());
         fill(sample.payload_mut());
         sample.send().map_err(|e| self.delivery_error(e))?;
-        self.stats.sent(std::mem::size_of::<T>());
+        self.stats.sent(&header, std::mem::size_of::<T>());
         self.wake();
         Ok(())
     }

@@ -263,6 +263,8 @@ impl RemoteSession {
         Ok(RemotePublisher {
             key: key.to_owned(),
             publisher,
+            port: crate::stats::publisher_id(),
+            seq: std::cell::Cell::new(0),
         })
     }
 
@@ -366,20 +368,94 @@ fn serde_json_array(values: &[String]) -> String {
 pub struct RemotePublisher {
     key: String,
     publisher: ZenohPublisher<'static>,
+    /// This publisher's id and count of traced puts, for the trace events either side.
+    port: u64,
+    seq: std::cell::Cell<u64>,
 }
 
 impl RemotePublisher {
-    /// Puts `bytes` on the key.
+    /// Puts `bytes` on the key. Under a current trace (see [`crate::trace`]) the put carries it
+    /// in a zenoh attachment, so the trace crosses hosts; an untraced put has no attachment.
     pub fn put(&self, bytes: &[u8]) -> Result<(), RemoteError> {
-        self.publisher
-            .put(bytes.to_vec())
+        let (trace, hops) = crate::trace::outgoing();
+        let put = self.publisher.put(bytes.to_vec());
+        if trace == 0 {
+            return put
+                .wait()
+                .map_err(|e| RemoteError::new("put", &self.key, e));
+        }
+        let seq = self.seq.get() + 1;
+        self.seq.set(seq);
+        let sent_ns = crate::trace::unix_ns();
+        let attachment = TraceAttachment {
+            trace,
+            hops,
+            port: self.port,
+            seq,
+        };
+        put.attachment(attachment.encode().to_vec())
             .wait()
-            .map_err(|e| RemoteError::new("put", &self.key, e))
+            .map_err(|e| RemoteError::new("put", &self.key, e))?;
+        crate::trace::sent(&self.key, trace, self.port, seq, sent_ns);
+        Ok(())
     }
 
     /// The key it puts on.
     pub fn key(&self) -> &str {
         &self.key
+    }
+}
+
+/// The trace a put carries across hosts, in its zenoh attachment: trace id, hops, the putting
+/// port's id and its count of traced puts (little-endian, 28 bytes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct TraceAttachment {
+    trace: u64,
+    hops: u32,
+    port: u64,
+    seq: u64,
+}
+
+impl TraceAttachment {
+    const LEN: usize = 28;
+
+    fn encode(&self) -> [u8; Self::LEN] {
+        let mut bytes = [0; Self::LEN];
+        bytes[0..8].copy_from_slice(&self.trace.to_le_bytes());
+        bytes[8..12].copy_from_slice(&self.hops.to_le_bytes());
+        bytes[12..20].copy_from_slice(&self.port.to_le_bytes());
+        bytes[20..28].copy_from_slice(&self.seq.to_le_bytes());
+        bytes
+    }
+
+    /// The attachment in `bytes`; anything else (another sender's attachment) is none.
+    fn decode(bytes: &[u8]) -> Option<Self> {
+        let bytes: &[u8; Self::LEN] = bytes.try_into().ok()?;
+        let u64_at = |at: usize| {
+            let mut word = [0; 8];
+            word.copy_from_slice(&bytes[at..at + 8]);
+            u64::from_le_bytes(word)
+        };
+        let hops = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+        Some(Self {
+            trace: u64_at(0),
+            hops,
+            port: u64_at(12),
+            seq: u64_at(20),
+        })
+    }
+}
+
+/// Takes on the trace a received sample carries, or clears the current one: the receivers of a
+/// remote subscriber (the gateway's threads) forward one message at a time, so each message's
+/// trace, or none, is what its forwarding carries.
+fn take_trace(key: &str, sample: &Sample) {
+    let attachment = sample
+        .attachment()
+        .and_then(|bytes| TraceAttachment::decode(&bytes.to_bytes()));
+    crate::trace::clear();
+    if let Some(a) = attachment.filter(|a| a.trace != 0) {
+        crate::trace::received(key, a.trace, a.hops, a.port, a.seq);
     }
 }
 
@@ -396,10 +472,13 @@ impl RemoteSubscriber {
         timeout: Duration,
     ) -> Result<Option<(String, Vec<u8>)>, RemoteError> {
         match self.subscriber.recv_timeout(timeout) {
-            Ok(Some(sample)) => Ok(Some((
-                sample.key_expr().as_str().to_owned(),
-                sample.payload().to_bytes().into_owned(),
-            ))),
+            Ok(Some(sample)) => {
+                take_trace(sample.key_expr().as_str(), &sample);
+                Ok(Some((
+                    sample.key_expr().as_str().to_owned(),
+                    sample.payload().to_bytes().into_owned(),
+                )))
+            }
             Ok(None) => Ok(None),
             Err(e) => Err(RemoteError::new("receive", &self.key, e)),
         }
@@ -408,10 +487,13 @@ impl RemoteSubscriber {
     /// The next message's key and bytes, if one is waiting.
     pub fn try_recv(&self) -> Result<Option<(String, Vec<u8>)>, RemoteError> {
         match self.subscriber.try_recv() {
-            Ok(Some(sample)) => Ok(Some((
-                sample.key_expr().as_str().to_owned(),
-                sample.payload().to_bytes().into_owned(),
-            ))),
+            Ok(Some(sample)) => {
+                take_trace(sample.key_expr().as_str(), &sample);
+                Ok(Some((
+                    sample.key_expr().as_str().to_owned(),
+                    sample.payload().to_bytes().into_owned(),
+                )))
+            }
             Ok(None) => Ok(None),
             Err(e) => Err(RemoteError::new("receive", &self.key, e)),
         }

@@ -23,6 +23,12 @@ pub struct MessageHeader {
     pub seq: u64,
     /// Wall-clock time of the send, ns since the Unix epoch.
     pub sent_unix_ns: u64,
+    /// The trace the message belongs to (0: none), see [`crate::trace`].
+    pub trace: u64,
+    /// Messages the trace crossed up to and including this one (0 when untraced).
+    pub trace_hops: u32,
+    /// Zero; keeps the header free of padding.
+    pub reserved: u32,
 }
 
 /// Whether a port publishes or reads its topic.
@@ -167,7 +173,7 @@ fn unix_ns() -> u64 {
 }
 
 /// A random id per publishing port, from the process id, the time and a per-process counter.
-fn publisher_id() -> u64 {
+pub(crate) fn publisher_id() -> u64 {
     static NEXT: AtomicU64 = AtomicU64::new(0);
     let mut x = unix_ns()
         ^ (u64::from(std::process::id()) << 32)
@@ -202,16 +208,30 @@ impl SendStats {
     pub(crate) fn next_header(&self) -> MessageHeader {
         let seq = self.seq.get() + 1;
         self.seq.set(seq);
+        let (trace, trace_hops) = crate::trace::outgoing();
         MessageHeader {
             publisher: self.publisher,
             seq,
             sent_unix_ns: unix_ns(),
+            trace,
+            trace_hops,
+            reserved: 0,
         }
     }
 
-    pub(crate) fn sent(&self, bytes: usize) {
+    /// Counts a message sent with `header`; a traced one is also recorded as a trace event.
+    pub(crate) fn sent(&self, header: &MessageHeader, bytes: usize) {
         self.stats.messages.fetch_add(1, Ordering::Relaxed);
         self.stats.bytes.fetch_add(bytes as u64, Ordering::Relaxed);
+        if header.trace != 0 {
+            crate::trace::sent(
+                &self.stats.topic,
+                header.trace,
+                header.publisher,
+                header.seq,
+                header.sent_unix_ns,
+            );
+        }
     }
 }
 
@@ -235,6 +255,15 @@ impl ReceiveStats {
 
     pub(crate) fn received(&self, header: &MessageHeader, bytes: usize) {
         let stats = &self.stats;
+        if header.trace != 0 {
+            crate::trace::received(
+                &stats.topic,
+                header.trace,
+                header.trace_hops,
+                header.publisher,
+                header.seq,
+            );
+        }
         stats.messages.fetch_add(1, Ordering::Relaxed);
         stats.bytes.fetch_add(bytes as u64, Ordering::Relaxed);
         if header.seq == 0 {
@@ -299,7 +328,7 @@ mod tests {
         let start = std::time::Instant::now();
         for _ in 0..n {
             let header = std::hint::black_box(send.next_header());
-            send.sent(64);
+            send.sent(&header, 64);
             receive.received(&header, 64);
         }
         let per_message = start.elapsed().as_nanos() as f64 / n as f64;
@@ -318,6 +347,7 @@ mod tests {
             publisher,
             seq,
             sent_unix_ns: unix_ns(),
+            ..MessageHeader::default()
         };
         receive.received(&header(1, 5), 8);
         receive.received(&header(1, 6), 8);

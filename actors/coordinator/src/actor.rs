@@ -17,6 +17,7 @@ use flotilla_messages::planner::{
 use flotilla_model::Pose2;
 use flotilla_planning::{choose_plan, Blueprint, Plan, Point, SeedChoice};
 use flotilla_runtime::{Actor, ActorError, Context, Flow, Setup, Wake};
+use flotilla_transports::trace;
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber};
 
 use crate::assembly::{Assembly, Planning};
@@ -439,12 +440,19 @@ impl Coordinator {
             return Ok(());
         };
         let poses = batch.poses.iter().map(|p| (p.boat, p.estimate.pose));
+        let asked_before = assembly.asked().map(|question| question.id);
         // A journal that cannot be written is fatal: acting on an unrecorded decision could
         // fill a site twice after a restart.
         let plans = assembly
             .update(batch.time_s, poses)
             .map_err(|e| ActorError::caused("cannot act on the poses", e))?;
-        let waiting = assembly.asked().is_some();
+        let asked = assembly.asked().map(|question| question.id);
+        let waiting = asked.is_some();
+        // A REPLAN shows as plans issued or a new trajectory question: what it sends from here
+        // (plans, the question, the word to the pool) is one new trace, and the planner, the
+        // distributor and the boats carry it on in the messages' headers.
+        let replanned = !plans.is_empty() || (waiting && asked != asked_before);
+        let _trace = replanned.then(|| trace::scope("REPLAN"));
         if !plans.is_empty() {
             self.send_recycles();
         }

@@ -4,6 +4,7 @@
 use std::time::{Duration, Instant};
 
 use flotilla_runtime::{ActorError, Setup};
+use flotilla_transports::trace::{self, TraceContext};
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber, EncodedTopic};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -20,8 +21,9 @@ pub(crate) struct PlannerLink<Req, Ans> {
     requests: EncodedPublisher<Req>,
     /// The planner's answers.
     pub(crate) answers: EncodedSubscriber<Ans>,
-    /// The request last sent, when, and how long to wait before sending it again.
-    sent: Option<(u64, Instant, Duration)>,
+    /// The request last sent, when, how long to wait before sending it again, and the trace it
+    /// was first sent in (a request sent again belongs to the same trace).
+    sent: Option<(u64, Instant, Duration, TraceContext)>,
 }
 
 impl<Req: Serialize, Ans: DeserializeOwned> PlannerLink<Req, Ans> {
@@ -42,20 +44,23 @@ impl<Req: Serialize, Ans: DeserializeOwned> PlannerLink<Req, Ans> {
 
     /// Sends request `id` if it was not sent yet, or again once its answer is overdue.
     pub(crate) fn ask(&mut self, id: u64, request: &Req) {
-        let wait = match self.sent {
-            Some((sent, at, wait)) if sent == id => {
+        let current = trace::current();
+        let (wait, traced) = match self.sent {
+            Some((sent, at, wait, traced)) if sent == id => {
                 if at.elapsed() < wait {
                     return;
                 }
                 tracing::warn!(target: "flotilla::coordinator", planner = self.planner, id,
                     waited_s = wait.as_secs_f64(), "no answer: asking again");
-                (wait * 2).min(ASK_AGAIN_MAX)
+                ((wait * 2).min(ASK_AGAIN_MAX), traced)
             }
-            _ => ASK_AGAIN_AFTER,
+            _ => (ASK_AGAIN_AFTER, current),
         };
+        trace::set(traced);
         if let Err(e) = self.requests.send(request) {
             tracing::warn!(target: "flotilla::coordinator", planner = self.planner, id, error = %e, "request not sent");
         }
-        self.sent = Some((id, Instant::now(), wait));
+        trace::set(current);
+        self.sent = Some((id, Instant::now(), wait, traced));
     }
 }

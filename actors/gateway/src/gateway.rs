@@ -179,6 +179,8 @@ impl Gateway {
     fn forward_outbound(&mut self) {
         for (subscriber, publisher) in &self.outbound {
             loop {
+                // Each message forwarded carries its own trace, not one read before it.
+                flotilla_transports::trace::clear();
                 let payload = match subscriber.try_recv_with(|bytes| bytes.to_vec()) {
                     Ok(Some(payload)) => payload,
                     Ok(None) => break,

@@ -199,6 +199,12 @@ fn table() -> &'static [Entry] {
                 LogRecord,
                 log_topic()
             ),
+            entry!(
+                "flotilla/telemetry/trace",
+                "flotilla.TraceBatch",
+                flotilla_runtime::trace_telemetry::TraceBatch,
+                flotilla_runtime::trace_telemetry::trace_topic()
+            ),
         ]
     })
 }

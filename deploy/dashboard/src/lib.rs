@@ -4,6 +4,7 @@
 
 #![warn(missing_docs)]
 
+pub mod chrome_trace;
 mod collect;
 pub mod discover;
 pub mod model;

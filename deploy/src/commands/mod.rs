@@ -9,6 +9,7 @@ pub mod record;
 pub mod replay;
 pub mod sim;
 pub mod stiffness;
+pub mod trace;
 pub mod up;
 
 /// Logs of a foreground command (`record`, `replay`) go to stderr, `RUST_LOG` filtered (`info`

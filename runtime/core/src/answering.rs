@@ -1,7 +1,10 @@
 //! An actor that answers requests: requests off one topic handed to a [`Worker`] thread, each
 //! answer published on another as soon as it is ready, in request order.
 
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
+
+use flotilla_transports::trace::{self, TraceContext};
 
 use flotilla_transports::{EncodedPublisher, EncodedSubscriber, EncodedTopic};
 use serde::de::DeserializeOwned;
@@ -21,6 +24,9 @@ pub struct Answering<Req, Ans> {
     requests: EncodedSubscriber<Req>,
     answers: EncodedPublisher<Ans>,
     worker: Worker<Req, Ans>,
+    /// The trace of each request handed over and not yet answered, in order: an answer goes out
+    /// on a later turn, or off the worker's thread, and must still carry its request's trace.
+    traces: VecDeque<TraceContext>,
 }
 
 impl<Req, Ans> Answering<Req, Ans>
@@ -44,17 +50,25 @@ where
             requests: setup.subscribe_encoded(requests)?,
             answers: setup.publish_encoded(answers)?,
             worker,
+            traces: VecDeque::new(),
         })
     }
 
     /// Hands every waiting request to the thread and publishes every answer it has finished
     /// (one not sent is logged: the asker asks again when no answer comes). Call on every wake.
     pub fn serve(&mut self) -> Result<(), ActorError> {
+        let before = trace::current();
         let mut until = Instant::now();
-        while let Some(request) = self.requests.next()? {
+        loop {
+            // Each request's own trace (or none), not one read before it.
+            trace::clear();
+            let Some(request) = self.requests.next()? else {
+                break;
+            };
             self.worker
                 .submit(request)
                 .map_err(|_| ActorError::caused("cannot hand the request over", WorkerGone(())))?;
+            self.traces.push_back(trace::current());
             until = Instant::now() + QUICK;
         }
         while let Some(answer) = self
@@ -62,10 +76,12 @@ where
             .take_within(until.saturating_duration_since(Instant::now()))
             .map_err(|e| ActorError::caused("the answering thread failed", e))?
         {
+            trace::set(self.traces.pop_front().unwrap_or_default());
             if let Err(e) = self.answers.send(&answer) {
                 tracing::warn!(target: "flotilla::runtime", topic = self.requests.topic(), error = %e, "answer not sent");
             }
         }
+        trace::set(before);
         Ok(())
     }
 }

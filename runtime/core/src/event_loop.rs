@@ -1,5 +1,6 @@
 //! The blocking loop every actor process runs.
 
+use flotilla_transports::trace;
 use flotilla_transports::LocalNode;
 use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
 use iceoryx2::waitset::WaitSetRunResult;
@@ -9,6 +10,7 @@ use crate::environment::ActorEnvironment;
 use crate::heartbeat::Heartbeat;
 use crate::telemetry::{self, TelemetryForwarder, TelemetryQueue};
 use crate::topic_stats::{StatsReporter, STATS_PERIOD};
+use crate::trace_telemetry::TraceForwarder;
 
 /// How the loop ended when the actor did not fail.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,6 +76,7 @@ pub fn run<A: Actor>(
     let mut deferred = Some(queue);
     let mut telemetry = None;
     let mut stats = None;
+    let mut traces = None;
 
     // Building the ports (a zenoh session, on a gateway) may take most of a deadline on a loaded
     // machine: the actor is alive once they are open.
@@ -145,20 +148,37 @@ pub fn run<A: Actor>(
             .into_iter()
             .chain(fired.into_iter().map(Wake::Timer));
         for wake in wakes {
+            // Each wake starts untraced: a trace comes in with a message, or the actor begins one.
+            trace::clear();
+            let _ = trace::take_touched();
+            let began_ns = trace::unix_ns();
             match actor.on_wake(&mut ctx, wake) {
                 Ok(Flow::Continue) => {}
                 Ok(Flow::Stop) => finished = true,
                 Err(e) => failure = Some(e),
             }
+            let touched = trace::take_touched();
+            if touched != 0 {
+                let name = match wake {
+                    Wake::Messages => "messages".to_owned(),
+                    Wake::Timer(TimerId(index)) => format!("timer {index}"),
+                };
+                trace::record_turn(touched, &name, began_ns);
+            }
             if finished || failure.is_some() {
                 break;
             }
         }
+        // What the runtime publishes itself (logs, statistics, traces) is no part of a trace.
+        trace::clear();
         if let Some(queue) = deferred.take() {
-            (telemetry, stats) = open_telemetry(&node, &env, queue);
+            (telemetry, stats, traces) = open_telemetry(&node, &env, queue);
         }
         if let Some(forwarder) = telemetry.as_mut() {
             forwarder.flush();
+        }
+        if let Some(forwarder) = traces.as_mut() {
+            forwarder.flush(clock.as_ref());
         }
         if report_stats {
             if let Some(reporter) = stats.as_mut() {
@@ -179,23 +199,32 @@ pub fn run<A: Actor>(
     };
     let _ = &heartbeat_guard;
     if let Some(queue) = deferred.take() {
-        (telemetry, _) = open_telemetry(&node, &env, queue);
+        (telemetry, _, traces) = open_telemetry(&node, &env, queue);
     }
+    trace::clear();
     actor.on_stop(&mut ctx);
     tracing::info!(target: "flotilla::runtime", actor = %env.actor_name, ?stopped, "stopped");
+    trace::clear();
     if let Some(forwarder) = telemetry.as_mut() {
         forwarder.flush();
+    }
+    if let Some(forwarder) = traces.as_mut() {
+        forwarder.flush(clock.as_ref());
     }
     Ok(stopped)
 }
 
-/// The actor's log forwarder and topic statistics; either is `None`, with a warning, when its
-/// topic cannot be opened (the actor runs on without it).
+/// The actor's log forwarder, topic statistics and trace events; any is `None`, with a warning,
+/// when its topic cannot be opened (the actor runs on without it).
 fn open_telemetry(
     node: &LocalNode,
     env: &ActorEnvironment,
     queue: TelemetryQueue,
-) -> (Option<TelemetryForwarder>, Option<StatsReporter>) {
+) -> (
+    Option<TelemetryForwarder>,
+    Option<StatsReporter>,
+    Option<TraceForwarder>,
+) {
     let telemetry = match TelemetryForwarder::open(node, queue) {
         Ok(forwarder) => Some(forwarder),
         Err(e) => {
@@ -210,5 +239,12 @@ fn open_telemetry(
             None
         }
     };
-    (telemetry, stats)
+    let traces = match TraceForwarder::open(node, &env.host, &env.actor_name) {
+        Ok(forwarder) => Some(forwarder),
+        Err(e) => {
+            tracing::warn!(target: "flotilla::runtime", error = %e, "trace topic unavailable; no trace events");
+            None
+        }
+    };
+    (telemetry, stats, traces)
 }

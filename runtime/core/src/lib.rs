@@ -21,6 +21,7 @@ pub mod numbers;
 pub mod restart_storm;
 pub mod telemetry;
 pub mod topic_stats;
+pub mod trace_telemetry;
 pub mod tree_telemetry;
 pub mod worker;
 

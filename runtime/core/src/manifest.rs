@@ -295,10 +295,11 @@ pub struct Manifest {
 }
 
 /// The runtime's own topics that a gateway may bridge (telemetry).
-const RUNTIME_TOPICS: [TopicDeclaration; 3] = [
+const RUNTIME_TOPICS: [TopicDeclaration; 4] = [
     crate::telemetry::LOG_DECLARATION,
     crate::topic_stats::STATS_DECLARATION,
     crate::tree_telemetry::TREE_DECLARATION,
+    crate::trace_telemetry::TRACE_DECLARATION,
 ];
 
 fn limit_names() -> String {
