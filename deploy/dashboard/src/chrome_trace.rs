@@ -32,6 +32,9 @@ pub struct ChromeTrace {
     pub dropped: u64,
 }
 
+/// Where and when a message was read: pid, tid, ts (µs).
+type Receiver = (usize, usize, f64);
+
 /// One event with where and when it happened.
 struct Placed<'a> {
     host: &'a str,
@@ -92,7 +95,7 @@ pub fn chrome_trace(batches: &[TraceBatch], only: Option<u64>) -> ChromeTrace {
     }
 
     // Each send's receivers, by (publishing port, sequence number).
-    let mut receivers: BTreeMap<(u64, u64), Vec<(usize, usize, f64)>> = BTreeMap::new();
+    let mut receivers: BTreeMap<(u64, u64), Vec<Receiver>> = BTreeMap::new();
     for p in placed.iter().filter(|p| p.record.kind == "receive") {
         receivers
             .entry((p.record.publisher, p.record.seq))

@@ -88,11 +88,10 @@ fn read_batches(file: &Path) -> anyhow::Result<Vec<TraceBatch>> {
     )
     .with_context(|| format!("{} is not an MCAP recording", file.display()))?;
     let mut batches = Vec::new();
-    let mut messages = 0u64;
-    for message in stream {
+    for (index, message) in stream.enumerate() {
         let message = match message {
             Ok(message) => message,
-            Err(e) if messages == 0 => {
+            Err(e) if index == 0 => {
                 return Err(e)
                     .with_context(|| format!("{} is not an MCAP recording", file.display()))
             }
@@ -104,7 +103,6 @@ fn read_batches(file: &Path) -> anyhow::Result<Vec<TraceBatch>> {
                 break;
             }
         };
-        messages += 1;
         if message.channel.topic != TRACE_TOPIC {
             continue;
         }
