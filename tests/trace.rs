@@ -1,6 +1,7 @@
 //! Traces: a simulation recorded with `flotilla sim --record` holds the trace events of its
-//! REPLANs, and `flotilla trace export --chrome` turns them into a Chrome trace whose arrows lead
-//! from the coordinator to the actors that carried the REPLAN on.
+//! REPLANs (the boats' hosts' too, bridged to central), and `flotilla trace export --chrome`
+//! turns them into a Chrome trace whose arrows lead from the coordinator to the actors that
+//! carried the REPLAN on.
 
 mod support;
 
@@ -112,6 +113,33 @@ fn a_recorded_replan_exports_as_a_chrome_trace_whose_arrows_lead_from_the_coordi
             || actor == "distributor"
             || actor.starts_with("boat")),
         "no REPLAN's arrow leaves the coordinator for a planner, distributor or boat: {reached:?}\n{stdout}"
+    );
+    // Across hosts: the trace rode the gateway's zenoh attachment to a boat's host, whose trace
+    // events central's gateway brought back into the recording.
+    let events = json["traceEvents"].as_array().expect("traceEvents");
+    let boat_threads: Vec<(Option<u64>, Option<u64>)> = events
+        .iter()
+        .filter(|e| e["ph"] == "M" && e["name"] == "thread_name")
+        .filter(|e| {
+            e["args"]["name"]
+                .as_str()
+                .is_some_and(|n| n.starts_with("boat"))
+        })
+        .map(|e| (e["pid"].as_u64(), e["tid"].as_u64()))
+        .collect();
+    let a_boat_read_a_traced_plan = events.iter().any(|e| {
+        e["ph"] == "X"
+            && e["name"]
+                .as_str()
+                .is_some_and(|n| n.starts_with("receive flotilla/boat/") && n.ends_with("/plan"))
+            && boat_threads.contains(&(e["pid"].as_u64(), e["tid"].as_u64()))
+            && e["args"]["trace"]
+                .as_u64()
+                .is_some_and(|t| reached.contains_key(&t))
+    });
+    assert!(
+        a_boat_read_a_traced_plan,
+        "no boat on its own host read a REPLAN's plan: {stdout}"
     );
     // One REPLAN on its own.
     let (&id, _) = reached.iter().next().expect("a REPLAN trace");

@@ -196,6 +196,7 @@ impl Fleet {
         for boat in 0..self.starts.len() {
             bridge_boat(&mut file, boat, Direction::Out, Direction::In);
         }
+        bridge_traces(&mut file, Direction::In);
         file
     }
 
@@ -284,6 +285,7 @@ impl Fleet {
         for boat in boats {
             bridge_boat(&mut file, boat, Direction::In, Direction::Out);
         }
+        bridge_traces(&mut file, Direction::Out);
         file
     }
 }
@@ -295,6 +297,15 @@ fn child(file: &mut ManifestFile, name: &str, kind: &str, args: &[String]) {
         actor: kind.to_owned(),
         args: args.to_vec(),
         heartbeat_ms: HEARTBEAT_MS,
+    });
+}
+
+/// Bridges the trace events (`flotilla/telemetry/trace`) from the boats' hosts to central, so a
+/// recording there holds a REPLAN's whole timeline, the boats' receives included.
+fn bridge_traces(file: &mut ManifestFile, direction: Direction) {
+    file.bridges.push(BridgeEntry {
+        topic: flotilla_runtime::trace_telemetry::TRACE_TOPIC.to_owned(),
+        direction,
     });
 }
 
@@ -474,7 +485,7 @@ mod tests {
             "{:?}",
             pool.args
         );
-        assert_eq!(manifest.bridges.len(), 8);
+        assert_eq!(manifest.bridges.len(), 9);
         let inbound: Vec<&str> = manifest
             .bridges
             .iter()
@@ -483,7 +494,11 @@ mod tests {
             .collect();
         assert_eq!(
             inbound,
-            ["flotilla/boat/0/actuation", "flotilla/boat/1/actuation"]
+            [
+                "flotilla/boat/0/actuation",
+                "flotilla/boat/1/actuation",
+                "flotilla/telemetry/trace"
+            ]
         );
     }
 
@@ -498,14 +513,18 @@ mod tests {
         assert!(manifest
             .bridges
             .iter()
-            .all(|b| b.topic.starts_with("flotilla/boat/1/")));
+            .all(|b| b.topic.starts_with("flotilla/boat/1/")
+                || b.topic == "flotilla/telemetry/trace"));
         let out: Vec<&str> = manifest
             .bridges
             .iter()
             .filter(|b| b.direction == Direction::Out)
             .map(|b| b.topic.as_str())
             .collect();
-        assert_eq!(out, ["flotilla/boat/1/actuation"]);
+        assert_eq!(
+            out,
+            ["flotilla/boat/1/actuation", "flotilla/telemetry/trace"]
+        );
         let link = manifest.link.unwrap();
         assert_eq!(link.connect, ["tcp/127.0.0.1:7999"]);
     }
@@ -544,7 +563,7 @@ mod tests {
         .unwrap();
         let names: Vec<&str> = manifest.children.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(names, ["gateway", "boat-2", "boat-3"]);
-        assert_eq!(manifest.bridges.len(), 8);
+        assert_eq!(manifest.bridges.len(), 9);
         let last = Manifest::parse(
             Path::new("boat.toml"),
             &fleet.boat_manifest(2).to_toml().unwrap(),
