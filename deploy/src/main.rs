@@ -98,6 +98,8 @@ fn main() -> ExitCode {
 
 /// Runs every command but `actor`; the libraries write to the stdout and stderr handed in.
 fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
+    // The commands watch or launch the fleet: what they read takes part in no trace.
+    flotilla_transports::trace::observe_only();
     let out = &mut std::io::stdout();
     let err = &mut std::io::stderr();
     Ok(match command {

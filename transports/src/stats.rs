@@ -338,6 +338,20 @@ mod tests {
         }
         let clock = start.elapsed().as_nanos() as f64 / n as f64;
         println!("counting: {per_message:.1} ns per message sent and read ({clock:.1} ns of it per clock read, two reads)");
+        // A traced message also records an event at each end (the buffer drained as it fills).
+        let traced = 200_000u64;
+        let _trace = crate::trace::scope("bench");
+        let start = std::time::Instant::now();
+        for i in 0..traced {
+            let header = std::hint::black_box(send.next_header());
+            send.sent(&header, 64);
+            receive.received(&header, 64);
+            if i % 1024 == 0 {
+                std::hint::black_box(crate::trace::drain());
+            }
+        }
+        let per_traced = start.elapsed().as_nanos() as f64 / traced as f64;
+        println!("traced: {per_traced:.1} ns per message sent and read, both events recorded");
     }
 
     #[test]

@@ -16,7 +16,7 @@
 
 use std::cell::Cell;
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -227,10 +227,23 @@ pub(crate) fn sent(topic: &str, trace: u64, publisher: u64, seq: u64, unix_ns: u
     });
 }
 
+/// Set once in a process that only watches (a recorder, a dashboard, the CLI).
+static OBSERVER: AtomicBool = AtomicBool::new(false);
+
+/// Makes this process an observer: the traced messages it reads are neither recorded nor taken
+/// on. A recorder or dashboard reads every topic, and is no part of the traces it watches; its
+/// events would only fill its buffer (nothing drains it outside an actor's event loop).
+pub fn observe_only() {
+    OBSERVER.store(true, Ordering::Relaxed);
+}
+
 /// A traced message was read on `topic` (called only for a nonzero trace): it is recorded, and
 /// its trace becomes current unless it has crossed [`MAX_HOPS`] messages.
 #[cold]
 pub(crate) fn received(topic: &str, trace: u64, hops: u32, publisher: u64, seq: u64) {
+    if OBSERVER.load(Ordering::Relaxed) {
+        return;
+    }
     record(TraceEvent {
         trace,
         kind: TraceEventKind::Receive,

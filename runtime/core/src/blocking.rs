@@ -34,6 +34,8 @@ pub fn run_blocking(
 ) -> Result<(), BlockingRunError> {
     let env = ActorEnvironment::from_process(kind);
     telemetry::install(&env.host, &env.prefix, &env.actor_name);
+    // Blocking actors (recorders, the fleet clock) watch the fleet; they take part in no trace.
+    flotilla_transports::trace::observe_only();
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [libc::SIGTERM, libc::SIGINT] {
         signal_hook::flag::register(signal, stop.clone()).map_err(BlockingRunError::Signals)?;
