@@ -72,6 +72,9 @@ enum Command {
     Foxglove(flotilla_recorder::cli::FoxgloveArgs),
     /// Republish a recording into a running host's topics on its recorded timing.
     Replay(commands::replay::Args),
+    /// Traces of messages across actors and hosts (a REPLAN's timeline), from a recording.
+    #[command(subcommand)]
+    Trace(commands::trace::Command),
 }
 
 fn main() -> ExitCode {
@@ -95,6 +98,8 @@ fn main() -> ExitCode {
 
 /// Runs every command but `actor`; the libraries write to the stdout and stderr handed in.
 fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
+    // The commands watch or launch the fleet: what they read takes part in no trace.
+    flotilla_transports::trace::observe_only();
     let out = &mut std::io::stdout();
     let err = &mut std::io::stderr();
     Ok(match command {
@@ -120,5 +125,6 @@ fn dispatch(command: Command) -> anyhow::Result<ExitCode> {
         Command::Record(args) => commands::record::run(args)?,
         Command::Replay(args) => commands::replay::run(args)?,
         Command::Foxglove(args) => commands::record::foxglove(args)?,
+        Command::Trace(command) => commands::trace::run(command)?,
     })
 }
