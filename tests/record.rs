@@ -280,20 +280,22 @@ fn replayed_camera_frames_give_a_localizer_the_recorded_poses_within_noise_and_d
     assert!(run.ok, "sim failed: {}\n{}", run.summary, run.stderr);
     let tree = support::Tree::up("replay", LOCALIZER);
     let replayed = tree.dir.join("replayed.mcap");
-    let mut recorder = Command::new(support::FLOTILLA)
-        .args([
-            "record",
-            "--host",
-            &tree.host,
-            "--topics",
-            "flotilla/fleet/poses",
-            "-o",
-        ])
-        .arg(&replayed)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("flotilla record starts");
+    let mut recorder = support::KillOnDrop(
+        Command::new(support::FLOTILLA)
+            .args([
+                "record",
+                "--host",
+                &tree.host,
+                "--topics",
+                "flotilla/fleet/poses",
+                "-o",
+            ])
+            .arg(&replayed)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("flotilla record starts"),
+    );
     std::thread::sleep(Duration::from_secs(1));
     let replay = Command::new(support::FLOTILLA)
         .args(["replay"])
@@ -340,8 +342,8 @@ fn replayed_camera_frames_give_a_localizer_the_recorded_poses_within_noise_and_d
     assert!(diffed >= 10, "--diff compared {diffed}: {diff}");
     std::thread::sleep(Duration::from_millis(1500));
     // The child is ours and not reaped yet, so its pid names no stranger.
-    support::terminate(&recorder);
-    assert!(recorder.wait().expect("recorder exits").success());
+    support::terminate(&recorder.0);
+    assert!(recorder.0.wait().expect("recorder exits").success());
 
     let recorded = positions(&dump(&original, "flotilla/fleet/poses"));
     let again = positions(&dump(&replayed, "flotilla/fleet/poses"));

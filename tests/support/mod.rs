@@ -310,6 +310,19 @@ impl Drop for Tree {
 
 /// Sends SIGTERM to `child`, which the caller spawned and has not reaped; errors (it is gone
 /// already) are ignored, as `kill(2)`'s were.
+/// A child process of the test's own, SIGKILLed and reaped when dropped unreaped, so a failed
+/// assertion leaves nothing running.
+pub struct KillOnDrop(pub Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
 pub fn terminate(child: &Child) {
     let pid = i32::try_from(child.id())
         .ok()
